@@ -1,0 +1,39 @@
+# velscale — every target sets up its own virtual environment (.venv) on first use.
+PYTHON ?= python3
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+OUT    ?= results
+STAMP  := $(VENV)/.installed
+
+.PHONY: demo test bench lint clean venv
+
+venv: $(STAMP)
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[dev,qp]'
+	@touch $(STAMP)
+
+## demo: reproduce the paper's Table 1 (three scaling methods) and write figures to $(OUT)/
+demo: $(STAMP)
+	MPLBACKEND=Agg $(VENV)/bin/velscale table1 --out $(OUT)
+
+## test: the whole test suite (unit, property, reference, integration)
+test: $(STAMP)
+	MPLBACKEND=Agg $(PY) -m pytest -q
+
+## bench: benchmarks side by side in one process (quadprog, GPL, is installed here only, never a dependency)
+bench: $(STAMP)
+	-$(PY) -m pip install --quiet quadprog
+	$(PY) benchmarks/bench_scaling.py
+	$(PY) benchmarks/bench_simulation.py
+
+## lint: ruff + mypy
+lint: $(STAMP)
+	$(VENV)/bin/ruff check src tests benchmarks
+	$(VENV)/bin/ruff format --check src tests benchmarks
+	$(VENV)/bin/mypy
+
+clean:
+	rm -rf $(VENV) build dist src/*.egg-info .pytest_cache .mypy_cache .ruff_cache

@@ -1,0 +1,155 @@
+"""Compiled cores of the scaling laws: one implementation of each law, used everywhere.
+
+Each row kernel maps one reduced command ν̄_c = [u, p, q, r] to the scaled ν̄_s given the previous
+output ν̄_s(t − τ_s), the limits ν_im, a_im and the sampling interval dt = τ_s (paper eq. 13). They check
+nothing (the public wrappers in `velscale.scaling` validate once) and write into `out`.
+
+All row kernels share the signature ``kernel(c, prev, nu_max, a_max, dt, out) -> (s_v, s_a, amp, rate)``
+where `amp` and `rate` are 4-bit masks: bit i of `amp` is set when |ν_ic| > ν_im (the command violated
+the amplitude limit (9) on axis i); bit i of `rate` is set when the change ν*_ic − prev_i exceeded
+ν̃_i = a_im dt (the rate limit (12) bound axis i). Laws without a factor report 1.0.
+
+`scale_row` dispatches on an integer method code so that compiled loops (the simulator) can call any
+law; the batch kernels apply a row kernel to every row of an (n, 4) array.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from velscale._jit import njit
+
+METHOD_NONE = 0
+METHOD_SATURATION = 1
+METHOD_ONE = 2
+METHOD_TWO = 3
+
+
+@njit
+def none_row(c, prev, nu_max, a_max, dt, out):  # type: ignore[no-untyped-def]
+    """ν̄_s = ν̄_c (no scaling; for debugging, spec §5.1)."""
+    amp = 0
+    for i in range(4):
+        out[i] = c[i]
+        if abs(c[i]) > nu_max[i]:
+            amp |= 1 << i
+    return 1.0, 1.0, amp, 0
+
+
+@njit
+def saturation_row(c, prev, nu_max, a_max, dt, out):  # type: ignore[no-untyped-def]
+    """ν_is = ν_im sat(ν_ic / ν_im), per component (paper §4, the baseline; spec §5.1)."""
+    amp = 0
+    for i in range(4):
+        v = c[i]
+        m = nu_max[i]
+        if v > m:
+            out[i] = m
+            amp |= 1 << i
+        elif v < -m:
+            out[i] = -m
+            amp |= 1 << i
+        else:
+            out[i] = v
+    return 1.0, 1.0, amp, 0
+
+
+@njit
+def method_one_row(c, prev, nu_max, a_max, dt, out):  # type: ignore[no-untyped-def]
+    """Method I (paper eq. 14-19): amplitude factor s_v, then rate factor s_a on the change.
+
+    s_v = 1/max(1, max_i |ν_ic|/ν_im)                        (14)
+    ν̄*_c = s_v ν̄_c ∈ D_ν                                     (15)
+    Δ* = ν̄*_c − ν̄_s(t−τ_s)                                   (16)
+    s_a = 1/max(1, max_i |Δ*_i| / ν̃_i),  ν̃_i = a_im τ_s      (17), (13)
+    ν̄_s = ν̄_s(t−τ_s) + s_a Δ*                                (18), (19)
+
+    A final clamp to D_ν only removes floating-point round-off (the convex combination (19) lies in
+    D_ν exactly in real arithmetic).
+    """
+    r_v = 1.0
+    amp = 0
+    for i in range(4):
+        r = abs(c[i]) / nu_max[i]
+        if r > 1.0:
+            amp |= 1 << i
+        if r > r_v:
+            r_v = r
+    s_v = 1.0 / r_v
+    r_a = 1.0
+    rate = 0
+    for i in range(4):
+        r = abs(s_v * c[i] - prev[i]) / (a_max[i] * dt)
+        if r > 1.0:
+            rate |= 1 << i
+        if r > r_a:
+            r_a = r
+    s_a = 1.0 / r_a
+    for i in range(4):
+        x = prev[i] + s_a * (s_v * c[i] - prev[i])
+        m = nu_max[i]
+        out[i] = m if x > m else (-m if x < -m else x)
+    return s_v, s_a, amp, rate
+
+
+@njit
+def method_two_row(c, prev, nu_max, a_max, dt, out):  # type: ignore[no-untyped-def]
+    """Method II (paper eq. 20-22 as corrected in spec §5.3): the exact QP solution.
+
+    After the prescale (14)-(15), x = argmin ½‖x − ν̄*_c‖² over D_ν ∩ (ν̄_s(t−τ_s) + D_a), which is the
+    per-component clip x_i = clip(ν*_ic, max(−ν_im, prev_i − ν̃_i), min(ν_im, prev_i + ν̃_i)).
+    """
+    r_v = 1.0
+    amp = 0
+    for i in range(4):
+        r = abs(c[i]) / nu_max[i]
+        if r > 1.0:
+            amp |= 1 << i
+        if r > r_v:
+            r_v = r
+    s_v = 1.0 / r_v
+    rate = 0
+    for i in range(4):
+        x = s_v * c[i]
+        d = a_max[i] * dt
+        m = nu_max[i]
+        lo = prev[i] - d
+        hi = prev[i] + d
+        if x > hi:
+            x = hi
+            rate |= 1 << i
+        elif x < lo:
+            x = lo
+            rate |= 1 << i
+        out[i] = m if x > m else (-m if x < -m else x)
+    return s_v, 1.0, amp, rate
+
+
+@njit
+def scale_row(method, c, prev, nu_max, a_max, dt, out):  # type: ignore[no-untyped-def]
+    """Dispatch to the row kernel selected by the integer `method` code (METHOD_*)."""
+    if method == METHOD_ONE:
+        return method_one_row(c, prev, nu_max, a_max, dt, out)
+    if method == METHOD_TWO:
+        return method_two_row(c, prev, nu_max, a_max, dt, out)
+    if method == METHOD_SATURATION:
+        return saturation_row(c, prev, nu_max, a_max, dt, out)
+    return none_row(c, prev, nu_max, a_max, dt, out)
+
+
+@njit
+def scale_batch(method, c, prev, nu_max, a_max, dt, out, s_v, s_a, amp, rate):  # type: ignore[no-untyped-def]
+    """Apply `scale_row` to each row of the (n, 4) arrays `c` and `prev` with per-row `dt` (n,)."""
+    for k in range(c.shape[0]):
+        s_v[k], s_a[k], amp[k], rate[k] = scale_row(
+            method, c[k], prev[k], nu_max, a_max, dt[k], out[k]
+        )
+
+
+@njit
+def all_finite(x):  # type: ignore[no-untyped-def]
+    """True when every element of the 1-D array `x` is finite (cheaper than ``np.isfinite(x).all()``)."""
+    for i in range(x.shape[0]):
+        if not np.isfinite(x[i]):
+            return False
+    return True
