@@ -59,7 +59,9 @@ def finite_array(
     except (TypeError, ValueError) as exc:
         raise ValidationError(f"{name} = {value!r} is not numeric{_unit(unit)}") from exc
     if arr.ndim < min_ndim:
-        raise ValidationError(f"{name} must have at least {min_ndim} dimension(s), got shape {arr.shape}")
+        raise ValidationError(
+            f"{name} must have at least {min_ndim} dimension(s), got shape {arr.shape}"
+        )
     if shape is not None:
         want = tuple(shape)
         tail = arr.shape[arr.ndim - len(want) :] if arr.ndim >= len(want) else None
@@ -70,12 +72,14 @@ def finite_array(
         bad = np.argwhere(~np.isfinite(arr))[0]
         idx = tuple(int(i) for i in bad)
         raise ValidationError(
-            f"{name}{_fmt_index(idx)} = {arr[idx]!r} must be finite{_unit(unit)}"
+            f"{name}{_fmt_index(idx)} = {float(arr[idx])!r} must be finite{_unit(unit)}"
         )
     return arr
 
 
-def positive_vector(name: str, value: Any, *, size: int, unit: Sequence[str] | str = "") -> FloatArray:
+def positive_vector(
+    name: str, value: Any, *, size: int, unit: Sequence[str] | str = ""
+) -> FloatArray:
     """A positive finite scalar (broadcast to `size`) or a length-`size` sequence; read-only copy."""
     units = [unit] * size if isinstance(unit, str) else list(unit)
     try:
@@ -85,8 +89,10 @@ def positive_vector(name: str, value: Any, *, size: int, unit: Sequence[str] | s
     if arr.ndim == 0:
         arr = np.full(size, float(arr))
     if arr.shape != (size,):
-        raise ValidationError(f"{name} must be a scalar or have length {size}, got shape {arr.shape}")
-    for i, v in enumerate(arr):
+        raise ValidationError(
+            f"{name} must be a scalar or have length {size}, got shape {arr.shape}"
+        )
+    for i, v in enumerate(arr.tolist()):
         if not (math.isfinite(v) and v > 0.0):
             raise ValidationError(f"{name}[{i}] = {v!r} must be finite and > 0{_unit(units[i])}")
     arr.setflags(write=False)

@@ -22,7 +22,9 @@ class Progress:
         Write even when the stream is not a terminal.
     """
 
-    def __init__(self, label: str, total: int, *, stream: TextIO | None = None, force: bool = False):
+    def __init__(
+        self, label: str, total: int, *, stream: TextIO | None = None, force: bool = False
+    ):
         self.label = label
         self.total = max(int(total), 1)
         self.stream = sys.stderr if stream is None else stream

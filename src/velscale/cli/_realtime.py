@@ -1,0 +1,188 @@
+"""Wall-clock harnesses for the control-loop studies (paper §5, Table 3): the CLI's only clock readers.
+
+- `time_steps` runs a controller step as fast as it can and records how long each call takes (the
+  plant is advanced between calls, outside the timed region): the achievable loop frequency
+  f = 1/mean(step time) and the standard deviation σ of the step time, as in Table 3.
+- `run_fixed_rate` runs a step at a fixed rate against wall-clock time, the way a lab controller runs:
+  deadline scheduling on an absolute grid t_k = t_0 + k/rate (no drift), a coarse sleep followed by a
+  short spin for precise release, the measured time passed to the step (so the scaler sees the real
+  sampling interval, eq. 13). A step that ends after the next deadline is an *overrun*; missed ticks
+  are skipped (never bunched up) and every overrun is counted and reported.
+
+Both take the clock and sleep functions as arguments so tests drive them with a fake clock.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from velscale._validate import finite_scalar
+from velscale.errors import ValidationError
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class StepTiming:
+    """Per-call timing of a step run back to back (Table 3 columns)."""
+
+    n: int
+    mean_s: float
+    std_s: float
+    median_s: float
+    p99_s: float
+    max_s: float
+
+    @property
+    def f_hz(self) -> float:
+        """Achievable loop frequency 1/mean step time, Hz."""
+        return 1.0 / self.mean_s if self.mean_s > 0 else float("inf")
+
+
+def time_steps(
+    step: Callable[[int], object],
+    n: int,
+    *,
+    between: Callable[[int], object] | None = None,
+    warmup: int = 50,
+    clock: Callable[[], float] = time.perf_counter,
+) -> StepTiming:
+    """Time `n` calls ``step(k)``; ``between(k)`` (e.g. the plant update) runs untimed after each.
+
+    Parameters
+    ----------
+    step : callable
+        The controller step; receives the iteration index.
+    n : int
+        Number of timed iterations (>= 2).
+    between : callable, optional
+        Work done between steps and excluded from the timing.
+    warmup : int
+        Untimed iterations first (JIT dispatch, caches).
+    clock : callable
+        Monotonic clock in seconds.
+    """
+    if n < 2:
+        raise ValidationError(f"n = {n} must be >= 2 iterations")
+    for k in range(warmup):
+        step(k)
+        if between is not None:
+            between(k)
+    times = np.empty(n)
+    for k in range(n):
+        t0 = clock()
+        step(warmup + k)
+        times[k] = clock() - t0
+        if between is not None:
+            between(warmup + k)
+    return StepTiming(
+        n=n,
+        mean_s=float(times.mean()),
+        std_s=float(times.std()),
+        median_s=float(np.median(times)),
+        p99_s=float(np.percentile(times, 99)),
+        max_s=float(times.max()),
+    )
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class LoopReport:
+    """What `run_fixed_rate` measured. Periods are between consecutive step releases."""
+
+    rate_hz: float
+    duration_s: float
+    steps: int
+    achieved_hz: float
+    period_mean_s: float
+    jitter_s: float
+    max_release_delay_s: float
+    step_mean_s: float
+    step_max_s: float
+    overruns: int
+    skipped_ticks: int
+
+    @property
+    def ok(self) -> bool:
+        """True when no step overran its period."""
+        return self.overruns == 0
+
+
+def run_fixed_rate(
+    step: Callable[[float], object],
+    *,
+    rate: float,
+    duration: float,
+    clock: Callable[[], float] = time.perf_counter,
+    sleep: Callable[[float], object] = time.sleep,
+    spin: float = 3e-4,
+) -> LoopReport:
+    """Call ``step(t)`` at `rate` Hz for `duration` s of wall-clock time, `t` the measured time since start.
+
+    Parameters
+    ----------
+    step : callable
+        One control sample; receives the measured time since the loop started, s.
+    rate : float
+        Target loop frequency, Hz (> 0).
+    duration : float
+        Wall-clock duration, s (> 0).
+    clock, sleep : callable
+        Monotonic clock (s) and sleep function; injectable for tests.
+    spin : float
+        The last `spin` seconds before a release are busy-waited instead of slept, s.
+
+    Returns
+    -------
+    LoopReport
+        Achieved rate, jitter (std of release periods), step times, overruns and skipped ticks.
+    """
+    f = finite_scalar("rate", rate, unit="Hz", positive=True)
+    T = finite_scalar("duration", duration, unit="s", positive=True)
+    period = 1.0 / f
+    n_ticks = max(int(T * f), 1)
+    releases: list[float] = []
+    step_times: list[float] = []
+    overruns = 0
+    skipped = 0
+    start = clock()
+    k = 0
+    while k < n_ticks:
+        deadline = start + k * period
+        remaining = deadline - clock()
+        if remaining > spin:
+            sleep(remaining - spin)
+        while clock() < deadline:
+            pass
+        released = clock()
+        releases.append(released)
+        step(released - start)
+        done = clock()
+        step_times.append(done - released)
+        next_deadline = start + (k + 1) * period
+        if done > next_deadline:
+            overruns += 1
+            # skip the ticks whose release time has already passed: never bunch steps up
+            k_next = int((done - start) / period) + 1
+            skipped += k_next - (k + 1)
+            k = k_next
+        else:
+            k += 1
+    rel = np.asarray(releases)
+    periods = np.diff(rel) if rel.size > 1 else np.array([period])
+    delays = rel - (start + period * np.round((rel - start) / period))
+    st = np.asarray(step_times)
+    return LoopReport(
+        rate_hz=f,
+        duration_s=T,
+        steps=int(rel.size),
+        achieved_hz=float(1.0 / periods.mean()),
+        period_mean_s=float(periods.mean()),
+        jitter_s=float(periods.std()),
+        max_release_delay_s=float(np.max(np.abs(delays))),
+        step_mean_s=float(st.mean()),
+        step_max_s=float(st.max()),
+        overruns=overruns,
+        skipped_ticks=skipped,
+    )
