@@ -1,0 +1,295 @@
+"""Reference trajectories of the paper and the desired orientation along them.
+
+A trajectory gives the desired position p_d(t) ∈ ℝ³ in the global NED frame {G} and its first and
+second time derivatives in closed form (spec §7), vectorised over an array of times. The VFO controller
+needs p_d, ṗ_d and p̈_d (spec §4); the desired Euler angles η_od = [φ_d, θ_d, ψ_d] of eq. 25-27 are needed
+only to evaluate the orientation error e_o of eq. 28 (spec §7).
+
+Trajectories
+------------
+`SimulationTrajectory`
+    eq. 24 of the paper (§4): p_d = [a_x cos wt, a_y sin wt, a_z sin 2wt], w = π/25 rad/s.
+`ExperimentTrajectory`
+    eq. 32 of the paper (§5): a straight run in x, a tanh step in y and a slow sine in z.
+
+Desired angles (eq. 25-27, corrected as in spec §7 "Misprints")
+----------------------------------------------------------------
+φ_d = 0, ψ_d = Atan2c(σẏ_d, σẋ_d) (continuous, i.e. unwrapped; the paper prints ż_d in place of ẋ_d in
+eq. 26), θ_d = atan(−σż_d / √(ẋ_d² + ẏ_d²)). The last form equals eq. 27 once ψ_d is the azimuth of
+σ(ẋ_d, ẏ_d), because ẋ_d cψ_d + ẏ_d sψ_d = σ√(ẋ_d² + ẏ_d²) then.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from velscale._validate import finite_array, finite_scalar
+from velscale.errors import ValidationError
+
+FloatArray = NDArray[np.float64]
+
+__all__ = [
+    "ExperimentTrajectory",
+    "Reference",
+    "SimulationTrajectory",
+    "Trajectory",
+    "desired_angles",
+    "trajectory_from_dict",
+    "wrap_angle",
+]
+
+
+def wrap_angle(x: ArrayLike) -> FloatArray:
+    """Wrap angles to (−π, π] (spec §7: angle differences in e_o are wrapped).
+
+    Parameters
+    ----------
+    x : array_like
+        Angles, rad.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``x`` shifted by a multiple of 2π into (−π, π], rad.
+    """
+    a = np.asarray(x, dtype=np.float64)
+    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Reference:
+    """Desired position and its derivatives at a set of times (time-major).
+
+    Attributes
+    ----------
+    t : numpy.ndarray, shape (N,)
+        Times, s.
+    p : numpy.ndarray, shape (N, 3)
+        Desired position p_d in {G}, m.
+    dp : numpy.ndarray, shape (N, 3)
+        ṗ_d, m/s.
+    ddp : numpy.ndarray, shape (N, 3)
+        p̈_d, m/s².
+    """
+
+    t: FloatArray
+    p: FloatArray
+    dp: FloatArray
+    ddp: FloatArray
+
+
+class Trajectory:
+    """Base class: a desired position with analytic first and second derivatives.
+
+    Subclasses implement `_evaluate(t) -> (p, dp, ddp)` for a 1-D float array `t` and set `kind`
+    (the name used in TOML files and saved results).
+    """
+
+    kind: ClassVar[str] = ""
+
+    def _evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        raise NotImplementedError
+
+    def __call__(self, t: ArrayLike) -> Reference:
+        """Evaluate p_d, ṗ_d, p̈_d at the times `t` (scalar or 1-D), s; returns arrays of shape (N, 3)."""
+        tt = np.atleast_1d(finite_array("t", t, unit="s"))
+        if tt.ndim != 1:
+            raise ValidationError(f"t must be a scalar or 1-D, got shape {tt.shape}")
+        p, dp, ddp = self._evaluate(tt)
+        return Reference(t=tt, p=p, dp=dp, ddp=ddp)
+
+    def desired(self, t: ArrayLike, *, sigma: int = 1, psi0: float | None = None) -> FloatArray:
+        """Desired configuration η_d = [p_d, φ_d, θ_d, ψ_d] at `t`, shape (N, 6) (eq. 23-27, spec §7)."""
+        ref = self(t)
+        eta_od, _ = desired_angles(ref.dp, ref.ddp, sigma=sigma, psi0=psi0)
+        return np.concatenate([ref.p, eta_od], axis=1)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Parameters as a plain dict with the ``kind`` key (for TOML/JSON)."""
+        out: dict[str, Any] = {"kind": self.kind}
+        for f in dataclasses.fields(self):  # type: ignore[arg-type]
+            out[f.name] = float(getattr(self, f.name))
+        return out
+
+
+def _stack(*cols: FloatArray) -> FloatArray:
+    return np.stack(cols, axis=1)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class SimulationTrajectory(Trajectory):
+    """The simulation reference, paper eq. 24 (§4), with its derivatives (spec §7).
+
+    p_d = [a_x cos wt, a_y sin wt, a_z sin 2wt]
+    ṗ_d = [−a_x w sin wt, a_y w cos wt, 2 a_z w cos 2wt]
+    p̈_d = [−a_x w² cos wt, −a_y w² sin wt, −4 a_z w² sin 2wt]
+
+    Parameters
+    ----------
+    a_x, a_y, a_z : float
+        Amplitudes, m (paper: 2, 4, 1).
+    w : float
+        Angular frequency, rad/s (paper: π/25).
+    """
+
+    kind: ClassVar[str] = "eq24"
+    a_x: float = 2.0
+    a_y: float = 4.0
+    a_z: float = 1.0
+    w: float = math.pi / 25.0
+
+    def __post_init__(self) -> None:
+        for name in ("a_x", "a_y", "a_z"):
+            object.__setattr__(self, name, finite_scalar(name, getattr(self, name), unit="m"))
+        object.__setattr__(self, "w", finite_scalar("w", self.w, unit="rad/s", positive=True))
+
+    def _evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        w = self.w
+        c1, s1 = np.cos(w * t), np.sin(w * t)
+        c2, s2 = np.cos(2 * w * t), np.sin(2 * w * t)
+        p = _stack(self.a_x * c1, self.a_y * s1, self.a_z * s2)
+        dp = _stack(-self.a_x * w * s1, self.a_y * w * c1, 2 * self.a_z * w * c2)
+        ddp = _stack(-self.a_x * w**2 * c1, -self.a_y * w**2 * s1, -4 * self.a_z * w**2 * s2)
+        return p, dp, ddp
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class ExperimentTrajectory(Trajectory):
+    """The experiment reference, paper eq. 32 (§5), with its derivatives (spec §7).
+
+    With a = k t − a₀:
+    p_d = [x₀ + v t, A tanh a − A tanh(−a₀), z₀ − B sin(wt − π/2) + B sin(−π/2)]
+    ṗ_d = [v, A k sech²a, −B w cos(wt − π/2)]
+    p̈_d = [0, −2 A k² sech²a tanh a, B w² sin(wt − π/2)]
+
+    The paper's numbers are the defaults: x₀ = 0.8 m, v = 0.1 m/s, A = 0.15 m, k = 0.15 1/s, a₀ = 3,
+    z₀ = 0.5 m, B = 0.05 m, w = π/40 rad/s (so A k = 0.0225 and 2 A k² = 0.00675, as in spec §7).
+    """
+
+    kind: ClassVar[str] = "eq32"
+    x0: float = 0.8
+    v: float = 0.1
+    A: float = 0.15
+    k: float = 0.15
+    a0: float = 3.0
+    z0: float = 0.5
+    B: float = 0.05
+    w: float = math.pi / 40.0
+
+    def __post_init__(self) -> None:
+        units = {"x0": "m", "v": "m/s", "A": "m", "k": "1/s", "a0": "1", "z0": "m", "B": "m"}
+        for name, unit in units.items():
+            object.__setattr__(self, name, finite_scalar(name, getattr(self, name), unit=unit))
+        object.__setattr__(self, "w", finite_scalar("w", self.w, unit="rad/s", positive=True))
+
+    def _evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        a = self.k * t - self.a0
+        th = np.tanh(a)
+        sech2 = 1.0 - th**2
+        ph = self.w * t - math.pi / 2
+        one = np.ones_like(t)
+        p = _stack(
+            self.x0 + self.v * t,
+            self.A * th - self.A * math.tanh(-self.a0),
+            self.z0 - self.B * np.sin(ph) + self.B * math.sin(-math.pi / 2),
+        )
+        dp = _stack(self.v * one, self.A * self.k * sech2, -self.B * self.w * np.cos(ph))
+        ddp = _stack(
+            0.0 * one,
+            -2.0 * self.A * self.k**2 * sech2 * th,
+            self.B * self.w**2 * np.sin(ph),
+        )
+        return p, dp, ddp
+
+
+_KINDS: dict[str, type[Trajectory]] = {
+    SimulationTrajectory.kind: SimulationTrajectory,
+    ExperimentTrajectory.kind: ExperimentTrajectory,
+}
+
+
+def trajectory_from_dict(data: dict[str, Any], *, where: str = "trajectory") -> Trajectory:
+    """Build a trajectory from ``{"kind": "eq24" | "eq32", <parameters>}``.
+
+    Raises
+    ------
+    velscale.errors.ConfigError
+        Unknown kind or parameter, or a bad value; the message names the key.
+    """
+    from velscale.sim._config import build_dataclass  # local: avoids an import cycle
+
+    if "kind" not in data:
+        from velscale.errors import ConfigError
+
+        raise ConfigError(f"{where}.kind is missing (one of {sorted(_KINDS)})")
+    kind = data["kind"]
+    if kind not in _KINDS:
+        from velscale.errors import ConfigError
+
+        raise ConfigError(f"{where}.kind = {kind!r} must be one of {sorted(_KINDS)}")
+    params = {k: v for k, v in data.items() if k != "kind"}
+    return build_dataclass(_KINDS[kind], params, where=where)  # type: ignore[return-value]
+
+
+def desired_angles(
+    dp: ArrayLike, ddp: ArrayLike, *, sigma: int = 1, psi0: float | None = None
+) -> tuple[FloatArray, FloatArray]:
+    """Desired Euler angles along a trajectory and their rates (eq. 25-27, corrected in spec §7).
+
+    Parameters
+    ----------
+    dp, ddp : array_like, shape (N, 3)
+        ṗ_d (m/s) and p̈_d (m/s²) at increasing times.
+    sigma : {1, -1}
+        Motion strategy: +1 forward (x^B along ṗ_d), −1 backward.
+    psi0 : float, optional
+        Yaw to start near, rad: the first ψ_d is the branch of atan2 nearest to it (spec §4.2). Default:
+        the principal value.
+
+    Returns
+    -------
+    eta_od : numpy.ndarray, shape (N, 3)
+        [φ_d, θ_d, ψ_d], rad; ψ_d is continuous (Atan2c, i.e. unwrapped along the samples).
+    rates : numpy.ndarray, shape (N, 3)
+        [φ̇_d, θ̇_d, ψ̇_d], rad/s (spec §4.2 with h → ṗ_d, ḣ → p̈_d).
+
+    Notes
+    -----
+    Misprint fixed (spec §7): eq. 26 reads atan2(σẏ_d, σż_d); the azimuth uses ẋ_d. θ_d is written as
+    atan(−σż_d/ρ), ρ = √(ẋ_d² + ẏ_d²), which equals eq. 27 once ψ_d is that azimuth. Where ρ = 0 (vertical
+    motion) ψ_d is held at the previous sample and its rate set to 0, as in the VFO guard of spec §4.6.
+    """
+    if sigma not in (1, -1):
+        raise ValidationError(f"sigma = {sigma!r} must be +1 or -1")
+    v = np.atleast_2d(finite_array("dp", dp, shape=(3,), unit="m/s"))
+    a = np.atleast_2d(finite_array("ddp", ddp, shape=(3,), unit="m/s^2"))
+    if v.shape != a.shape:
+        raise ValidationError(f"dp and ddp must have the same shape, got {v.shape} and {a.shape}")
+    s = float(sigma)
+    rho2 = v[:, 0] ** 2 + v[:, 1] ** 2
+    rho = np.sqrt(rho2)
+    flat = rho <= 1e-12
+    psi = np.arctan2(s * v[:, 1], s * v[:, 0])
+    if flat.any():  # hold the previous azimuth where it is undefined
+        idx = np.where(~flat, np.arange(psi.size), 0)
+        np.maximum.accumulate(idx, out=idx)
+        psi = psi[idx]
+    psi = np.unwrap(psi)
+    if psi0 is not None:
+        psi = psi + 2.0 * np.pi * np.round((float(psi0) - psi[0]) / (2.0 * np.pi))
+    theta = np.arctan2(-s * v[:, 2], rho)
+    safe = np.where(flat, 1.0, rho2)
+    dpsi = np.where(flat, 0.0, (a[:, 1] * v[:, 0] - v[:, 1] * a[:, 0]) / safe)
+    drho = np.where(flat, 0.0, (v[:, 0] * a[:, 0] + v[:, 1] * a[:, 1]) / np.sqrt(safe))
+    den = rho2 + v[:, 2] ** 2
+    dtheta = np.where(
+        den > 0.0, -s * (a[:, 2] * rho - v[:, 2] * drho) / np.where(den > 0, den, 1.0), 0.0
+    )
+    zeros = np.zeros_like(psi)
+    return np.stack([zeros, theta, psi], axis=1), np.stack([zeros, dtheta, dpsi], axis=1)
