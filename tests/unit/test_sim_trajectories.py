@@ -16,7 +16,11 @@ from velscale.sim.trajectories import (
     wrap_angle,
 )
 
-TRAJECTORIES = [SimulationTrajectory(), ExperimentTrajectory(), SimulationTrajectory(a_z=-0.5, w=0.3)]
+TRAJECTORIES = [
+    SimulationTrajectory(),
+    ExperimentTrajectory(),
+    SimulationTrajectory(a_z=-0.5, w=0.3),
+]
 
 
 @pytest.mark.parametrize("traj", TRAJECTORIES, ids=lambda tr: tr.kind)
@@ -50,7 +54,7 @@ def test_eq32_values_by_hand():
 @pytest.mark.parametrize("sigma", [1, -1])
 def test_desired_angles_point_body_axis_along_velocity(sigma):
     ref = SimulationTrajectory()(np.linspace(0.0, 50.0, 5001))
-    eta_od, rates = desired_angles(ref.dp, ref.ddp, sigma=sigma)
+    eta_od, _rates = desired_angles(ref.dp, ref.ddp, sigma=sigma)
     phi, theta, psi = eta_od.T
     assert np.all(phi == 0.0)
     x_b = np.stack([np.cos(psi) * np.cos(theta), np.sin(psi) * np.cos(theta), -np.sin(theta)], 1)
@@ -86,7 +90,8 @@ def test_psi0_selects_branch_and_vertical_motion_holds_yaw():
 def test_wrap_angle_range():
     x = np.array([-math.pi, math.pi, 3 * math.pi, -3 * math.pi + 1e-3, 0.1, 7.0])
     w = wrap_angle(x)
-    assert np.all(w > -math.pi) and np.all(w <= math.pi)
+    assert np.all(w > -math.pi)
+    assert np.all(w <= math.pi)
     np.testing.assert_allclose(np.cos(w), np.cos(x), atol=1e-12)
     assert w[0] == pytest.approx(math.pi)
 
@@ -105,9 +110,9 @@ def test_from_dict_round_trip_and_errors():
     again = trajectory_from_dict(traj.to_dict())
     assert isinstance(again, ExperimentTrajectory)
     assert again.v == 0.2
-    with pytest.raises(ConfigError, match="trajectory.kind = 'eq99'"):
+    with pytest.raises(ConfigError, match=r"trajectory\.kind = 'eq99'"):
         trajectory_from_dict({"kind": "eq99"})
     with pytest.raises(ConfigError, match=r"unknown key 'trajectory.ax' \(did you mean 'a_x'\?\)"):
         trajectory_from_dict({"kind": "eq24", "ax": 1.0})
-    with pytest.raises(ConfigError, match="trajectory.w"):
+    with pytest.raises(ConfigError, match=r"trajectory\.w"):
         trajectory_from_dict({"kind": "eq24", "w": 0.0})

@@ -31,7 +31,9 @@ def check_keys(data: Mapping[str, Any], allowed: Iterable[str], *, where: str) -
                 norm = {a.replace("_", "").lower(): a for a in allowed}
                 hit = norm.get(key.replace("_", "").lower())
                 close = [hit] if hit else []
-            hint = f" (did you mean '{close[0]}'?)" if close else f" (allowed: {', '.join(allowed)})"
+            hint = (
+                f" (did you mean '{close[0]}'?)" if close else f" (allowed: {', '.join(allowed)})"
+            )
             raise ConfigError(f"unknown key '{full}'{hint}")
 
 
@@ -39,8 +41,11 @@ def table(data: Mapping[str, Any], key: str, *, where: str) -> dict[str, Any]:
     """``data[key]`` as a dict (missing → empty), or `ConfigError` if it is not a table."""
     val = data.get(key, {})
     if not isinstance(val, Mapping):
-        raise ConfigError(f"{where}.{key} must be a table, got {type(val).__name__}" if where else
-                          f"{key} must be a table, got {type(val).__name__}")
+        raise ConfigError(
+            f"{where}.{key} must be a table, got {type(val).__name__}"
+            if where
+            else f"{key} must be a table, got {type(val).__name__}"
+        )
     return dict(val)
 
 
@@ -102,7 +107,9 @@ def build_dataclass(cls: type, params: Mapping[str, Any], *, where: str) -> Any:
     except ConfigError:
         raise
     except (ValidationError, TypeError, ValueError) as exc:
-        raise ConfigError(f"{where}.{exc}" if _names_field(str(exc), names) else f"{where}: {exc}") from exc
+        raise ConfigError(
+            f"{where}.{exc}" if _names_field(str(exc), names) else f"{where}: {exc}"
+        ) from exc
 
 
 def _names_field(msg: str, names: Sequence[str]) -> bool:

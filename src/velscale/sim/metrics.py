@@ -55,13 +55,15 @@ def mean_over_window(t: ArrayLike, f: ArrayLike, T1: float, T2: float) -> float:
     tt = finite_array("t", t, unit="s")
     ff = finite_array("f", f)
     if tt.ndim != 1 or ff.shape != tt.shape:
-        raise ValidationError(f"t and f must be 1-D of the same length, got {tt.shape} and {ff.shape}")
+        raise ValidationError(
+            f"t and f must be 1-D of the same length, got {tt.shape} and {ff.shape}"
+        )
     T1 = finite_scalar("T1", T1, unit="s")
     T2 = finite_scalar("T2", T2, unit="s")
     if not T2 > T1:
         raise ValidationError(f"T2 = {T2!r} must be > T1 = {T1!r} (s)")
     eps = 1e-9 * max(1.0, abs(T2))
-    if tt.size < 2 or T1 < tt[0] - eps or T2 > tt[-1] + eps:
+    if tt.size < 2 or tt[0] - eps > T1 or tt[-1] + eps < T2:
         lo, hi = (tt[0], tt[-1]) if tt.size else (float("nan"), float("nan"))
         raise ValidationError(f"window [{T1}, {T2}] s is not inside the samples [{lo}, {hi}] s")
     T1c, T2c = max(T1, float(tt[0])), min(T2, float(tt[-1]))

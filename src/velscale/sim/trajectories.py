@@ -234,7 +234,7 @@ def trajectory_from_dict(data: dict[str, Any], *, where: str = "trajectory") -> 
 
         raise ConfigError(f"{where}.kind = {kind!r} must be one of {sorted(_KINDS)}")
     params = {k: v for k, v in data.items() if k != "kind"}
-    return build_dataclass(_KINDS[kind], params, where=where)  # type: ignore[return-value]
+    return build_dataclass(_KINDS[kind], params, where=where)
 
 
 def desired_angles(
