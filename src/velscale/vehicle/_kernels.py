@@ -1,0 +1,210 @@
+"""Compiled cores of the vehicle model: Euler-angle kinematics and the 6-DOF rigid-body plant.
+
+Kinematics (paper eq. 2-4, spec §1): η̇ = J(η)ν with J = blkdiag(R(φ, θ, ψ), T(φ, θ)), ZYX Euler angles,
+{G} = NED. The inverse is J⁻¹ = blkdiag(Rᵀ, T⁻¹) with the closed form
+T⁻¹ = [[1, 0, −sθ], [0, cφ, sφcθ], [0, −sφ, cφcθ]] (spec §1, exact algebra).
+
+Plant (spec §2, Fossen's standard equations; paper eq. 5 in the form ν̇ = f + Bτ):
+
+    M ν̇ + C(ν)ν + D(ν)ν + g(η) = S_act τ + τ_dist,      η̇ = J(η)ν
+
+with C from a₁ = M₁₁ν₁ + M₁₂ν₂, a₂ = M₂₁ν₁ + M₂₂ν₂, C(ν)ν = [−a₁×ν₂, −a₁×ν₁ − a₂×ν₂] (skew, so
+νᵀC(ν)ν = 0), D(ν) = diag(d_l) + diag(d_q ⊙ |ν|) and the restoring vector
+g(η) = [(W−B)sθ, −(W−B)cθsφ, −(W−B)cθcφ, BG·B·cθsφ, BG·B·sθ, 0] (centre of buoyancy BG above the CG).
+
+These kernels check nothing and never allocate on the hot path: `plant_rhs` and `plant_step_rk4`
+use the scratch array ``work`` carried in ``plant_args`` (see `velscale.vehicle.RigidBody.kernel_args`).
+
+``plant_args`` order (all float64): ``(M (6,6), M_inv (6,6), S_act (6,6), d_l (6,), d_q (6,), W, B_f,
+BG, work (8,6))`` with W = m g (N), B_f the buoyancy (N), BG the metacentric height (m).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from velscale._jit import njit
+
+
+@njit
+def rotation_matrix(phi, theta, psi):  # type: ignore[no-untyped-def]
+    """R(φ, θ, ψ) (paper eq. 3): maps body-frame vectors to {G}; a new (3, 3) array."""
+    sf, cf = math.sin(phi), math.cos(phi)
+    st, ct = math.sin(theta), math.cos(theta)
+    sp, cp = math.sin(psi), math.cos(psi)
+    R = np.empty((3, 3))
+    R[0, 0] = cp * ct
+    R[0, 1] = cp * sf * st - cf * sp
+    R[0, 2] = cp * cf * st + sf * sp
+    R[1, 0] = sp * ct
+    R[1, 1] = sp * sf * st + cf * cp
+    R[1, 2] = sp * cf * st - sf * cp
+    R[2, 0] = -st
+    R[2, 1] = sf * ct
+    R[2, 2] = cf * ct
+    return R
+
+
+@njit
+def euler_rate_matrix(phi, theta):  # type: ignore[no-untyped-def]
+    """T(φ, θ) (paper eq. 4): maps [p, q, r] to [φ̇, θ̇, ψ̇]; a new (3, 3) array (singular at cθ = 0)."""
+    sf, cf = math.sin(phi), math.cos(phi)
+    st, ct = math.sin(theta), math.cos(theta)
+    T = np.empty((3, 3))
+    T[0, 0] = 1.0
+    T[0, 1] = sf * st / ct
+    T[0, 2] = cf * st / ct
+    T[1, 0] = 0.0
+    T[1, 1] = cf
+    T[1, 2] = -sf
+    T[2, 0] = 0.0
+    T[2, 1] = sf / ct
+    T[2, 2] = cf / ct
+    return T
+
+
+@njit
+def euler_rate_matrix_inv(phi, theta):  # type: ignore[no-untyped-def]
+    """T⁻¹(φ, θ) = [[1, 0, −sθ], [0, cφ, sφcθ], [0, −sφ, cφcθ]] (spec §1); a new (3, 3) array."""
+    sf, cf = math.sin(phi), math.cos(phi)
+    st, ct = math.sin(theta), math.cos(theta)
+    Ti = np.empty((3, 3))
+    Ti[0, 0] = 1.0
+    Ti[0, 1] = 0.0
+    Ti[0, 2] = -st
+    Ti[1, 0] = 0.0
+    Ti[1, 1] = cf
+    Ti[1, 2] = sf * ct
+    Ti[2, 0] = 0.0
+    Ti[2, 1] = -sf
+    Ti[2, 2] = cf * ct
+    return Ti
+
+
+@njit
+def body_to_global(eta, nu, out):  # type: ignore[no-untyped-def]
+    """out = J(η)ν (paper eq. 2): [R ν₁, T ν₂]. `out` must not alias `nu`."""
+    sf, cf = math.sin(eta[3]), math.cos(eta[3])
+    st, ct = math.sin(eta[4]), math.cos(eta[4])
+    sp, cp = math.sin(eta[5]), math.cos(eta[5])
+    u, v, w, p, q, r = nu[0], nu[1], nu[2], nu[3], nu[4], nu[5]
+    out[0] = cp * ct * u + (cp * sf * st - cf * sp) * v + (cp * cf * st + sf * sp) * w
+    out[1] = sp * ct * u + (sp * sf * st + cf * cp) * v + (sp * cf * st - sf * cp) * w
+    out[2] = -st * u + sf * ct * v + cf * ct * w
+    tt = st / ct
+    out[3] = p + sf * tt * q + cf * tt * r
+    out[4] = cf * q - sf * r
+    out[5] = (sf * q + cf * r) / ct
+
+
+@njit
+def global_to_body(eta, v, out):  # type: ignore[no-untyped-def]
+    """out = J⁻¹(η)v = [Rᵀ v₁, T⁻¹ v₂] (spec §1). `out` must not alias `v`."""
+    sf, cf = math.sin(eta[3]), math.cos(eta[3])
+    st, ct = math.sin(eta[4]), math.cos(eta[4])
+    sp, cp = math.sin(eta[5]), math.cos(eta[5])
+    x, y, z, a, b, c = v[0], v[1], v[2], v[3], v[4], v[5]
+    out[0] = cp * ct * x + sp * ct * y - st * z
+    out[1] = (cp * sf * st - cf * sp) * x + (sp * sf * st + cf * cp) * y + sf * ct * z
+    out[2] = (cp * cf * st + sf * sp) * x + (sp * cf * st - sf * cp) * y + cf * ct * z
+    out[3] = a - st * c
+    out[4] = cf * b + sf * ct * c
+    out[5] = -sf * b + cf * ct * c
+
+
+@njit
+def plant_rhs(eta, nu, tau, tau_dist, deta, dnu, M, M_inv, S_act, d_l, d_q, W, B_f, BG, work):  # type: ignore[no-untyped-def]
+    """deta = J(η)ν (eq. 2), dnu = M⁻¹(S_act τ + τ_dist − C(ν)ν − D(ν)ν − g(η)) (spec §2, eq. 5).
+
+    Uses row 7 of `work` as the generalised-force accumulator; `deta`/`dnu` must not alias inputs.
+    """
+    body_to_global(eta, nu, deta)
+    # a = M ν, split as a₁ (linear) and a₂ (angular) momentum.
+    a1x = 0.0
+    a1y = 0.0
+    a1z = 0.0
+    a2x = 0.0
+    a2y = 0.0
+    a2z = 0.0
+    for j in range(6):
+        nj = nu[j]
+        a1x += M[0, j] * nj
+        a1y += M[1, j] * nj
+        a1z += M[2, j] * nj
+        a2x += M[3, j] * nj
+        a2y += M[4, j] * nj
+        a2z += M[5, j] * nj
+    u, v, w, p, q, r = nu[0], nu[1], nu[2], nu[3], nu[4], nu[5]
+    f = work[7]
+    # −C(ν)ν = [a₁×ν₂, a₁×ν₁ + a₂×ν₂]
+    f[0] = a1y * r - a1z * q
+    f[1] = a1z * p - a1x * r
+    f[2] = a1x * q - a1y * p
+    f[3] = a1y * w - a1z * v + a2y * r - a2z * q
+    f[4] = a1z * u - a1x * w + a2z * p - a2x * r
+    f[5] = a1x * v - a1y * u + a2x * q - a2y * p
+    # − D(ν)ν + τ_dist + S_act τ
+    for i in range(6):
+        ni = nu[i]
+        acc = f[i] - (d_l[i] + d_q[i] * abs(ni)) * ni + tau_dist[i]
+        for j in range(6):
+            acc += S_act[i, j] * tau[j]
+        f[i] = acc
+    # − g(η)
+    sf, cf = math.sin(eta[3]), math.cos(eta[3])
+    st, ct = math.sin(eta[4]), math.cos(eta[4])
+    wb = W - B_f
+    f[0] -= wb * st
+    f[1] += wb * ct * sf
+    f[2] += wb * ct * cf
+    f[3] -= BG * B_f * ct * sf
+    f[4] -= BG * B_f * st
+    for i in range(6):
+        acc = 0.0
+        for j in range(6):
+            acc += M_inv[i, j] * f[j]
+        dnu[i] = acc
+
+
+@njit
+def plant_step_rk4(eta, nu, tau, tau_dist, dt, n_sub, M, M_inv, S_act, d_l, d_q, W, B_f, BG, work):  # type: ignore[no-untyped-def]
+    """Advance `eta`, `nu` in place over `dt` with classic RK4, `n_sub` equal substeps, τ held (spec §2, §9).
+
+    Rows 0-6 of `work` hold the stage state and derivatives; row 7 is used by `plant_rhs`.
+    """
+    h = dt / n_sub
+    e_t = work[0]
+    n_t = work[1]
+    de = work[2]
+    dn = work[3]
+    acc_e = work[4]
+    acc_n = work[5]
+    for _ in range(n_sub):
+        # stage 1
+        plant_rhs(eta, nu, tau, tau_dist, de, dn, M, M_inv, S_act, d_l, d_q, W, B_f, BG, work)
+        for i in range(6):
+            acc_e[i] = de[i]
+            acc_n[i] = dn[i]
+            e_t[i] = eta[i] + 0.5 * h * de[i]
+            n_t[i] = nu[i] + 0.5 * h * dn[i]
+        # stage 2
+        plant_rhs(e_t, n_t, tau, tau_dist, de, dn, M, M_inv, S_act, d_l, d_q, W, B_f, BG, work)
+        for i in range(6):
+            acc_e[i] += 2.0 * de[i]
+            acc_n[i] += 2.0 * dn[i]
+            e_t[i] = eta[i] + 0.5 * h * de[i]
+            n_t[i] = nu[i] + 0.5 * h * dn[i]
+        # stage 3
+        plant_rhs(e_t, n_t, tau, tau_dist, de, dn, M, M_inv, S_act, d_l, d_q, W, B_f, BG, work)
+        for i in range(6):
+            acc_e[i] += 2.0 * de[i]
+            acc_n[i] += 2.0 * dn[i]
+            e_t[i] = eta[i] + h * de[i]
+            n_t[i] = nu[i] + h * dn[i]
+        # stage 4
+        plant_rhs(e_t, n_t, tau, tau_dist, de, dn, M, M_inv, S_act, d_l, d_q, W, B_f, BG, work)
+        for i in range(6):
+            eta[i] += h / 6.0 * (acc_e[i] + de[i])
+            nu[i] += h / 6.0 * (acc_n[i] + dn[i])
