@@ -149,7 +149,120 @@ def scale_batch(method, c, prev, nu_max, a_max, dt, out, s_v, s_a, amp, rate):  
 @njit
 def all_finite(x):  # type: ignore[no-untyped-def]
     """True when every element of the 1-D array `x` is finite (cheaper than ``np.isfinite(x).all()``)."""
-    for i in range(x.shape[0]):
+    for i in range(x.shape[0]):  # noqa: SIM110 - an explicit loop compiles to the cheapest code
         if not np.isfinite(x[i]):
             return False
     return True
+
+
+# ---------------------------------------------------------------------------------------------------
+# Checked entry points. The public wrappers call these so that validation (finiteness, dt > 0, the
+# previous output inside D_ν) happens in the same compiled call as the law itself: one dispatch per
+# call, no temporary arrays. A status code tells the wrapper what was wrong; it then builds the message.
+# ---------------------------------------------------------------------------------------------------
+
+STATUS_OK = 0
+# 1 + i      : c[i] is not finite
+# 5 + i      : prev[i] is not finite
+# 9 + i      : prev[i] lies outside [-nu_max[i], nu_max[i]]
+STATUS_BAD_DT = 13  # dt is not finite or not > 0
+STATUS_BAD_TIME = 14  # t is not finite or does not increase (stateful block)
+
+
+@njit
+def check_row(method, c, prev, nu_max, dt):  # type: ignore[no-untyped-def]
+    """Status code of one row of inputs (0 when valid); prev and dt matter for methods I and II only."""
+    for i in range(4):
+        if not np.isfinite(c[i]):
+            return 1 + i
+    if method == METHOD_ONE or method == METHOD_TWO:  # noqa: SIM109 - plain compares for Numba
+        for i in range(4):
+            if not np.isfinite(prev[i]):
+                return 5 + i
+        for i in range(4):
+            if abs(prev[i]) > nu_max[i]:
+                return 9 + i
+        if not (dt > 0.0 and dt < np.inf):
+            return STATUS_BAD_DT
+    return STATUS_OK
+
+
+@njit
+def law_row(method, c, prev, nu_max, a_max, dt, out):  # type: ignore[no-untyped-def]
+    """Check one row, then apply the law: ``(status, s_v, s_a, amp, rate)``; `out` untouched on error."""
+    status = check_row(method, c, prev, nu_max, dt)
+    if status != STATUS_OK:
+        return status, 1.0, 1.0, 0, 0
+    s_v, s_a, amp, rate = scale_row(method, c, prev, nu_max, a_max, dt, out)
+    return STATUS_OK, s_v, s_a, amp, rate
+
+
+@njit
+def law_batch(method, c, prev, nu_max, a_max, dt, out, s_v, s_a, amp, rate):  # type: ignore[no-untyped-def]
+    """`law_row` over the rows of (n, 4) `c`, `prev` (any strides, e.g. broadcast views) and (n,) `dt`.
+
+    Writes `out` (n, 4), `s_v`, `s_a` (n,) and the masks `amp`, `rate` (n,). Returns ``(-1, 0)`` when
+    every row is valid, else ``(k, status)`` of the first bad row (later rows are not computed).
+    """
+    for k in range(c.shape[0]):
+        st, sv, sa, am, ra = law_row(method, c[k], prev[k], nu_max, a_max, dt[k], out[k])
+        if st != STATUS_OK:
+            return k, st
+        s_v[k] = sv
+        s_a[k] = sa
+        amp[k] = am
+        rate[k] = ra
+    return -1, 0
+
+
+@njit
+def scaler_step(method, lim, state, c, t, hold, out):  # type: ignore[no-untyped-def]
+    """One sample of the stateful block (`VelocityScaler.step`).
+
+    `lim` is (2, 4) = [ν_m; a_m]; `state` is (5,) = [t_prev, ν̄_s(t_prev)]. With valid input the law
+    runs with dt = t − t_prev (eq. 13), `out` gets ν̄_s(t) and the state advances. With invalid input
+    the state is kept and, when `hold` is true, `out` gets the last valid output (and t_prev advances
+    if t itself was valid). Returns ``(status, s_v, s_a, amp, rate, dt)``.
+    """
+    dt = t - state[0]
+    time_ok = np.isfinite(t) and dt > 0.0
+    status = STATUS_OK
+    for i in range(4):
+        if not np.isfinite(c[i]):
+            status = 1 + i
+            break
+    if status == STATUS_OK and not time_ok:
+        status = STATUS_BAD_TIME
+    prev = state[1:5]
+    if status != STATUS_OK:
+        if hold:
+            for i in range(4):
+                out[i] = prev[i]
+            if time_ok:
+                state[0] = t
+        return status, 1.0, 1.0, 0, 0, dt
+    s_v, s_a, amp, rate = scale_row(method, c, prev, lim[0], lim[1], dt, out)
+    state[0] = t
+    for i in range(4):
+        prev[i] = out[i]
+    return STATUS_OK, s_v, s_a, amp, rate, dt
+
+
+@njit
+def scaler_run(method, lim, state, c, t, hold, out, s_v, s_a, amp, rate, status, dt):  # type: ignore[no-untyped-def]
+    """`scaler_step` over a time-major sequence: `c` (n, 4), `t` (n,); fills the (n,) diagnostics.
+
+    Returns -1, or the index of the first invalid sample when `hold` is false (the state then stays at
+    the last valid sample and later samples are not computed).
+    """
+    for k in range(c.shape[0]):
+        st, sv, sa, am, ra, d = scaler_step(method, lim, state, c[k], t[k], hold, out[k])
+        status[k] = st
+        s_v[k] = sv
+        s_a[k] = sa
+        amp[k] = am
+        rate[k] = ra
+        dt[k] = d
+        if st != STATUS_OK and not hold:
+            return k
+    return -1

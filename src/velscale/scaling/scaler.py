@@ -1,0 +1,378 @@
+"""`VelocityScaler`, the stateful scaling block that sits between the kinematic and dynamic loops.
+
+It keeps the previous output ν̄_s(t − τ_s) and the time of the previous sample, takes *absolute* time
+and derives τ_s = t − t_prev itself (eq. 13, Remark 3), so a jittery or varying sampling interval
+needs no special handling. The law is the same compiled kernel the pure functions call; the
+validation of a sample (finite command, increasing time) is folded into that call.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+import numpy as np
+
+from velscale._validate import FloatArray, finite_scalar
+from velscale.errors import ValidationError
+from velscale.scaling import _kernels as K
+from velscale.scaling.laws import (
+    REDUCED_INDEX,
+    _as_float,
+    _check_limits,
+    _expand,
+    _vector,
+)
+from velscale.scaling.limits import AXES, VELOCITY_UNITS, ScalingLimits
+from velscale.scaling.step import ScalingStep
+
+__all__ = ["VelocityScaler"]
+
+#: Method names accepted by `VelocityScaler` and the kernel code of each.
+METHODS = {
+    "I": K.METHOD_ONE,
+    "II": K.METHOD_TWO,
+    "saturation": K.METHOD_SATURATION,
+    "none": K.METHOD_NONE,
+}
+_ALIASES = {"1": "I", "i": "I", "2": "II", "ii": "II", "sat": "saturation"}
+
+_ndarray = np.ndarray
+_F64 = np.dtype(np.float64)
+_SHAPE4 = (4,)
+_empty = np.empty
+_new = tuple.__new__
+_step_kernel = K.scaler_step
+
+
+def _method_name(method: Any) -> str:
+    name = str(method).strip()
+    name = _ALIASES.get(name.lower(), name)
+    if name.lower() in ("saturation", "none"):
+        name = name.lower()
+    if name not in METHODS:
+        raise ValidationError(
+            f"method = {method!r} is not a scaling method; use one of "
+            + ", ".join(repr(m) for m in METHODS)
+        )
+    return name
+
+
+class VelocityScaler:
+    """The stateful velocity-scaling block of the paper's Fig. 2.
+
+    Parameters
+    ----------
+    limits : ScalingLimits
+        ν_m and a_m.
+    method : {"I", "II", "saturation", "none"}
+        Method I (eq. 14-19, `scale_method_one`), method II (eq. 20-22 corrected, `scale_method_two`),
+        per-component saturation (`scale_saturation`, no rate limit) or "none" (ν̄_s = ν̄_c, for
+        debugging). "1", "2" and "sat" are accepted as aliases.
+    on_invalid : {"raise", "hold"}
+        What `step` does with an invalid sample (a non-finite command, a wrong shape, a time that is
+        not finite or not later than the previous one). "raise" (default) raises a
+        `velscale.errors.ValidationError` and leaves the state untouched. "hold" — for real-time loops
+        that must not stop — returns the last valid output (which satisfies both limits), sets
+        ``held`` and increments ``faults`` in the record; a valid time still advances the clock.
+    t0 : float
+        Time of the initial output, s (see `reset`).
+    nubar_s0 : array_like, shape (4,) or (6,), optional
+        Initial output ν̄_s(t0), inside D_ν; default zeros.
+
+    Notes
+    -----
+    *6-vectors.* `step`, `run` and `reset` accept ν = [u, v, w, p, q, r] as well as
+    ν̄ = [u, p, q, r]; the record then carries a 6-vector with v = w = 0 (the vehicle is not commanded
+    in sway and heave, paper eq. 6-8). Internally the state is always the reduced 4-vector.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> block = VelocityScaler(ScalingLimits(nu_max=[1.0, 0.5, 0.5, 0.5], a_max=1.0), "II")
+    >>> block.step(0.1, np.array([2.0, 0.5, 0.0, 0.0])).nu_s
+    array([0.1, 0.1, 0. , 0. ])
+    >>> block.step(0.25, np.array([2.0, 0.5, 0.0, 0.0])).nu_s  # τ_s = 0.15 s
+    array([0.25, 0.25, 0.  , 0.  ])
+    """
+
+    __slots__ = ("_code", "_faults", "_hold", "_lim", "_limits", "_method", "_state")
+
+    def __init__(
+        self,
+        limits: ScalingLimits,
+        method: str = "I",
+        *,
+        on_invalid: Literal["raise", "hold"] = "raise",
+        t0: float = 0.0,
+        nubar_s0: Any = None,
+    ) -> None:
+        self._limits = _check_limits(limits)
+        self._method = _method_name(method)
+        self._code = METHODS[self._method]
+        if on_invalid not in ("raise", "hold"):
+            raise ValidationError(f"on_invalid = {on_invalid!r} must be 'raise' or 'hold'")
+        self._hold = on_invalid == "hold"
+        self._lim = limits._lim
+        self._state = np.zeros(5)  # [t_prev, ν̄_s(t_prev)]
+        self._faults = 0
+        self.reset(t0, nubar_s0)
+
+    # ---------------------------------------------------------------------------------------------
+    @property
+    def limits(self) -> ScalingLimits:
+        """The limits."""
+        return self._limits
+
+    @property
+    def method(self) -> str:
+        """The method name ("I", "II", "saturation" or "none")."""
+        return self._method
+
+    @property
+    def on_invalid(self) -> str:
+        """ "raise" or "hold"."""
+        return "hold" if self._hold else "raise"
+
+    @property
+    def t(self) -> float:
+        """Time of the last valid sample (or of the reset), s."""
+        return float(self._state[0])
+
+    @property
+    def nubar_s(self) -> FloatArray:
+        """A copy of the last output ν̄_s = [u, p, q, r], [m/s, rad/s]."""
+        return self._state[1:5].copy()
+
+    @property
+    def faults(self) -> int:
+        """Invalid samples held since the last reset (always 0 with ``on_invalid="raise"``)."""
+        return self._faults
+
+    def __repr__(self) -> str:
+        return (
+            f"VelocityScaler({self._limits!r}, method={self._method!r}, "
+            f"on_invalid={self.on_invalid!r}, t={self.t!r}, nubar_s={self.nubar_s.tolist()})"
+        )
+
+    # ---------------------------------------------------------------------------------------------
+    def reset(self, t0: float, nubar_s0: Any = None) -> None:
+        """Restart the block at time `t0` with output `nubar_s0` and clear the fault count.
+
+        Parameters
+        ----------
+        t0 : float
+            Time of the initial output, s; the first `step` must come later.
+        nubar_s0 : array_like, shape (4,) or (6,), optional
+            Initial output ν̄_s(t0) [m/s, rad/s], finite and inside the amplitude box D_ν (so that the
+            limits hold from the first step on); default zeros, as in the paper.
+
+        Raises
+        ------
+        velscale.errors.ValidationError
+            Non-finite `t0`, a wrong shape, a non-finite entry or an entry outside D_ν.
+        """
+        t = finite_scalar("t0", t0, unit="s")
+        if nubar_s0 is None:
+            x = np.zeros(4)
+        else:
+            x, six = _vector("nubar_s0", nubar_s0)
+            if x.shape != _SHAPE4:
+                raise ValidationError(
+                    f"nubar_s0 must have shape (4,) or (6,), got {np.shape(nubar_s0)}"
+                )
+            for i in range(4):
+                comp = REDUCED_INDEX[i] if six else i
+                v = float(x[i])
+                if not np.isfinite(v):
+                    raise ValidationError(
+                        f"nubar_s0[{comp}] = {v!r} must be finite ({AXES[i]}, {VELOCITY_UNITS[i]})"
+                    )
+                m = float(self._limits.nu_max[i])
+                if abs(v) > m:
+                    raise ValidationError(
+                        f"nubar_s0[{comp}] = {v!r} must lie in the amplitude box [-{m!r}, {m!r}] "
+                        f"({AXES[i]}, {VELOCITY_UNITS[i]}; eq. 9)"
+                    )
+        self._state[0] = t
+        self._state[1:5] = x
+        self._faults = 0
+
+    def step(self, t: float, nubar_c: Any) -> ScalingStep:
+        """Scale the command of the sample at absolute time `t` (τ_s = t − t_prev, eq. 13).
+
+        Parameters
+        ----------
+        t : float
+            Sample time, s; must be finite and later than the previous sample.
+        nubar_c : array_like, shape (4,) or (6,)
+            Commanded velocity ν̄_c(t) = [u, p, q, r] or ν_c(t) = [u, v, w, p, q, r], [m/s, rad/s].
+
+        Returns
+        -------
+        ScalingStep
+            A new record; ``nu_s`` has the length of `nubar_c`.
+
+        Raises
+        ------
+        velscale.errors.ValidationError
+            Invalid sample with ``on_invalid="raise"``; the state is unchanged.
+        """
+        if (
+            type(nubar_c) is _ndarray
+            and type(t) is float
+            and nubar_c.shape == _SHAPE4
+            and nubar_c.dtype is _F64
+        ):
+            out = _empty(4)
+            st, s_v, s_a, amp, rate, dt = _step_kernel(
+                self._code, self._lim, self._state, nubar_c, t, self._hold, out
+            )
+            if not st:
+                return _new(ScalingStep, (out, s_v, s_a, amp, rate, dt, False, self._faults))
+            return self._invalid(st, t, nubar_c, out, dt, False)
+        return self._step_general(t, nubar_c)
+
+    def _step_general(self, t: Any, nubar_c: Any) -> ScalingStep:
+        six = np.shape(nubar_c)[-1:] == (6,)
+        try:
+            tf = float(t)
+        except (TypeError, ValueError):
+            return self._reject(f"t = {t!r} is not a number (s)", six)
+        try:
+            arr = _as_float("nubar_c", nubar_c)
+            if arr.shape not in ((4,), (6,)):
+                raise ValidationError(
+                    f"nubar_c must have shape (4,) [u, p, q, r] or (6,) [u, v, w, p, q, r], "
+                    f"got {arr.shape}"
+                )
+        except ValidationError as exc:
+            return self._reject(str(exc), six)
+        if six:
+            bad = ~np.isfinite(arr[1:3])
+            if bad.any():
+                i = 1 + int(np.argmax(bad))
+                return self._reject(f"nubar_c[{i}] = {float(arr[i])!r} must be finite (m/s)", six)
+            c = np.ascontiguousarray(arr[list(REDUCED_INDEX)])
+        else:
+            c = np.ascontiguousarray(arr)
+        out = _empty(4)
+        st, s_v, s_a, amp, rate, dt = _step_kernel(
+            self._code, self._lim, self._state, c, tf, self._hold, out
+        )
+        if st:
+            return self._invalid(st, tf, arr, out, dt, six)
+        return _new(
+            ScalingStep,
+            (_expand(out) if six else out, s_v, s_a, amp, rate, dt, False, self._faults),
+        )
+
+    def _message(
+        self, status: int, t: float, arr: Any, dt: float, six: bool, t_prev: float | None = None
+    ) -> str:
+        if status == K.STATUS_BAD_TIME:
+            t_prev = float(self._state[0]) if t_prev is None else t_prev
+            if not np.isfinite(t):
+                return f"t = {t!r} must be finite (s)"
+            return (
+                f"t = {t!r} must be later than the previous sample t = {t_prev!r} "
+                f"(time must increase; dt = {dt!r} s)"
+            )
+        i = status - 1
+        comp = REDUCED_INDEX[i] if six else i
+        return (
+            f"nubar_c[{comp}] = {float(np.asarray(arr)[comp])!r} must be finite "
+            f"({AXES[i]}, {VELOCITY_UNITS[i]})"
+        )
+
+    def _invalid(
+        self, status: int, t: float, arr: Any, out: FloatArray, dt: float, six: bool
+    ) -> ScalingStep:
+        if not self._hold:
+            raise ValidationError(self._message(status, t, arr, dt, six))
+        self._faults += 1
+        d = dt if status != K.STATUS_BAD_TIME else float("nan")
+        return _new(
+            ScalingStep, (_expand(out) if six else out, 1.0, 1.0, 0, 0, d, True, self._faults)
+        )
+
+    def _reject(self, message: str, six: bool) -> ScalingStep:
+        """A sample that cannot even be read: raise, or hold without touching the clock."""
+        if not self._hold:
+            raise ValidationError(message)
+        self._faults += 1
+        out = self._state[1:5].copy()
+        return _new(
+            ScalingStep,
+            (_expand(out) if six else out, 1.0, 1.0, 0, 0, float("nan"), True, self._faults),
+        )
+
+    # ---------------------------------------------------------------------------------------------
+    def run(self, t: Any, nubar_c: Any) -> ScalingStep:
+        """`step` over a whole time-major sequence in one compiled loop (e.g. a logged stream).
+
+        Equivalent to ``[self.step(t[k], nubar_c[k]) for k in range(n)]`` stacked into one record,
+        and continues from the current state.
+
+        Parameters
+        ----------
+        t : array_like, shape (n,)
+            Sample times, s, each later than the previous one (and than the current state's time).
+        nubar_c : array_like, shape (n, 4) or (n, 6)
+            Commanded velocities, [m/s, rad/s].
+
+        Returns
+        -------
+        ScalingStep
+            Arrays of length n (``nu_s`` (n, 4) or (n, 6)); ``faults`` is the count after the run.
+
+        Raises
+        ------
+        velscale.errors.ValidationError
+            Wrong shapes, or with ``on_invalid="raise"`` the first invalid sample (its index is in the
+            message); the state is then left as it was before the call.
+        """
+        tt = _as_float("t", t)
+        if tt.ndim != 1:
+            raise ValidationError(f"t must have shape (n,), got {tt.shape}")
+        c, six = _vector("nubar_c", nubar_c)
+        if c.shape != (tt.shape[0], 4):
+            raise ValidationError(
+                f"nubar_c must have shape ({tt.shape[0]}, 4) or ({tt.shape[0]}, 6) to match t, "
+                f"got {np.shape(nubar_c)}"
+            )
+        n = tt.shape[0]
+        out = _empty((n, 4))
+        s_v = _empty(n)
+        s_a = _empty(n)
+        amp = _empty(n, dtype=np.uint8)
+        rate = _empty(n, dtype=np.uint8)
+        status = np.zeros(n, dtype=np.int64)
+        dt = _empty(n)
+        saved = self._state.copy()
+        k = K.scaler_run(
+            self._code,
+            self._lim,
+            self._state,
+            c,
+            tt,
+            self._hold,
+            out,
+            s_v,
+            s_a,
+            amp,
+            rate,
+            status,
+            dt,
+        )
+        if k >= 0:
+            t_prev = float(self._state[0])  # the last valid sample before k
+            self._state[:] = saved
+            arr = np.asarray(nubar_c, dtype=np.float64)[k]
+            msg = self._message(int(status[k]), float(tt[k]), arr, float(dt[k]), six, t_prev)
+            raise ValidationError(f"sample {k}: {msg}")
+        held = status != 0
+        self._faults += int(held.sum())
+        dt[held & (status == K.STATUS_BAD_TIME)] = np.nan
+        return ScalingStep(
+            _expand(out) if six else out, s_v, s_a, amp, rate, dt, held, self._faults
+        )

@@ -1,0 +1,85 @@
+"""`ScalingStep`, the record one call of a scaling law or one `VelocityScaler.step` returns."""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from velscale._validate import FloatArray
+
+_BITS = np.arange(4, dtype=np.uint8)
+
+
+def _decode(mask: Any) -> NDArray[np.bool_]:
+    m = np.asarray(mask, dtype=np.uint8)
+    return ((m[..., None] >> _BITS) & 1).astype(bool)
+
+
+class ScalingStep(NamedTuple):
+    """Result of one scaling step (or of a batch or a whole sequence of them): a new, immutable record.
+
+    A `typing.NamedTuple` because it is the cheapest frozen record to build (about 0.25 µs against
+    1.8 µs for a frozen slots dataclass), which matters in a 1 kHz loop. The arrays inside belong to
+    the caller: nothing in velscale keeps or reuses them. Compared by identity, not by value.
+
+    Attributes
+    ----------
+    nu_s : numpy.ndarray, shape (..., 4) or (..., 6)
+        Scaled command ν̄_s = [u, p, q, r] (eq. 8), or ν_s = [u, 0, 0, p, q, r] when the command was a
+        6-vector [u, v, w, p, q, r]; [m/s, rad/s].
+    s_v : float or numpy.ndarray, shape (...)
+        Amplitude factor of eq. (14) in (0, 1] (methods I and II; 1.0 for saturation and none).
+    s_a : float or numpy.ndarray, shape (...)
+        Rate factor of eq. (17) in (0, 1] (method I only; 1.0 otherwise: method II clips each axis).
+    amp_mask : int or numpy.ndarray of uint8, shape (...)
+        Bit i set when the command violated the amplitude limit (9) on reduced axis i
+        (bit 0 = u, 1 = p, 2 = q, 3 = r). See `amp_active`.
+    rate_mask : int or numpy.ndarray of uint8, shape (...)
+        Bit i set when the rate limit (12) bound reduced axis i. See `rate_active`.
+    dt : float or numpy.ndarray, shape (...)
+        Sampling interval τ_s used, s (NaN for a held sample whose time was invalid).
+    held : bool or numpy.ndarray of bool, shape (...)
+        True when the input was invalid and `VelocityScaler(on_invalid="hold")` returned the last
+        valid output instead. Always False for the pure laws.
+    faults : int
+        Invalid inputs held by the `VelocityScaler` since its last reset (0 for the pure laws).
+    """
+
+    nu_s: FloatArray
+    s_v: Any
+    s_a: Any
+    amp_mask: Any
+    rate_mask: Any
+    dt: Any
+    held: Any
+    faults: int
+
+    @property
+    def amp_active(self) -> NDArray[np.bool_]:
+        """Per reduced axis [u, p, q, r]: did the amplitude limit (9) act? Shape (..., 4)."""
+        return _decode(self.amp_mask)
+
+    @property
+    def rate_active(self) -> NDArray[np.bool_]:
+        """Per reduced axis [u, p, q, r]: did the rate limit (12) act? Shape (..., 4)."""
+        return _decode(self.rate_mask)
+
+    @property
+    def limited(self) -> Any:
+        """True (per sample) when any limit acted, i.e. ν̄_s differs from ν̄_c."""
+        return (
+            (np.asarray(self.amp_mask) | np.asarray(self.rate_mask)) != 0
+            if np.ndim(self.amp_mask)
+            else bool(self.amp_mask | self.rate_mask)
+        )
+
+    def __eq__(self, other: object) -> bool:
+        return self is other
+
+    def __ne__(self, other: object) -> bool:
+        return self is not other
+
+    def __hash__(self) -> int:
+        return id(self)
