@@ -1,1 +1,55 @@
-"""velscale.control."""
+"""The cascade's controllers: VFO kinematic loop (spec §4), ESO and error-based ADR (spec §6), and the
+cascade with the velocity-scaling block between them (paper Fig. 2, spec §3).
+
+Every block has ``reset(t0, ...)`` and ``step(t, ...)`` with absolute time and returns a new frozen
+record. The laws are compiled kernels in `velscale.control._kernels`; `CascadeController.kernel_args`
+hands the simulator everything it needs to call ``cascade_step`` from its own compiled loop::
+
+    from velscale.control import CascadeController
+    from velscale.vehicle import SIM
+    ctrl = CascadeController(SIM, method="I", nu_max=1.0, a_max=1.0)
+    ctrl.reset(0.0, eta0)
+    out = ctrl.step(t, eta_meas, p_d, dp_d, ddp_d)   # out.tau, out.nubar_s, ...
+"""
+
+from velscale.control.adr import ADRController, ADRStep, StateFeedbackADR
+from velscale.control.cascade import (
+    METHODS,
+    CascadeBuffers,
+    CascadeController,
+    CascadeStep,
+    Scaler,
+    method_code,
+)
+from velscale.control.eso import ESOStep, ExtendedStateObserver
+from velscale.control.gains import (
+    ADR_AIRSHIP,
+    ADR_SIM,
+    VFO_AIRSHIP,
+    VFO_SIM,
+    ADRGains,
+    VFOGains,
+)
+from velscale.control.vfo import VFOController, VFOStep
+
+__all__ = [
+    "ADR_AIRSHIP",
+    "ADR_SIM",
+    "METHODS",
+    "VFO_AIRSHIP",
+    "VFO_SIM",
+    "ADRController",
+    "ADRGains",
+    "ADRStep",
+    "CascadeBuffers",
+    "CascadeController",
+    "CascadeStep",
+    "ESOStep",
+    "ExtendedStateObserver",
+    "Scaler",
+    "StateFeedbackADR",
+    "VFOController",
+    "VFOGains",
+    "VFOStep",
+    "method_code",
+]

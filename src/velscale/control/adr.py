@@ -1,0 +1,322 @@
+"""Error-based ADR dynamic controllers [reconstructed, spec §6; bandwidth tuning src:S2, S3].
+
+**Output feedback** (`ADRController`, the cascade's inner loop; it needs only η and ν_s, as the paper
+says). The virtual configuration η_ν(t) = η(0) + ∫ J(η)ν_s dt gives the measurable error ξ = η_ν − η,
+whose derivative ξ̇ = J(η)(ν_s − ν) is the velocity error seen in {G}, and
+
+    ξ̈ = −J B̂ τ + F,   F = J̇e_ν + J(ν̇_s − f) − J(B − B̂)τ   (total disturbance; ν̇_s is never computed)
+
+with the nominal B̂ = M̂⁻¹S_act, M̂ = diag(M). A 3rd-order ESO per component (`eso_update`, b = J(η)B̂τ)
+estimates ẑ₂ ≈ ξ̇, ẑ₃ ≈ F, and
+
+    τ = B̂⁺ J⁻¹(η)(ω_c ẑ₂ + ẑ₃)                (B̂⁺ Moore-Penrose: unactuated rows are dropped)
+
+so that ξ̈ ≈ −ω_c ξ̇: a first-order velocity-error loop of bandwidth ω_c. The velocity estimate for the
+kinematic loop is ν̂ = ν_s,k−1 − J⁻¹(η_k) ẑ₂ (spec §6, §3 step 2).
+
+Timing (spec §3): at a sample t_k the observer and η_ν are first advanced over t_k − t_{k−1} with the
+data of sample k−1 (ξ_{k−1}, τ_{k−1}, ν_s,k−1, J(η_{k−1})), then τ_k is computed from ẑ(t_k). For
+t < T_start the controller is dormant: τ = 0 and ν_s = 0 (the command is ignored, so η_ν stays with η),
+while the observer runs with τ = 0 fed to it (spec §3 start-up).
+
+**State feedback** (`StateFeedbackADR`, spec §6 end, for tests or when ν is measured): e = ν_s − ν,
+ė = −B̂τ + F_ν, a 2nd-order ESO per axis (gains 2ω_o, ω_o²) and τ = B̂⁺(ω_c ê + F̂_ν).
+
+The laws are `velscale.control._kernels.adr_observe` / `adr_control` / `sf_adr_step`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from velscale._validate import FloatArray, finite_scalar
+from velscale.control import _kernels as K
+from velscale.control._common import check_eso_dt, check_time, vec
+from velscale.control.gains import ADR_SIM, ADRGains
+from velscale.errors import ValidationError
+from velscale.vehicle.model import RigidBody
+
+
+def _ro(a: FloatArray) -> FloatArray:
+    b = a.copy()
+    b.setflags(write=False)
+    return b
+
+
+def nominal_matrices(
+    vehicle_nominal: RigidBody, mass_scale: float
+) -> tuple[FloatArray, FloatArray]:
+    """(B̂, B̂⁺) with B̂ = (mass_scale · diag(M))⁻¹ S_act (spec §6), both (6, 6) contiguous."""
+    if not isinstance(vehicle_nominal, RigidBody):
+        raise ValidationError(
+            f"vehicle_nominal must be a RigidBody, got {type(vehicle_nominal).__name__}"
+        )
+    B_hat = np.ascontiguousarray(vehicle_nominal.nominal_input_matrix(mass_scale))
+    B_pinv = np.ascontiguousarray(np.linalg.pinv(B_hat))
+    return B_hat, B_pinv
+
+
+def command6(nu_s: Any) -> FloatArray:
+    """ν_s as a 6-vector: a reduced [u, p, q, r] is expanded to [u, 0, 0, p, q, r] (paper eq. 8)."""
+    if np.shape(nu_s) == (4,):
+        r = vec("nu_s", nu_s, 4, "m/s, rad/s")
+        return np.array([r[0], 0.0, 0.0, r[1], r[2], r[3]])
+    return vec("nu_s", nu_s, 6, "m/s, rad/s")
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class ADRStep:
+    """One ADR sample (a new record; arrays read-only).
+
+    Attributes
+    ----------
+    t : float
+        Sample time, s.
+    active : bool
+        False while dormant (t < T_start): τ = 0 and ν_s = 0.
+    tau : numpy.ndarray, shape (6,)
+        Generalised forces τ, N and N m.
+    nu_s : numpy.ndarray, shape (6,)
+        The command applied (stored for the next observer update), m/s and rad/s.
+    nu_hat : numpy.ndarray, shape (6,)
+        Velocity estimate ν̂ at `t`, m/s and rad/s.
+    z : numpy.ndarray, shape (3, 6) or (2, 6)
+        Observer state at `t`.
+    xi : numpy.ndarray, shape (6,)
+        Output feedback: ξ = η_ν − η at `t` (m, rad); state feedback: e = ν_s − ν (m/s, rad/s).
+    """
+
+    t: float
+    active: bool
+    tau: FloatArray
+    nu_s: FloatArray
+    nu_hat: FloatArray
+    z: FloatArray
+    xi: FloatArray
+
+
+class ADRController:
+    """Output-feedback, error-based ADR controller with its ESO [reconstructed, spec §6].
+
+    Parameters
+    ----------
+    vehicle_nominal : RigidBody
+        Nominal model; only diag(M) and S_act are used (B̂ = diag(M)⁻¹S_act).
+    gains : ADRGains
+        ω_c, ω_o (default `ADR_SIM`).
+    dt : float
+        Nominal sampling period τ_s, s (ESO check: ω_o τ_s < 2 required, ≤ 0.35 recommended).
+    T_start : float
+        End of the dormant phase, s (absolute time; τ = ν_s = 0 for t < T_start).
+    mass_scale : float
+        M̂ = mass_scale · diag(M) (robustness tests: 0.7-1.3).
+
+    Notes
+    -----
+    Use `estimate` (advance the observer, get ν̂) before the kinematic loop, then `step` with the scaled
+    command; `step` calls `estimate` itself when it has not been called at that time.
+    """
+
+    __slots__ = (
+        "B_hat",
+        "B_pinv",
+        "T_start",
+        "_eta_prev",
+        "_eta_v",
+        "_nu_hat",
+        "_nu_s",
+        "_par",
+        "_state",
+        "_t0",
+        "_t_done",
+        "_t_est",
+        "_tau",
+        "_work",
+        "_z",
+        "dt",
+        "gains",
+        "mass_scale",
+    )
+
+    def __init__(
+        self,
+        vehicle_nominal: RigidBody,
+        gains: ADRGains = ADR_SIM,
+        *,
+        dt: float = 0.01,
+        T_start: float = 5.0,
+        mass_scale: float = 1.0,
+    ) -> None:
+        if not isinstance(gains, ADRGains):
+            raise ValidationError(f"gains must be an ADRGains, got {type(gains).__name__}")
+        self.gains = gains
+        self.dt = finite_scalar("dt", dt, unit="s", positive=True)
+        self.T_start = finite_scalar("T_start", T_start, unit="s")
+        self.mass_scale = finite_scalar("mass_scale", mass_scale, positive=True)
+        check_eso_dt(gains.omega_o, self.dt, where="ADRController")
+        self.B_hat, self.B_pinv = nominal_matrices(vehicle_nominal, self.mass_scale)
+        self._par = np.array([gains.omega_c, gains.omega_o, self.T_start, self.dt])
+        self._z = np.zeros((3, 6))
+        self._eta_v = np.zeros(6)
+        self._eta_prev = np.zeros(6)
+        self._state = np.zeros(2)
+        self._work = np.zeros((6, 6))
+        self._nu_s = np.zeros(6)
+        self._tau = np.zeros(6)
+        self._nu_hat = np.zeros(6)
+        self.reset(0.0, np.zeros(6))
+
+    def reset(self, t0: float, eta0: Any) -> None:
+        """Restart at `t0` s from the configuration `eta0` (6,): ẑ = 0, η_ν = η_prev = eta0, ν_s = τ = 0."""
+        self._t0 = check_time("t0", t0, -math.inf, allow_equal=True)
+        e = vec("eta0", eta0, 6, "m, rad")
+        self._z[:] = 0.0
+        self._eta_v[:] = e
+        self._eta_prev[:] = e
+        self._state[0] = self._t0
+        self._state[1] = 0.0
+        self._nu_s[:] = 0.0
+        self._tau[:] = 0.0
+        self._nu_hat[:] = 0.0
+        self._t_done = -math.inf
+        self._t_est = -math.inf
+
+    def estimate(self, t: float, eta_meas: Any) -> FloatArray:
+        """Advance the ESO and η_ν to `t` and return ν̂ = ν_s,prev − J⁻¹(η)ẑ₂ (spec §6), shape (6,).
+
+        Idempotent within one sample: calling it again at the same `t` before `step` changes nothing.
+        """
+        if self._t_est > self._t_done and float(t) == self._t_est:  # already done at this sample
+            return self._nu_hat.copy()
+        t_last = self._t_done if self._t_done > -math.inf else self._t0
+        tf = check_time("t", t, t_last, allow_equal=self._t_done == -math.inf)
+        e = vec("eta_meas", eta_meas, 6, "m, rad")
+        dt = tf - self._state[0]
+        if dt > 0.0 and self.gains.omega_o * dt >= 2.0:
+            check_eso_dt(self.gains.omega_o, dt, where="ADRController.estimate")
+        K.adr_observe(
+            tf, e, self.gains.omega_o, self.B_hat, self._z, self._eta_v, self._eta_prev,
+            self._nu_s, self._tau, self._state, self._nu_hat, self._work,
+        )  # fmt: skip
+        self._t_est = tf
+        return self._nu_hat.copy()
+
+    def step(self, t: float, eta_meas: Any, nu_s: Any) -> ADRStep:
+        """τ at time `t` for the measured η and the scaled command ν_s (spec §6).
+
+        Parameters
+        ----------
+        t : float
+            Sample time, s.
+        eta_meas : array_like, shape (6,)
+            Measured configuration, m and rad.
+        nu_s : array_like, shape (6,) or (4,)
+            Scaled command [u, 0, 0, p, q, r] or reduced [u, p, q, r], m/s and rad/s; ignored
+            (taken as 0) while dormant.
+
+        Returns
+        -------
+        ADRStep
+        """
+        cmd = command6(nu_s)
+        if not (self._t_est > self._t_done and float(t) == self._t_est):
+            self.estimate(t, eta_meas)
+        e = vec("eta_meas", eta_meas, 6, "m, rad")
+        tf = self._t_est
+        active = tf >= self.T_start
+        K.adr_control(
+            active, e, cmd, self.gains.omega_c, self.B_pinv, self._z, self._nu_s, self._tau,
+            self._work,
+        )  # fmt: skip
+        self._t_done = tf
+        z = _ro(self._z)
+        return ADRStep(
+            tf, bool(active), _ro(self._tau), _ro(self._nu_s), _ro(self._nu_hat), z,
+            _ro(self._eta_v - e),
+        )  # fmt: skip
+
+
+class StateFeedbackADR:
+    """State-feedback error-based ADR [reconstructed, spec §6 end]: e = ν_s − ν, τ = B̂⁺(ω_c ê + F̂).
+
+    Parameters are those of `ADRController`. `step(t, nu_meas, nu_s)` first advances the 2nd-order ESO
+    over the measured interval with the previous sample's e and τ, then computes τ.
+    """
+
+    __slots__ = (
+        "B_hat",
+        "B_pinv",
+        "T_start",
+        "_nu_s",
+        "_state",
+        "_t0",
+        "_t_done",
+        "_tau",
+        "_work",
+        "_z",
+        "dt",
+        "gains",
+        "mass_scale",
+    )
+
+    def __init__(
+        self,
+        vehicle_nominal: RigidBody,
+        gains: ADRGains = ADR_SIM,
+        *,
+        dt: float = 0.01,
+        T_start: float = 0.0,
+        mass_scale: float = 1.0,
+    ) -> None:
+        if not isinstance(gains, ADRGains):
+            raise ValidationError(f"gains must be an ADRGains, got {type(gains).__name__}")
+        self.gains = gains
+        self.dt = finite_scalar("dt", dt, unit="s", positive=True)
+        self.T_start = finite_scalar("T_start", T_start, unit="s")
+        self.mass_scale = finite_scalar("mass_scale", mass_scale, positive=True)
+        check_eso_dt(gains.omega_o, self.dt, where="StateFeedbackADR")
+        self.B_hat, self.B_pinv = nominal_matrices(vehicle_nominal, self.mass_scale)
+        self._z = np.zeros((2, 6))
+        self._state = np.zeros(7)
+        self._work = np.zeros((2, 6))
+        self._nu_s = np.zeros(6)
+        self._tau = np.zeros(6)
+        self.reset(0.0)
+
+    def reset(self, t0: float = 0.0, nu0: Any = None) -> None:
+        """Restart at `t0` s: ẑ = 0 (ẑ₁ = −ν0 when `nu0` is given), ν_s = τ = 0."""
+        self._t0 = check_time("t0", t0, -math.inf, allow_equal=True)
+        self._z[:] = 0.0
+        self._state[:] = 0.0
+        self._state[0] = self._t0
+        if nu0 is not None:
+            n = vec("nu0", nu0, 6, "m/s, rad/s")
+            self._z[0] = -n
+            self._state[1:] = -n
+        self._nu_s[:] = 0.0
+        self._tau[:] = 0.0
+        self._t_done = -math.inf
+
+    def step(self, t: float, nu_meas: Any, nu_s: Any) -> ADRStep:
+        """τ at time `t` for the measured ν (6,) and the command ν_s ((6,) or reduced (4,))."""
+        t_last = self._t_done if self._t_done > -math.inf else self._t0
+        tf = check_time("t", t, t_last, allow_equal=self._t_done == -math.inf)
+        n = vec("nu_meas", nu_meas, 6, "m/s, rad/s")
+        cmd = command6(nu_s)
+        dt = tf - self._state[0]
+        if dt > 0.0 and self.gains.omega_o * dt >= 2.0:
+            check_eso_dt(self.gains.omega_o, dt, where="StateFeedbackADR.step")
+        active = tf >= self.T_start
+        K.sf_adr_step(
+            tf, n, cmd, active, self.gains.omega_c, self.gains.omega_o, self.B_hat, self.B_pinv,
+            self._z, self._state, self._nu_s, self._tau, self._work,
+        )  # fmt: skip
+        self._t_done = tf
+        return ADRStep(
+            tf, bool(active), _ro(self._tau), _ro(self._nu_s), _ro(self._nu_s - self._z[0]),
+            _ro(self._z), _ro(self._state[1:]),
+        )  # fmt: skip
