@@ -1,0 +1,211 @@
+"""The result of one closed-loop run: named, time-major logs at the control samples, plus helpers.
+
+`SimResult` holds the true state, the measured configuration, the desired configuration (eq. 23-27),
+the commanded and scaled velocities, the forces and the scaling diagnostics, together with the
+`Scenario` that produced them. `metrics(T1, T2)` evaluates eq. 29-31; `save`/`load` write and read one
+``.npz`` file (arrays, no pickle) whose ``meta`` entry is UTF-8 JSON (format version, scenario,
+status), written atomically (`velscale.io.atomic_path`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from velscale import __version__
+from velscale.errors import ValidationError
+from velscale.io import atomic_path
+from velscale.sim.metrics import Metrics, performance_indices, tracking_errors
+from velscale.sim.scenario import Scenario
+
+FloatArray = NDArray[np.float64]
+
+__all__ = ["FORMAT_VERSION", "SimResult"]
+
+#: Version of the NPZ layout written by `SimResult.save`.
+FORMAT_VERSION = 1
+
+#: Logged arrays, their trailing shape and unit (documentation and load-time checks).
+ARRAYS: dict[str, tuple[tuple[int, ...], str]] = {
+    "t": ((), "s"),
+    "dt": ((), "s"),
+    "eta": ((6,), "m, rad"),
+    "nu": ((6,), "m/s, rad/s"),
+    "eta_meas": ((6,), "m, rad"),
+    "eta_d": ((6,), "m, rad"),
+    "nubar_c": ((4,), "m/s, rad/s"),
+    "nubar_s": ((4,), "m/s, rad/s"),
+    "tau": ((6,), "N, N m"),
+    "nu_hat": ((6,), "m/s, rad/s"),
+    "s_v": ((), "1"),
+    "s_a": ((), "1"),
+    "amp_mask": ((), "bits"),
+    "rate_mask": ((), "bits"),
+}
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class SimResult:
+    """Logs of a closed-loop run at the N control samples (time-major).
+
+    Attributes
+    ----------
+    t : (N,) float
+        Sample times t_k, s.
+    dt : (N,) float
+        Interval t_k − t_{k−1} seen by the controller at sample k (dt[0] = nominal τ_s), s.
+    eta : (N, 6) float
+        True configuration [x, y, z, φ, θ, ψ] at t_k, m and rad (ψ unwrapped).
+    nu : (N, 6) float
+        True body velocity [u, v, w, p, q, r], m/s and rad/s.
+    eta_meas : (N, 6) float
+        Measured configuration given to the controller (η plus noise), m and rad.
+    eta_d : (N, 6) float
+        Desired configuration [p_d, φ_d, θ_d, ψ_d] (eq. 23-27, spec §7), m and rad.
+    nubar_c, nubar_s : (N, 4) float
+        Commanded (VFO) and scaled reduced velocities [u, p, q, r], m/s and rad/s.
+    tau : (N, 6) float
+        Commanded generalised forces held over [t_k, t_{k+1}), N and N m.
+    nu_hat : (N, 6) float
+        The controller's velocity estimate ν̂ (spec §6), m/s and rad/s.
+    s_v, s_a : (N,) float
+        Scaling factors (eq. 14, 17; 1 where the law has none or the controller is dormant).
+    amp_mask, rate_mask : (N,) int
+        Bit i set when axis i of ν̄_c broke the amplitude limit / the rate limit bound axis i.
+    scenario : Scenario
+        What was run.
+    status : str
+        "ok", or "diverged" for a partial result (see `velscale.errors.DivergenceError`).
+    message : str
+        Details of a divergence ("" otherwise).
+    """
+
+    t: FloatArray
+    dt: FloatArray
+    eta: FloatArray
+    nu: FloatArray
+    eta_meas: FloatArray
+    eta_d: FloatArray
+    nubar_c: FloatArray
+    nubar_s: FloatArray
+    tau: FloatArray
+    nu_hat: FloatArray
+    s_v: FloatArray
+    s_a: FloatArray
+    amp_mask: NDArray[np.int64]
+    rate_mask: NDArray[np.int64]
+    scenario: Scenario
+    status: str = "ok"
+    message: str = ""
+
+    # ------------------------------------------------------------------ derived signals
+    @property
+    def n(self) -> int:
+        """Number of samples N."""
+        return int(self.t.shape[0])
+
+    @property
+    def active(self) -> NDArray[np.bool_]:
+        """(N,) mask of the samples with the dynamic controller active (t_k ≥ T_start)."""
+        return np.asarray(self.t >= self.scenario.t_start)
+
+    def errors(self) -> tuple[FloatArray, FloatArray]:
+        """e_p (N, 3), m, and e_o (N, 3), rad, of eq. 28 (angle differences wrapped, spec §7)."""
+        return tracking_errors(self.eta, self.eta_d)
+
+    @property
+    def tau_norm(self) -> FloatArray:
+        """‖τ_k‖ (N,), N and N m mixed as in the paper."""
+        return np.asarray(np.linalg.norm(self.tau, axis=1))
+
+    @property
+    def tau_peak(self) -> float:
+        """max_k ‖τ_k‖ (the paper's "maximal forces reached"), N."""
+        return float(self.tau_norm.max()) if self.n else float("nan")
+
+    def metrics(self, T1: float | None = None, T2: float | None = None) -> Metrics:
+        """J_p, J_o, J_τ of eq. 29-31 over [T1, T2] (defaults: T_start and the last sample), s."""
+        lo = self.scenario.t_start if T1 is None else T1
+        hi = float(self.t[-1]) if T2 is None else T2
+        return performance_indices(self.t, self.eta, self.eta_d, self.tau, lo, hi)
+
+    def truncated(self, n: int, *, status: str, message: str) -> SimResult:
+        """The first `n` samples as a new result with the given status."""
+        arrays = {name: getattr(self, name)[:n] for name in ARRAYS}
+        return SimResult(**arrays, scenario=self.scenario, status=status, message=message)
+
+    # ------------------------------------------------------------------ files
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Write the result to `path` (``.npz``; arrays plus JSON ``meta``), atomically; returns the path."""
+        dest = Path(path)
+        meta = {
+            "format": "velscale.SimResult",
+            "format_version": FORMAT_VERSION,
+            "velscale_version": __version__,
+            "status": self.status,
+            "message": self.message,
+            "scenario": self.scenario.to_dict(),
+            "units": {name: unit for name, (_, unit) in ARRAYS.items()},
+        }
+        payload = {name: np.ascontiguousarray(getattr(self, name)) for name in ARRAYS}
+        payload["meta"] = np.frombuffer(json.dumps(meta).encode("utf-8"), dtype=np.uint8)
+        with atomic_path(dest) as tmp, open(tmp, "wb") as fh:
+            np.savez(fh, **payload)  # type: ignore[arg-type]
+        return dest
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> SimResult:
+        """Read a result written by `save` (no pickle); the scenario is rebuilt and validated."""
+        with np.load(path, allow_pickle=False) as data:
+            if "meta" not in data.files:
+                raise ValidationError(f"{os.fspath(path)}: not a velscale result (no 'meta' entry)")
+            meta = json.loads(bytes(data["meta"]).decode("utf-8"))
+            if meta.get("format") != "velscale.SimResult":
+                raise ValidationError(f"{os.fspath(path)}: not a velscale result")
+            if meta.get("format_version") != FORMAT_VERSION:
+                raise ValidationError(
+                    f"{os.fspath(path)}: format_version = {meta.get('format_version')!r} "
+                    f"is not supported (expected {FORMAT_VERSION})"
+                )
+            missing = [name for name in ARRAYS if name not in data.files]
+            if missing:
+                raise ValidationError(f"{os.fspath(path)}: missing arrays {missing}")
+            arrays = {name: np.array(data[name]) for name in ARRAYS}
+        scenario = Scenario.from_dict(meta["scenario"])
+        return cls(**arrays, scenario=scenario, status=meta["status"], message=meta["message"])
+
+    def summary(self) -> dict[str, Any]:
+        """A JSON-friendly summary: scenario name, method, status, metrics over the usual windows, peaks."""
+        sc = self.scenario
+        out: dict[str, Any] = {
+            "scenario": sc.name,
+            "method": sc.method,
+            "status": self.status,
+            "n_samples": self.n,
+            "t_end": float(self.t[-1]) if self.n else 0.0,
+            "tau_peak": self.tau_peak,
+        }
+        if self.n >= 2 and self.t[-1] > sc.t_start:
+            out["metrics"] = {
+                f"{sc.t_start:g}_{float(self.t[-1]):g}": self.metrics().as_dict(),
+            }
+        act = self.active
+        if act.any():
+            nbs = self.nubar_s[act]
+            out["max_abs_nubar_s"] = np.abs(nbs).max(axis=0).tolist()
+            if act.sum() >= 2:
+                rate = np.abs(np.diff(nbs, axis=0)) / self.dt[act][1:, None]
+                out["max_abs_rate_nubar_s"] = rate.max(axis=0).tolist()
+        return out
+
+
+def result_field_names() -> list[str]:
+    """Names of the `SimResult` fields (arrays first)."""
+    return [f.name for f in dataclasses.fields(SimResult)]

@@ -1,0 +1,686 @@
+"""Scenarios: everything one closed-loop run needs, as a frozen, validated record.
+
+A `Scenario` fixes the vehicle (plant), the controller's nominal model, gains and limits, the scaling
+method, the reference trajectory, the initial state, the time grid (τ_s, RK4 substeps, horizon, T_start)
+and the optional disturbance, measurement noise and sampling-interval jitter. `paper_simulation()` is
+the paper's §4 study (Table 1, Fig. 4) and `paper_experiment()` its §5 airship experiment (Fig. 6,
+Table 3) as far as the spec reconstructs them (spec §2, §9). Change anything with
+``dataclasses.replace(scenario, ...)`` (or `Scenario.replace`); every change is validated again.
+
+Scenarios also load from TOML (`load_scenario`, `Scenario.from_toml`); see `examples/*.toml` and
+`Scenario.from_dict` for the schema. Errors name the key: ``limits.a_max[2] = -1 must be > 0 (rad/s^2)``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from velscale._validate import finite_array, finite_scalar, readonly
+from velscale.control.gains import ADR_AIRSHIP, ADR_SIM, VFO_AIRSHIP, VFO_SIM, ADRGains, VFOGains
+from velscale.errors import ConfigError, ValidationError
+from velscale.scaling.limits import RATE_UNITS, VELOCITY_UNITS, ScalingLimits
+from velscale.sim import _config as cfg
+from velscale.sim.trajectories import (
+    ExperimentTrajectory,
+    SimulationTrajectory,
+    Trajectory,
+    trajectory_from_dict,
+)
+from velscale.vehicle import AIRSHIP, SIM, THETA_GUARD, RigidBody
+
+FloatArray = NDArray[np.float64]
+
+__all__ = [
+    "METHODS",
+    "MeasurementNoise",
+    "SamplingJitter",
+    "Scenario",
+    "load_scenario",
+    "paper_experiment",
+    "paper_simulation",
+]
+
+#: Canonical scaling-method names (spec §5) and accepted aliases.
+METHODS = ("I", "II", "saturation", "none")
+_METHOD_ALIASES = {
+    "i": "I", "1": "I", "one": "I", "method-i": "I", "ii": "II", "2": "II", "two": "II",
+    "method-ii": "II", "saturation": "saturation", "sat": "saturation", "none": "none",
+}  # fmt: skip
+
+#: Vehicle presets by name (TOML ``vehicle.preset``).
+PRESETS: dict[str, RigidBody] = {"SIM": SIM, "AIRSHIP": AIRSHIP}
+
+_ETA_UNITS = ("m", "m", "m", "rad", "rad", "rad")
+_NU_UNITS = ("m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s")
+_TAU_UNITS = ("N", "N", "N", "N m", "N m", "N m")
+
+
+def canonical_method(method: Any) -> str:
+    """The canonical method name ("I", "II", "saturation", "none") for a name or alias."""
+    key = str(method).strip().lower() if isinstance(method, str | int) else None
+    if key is None or key not in _METHOD_ALIASES:
+        raise ValidationError(f"method = {method!r} must be one of {list(METHODS)}")
+    return _METHOD_ALIASES[key]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class MeasurementNoise:
+    """Zero-mean Gaussian noise added to the measured configuration η_m (spec §3 step 1, §9).
+
+    Parameters
+    ----------
+    position_std : float
+        Standard deviation on x, y, z, m (experiment: 1e-3).
+    angle_std : float
+        Standard deviation on φ, θ, ψ, rad (experiment: 0.2° = 3.49e-3).
+    """
+
+    position_std: float = 0.0
+    angle_std: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(
+            self, "position_std",
+            finite_scalar("position_std", self.position_std, unit="m", nonnegative=True),
+        )  # fmt: skip
+        object.__setattr__(
+            self, "angle_std",
+            finite_scalar("angle_std", self.angle_std, unit="rad", nonnegative=True),
+        )  # fmt: skip
+
+    @property
+    def enabled(self) -> bool:
+        """True when any standard deviation is positive."""
+        return self.position_std > 0.0 or self.angle_std > 0.0
+
+    def to_dict(self) -> dict[str, float]:
+        """The parameters as a plain dict."""
+        return {"position_std": self.position_std, "angle_std": self.angle_std}
+
+
+_JITTER_KINDS = ("none", "normal", "uniform")
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class SamplingJitter:
+    """Random sampling intervals τ_s,k = τ_s + δ_k around the nominal τ_s (paper Remark 3, Table 3).
+
+    The controller sees the measured interval t_k − t_{k−1} (used by the scaling, eq. 13, and by the
+    ESO); the plant is integrated over exactly that interval. Intervals are clipped to at least
+    `min_fraction` · τ_s so that time always increases.
+
+    Parameters
+    ----------
+    kind : {"none", "normal", "uniform"}
+        Distribution of δ_k.
+    scale : float
+        Standard deviation ("normal") or half-width ("uniform") of δ_k, s (Table 3, method I: 3e-4).
+    min_fraction : float
+        Smallest interval as a fraction of τ_s, in (0, 1].
+    """
+
+    kind: str = "none"
+    scale: float = 0.0
+    min_fraction: float = 0.2
+
+    def __post_init__(self) -> None:
+        if self.kind not in _JITTER_KINDS:
+            raise ValidationError(f"kind = {self.kind!r} must be one of {list(_JITTER_KINDS)}")
+        object.__setattr__(
+            self, "scale", finite_scalar("scale", self.scale, unit="s", nonnegative=True)
+        )
+        frac = finite_scalar("min_fraction", self.min_fraction, positive=True)
+        if frac > 1.0:
+            raise ValidationError(f"min_fraction = {frac!r} must be in (0, 1]")
+        object.__setattr__(self, "min_fraction", frac)
+
+    @property
+    def enabled(self) -> bool:
+        """True when the intervals are random."""
+        return self.kind != "none" and self.scale > 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        """The parameters as a plain dict."""
+        return {"kind": self.kind, "scale": self.scale, "min_fraction": self.min_fraction}
+
+
+def _vec6(name: str, value: Any, units: tuple[str, ...]) -> FloatArray:
+    arr = finite_array(name, value, unit=units[0])
+    if arr.shape != (6,):
+        raise ValidationError(f"{name} must have shape (6,), got {arr.shape}")
+    return readonly(arr)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class Scenario:
+    """One closed-loop run of the cascade VFO → scaling → ADR → plant (spec §3).
+
+    Parameters
+    ----------
+    vehicle : RigidBody
+        The simulated plant (spec §2); `velscale.vehicle.SIM` or `AIRSHIP`, or your own.
+    limits : ScalingLimits
+        Amplitude ν_im and rate a_im limits of ν̄ = [u, p, q, r] (eq. 9-10).
+    trajectory : Trajectory
+        Reference position p_d(t) with analytic derivatives (eq. 24, eq. 32).
+    method : {"I", "II", "saturation", "none"}
+        Scaling method (spec §5); aliases such as "sat" or "1" are accepted.
+    vfo_gains : velscale.control.gains.VFOGains
+        VFO gains k_p, k_a, k_φ and guards θ_max, ε_h (spec §4.5-4.6).
+    adr_gains : velscale.control.gains.ADRGains
+        ADR and ESO bandwidths ω_c, ω_o (spec §6).
+    nominal_mass_scale : float
+        The controller's nominal inertia is M̂ = nominal_mass_scale · diag(M) (spec §6; the robustness
+        study uses 0.7 and 1.3). Dimensionless, > 0.
+    eta0 : array_like, shape (6,)
+        Initial configuration [x, y, z, φ, θ, ψ], m and rad (|θ| < THETA_GUARD).
+    nu0 : array_like, shape (6,)
+        Initial body velocity [u, v, w, p, q, r], m/s and rad/s.
+    t_end : float
+        Horizon, s (the last sample is at the largest t_k ≤ t_end).
+    dt : float
+        Nominal sampling interval τ_s, s (also sets ν̃ = a_m τ_s, eq. 13).
+    n_sub : int
+        RK4 substeps per control interval (spec §9: 5).
+    t_start : float
+        T_start, s: before it the dynamic controller is dormant (ν_s = 0, τ = 0, ESO running; spec §3).
+    sigma : {1, -1}
+        Motion strategy σ (forward / backward), spec §4.2.
+    tau_dist : array_like, shape (6,)
+        Constant disturbance in {B} added to the plant, N and N m (robustness: [1, 0.5, 0, 0, 0, 0.2]).
+    noise : MeasurementNoise
+        Measurement noise on η (default off).
+    jitter : SamplingJitter
+        Random sampling intervals (default off).
+    seed : int
+        Seed of the `numpy.random.Generator` that draws noise and jitter (≥ 0).
+    bumpless : bool
+        Start the scaling memory at T_start from the estimate ν̂ clipped to D_ν instead of 0 (spec §3).
+    name : str
+        A label used in file names and figure titles.
+    """
+
+    vehicle: RigidBody
+    limits: ScalingLimits
+    trajectory: Trajectory
+    method: str = "I"
+    vfo_gains: VFOGains = VFO_SIM
+    adr_gains: ADRGains = ADR_SIM
+    nominal_mass_scale: float = 1.0
+    eta0: FloatArray = field(default_factory=lambda: readonly(np.zeros(6)))
+    nu0: FloatArray = field(default_factory=lambda: readonly(np.zeros(6)))
+    t_end: float = 50.0
+    dt: float = 0.01
+    n_sub: int = 5
+    t_start: float = 5.0
+    sigma: int = 1
+    tau_dist: FloatArray = field(default_factory=lambda: readonly(np.zeros(6)))
+    noise: MeasurementNoise = field(default_factory=MeasurementNoise)
+    jitter: SamplingJitter = field(default_factory=SamplingJitter)
+    seed: int = 0
+    bumpless: bool = False
+    name: str = "custom"
+
+    def __post_init__(self) -> None:
+        s = object.__setattr__
+        for fname, cls in (("vehicle", RigidBody), ("limits", ScalingLimits),
+                           ("trajectory", Trajectory), ("vfo_gains", VFOGains),
+                           ("adr_gains", ADRGains),
+                           ("noise", MeasurementNoise), ("jitter", SamplingJitter)):  # fmt: skip
+            if not isinstance(getattr(self, fname), cls):
+                got = type(getattr(self, fname)).__name__
+                raise ValidationError(f"{fname} must be a {cls.__name__}, got {got}")
+        s(self, "method", canonical_method(self.method))
+        s(self, "nominal_mass_scale",
+          finite_scalar("nominal_mass_scale", self.nominal_mass_scale, positive=True))  # fmt: skip
+        s(self, "eta0", _vec6("eta0", self.eta0, _ETA_UNITS))
+        if not abs(self.eta0[4]) < THETA_GUARD:
+            raise ValidationError(
+                f"eta0[4] = {float(self.eta0[4])!r} must satisfy |theta| < {THETA_GUARD:.4f} (rad)"
+            )
+        s(self, "nu0", _vec6("nu0", self.nu0, _NU_UNITS))
+        s(self, "tau_dist", _vec6("tau_dist", self.tau_dist, _TAU_UNITS))
+        dt = finite_scalar("dt", self.dt, unit="s", positive=True)
+        s(self, "dt", dt)
+        t_end = finite_scalar("t_end", self.t_end, unit="s", positive=True)
+        if t_end < dt:
+            raise ValidationError(f"t_end = {t_end!r} must be >= dt = {dt!r} (s)")
+        s(self, "t_end", t_end)
+        s(self, "t_start", finite_scalar("t_start", self.t_start, unit="s", nonnegative=True))
+        if isinstance(self.n_sub, bool) or int(self.n_sub) != self.n_sub or self.n_sub < 1:
+            raise ValidationError(f"n_sub = {self.n_sub!r} must be an integer >= 1")
+        s(self, "n_sub", int(self.n_sub))
+        if self.sigma not in (1, -1) or isinstance(self.sigma, bool):
+            raise ValidationError(f"sigma = {self.sigma!r} must be +1 or -1")
+        s(self, "sigma", int(self.sigma))
+        if isinstance(self.seed, bool) or int(self.seed) != self.seed or self.seed < 0:
+            raise ValidationError(f"seed = {self.seed!r} must be an integer >= 0")
+        s(self, "seed", int(self.seed))
+        if not isinstance(self.bumpless, bool | np.bool_):
+            raise ValidationError(f"bumpless = {self.bumpless!r} must be true or false")
+        s(self, "bumpless", bool(self.bumpless))
+        s(self, "name", str(self.name))
+
+    # ------------------------------------------------------------------ helpers
+    def replace(self, **changes: Any) -> Scenario:
+        """A validated copy with some fields changed (like `dataclasses.replace`, with a clear error)."""
+        names = {f.name for f in dataclasses.fields(self)}
+        bad = sorted(set(changes) - names)
+        if bad:
+            raise ValidationError(f"Scenario has no field(s) {bad} (fields: {sorted(names)})")
+        return dataclasses.replace(self, **changes)
+
+    @property
+    def n_samples_nominal(self) -> int:
+        """Number of control samples without jitter: ⌊t_end/τ_s⌋ + 1 (t = 0 included)."""
+        return math.floor(self.t_end / self.dt + 1e-9) + 1
+
+    # ------------------------------------------------------------------ (de)serialisation
+    def to_dict(self) -> dict[str, Any]:
+        """The scenario as nested plain data in the TOML schema of `from_dict` (JSON-serialisable)."""
+        body = self.vehicle
+        vehicle: dict[str, Any] = {}
+        for f in dataclasses.fields(body):
+            if not f.init:
+                continue
+            v = getattr(body, f.name)
+            arr = np.asarray(v, dtype=np.float64)
+            if arr.ndim == 2 and np.array_equal(arr, np.diag(np.diag(arr))):
+                arr = np.diag(arr)
+            vehicle[f.name] = arr.tolist() if arr.ndim else float(arr)
+        return {
+            "name": self.name,
+            "method": self.method,
+            "seed": self.seed,
+            "vehicle": vehicle,
+            "controller": {
+                "t_start": self.t_start,
+                "sigma": self.sigma,
+                "bumpless": self.bumpless,
+                "nominal_mass_scale": self.nominal_mass_scale,
+            },
+            "gains": _gains_dict(self.vfo_gains, self.adr_gains),
+            "limits": {"nu_max": self.limits.nu_max.tolist(), "a_max": self.limits.a_max.tolist()},
+            "trajectory": self.trajectory.to_dict(),
+            "initial": {"eta0": self.eta0.tolist(), "nu0": self.nu0.tolist()},
+            "time": {"t_end": self.t_end, "dt": self.dt, "n_sub": self.n_sub},
+            "disturbance": {"tau_dist": self.tau_dist.tolist()},
+            "noise": self.noise.to_dict(),
+            "jitter": self.jitter.to_dict(),
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Scenario:
+        """Build a scenario from nested plain data (a parsed TOML file or `to_dict()` output).
+
+        Schema (every table and key optional unless stated; units SI)::
+
+            base = "paper-simulation"  # or "paper-experiment"; defaults of every other key.
+                                       # Without base, vehicle.preset or all vehicle parameters,
+                                       # limits and trajectory are required.
+            name = "my-run"
+            method = "I"               # "I", "II", "saturation", "none"
+            seed = 0
+            [vehicle]       preset = "SIM" | "AIRSHIP", then RigidBody parameters to override:
+                            m, I_b, M_A, d_l, d_q, B_f, BG, S_act, g
+            [controller]    t_start (s), sigma (±1), bumpless (bool), nominal_mass_scale
+            [gains]         k_p, k_a, k_phi (1/s), theta_max (rad), eps_h (m/s),
+                            omega_c, omega_o (rad/s)
+            [limits]        nu_max, a_max: a number or 4 numbers for [u, p, q, r]
+            [trajectory]    kind = "eq24" | "eq32", then its parameters
+            [initial]       eta0, nu0: 6 numbers each
+            [time]          t_end, dt (s), n_sub
+            [disturbance]   tau_dist: 6 numbers (N, N m)
+            [noise]         position_std (m), angle_std (rad) or angle_std_deg (deg)
+            [jitter]        kind = "none" | "normal" | "uniform", scale (s), min_fraction
+
+        Raises
+        ------
+        velscale.errors.ConfigError
+            Unknown key (with a close-match hint), wrong type or shape, or a value breaking a rule;
+            the message names the dotted key.
+        """
+        if not isinstance(data, dict):
+            raise ConfigError(f"a scenario must be a table, got {type(data).__name__}")
+        top = ("base", "name", "method", "seed", "vehicle", "controller", "gains", "limits",
+               "trajectory", "initial", "time", "disturbance", "noise", "jitter")  # fmt: skip
+        cfg.check_keys(data, top, where="")
+        base_name = data.get("base")
+        if base_name is None:
+            base: Scenario | None = None
+        elif base_name in _BASES:
+            base = _BASES[base_name]()
+        else:
+            raise ConfigError(f"base = {base_name!r} must be one of {sorted(_BASES)}")
+        kw: dict[str, Any] = {}
+        if "name" in data:
+            kw["name"] = str(data["name"])
+        elif base is None:
+            kw["name"] = "custom"
+        if "method" in data:
+            try:
+                kw["method"] = canonical_method(data["method"])
+            except ValidationError as exc:
+                raise ConfigError(str(exc)) from exc
+        if "seed" in data:
+            seed = data["seed"]
+            if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+                raise ConfigError(f"seed = {seed!r} must be an integer >= 0")
+            kw["seed"] = seed
+        kw.update(_vehicle_from(data, base))
+        kw.update(_controller_from(data))
+        if "gains" in data:
+            g = cfg.table(data, "gains", where="")
+            cur = (
+                _gains_dict(base.vfo_gains, base.adr_gains)
+                if base is not None
+                else _gains_dict(VFOGains(), ADRGains())
+            )
+            cfg.check_keys(g, cur, where="gains")
+            for key, val in g.items():
+                cur[key] = cfg.scalar(val, f"gains.{key}", unit=_GAIN_UNITS[key], positive=True)
+            vfo = {k: cur[k] for k in _VFO_KEYS}
+            adr = {k: cur[k] for k in _ADR_KEYS}
+            kw["vfo_gains"] = _wrap(lambda: VFOGains(**vfo), "gains")
+            kw["adr_gains"] = _wrap(lambda: ADRGains(**adr), "gains")
+        kw.update(_limits_from(data, base))
+        if "trajectory" in data:
+            kw["trajectory"] = trajectory_from_dict(cfg.table(data, "trajectory", where=""))
+        elif base is None:
+            raise ConfigError(
+                "trajectory is missing (add [trajectory] with kind = 'eq24' or 'eq32')"
+            )
+        kw.update(_initial_time_from(data))
+        if "disturbance" in data:
+            d = cfg.table(data, "disturbance", where="")
+            cfg.check_keys(d, ("tau_dist",), where="disturbance")
+            if "tau_dist" in d:
+                kw["tau_dist"] = cfg.vector(d["tau_dist"], "disturbance.tau_dist", size=6,
+                                            unit=_TAU_UNITS)  # fmt: skip
+        if "noise" in data:
+            kw["noise"] = _noise_from(cfg.table(data, "noise", where=""), base)
+        if "jitter" in data:
+            j = cfg.table(data, "jitter", where="")
+            cur_j = (base.jitter if base is not None else SamplingJitter()).to_dict()
+            cfg.check_keys(j, cur_j, where="jitter")
+            if "kind" in j:
+                if j["kind"] not in _JITTER_KINDS:
+                    raise ConfigError(
+                        f"jitter.kind = {j['kind']!r} must be one of {list(_JITTER_KINDS)}"
+                    )
+                cur_j["kind"] = j["kind"]
+            if "scale" in j:
+                cur_j["scale"] = cfg.scalar(j["scale"], "jitter.scale", unit="s", nonnegative=True)
+            if "min_fraction" in j:
+                cur_j["min_fraction"] = cfg.scalar(
+                    j["min_fraction"], "jitter.min_fraction", positive=True
+                )
+            kw["jitter"] = _wrap(lambda: SamplingJitter(**cur_j), "jitter")
+        if base is not None:
+            return _wrap(lambda: base.replace(**kw), "")
+        return _wrap(lambda: cls(**kw), "")
+
+    @classmethod
+    def from_toml(cls, path: str | os.PathLike[str]) -> Scenario:
+        """Load a scenario from a TOML file (schema: `from_dict`); errors name the file and the key."""
+        try:
+            with open(path, "rb") as fh:
+                data = tomllib.load(fh)
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(f"{os.fspath(path)}: invalid TOML: {exc}") from exc
+        try:
+            return cls.from_dict(data)
+        except ConfigError as exc:
+            raise ConfigError(f"{os.fspath(path)}: {exc}") from exc
+
+
+_GAIN_UNITS = {"k_p": "1/s", "k_a": "1/s", "k_phi": "1/s", "theta_max": "rad", "eps_h": "m/s",
+               "omega_c": "rad/s", "omega_o": "rad/s"}  # fmt: skip
+_VFO_KEYS = ("k_p", "k_a", "k_phi", "theta_max", "eps_h")
+_ADR_KEYS = ("omega_c", "omega_o")
+
+
+def _gains_dict(vfo: VFOGains, adr: ADRGains) -> dict[str, float]:
+    out = {k: float(getattr(vfo, k)) for k in _VFO_KEYS}
+    out.update({k: float(getattr(adr, k)) for k in _ADR_KEYS})
+    return out
+
+
+_VEHICLE_UNITS = {"m": "kg", "B_f": "N", "BG": "m", "g": "m/s^2"}
+
+
+def _wrap(fn: Any, where: str) -> Any:
+    """Run `fn`, turning a ValidationError into a ConfigError prefixed by `where`."""
+    try:
+        return fn()
+    except ConfigError:
+        raise
+    except ValidationError as exc:
+        prefix = f"{where}." if where else ""
+        raise ConfigError(f"{prefix}{exc}") from exc
+
+
+def _vehicle_from(data: dict[str, Any], base: Scenario | None) -> dict[str, Any]:
+    if "vehicle" not in data:
+        if base is None:
+            raise ConfigError("vehicle is missing (add [vehicle] with preset = 'SIM' or 'AIRSHIP')")
+        return {}
+    v = cfg.table(data, "vehicle", where="")
+    params = [f.name for f in dataclasses.fields(RigidBody) if f.init]
+    cfg.check_keys(v, ["preset", *params], where="vehicle")
+    preset = v.pop("preset", None)
+    if preset is not None:
+        if preset not in PRESETS:
+            raise ConfigError(f"vehicle.preset = {preset!r} must be one of {sorted(PRESETS)}")
+        body = PRESETS[preset]
+    elif base is not None and not set(params) - {"g"} <= set(v):
+        body = base.vehicle
+    else:
+        missing = [p for p in params if p not in v and p != "g"]
+        if missing:
+            raise ConfigError(f"vehicle: give preset = 'SIM' | 'AIRSHIP' or all of {missing}")
+        return {"vehicle": _wrap(lambda: RigidBody(**_vehicle_values(v)), "vehicle")}
+    if not v:
+        return {"vehicle": body}
+    return {"vehicle": _wrap(lambda: body.replace(**_vehicle_values(v)), "vehicle")}
+
+
+def _vehicle_values(v: dict[str, Any]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, val in v.items():
+        if key in _VEHICLE_UNITS:
+            out[key] = cfg.scalar(val, f"vehicle.{key}", unit=_VEHICLE_UNITS[key])
+        else:
+            try:
+                out[key] = np.asarray(val, dtype=np.float64)
+            except (TypeError, ValueError) as exc:
+                raise ConfigError(f"vehicle.{key} = {val!r} must be numbers") from exc
+    return out
+
+
+def _controller_from(data: dict[str, Any]) -> dict[str, Any]:
+    if "controller" not in data:
+        return {}
+    c = cfg.table(data, "controller", where="")
+    cfg.check_keys(c, ("t_start", "sigma", "bumpless", "nominal_mass_scale"), where="controller")
+    kw: dict[str, Any] = {}
+    if "t_start" in c:
+        kw["t_start"] = cfg.scalar(c["t_start"], "controller.t_start", unit="s", nonnegative=True)
+    if "sigma" in c:
+        if c["sigma"] not in (1, -1) or isinstance(c["sigma"], bool):
+            raise ConfigError(f"controller.sigma = {c['sigma']!r} must be 1 or -1")
+        kw["sigma"] = int(c["sigma"])
+    if "bumpless" in c:
+        if not isinstance(c["bumpless"], bool):
+            raise ConfigError(f"controller.bumpless = {c['bumpless']!r} must be true or false")
+        kw["bumpless"] = c["bumpless"]
+    if "nominal_mass_scale" in c:
+        kw["nominal_mass_scale"] = cfg.scalar(
+            c["nominal_mass_scale"], "controller.nominal_mass_scale", positive=True
+        )
+    return kw
+
+
+def _limits_from(data: dict[str, Any], base: Scenario | None) -> dict[str, Any]:
+    if "limits" not in data:
+        if base is None:
+            raise ConfigError("limits is missing (add [limits] with nu_max and a_max)")
+        return {}
+    lim = cfg.table(data, "limits", where="")
+    cfg.check_keys(lim, ("nu_max", "a_max"), where="limits")
+    cur: dict[str, Any] = {"nu_max": None, "a_max": None}
+    if base is not None:
+        cur = {"nu_max": base.limits.nu_max, "a_max": base.limits.a_max}
+    for key, units in (("nu_max", VELOCITY_UNITS), ("a_max", RATE_UNITS)):
+        if key in lim:
+            cur[key] = cfg.vector(lim[key], f"limits.{key}", size=4, unit=units, positive=True,
+                                  broadcast=True)  # fmt: skip
+        elif cur[key] is None:
+            raise ConfigError(f"limits.{key} is missing")
+    return {"limits": ScalingLimits(nu_max=cur["nu_max"], a_max=cur["a_max"])}
+
+
+def _initial_time_from(data: dict[str, Any]) -> dict[str, Any]:
+    kw: dict[str, Any] = {}
+    if "initial" in data:
+        ini = cfg.table(data, "initial", where="")
+        cfg.check_keys(ini, ("eta0", "nu0"), where="initial")
+        if "eta0" in ini:
+            kw["eta0"] = cfg.vector(ini["eta0"], "initial.eta0", size=6, unit=_ETA_UNITS)
+            if not abs(kw["eta0"][4]) < THETA_GUARD:
+                raise ConfigError(
+                    f"initial.eta0[4] = {float(kw['eta0'][4])!r} must satisfy |theta| < {THETA_GUARD:.4f} (rad)"
+                )
+        if "nu0" in ini:
+            kw["nu0"] = cfg.vector(ini["nu0"], "initial.nu0", size=6, unit=_NU_UNITS)
+    if "time" in data:
+        tm = cfg.table(data, "time", where="")
+        cfg.check_keys(tm, ("t_end", "dt", "n_sub"), where="time")
+        if "t_end" in tm:
+            kw["t_end"] = cfg.scalar(tm["t_end"], "time.t_end", unit="s", positive=True)
+        if "dt" in tm:
+            kw["dt"] = cfg.scalar(tm["dt"], "time.dt", unit="s", positive=True)
+        if "n_sub" in tm:
+            n = tm["n_sub"]
+            if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+                raise ConfigError(f"time.n_sub = {n!r} must be an integer >= 1")
+            kw["n_sub"] = n
+    return kw
+
+
+def _noise_from(n: dict[str, Any], base: Scenario | None) -> MeasurementNoise:
+    cfg.check_keys(n, ("position_std", "angle_std", "angle_std_deg"), where="noise")
+    cur = (base.noise if base is not None else MeasurementNoise()).to_dict()
+    if "angle_std" in n and "angle_std_deg" in n:
+        raise ConfigError("noise: give angle_std (rad) or angle_std_deg (deg), not both")
+    if "position_std" in n:
+        cur["position_std"] = cfg.scalar(n["position_std"], "noise.position_std", unit="m",
+                                         nonnegative=True)  # fmt: skip
+    if "angle_std" in n:
+        cur["angle_std"] = cfg.scalar(
+            n["angle_std"], "noise.angle_std", unit="rad", nonnegative=True
+        )
+    if "angle_std_deg" in n:
+        deg = cfg.scalar(n["angle_std_deg"], "noise.angle_std_deg", unit="deg", nonnegative=True)
+        cur["angle_std"] = math.radians(deg)
+    return MeasurementNoise(**cur)
+
+
+def load_scenario(path: str | os.PathLike[str]) -> Scenario:
+    """Load a `Scenario` from a TOML file (same as `Scenario.from_toml`)."""
+    return Scenario.from_toml(path)
+
+
+# ---------------------------------------------------------------------------- the paper's scenarios
+def paper_simulation(method: str = "I", **overrides: Any) -> Scenario:
+    """The paper's simulation study (§4, Table 1, Fig. 4) with the settings of spec §9.
+
+    SIM vehicle (spec §2, S_act = I₆), reference eq. 24, ν_im = a_im = 1 (i = 1..4), gains k_p = 1,
+    k_a = k_φ = 2, ω_c = 7, ω_o = 35, τ_s = 0.01 s with RK4 in 5 substeps, T_start = 5 s, 50 s,
+    σ = +1, η₀ = [−6, −6, −2, 0, 0, 0] (a guess calibrated to J_p^{5,50} ≈ 2, spec §9), ν₀ = 0.
+
+    Parameters
+    ----------
+    method : {"I", "II", "saturation", "none"}
+        Scaling method.
+    **overrides
+        Any `Scenario` field, e.g. ``nominal_mass_scale=0.7`` or ``tau_dist=[1, 0.5, 0, 0, 0, 0.2]``.
+    """
+    sc = Scenario(
+        name="paper-simulation",
+        vehicle=SIM,
+        limits=ScalingLimits(nu_max=np.full(4, 1.0), a_max=np.full(4, 1.0)),
+        trajectory=SimulationTrajectory(),
+        method=method,
+        vfo_gains=VFO_SIM,
+        adr_gains=ADR_SIM,
+        eta0=np.array([-6.0, -6.0, -2.0, 0.0, 0.0, 0.0]),
+        nu0=np.zeros(6),
+        t_end=50.0,
+        dt=0.01,
+        n_sub=5,
+        t_start=5.0,
+        sigma=1,
+    )
+    return sc.replace(**overrides) if overrides else sc
+
+
+def paper_experiment(
+    method: str = "I", noise: bool = True, seed: int = 0, **overrides: Any
+) -> Scenario:
+    """The paper's airship experiment (§5, Fig. 6, Table 3) in simulation, spec §2 AIR and §9.
+
+    AIRSHIP vehicle (S_act = diag(1, 0, 1, 0, 1, 1): no sway force, roll passive), reference eq. 32,
+    limits ν_1m = 0.25 m/s, a_1m = 0.1 m/s², ν_im = 0.2 rad/s, a_im = 0.4 rad/s² (i = 2..4), gains
+    k_p = 0.5, k_a = k_φ = 1, ω_c = 2, ω_o = 10, τ_s = 0.006 s (≈165 Hz, Table 3), 60 s (a guess),
+    T_start = 5 s, η₀ = [0, −0.6, 0.8, 0, 0, 0], bumpless start. With `noise`, motion-capture noise
+    σ = 1 mm and 0.2° (spec §9) and Gaussian sampling jitter with σ = 0.3 ms (Table 3, method I); the
+    measured interval is what the controller uses.
+
+    Parameters
+    ----------
+    method : {"I", "II", "saturation", "none"}
+        Scaling method.
+    noise : bool
+        Measurement noise and sampling jitter on (True) or both off.
+    seed : int
+        Seed of the noise and jitter generator.
+    **overrides
+        Any `Scenario` field (e.g. ``jitter=SamplingJitter()`` to keep noise but drop jitter).
+    """
+    sc = Scenario(
+        name="paper-experiment",
+        vehicle=AIRSHIP,
+        limits=ScalingLimits(
+            nu_max=np.array([0.25, 0.2, 0.2, 0.2]), a_max=np.array([0.1, 0.4, 0.4, 0.4])
+        ),
+        trajectory=ExperimentTrajectory(),
+        method=method,
+        vfo_gains=VFO_AIRSHIP,
+        adr_gains=ADR_AIRSHIP,
+        eta0=np.array([0.0, -0.6, 0.8, 0.0, 0.0, 0.0]),
+        nu0=np.zeros(6),
+        t_end=60.0,
+        dt=0.006,
+        n_sub=5,
+        t_start=5.0,
+        sigma=1,
+        noise=MeasurementNoise(position_std=1e-3, angle_std=math.radians(0.2))
+        if noise
+        else MeasurementNoise(),
+        jitter=SamplingJitter(kind="normal", scale=3e-4) if noise else SamplingJitter(),
+        seed=seed,
+        bumpless=True,
+    )
+    return sc.replace(**overrides) if overrides else sc
+
+
+_BASES = {"paper-simulation": paper_simulation, "paper-experiment": paper_experiment}

@@ -1,0 +1,195 @@
+"""`simulate(scenario)`: the closed loop of the paper's Fig. 2 with the timing of spec §3.
+
+Before the loop, vectorised: the sample times t_k (nominal k·τ_s, or jittered intervals drawn from a
+seeded `numpy.random.Generator`), the reference p_d, ṗ_d, p̈_d at t_k (eq. 24 / 32), the measurement
+noise, the disturbance and the desired angles used only for e_o (eq. 25-27 corrected, spec §7). Then
+the compiled loop (`velscale.sim._loop.run_chunk`) runs, per sample, the controller kernel
+`velscale.control._kernels.cascade_step` and the plant kernel `velscale.vehicle._kernels.plant_step_rk4`
+(RK4, `n_sub` substeps, τ held), writing preallocated logs. A non-finite state or |θ| at the guard
+(paper Remark 1) raises `velscale.errors.DivergenceError` with the partial result.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from velscale.errors import DivergenceError
+from velscale.scaling import _kernels as sk
+from velscale.sim import _loop
+from velscale.sim.results import SimResult
+from velscale.sim.scenario import Scenario
+from velscale.sim.trajectories import desired_angles
+from velscale.vehicle import THETA_GUARD
+
+FloatArray = NDArray[np.float64]
+
+__all__ = ["ProgressCallback", "sample_times", "simulate"]
+
+#: ``progress(done_samples, total_samples)``, called between chunks of about one simulated second.
+ProgressCallback = Callable[[int, int], None]
+
+METHOD_CODES = {
+    "I": sk.METHOD_ONE,
+    "II": sk.METHOD_TWO,
+    "saturation": sk.METHOD_SATURATION,
+    "none": sk.METHOD_NONE,
+}
+
+
+def sample_times(scenario: Scenario, rng: np.random.Generator) -> FloatArray:
+    """Control sample times t_0 = 0 < t_1 < … ≤ t_end (s).
+
+    Without jitter t_k = k·τ_s exactly. With jitter the intervals are τ_s + δ_k, δ_k drawn from
+    `scenario.jitter` (normal or uniform) and clipped below at ``min_fraction``·τ_s; t_k = Σ intervals.
+    """
+    sc = scenario
+    if not sc.jitter.enabled:
+        return np.arange(sc.n_samples_nominal, dtype=np.float64) * sc.dt
+    j = sc.jitter
+    n_guess = int(sc.t_end / (sc.dt * j.min_fraction)) + 2
+    chunks: list[FloatArray] = []
+    total = 0.0
+    n_draw = sc.n_samples_nominal + 64
+    while total <= sc.t_end and sum(c.size for c in chunks) < n_guess:
+        if j.kind == "normal":
+            d = sc.dt + j.scale * rng.standard_normal(n_draw)
+        else:
+            d = sc.dt + rng.uniform(-j.scale, j.scale, n_draw)
+        d = np.maximum(d, j.min_fraction * sc.dt)
+        chunks.append(d)
+        total += float(d.sum())
+    t = np.concatenate([[0.0], np.cumsum(np.concatenate(chunks))])
+    return t[t <= sc.t_end + 1e-12 * max(1.0, sc.t_end)]
+
+
+def _controller_args(sc: Scenario) -> tuple[Any, ...]:
+    """The `*cascade_args` tuple of `cascade_step` for the scenario, with fresh state arrays.
+
+    Layout of `velscale.control._kernels.cascade_step` (see its module docstring). TEMPORARY: built
+    here until `velscale.control.CascadeController.kernel_args()` lands.
+    """
+    body = sc.vehicle
+    B_hat = np.ascontiguousarray(body.nominal_input_matrix(sc.nominal_mass_scale))
+    B_pinv = np.ascontiguousarray(np.linalg.pinv(B_hat))
+    v, a = sc.vfo_gains, sc.adr_gains
+    vfo_par = np.array([v.k_p, v.k_a, v.k_phi, float(sc.sigma), v.theta_max, v.eps_h])
+    adr_par = np.array([a.omega_c, a.omega_o, sc.t_start, sc.dt])
+    eta0 = np.array(sc.eta0, dtype=np.float64)
+    return (
+        METHOD_CODES[sc.method], bool(sc.bumpless),
+        np.array(sc.limits.nu_max), np.array(sc.limits.a_max),
+        vfo_par, np.zeros(3), adr_par, B_hat, B_pinv, np.zeros((3, 6)),
+        eta0.copy(), eta0.copy(), np.zeros(2), np.zeros(2), np.zeros((6, 6)),
+        np.zeros(4), np.zeros(4), np.zeros(6), np.zeros(6), np.zeros(6), np.zeros(6), np.zeros(8),
+    )  # fmt: skip
+
+
+def _kernel_output_indices() -> dict[str, int]:
+    return {"nubar_c": 15, "nubar_s": 16, "tau": 19, "nu_hat": 20}
+
+
+def simulate(scenario: Scenario, progress: ProgressCallback | None = None) -> SimResult:
+    """Run the closed loop of `scenario` and return its logs (spec §3, paper Fig. 2).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        What to run (e.g. `paper_simulation("II")`).
+    progress : callable, optional
+        ``progress(done, total)`` in samples, called between chunks of ≈1 s of simulated time and once
+        at the end. Without it the whole horizon runs in one compiled call.
+
+    Returns
+    -------
+    SimResult
+        Time-major logs at the control samples.
+
+    Raises
+    ------
+    velscale.errors.DivergenceError
+        The state became non-finite or |θ| reached `velscale.vehicle.THETA_GUARD`; ``.t`` is the time
+        and ``.partial`` the `SimResult` up to the last good sample.
+    """
+    if not isinstance(scenario, Scenario):
+        from velscale.errors import ValidationError
+
+        raise ValidationError(f"scenario must be a Scenario, got {type(scenario).__name__}")
+    sc = scenario
+    rng = np.random.default_rng(sc.seed)
+    t = sample_times(sc, rng)
+    n = t.size
+    ref = sc.trajectory(t)
+    p_d = np.ascontiguousarray(ref.p)
+    dp_d = np.ascontiguousarray(ref.dp)
+    ddp_d = np.ascontiguousarray(ref.ddp)
+    noise = np.zeros((n, 6))
+    if sc.noise.enabled:
+        noise[:, :3] = sc.noise.position_std * rng.standard_normal((n, 3))
+        noise[:, 3:] = sc.noise.angle_std * rng.standard_normal((n, 3))
+    tau_dist = np.ascontiguousarray(np.broadcast_to(sc.tau_dist, (n, 6)))
+    eta_od, _ = desired_angles(dp_d, ddp_d, sigma=sc.sigma, psi0=float(sc.eta0[5]))
+    eta_d = np.concatenate([p_d, eta_od], axis=1)
+    dt_log = np.empty(n)
+    dt_log[0] = sc.dt
+    dt_log[1:] = np.diff(t)
+
+    logs: dict[str, Any] = {
+        "eta": np.full((n, 6), np.nan),
+        "nu": np.full((n, 6), np.nan),
+        "eta_meas": np.full((n, 6), np.nan),
+        "nubar_c": np.full((n, 4), np.nan),
+        "nubar_s": np.full((n, 4), np.nan),
+        "tau": np.full((n, 6), np.nan),
+        "nu_hat": np.full((n, 6), np.nan),
+        "s_v": np.full(n, np.nan),
+        "s_a": np.full(n, np.nan),
+        "amp_mask": np.zeros(n, dtype=np.int64),
+        "rate_mask": np.zeros(n, dtype=np.int64),
+    }
+    eta = np.array(sc.eta0, dtype=np.float64)
+    nu = np.array(sc.nu0, dtype=np.float64)
+    eta_m = np.empty(6)
+    plant_args = sc.vehicle.kernel_args()
+    cascade_args = _controller_args(sc)
+    idx = _kernel_output_indices()
+    outs = (cascade_args[idx["nubar_c"]], cascade_args[idx["nubar_s"]], cascade_args[idx["tau"]],
+            cascade_args[idx["nu_hat"]])  # fmt: skip
+
+    chunk = n if progress is None else max(1, round(1.0 / sc.dt))
+    status = _loop.OK
+    for k0 in range(0, n, chunk):
+        k1 = min(n, k0 + chunk)
+        status = _loop.run_chunk(
+            k0, k1, t, p_d, dp_d, ddp_d, noise, tau_dist, sc.n_sub, THETA_GUARD, eta, nu, eta_m,
+            logs["eta"], logs["nu"], logs["eta_meas"], logs["nubar_c"], logs["nubar_s"],
+            logs["tau"], logs["nu_hat"], logs["s_v"], logs["s_a"], logs["amp_mask"],
+            logs["rate_mask"], *outs, plant_args, cascade_args,
+        )  # fmt: skip
+        if progress is not None:
+            progress(k1 if status == _loop.OK else status, n)
+        if status != _loop.OK:
+            break
+
+    result = SimResult(t=t, dt=dt_log, eta_d=eta_d, scenario=sc, **logs)
+    if status != _loop.OK:
+        k = int(status)
+        state = ", ".join(f"{v:.4g}" for v in eta)
+        vel = ", ".join(f"{v:.4g}" for v in nu)
+        why = (
+            "non-finite state"
+            if not (np.isfinite(eta).all() and np.isfinite(nu).all())
+            else (
+                f"|theta| = {abs(eta[4]):.4f} rad reached the guard {THETA_GUARD:.4f} rad (paper Remark 1)"
+            )
+        )
+        msg = (
+            f"simulation '{sc.name}' (method {sc.method}) diverged at t = {t[k]:.4f} s: {why}; "
+            f"eta = [{state}], nu = [{vel}]; last good sample t = {t[k - 1]:.4f} s"
+        )
+        partial = result.truncated(k, status="diverged", message=msg)
+        raise DivergenceError(msg, t=float(t[k]), partial=partial)
+    return result
