@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from velscale.control import CascadeController
 from velscale.errors import DivergenceError
-from velscale.scaling import _kernels as sk
 from velscale.sim import _loop
 from velscale.sim.results import SimResult
 from velscale.sim.scenario import Scenario
@@ -31,13 +31,6 @@ __all__ = ["ProgressCallback", "sample_times", "simulate"]
 
 #: ``progress(done_samples, total_samples)``, called between chunks of about one simulated second.
 ProgressCallback = Callable[[int, int], None]
-
-METHOD_CODES = {
-    "I": sk.METHOD_ONE,
-    "II": sk.METHOD_TWO,
-    "saturation": sk.METHOD_SATURATION,
-    "none": sk.METHOD_NONE,
-}
 
 
 def sample_times(scenario: Scenario, rng: np.random.Generator) -> FloatArray:
@@ -66,30 +59,26 @@ def sample_times(scenario: Scenario, rng: np.random.Generator) -> FloatArray:
     return t[t <= sc.t_end + 1e-12 * max(1.0, sc.t_end)]
 
 
-def _controller_args(sc: Scenario) -> tuple[Any, ...]:
-    """The `*cascade_args` tuple of `cascade_step` for the scenario, with fresh state arrays.
+def _controller(sc: Scenario) -> CascadeController:
+    """The cascade controller of the scenario, reset to t = 0 at η₀ (spec §3, §9).
 
-    Layout of `velscale.control._kernels.cascade_step` (see its module docstring). TEMPORARY: built
-    here until `velscale.control.CascadeController.kernel_args()` lands.
+    Its nominal model is the simulated vehicle with M̂ = nominal_mass_scale · diag(M) (spec §6).
     """
-    body = sc.vehicle
-    B_hat = np.ascontiguousarray(body.nominal_input_matrix(sc.nominal_mass_scale))
-    B_pinv = np.ascontiguousarray(np.linalg.pinv(B_hat))
-    v, a = sc.vfo_gains, sc.adr_gains
-    vfo_par = np.array([v.k_p, v.k_a, v.k_phi, float(sc.sigma), v.theta_max, v.eps_h])
-    adr_par = np.array([a.omega_c, a.omega_o, sc.t_start, sc.dt])
-    eta0 = np.array(sc.eta0, dtype=np.float64)
-    return (
-        METHOD_CODES[sc.method], bool(sc.bumpless),
-        np.array(sc.limits.nu_max), np.array(sc.limits.a_max),
-        vfo_par, np.zeros(3), adr_par, B_hat, B_pinv, np.zeros((3, 6)),
-        eta0.copy(), eta0.copy(), np.zeros(2), np.zeros(2), np.zeros((6, 6)),
-        np.zeros(4), np.zeros(4), np.zeros(6), np.zeros(6), np.zeros(6), np.zeros(6), np.zeros(8),
-    )  # fmt: skip
-
-
-def _kernel_output_indices() -> dict[str, int]:
-    return {"nubar_c": 15, "nubar_s": 16, "tau": 19, "nu_hat": 20}
+    ctrl = CascadeController(
+        sc.vehicle,
+        sc.vfo_gains,
+        sc.adr_gains,
+        nu_max=sc.limits.nu_max,
+        a_max=sc.limits.a_max,
+        method=sc.method,
+        dt=sc.dt,
+        T_start=sc.t_start,
+        sigma=sc.sigma,
+        bumpless=sc.bumpless,
+        mass_scale=sc.nominal_mass_scale,
+    )
+    ctrl.reset(0.0, sc.eta0)
+    return ctrl
 
 
 def simulate(scenario: Scenario, progress: ProgressCallback | None = None) -> SimResult:
@@ -154,10 +143,10 @@ def simulate(scenario: Scenario, progress: ProgressCallback | None = None) -> Si
     nu = np.array(sc.nu0, dtype=np.float64)
     eta_m = np.empty(6)
     plant_args = sc.vehicle.kernel_args()
-    cascade_args = _controller_args(sc)
-    idx = _kernel_output_indices()
-    outs = (cascade_args[idx["nubar_c"]], cascade_args[idx["nubar_s"]], cascade_args[idx["tau"]],
-            cascade_args[idx["nu_hat"]])  # fmt: skip
+    ctrl = _controller(sc)
+    cascade_args = ctrl.kernel_args()
+    buf = ctrl.outputs
+    outs = (buf.nubar_c, buf.nubar_s, buf.tau, buf.nu_hat)
 
     chunk = n if progress is None else max(1, round(1.0 / sc.dt))
     status = _loop.OK
