@@ -2,7 +2,8 @@
 
 Each row kernel maps one reduced command ν̄_c = [u, p, q, r] to the scaled ν̄_s given the previous
 output ν̄_s(t − τ_s), the limits ν_im, a_im and the sampling interval dt = τ_s (paper eq. 13). They check
-nothing (the public wrappers in `velscale.scaling` validate once) and write into `out`.
+nothing (the public wrappers in `velscale.scaling` validate, in the checked kernels at the end of this
+module) and write into `out`.
 
 All row kernels share the signature ``kernel(c, prev, nu_max, a_max, dt, out) -> (s_v, s_a, amp, rate)``
 where `amp` and `rate` are 4-bit masks: bit i of `amp` is set when |ν_ic| > ν_im (the command violated
@@ -11,13 +12,32 @@ the amplitude limit (9) on axis i); bit i of `rate` is set when the change ν*_i
 
 `scale_row` dispatches on an integer method code so that compiled loops (the simulator) can call any
 law; the batch kernels apply a row kernel to every row of an (n, 4) array.
+
+Compilation: `_kernel` is `velscale._jit.njit` (nopython, on-disk cache, nogil, no fastmath) plus two
+options measured to matter for the 10⁶-row batch (76 ms → 18 ms per 10⁶ rows on the reference machine):
+``error_model="numpy"`` (a division by zero gives inf instead of raising, which removes the exception
+branches that stop LLVM from vectorising the four lanes; the divisors ν_im and a_im·dt are validated
+> 0 before any kernel runs) and ``inline="always"`` (row kernels are inlined into the loops that call
+them, so no array views are reference-counted per row). The arithmetic is still IEEE exact.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any, TypeVar
+
+import numba
 import numpy as np
 
-from velscale._jit import njit
+F = TypeVar("F", bound=Callable[..., Any])
+
+
+def _kernel(func: F) -> F:
+    """`velscale._jit.njit` with ``error_model="numpy"`` and ``inline="always"`` (see module notes)."""
+    return numba.njit(  # type: ignore[no-any-return]
+        cache=True, nogil=True, error_model="numpy", inline="always"
+    )(func)
+
 
 METHOD_NONE = 0
 METHOD_SATURATION = 1
@@ -25,36 +45,29 @@ METHOD_ONE = 2
 METHOD_TWO = 3
 
 
-@njit
+@_kernel
 def none_row(c, prev, nu_max, a_max, dt, out):  # type: ignore[no-untyped-def]
-    """ν̄_s = ν̄_c (no scaling; for debugging, spec §5.1)."""
+    """ν̄_s = ν̄_c (no scaling; for debugging, spec §5.1). `amp` still reports violations of (9)."""
     amp = 0
     for i in range(4):
         out[i] = c[i]
-        if abs(c[i]) > nu_max[i]:
-            amp |= 1 << i
+        amp |= np.int64(abs(c[i]) > nu_max[i]) << i
     return 1.0, 1.0, amp, 0
 
 
-@njit
+@_kernel
 def saturation_row(c, prev, nu_max, a_max, dt, out):  # type: ignore[no-untyped-def]
     """ν_is = ν_im sat(ν_ic / ν_im), per component (paper §4, the baseline; spec §5.1)."""
     amp = 0
     for i in range(4):
         v = c[i]
         m = nu_max[i]
-        if v > m:
-            out[i] = m
-            amp |= 1 << i
-        elif v < -m:
-            out[i] = -m
-            amp |= 1 << i
-        else:
-            out[i] = v
+        amp |= np.int64(abs(v) > m) << i
+        out[i] = min(max(v, -m), m)
     return 1.0, 1.0, amp, 0
 
 
-@njit
+@_kernel
 def method_one_row(c, prev, nu_max, a_max, dt, out):  # type: ignore[no-untyped-def]
     """Method I (paper eq. 14-19): amplitude factor s_v, then rate factor s_a on the change.
 
@@ -71,28 +84,24 @@ def method_one_row(c, prev, nu_max, a_max, dt, out):  # type: ignore[no-untyped-
     amp = 0
     for i in range(4):
         r = abs(c[i]) / nu_max[i]
-        if r > 1.0:
-            amp |= 1 << i
-        if r > r_v:
-            r_v = r
-    s_v = 1.0 / r_v
+        amp |= np.int64(r > 1.0) << i
+        r_v = max(r_v, r)
+    s_v = 1.0 / r_v  # (14)
     r_a = 1.0
     rate = 0
     for i in range(4):
-        r = abs(s_v * c[i] - prev[i]) / (a_max[i] * dt)
-        if r > 1.0:
-            rate |= 1 << i
-        if r > r_a:
-            r_a = r
-    s_a = 1.0 / r_a
+        r = abs(s_v * c[i] - prev[i]) / (a_max[i] * dt)  # |Δ*_i| / ν̃_i, (16)-(17)
+        rate |= np.int64(r > 1.0) << i
+        r_a = max(r_a, r)
+    s_a = 1.0 / r_a  # (17)
     for i in range(4):
-        x = prev[i] + s_a * (s_v * c[i] - prev[i])
+        x = prev[i] + s_a * (s_v * c[i] - prev[i])  # (18)-(19)
         m = nu_max[i]
-        out[i] = m if x > m else (-m if x < -m else x)
+        out[i] = min(max(x, -m), m)
     return s_v, s_a, amp, rate
 
 
-@njit
+@_kernel
 def method_two_row(c, prev, nu_max, a_max, dt, out):  # type: ignore[no-untyped-def]
     """Method II (paper eq. 20-22 as corrected in spec §5.3): the exact QP solution.
 
@@ -103,29 +112,22 @@ def method_two_row(c, prev, nu_max, a_max, dt, out):  # type: ignore[no-untyped-
     amp = 0
     for i in range(4):
         r = abs(c[i]) / nu_max[i]
-        if r > 1.0:
-            amp |= 1 << i
-        if r > r_v:
-            r_v = r
-    s_v = 1.0 / r_v
+        amp |= np.int64(r > 1.0) << i
+        r_v = max(r_v, r)
+    s_v = 1.0 / r_v  # (14)
     rate = 0
     for i in range(4):
-        x = s_v * c[i]
-        d = a_max[i] * dt
-        m = nu_max[i]
+        x = s_v * c[i]  # (15)
+        d = a_max[i] * dt  # ν̃_i, (13)
         lo = prev[i] - d
         hi = prev[i] + d
-        if x > hi:
-            x = hi
-            rate |= 1 << i
-        elif x < lo:
-            x = lo
-            rate |= 1 << i
-        out[i] = m if x > m else (-m if x < -m else x)
+        rate |= np.int64((x > hi) | (x < lo)) << i
+        m = nu_max[i]
+        out[i] = min(max(min(max(x, lo), hi), -m), m)
     return s_v, 1.0, amp, rate
 
 
-@njit
+@_kernel
 def scale_row(method, c, prev, nu_max, a_max, dt, out):  # type: ignore[no-untyped-def]
     """Dispatch to the row kernel selected by the integer `method` code (METHOD_*)."""
     if method == METHOD_ONE:
@@ -137,7 +139,7 @@ def scale_row(method, c, prev, nu_max, a_max, dt, out):  # type: ignore[no-untyp
     return none_row(c, prev, nu_max, a_max, dt, out)
 
 
-@njit
+@_kernel
 def scale_batch(method, c, prev, nu_max, a_max, dt, out, s_v, s_a, amp, rate):  # type: ignore[no-untyped-def]
     """Apply `scale_row` to each row of the (n, 4) arrays `c` and `prev` with per-row `dt` (n,)."""
     for k in range(c.shape[0]):
@@ -146,7 +148,7 @@ def scale_batch(method, c, prev, nu_max, a_max, dt, out, s_v, s_a, amp, rate):  
         )
 
 
-@njit
+@_kernel
 def all_finite(x):  # type: ignore[no-untyped-def]
     """True when every element of the 1-D array `x` is finite (cheaper than ``np.isfinite(x).all()``)."""
     for i in range(x.shape[0]):  # noqa: SIM110 - an explicit loop compiles to the cheapest code
@@ -169,9 +171,12 @@ STATUS_BAD_DT = 13  # dt is not finite or not > 0
 STATUS_BAD_TIME = 14  # t is not finite or does not increase (stateful block)
 
 
-@njit
-def check_row(method, c, prev, nu_max, dt):  # type: ignore[no-untyped-def]
-    """Status code of one row of inputs (0 when valid); prev and dt matter for methods I and II only."""
+@_kernel
+def check_row(method, c, prev, nu_max, a_max, dt):  # type: ignore[no-untyped-def]
+    """Status code of one row of inputs (0 when valid); prev and dt matter for methods I and II only.
+
+    dt must be finite, > 0 and large enough that every ν̃_i = a_im dt is > 0 (no underflow).
+    """
     for i in range(4):
         if not np.isfinite(c[i]):
             return 1 + i
@@ -184,38 +189,100 @@ def check_row(method, c, prev, nu_max, dt):  # type: ignore[no-untyped-def]
                 return 9 + i
         if not (dt > 0.0 and dt < np.inf):
             return STATUS_BAD_DT
+        for i in range(4):
+            if not a_max[i] * dt > 0.0:
+                return STATUS_BAD_DT
     return STATUS_OK
 
 
-@njit
+@_kernel
+def row_ok(uses_prev, c, prev, nu_max, a_max, dt):  # type: ignore[no-untyped-def]
+    """Branch-free validity test of one row (`check_row` finds the reason when it fails).
+
+    ``x - x == 0`` is false exactly for NaN and ±inf; ``|prev_i| <= ν_im`` is false for NaN too.
+    """
+    ok = True
+    for i in range(4):
+        ok &= c[i] - c[i] == 0.0
+    if uses_prev:
+        for i in range(4):
+            ok &= abs(prev[i]) <= nu_max[i]
+            ok &= a_max[i] * dt > 0.0
+        ok &= dt < np.inf
+    return ok
+
+
+@_kernel
 def law_row(method, c, prev, nu_max, a_max, dt, out):  # type: ignore[no-untyped-def]
     """Check one row, then apply the law: ``(status, s_v, s_a, amp, rate)``; `out` untouched on error."""
-    status = check_row(method, c, prev, nu_max, dt)
+    status = check_row(method, c, prev, nu_max, a_max, dt)
     if status != STATUS_OK:
         return status, 1.0, 1.0, 0, 0
     s_v, s_a, amp, rate = scale_row(method, c, prev, nu_max, a_max, dt, out)
     return STATUS_OK, s_v, s_a, amp, rate
 
 
-@njit
+@_kernel
+def _batch_one(c, prev, nu_max, a_max, dt, out, s_v, s_a, amp, rate):  # type: ignore[no-untyped-def]
+    for k in range(c.shape[0]):
+        if not row_ok(True, c[k], prev[k], nu_max, a_max, dt[k]):
+            return k, check_row(METHOD_ONE, c[k], prev[k], nu_max, a_max, dt[k])
+        s_v[k], s_a[k], amp[k], rate[k] = method_one_row(
+            c[k], prev[k], nu_max, a_max, dt[k], out[k]
+        )
+    return -1, 0
+
+
+@_kernel
+def _batch_two(c, prev, nu_max, a_max, dt, out, s_v, s_a, amp, rate):  # type: ignore[no-untyped-def]
+    for k in range(c.shape[0]):
+        if not row_ok(True, c[k], prev[k], nu_max, a_max, dt[k]):
+            return k, check_row(METHOD_TWO, c[k], prev[k], nu_max, a_max, dt[k])
+        s_v[k], s_a[k], amp[k], rate[k] = method_two_row(
+            c[k], prev[k], nu_max, a_max, dt[k], out[k]
+        )
+    return -1, 0
+
+
+@_kernel
+def _batch_saturation(c, prev, nu_max, a_max, dt, out, s_v, s_a, amp, rate):  # type: ignore[no-untyped-def]
+    for k in range(c.shape[0]):
+        if not row_ok(False, c[k], prev[k], nu_max, a_max, dt[k]):
+            return k, check_row(METHOD_SATURATION, c[k], prev[k], nu_max, a_max, dt[k])
+        s_v[k], s_a[k], amp[k], rate[k] = saturation_row(
+            c[k], prev[k], nu_max, a_max, dt[k], out[k]
+        )
+    return -1, 0
+
+
+@_kernel
+def _batch_none(c, prev, nu_max, a_max, dt, out, s_v, s_a, amp, rate):  # type: ignore[no-untyped-def]
+    for k in range(c.shape[0]):
+        if not row_ok(False, c[k], prev[k], nu_max, a_max, dt[k]):
+            return k, check_row(METHOD_NONE, c[k], prev[k], nu_max, a_max, dt[k])
+        s_v[k], s_a[k], amp[k], rate[k] = none_row(c[k], prev[k], nu_max, a_max, dt[k], out[k])
+    return -1, 0
+
+
+@_kernel
 def law_batch(method, c, prev, nu_max, a_max, dt, out, s_v, s_a, amp, rate):  # type: ignore[no-untyped-def]
     """`law_row` over the rows of (n, 4) `c`, `prev` (any strides, e.g. broadcast views) and (n,) `dt`.
 
     Writes `out` (n, 4), `s_v`, `s_a` (n,) and the masks `amp`, `rate` (n,). Returns ``(-1, 0)`` when
-    every row is valid, else ``(k, status)`` of the first bad row (later rows are not computed).
+    every row is valid, else ``(k, status)`` of the first bad row (later rows are not computed). The
+    method is selected once, outside the row loop: a dispatch inside the loop stops LLVM from
+    vectorising the row (measured 4× slower).
     """
-    for k in range(c.shape[0]):
-        st, sv, sa, am, ra = law_row(method, c[k], prev[k], nu_max, a_max, dt[k], out[k])
-        if st != STATUS_OK:
-            return k, st
-        s_v[k] = sv
-        s_a[k] = sa
-        amp[k] = am
-        rate[k] = ra
-    return -1, 0
+    if method == METHOD_ONE:
+        return _batch_one(c, prev, nu_max, a_max, dt, out, s_v, s_a, amp, rate)
+    if method == METHOD_TWO:
+        return _batch_two(c, prev, nu_max, a_max, dt, out, s_v, s_a, amp, rate)
+    if method == METHOD_SATURATION:
+        return _batch_saturation(c, prev, nu_max, a_max, dt, out, s_v, s_a, amp, rate)
+    return _batch_none(c, prev, nu_max, a_max, dt, out, s_v, s_a, amp, rate)
 
 
-@njit
+@_kernel
 def scaler_step(method, lim, state, c, t, hold, out):  # type: ignore[no-untyped-def]
     """One sample of the stateful block (`VelocityScaler.step`).
 
@@ -226,6 +293,9 @@ def scaler_step(method, lim, state, c, t, hold, out):  # type: ignore[no-untyped
     """
     dt = t - state[0]
     time_ok = np.isfinite(t) and dt > 0.0
+    if time_ok:
+        for i in range(4):
+            time_ok = time_ok and lim[1, i] * dt > 0.0
     status = STATUS_OK
     for i in range(4):
         if not np.isfinite(c[i]):
@@ -248,7 +318,7 @@ def scaler_step(method, lim, state, c, t, hold, out):  # type: ignore[no-untyped
     return STATUS_OK, s_v, s_a, amp, rate, dt
 
 
-@njit
+@_kernel
 def scaler_run(method, lim, state, c, t, hold, out, s_v, s_a, amp, rate, status, dt):  # type: ignore[no-untyped-def]
     """`scaler_step` over a time-major sequence: `c` (n, 4), `t` (n,); fills the (n,) diagnostics.
 
