@@ -61,4 +61,4 @@ def finish(fig: Any, path: Any) -> None:
     fmt = Path(path).suffix.lstrip(".").lower() or "png"
     fig.align_ylabels()
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, format=fmt, bbox_inches="tight")
+        fig.savefig(tmp, format=fmt)

@@ -32,6 +32,13 @@ def _lines(ax: Any, t: Any, y: Any, labels: tuple[str, ...], **kw: Any) -> None:
         ax.plot(t, y[:, i], color=COMPONENT_COLORS[i], label=lab, **kw)
 
 
+def _off_scale(ax: Any, y: Any, lim: float, unit: str) -> None:
+    big = float(np.nanmax(np.abs(y))) if np.size(y) else 0.0
+    if big > lim:
+        ax.text(0.01, 0.02, f"commanded up to {big:.3g} {unit} (off scale)", transform=ax.transAxes,
+                fontsize=6.5, color="0.3")  # fmt: skip
+
+
 def plot_run(result: Any, path: str | os.PathLike[str], *, title: str | None = None) -> None:
     """Write a Fig. 4-like overview of one run to `path` (PNG, PDF or SVG by suffix).
 
@@ -63,6 +70,7 @@ def _plot_run(result: Any, path: str | os.PathLike[str], title: str | None) -> N
     for s in (1, -1):
         a.axhline(s * nu_max[0], color="0.3", linestyle=":", linewidth=0.7)
     a.set_ylim(-1.6 * nu_max[0], 1.6 * nu_max[0])
+    _off_scale(a, r.nubar_c[:, 0], 1.6 * nu_max[0], "m/s")
     a.set_ylabel("surge velocity [m/s]")
     a = ax[1, 1]
     names = ("p", "q", "r")
@@ -75,6 +83,7 @@ def _plot_run(result: Any, path: str | os.PathLike[str], title: str | None) -> N
     for s in (1, -1):
         a.axhline(s * m, color="0.3", linestyle=":", linewidth=0.7)
     a.set_ylim(-1.6 * m, 1.6 * m)
+    _off_scale(a, r.nubar_c[:, 1:], 1.6 * m, "rad/s")
     a.set_ylabel("angular velocities [rad/s]")
     a = ax[2, 0]
     _lines(a, t, r.tau[:, :3], (r"$\tau_u$", r"$\tau_v$", r"$\tau_w$"))
@@ -95,7 +104,7 @@ def _plot_run(result: Any, path: str | os.PathLike[str], title: str | None) -> N
         f"(dashed: commanded, solid: scaled; dotted: limits, T_start = {sc.t_start:g} s)",
         fontsize=9,
     )
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.085, right=0.985, bottom=0.075, top=0.93, wspace=0.28, hspace=0.12)
     finish(fig, path)
 
 
@@ -126,8 +135,7 @@ def _plot_comparison(
         ax[0, 0].semilogy(r.t, np.linalg.norm(e_p, axis=1), color=col, label=lab)
         ax[0, 1].semilogy(r.t, np.linalg.norm(e_o, axis=1), color=col, label=lab)
         ax[1, 0].plot(r.t, r.nubar_s[:, 0], color=col, label=lab)
-        ax[1, 1].semilogy(r.t, np.maximum(r.tau_norm, 1e-6), color=col,
-                          label=f"{lab} (peak {r.tau_peak:.3g})")  # fmt: skip
+        ax[1, 1].plot(r.t, r.tau_norm, color=col, label=f"{lab} (peak {r.tau_peak:.3g})")
     ax[0, 0].set_ylabel(r"$\|e_p\|$ [m]")
     ax[0, 1].set_ylabel(r"$\|e_o\|$ [rad]")
     ax[1, 0].set_ylabel(r"$u_s$ [m/s]")
@@ -136,17 +144,27 @@ def _plot_comparison(
     for a in ax.flat:
         _mark(a, t_start)
         a.set_xlim(0.0, t_end)
+    for a in (ax[0, 0], ax[0, 1], ax[1, 0]):
         a.legend(loc="best", frameon=False)
+    ax[1, 1].legend(loc="lower right", frameon=False)
     for a in ax[-1]:
         a.set_xlabel("t [s]")
-    # zoom on the start-up transient of ||tau||
-    ins = ax[1, 1].inset_axes((0.52, 0.08, 0.45, 0.38))
+    # ||tau||: a robust linear range (the 99th percentile), the start-up peaks in a zoom
+    robust = max(float(np.percentile(r.tau_norm, 99.0)) for r in results.values())
+    top = max(robust, 1e-9) * 1.5
+    ax[1, 1].set_ylim(0.0, top)
+    ins = ax[1, 1].inset_axes((0.50, 0.50, 0.47, 0.47))
+    peak = 0.0
     for name, r in results.items():
-        sel = (r.t >= t_start - 0.2) & (r.t <= t_start + 3.0)
+        sel = (r.t >= t_start - 0.3) & (r.t <= t_start + 2.5)
         ins.plot(r.t[sel], r.tau_norm[sel], color=METHOD_COLORS.get(name, None), linewidth=0.8)
-    ins.set_title("start-up", fontsize=6.5, pad=2)
+        peak = max(peak, r.tau_peak)
+    ins.set_title(r"start-up, full range of $\|\tau\|$", fontsize=6.5, pad=2)
     ins.tick_params(labelsize=6)
     ins.grid(alpha=0.3, linewidth=0.4)
+    if peak > top:
+        ax[1, 1].annotate(f"peak {peak:.3g} (see zoom)", xy=(t_start, top), xytext=(t_start + 1.5, 0.9 * top),
+                          fontsize=6.5, arrowprops={"arrowstyle": "->", "linewidth": 0.6})  # fmt: skip
     fig.suptitle(title or "Scaling methods compared (paper Table 1)", fontsize=9)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.085, right=0.985, bottom=0.075, top=0.93, wspace=0.28, hspace=0.12)
     finish(fig, path)

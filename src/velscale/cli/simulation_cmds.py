@@ -1,0 +1,241 @@
+"""CLI commands of the simulation study: ``velscale simulate`` and ``velscale table1``.
+
+``simulate`` runs one scenario (built in or from TOML) and writes, under ``--out DIR``:
+``<name>_<method>.npz`` (the full result), ``<name>_<method>.json`` (summary) and
+``<name>_<method>.png`` (a Fig. 4-like overview). ``table1`` runs the paper's §4 study with methods I,
+II and saturation, prints Table 1 beside the paper's values with the peak ‖τ‖, and with ``--out DIR``
+writes ``table1.json``, ``table1_comparison.png`` and the Fig. 4-like ``table1_method_I.png``.
+Nothing is written without ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from velscale.cli._progress import Progress
+from velscale.errors import ValidationError
+
+#: The paper's Table 1 (J_p^{5,50}, J_o^{5,50}, J_p^{30,50}, J_o^{30,50}, J_τ^{5,50}).
+PAPER_TABLE1: dict[str, dict[str, float]] = {
+    "I": {"J_p_5_50": 2.1585, "J_o_5_50": 0.2221, "J_p_30_50": 0.0002, "J_o_30_50": 0.0002,
+          "J_tau_5_50": 112.2583},
+    "II": {"J_p_5_50": 2.1201, "J_o_5_50": 0.2192, "J_p_30_50": 0.0002, "J_o_30_50": 0.0002,
+           "J_tau_5_50": 116.6499},
+    "saturation": {"J_p_5_50": 1.6702, "J_o_5_50": 0.1043, "J_p_30_50": 0.0002,
+                   "J_o_30_50": 0.0002, "J_tau_5_50": 171.7289},
+}  # fmt: skip
+TABLE1_METHODS = ("I", "II", "saturation")
+TABLE1_KEYS = ("J_p_5_50", "J_o_5_50", "J_p_30_50", "J_o_30_50", "J_tau_5_50")
+_SCENARIOS = ("paper-simulation", "paper-experiment")
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``simulate`` and ``table1`` subcommands."""
+    p = subparsers.add_parser(
+        "simulate",
+        help="run one closed-loop simulation and write its result, summary and figure",
+        description=(
+            "Run the cascade VFO -> velocity scaling -> ADR on the 6-DOF vehicle for one scenario. "
+            "Writes DIR/<name>_<method>.npz, .json and a Fig. 4-like .png."
+        ),
+    )
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--scenario", choices=_SCENARIOS, default=None,
+                     help="built-in scenario (default: paper-simulation)")  # fmt: skip
+    src.add_argument("--config", type=Path, metavar="FILE.toml",
+                     help="scenario file (see examples/*.toml)")  # fmt: skip
+    p.add_argument("--method", default=None,
+                   help="scaling method: I, II, saturation, none (default: the scenario's)")  # fmt: skip
+    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    p.add_argument("--t-end", type=float, default=None, metavar="S", help="horizon override, s")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
+    p.add_argument("--no-plot", action="store_true", help="skip the figure")
+    p.set_defaults(func=_cmd_simulate)
+
+    q = subparsers.add_parser(
+        "table1",
+        help="reproduce the paper's Table 1 (methods I, II, saturation)",
+        description=(
+            "Run the paper's simulation study (§4) with methods I, II and saturation and print "
+            "Table 1 beside the paper's values, with the peak ||tau||. Files only with --out."
+        ),
+    )
+    q.add_argument("--json", action="store_true", help="print the results as JSON on stdout")
+    q.add_argument("--out", type=Path, default=None, metavar="DIR",
+                   help="also write table1.json and the figures to DIR")  # fmt: skip
+    q.add_argument("--t-end", type=float, default=None, metavar="S",
+                   help="horizon override, s (Table 1 needs 50; shorter only for smoke tests)")  # fmt: skip
+    q.set_defaults(func=_cmd_table1)
+
+
+# ---------------------------------------------------------------------------- helpers
+def _progress_cb(label: str, total: int) -> tuple[Progress, Any]:
+    prog = Progress(label, total)
+    return prog, (lambda done, n: prog.update(done)) if prog.enabled else None
+
+
+def _run(scenario: Any, label: str) -> tuple[Any, float]:
+    from velscale.sim import simulate
+
+    prog, cb = _progress_cb(label, scenario.n_samples_nominal)
+    t0 = time.perf_counter()
+    if cb is None:
+        result = simulate(scenario)
+    else:
+        result = simulate(scenario, progress=lambda done, n: prog.update(min(done, prog.total)))
+        prog.update(prog.total)
+    return result, time.perf_counter() - t0
+
+
+def _scenario_from_args(args: argparse.Namespace) -> Any:
+    from velscale.sim import load_scenario, paper_experiment, paper_simulation
+
+    if args.config is not None:
+        sc = load_scenario(args.config)
+    elif args.scenario == "paper-experiment":
+        sc = paper_experiment()
+    else:
+        sc = paper_simulation()
+    changes: dict[str, Any] = {}
+    if args.method is not None:
+        changes["method"] = args.method
+    if args.t_end is not None:
+        changes["t_end"] = args.t_end
+    return sc.replace(**changes) if changes else sc
+
+
+def _write_json(path: Path, data: Any) -> None:
+    from velscale.io import atomic_write_text
+
+    atomic_write_text(path, json.dumps(data, indent=2) + "\n")
+
+
+# ---------------------------------------------------------------------------- simulate
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from velscale.errors import DivergenceError
+
+    sc = _scenario_from_args(args)
+    out: Path = args.out
+    stem = f"{sc.name}_{sc.method}"
+    try:
+        result, wall = _run(sc, f"simulate {sc.name} ({sc.method})")
+    except DivergenceError as exc:
+        if exc.partial is not None:
+            out.mkdir(parents=True, exist_ok=True)
+            exc.partial.save(out / f"{stem}_partial.npz")
+            print(f"velscale simulate: partial result written to {out / (stem + '_partial.npz')}",
+                  file=sys.stderr)  # fmt: skip
+        raise
+    out.mkdir(parents=True, exist_ok=True)
+    files = {"result": out / f"{stem}.npz", "summary": out / f"{stem}.json"}
+    result.save(files["result"])
+    if not args.no_plot:
+        from velscale.plots.sim import plot_run
+
+        files["figure"] = out / f"{stem}.png"
+        plot_run(result, files["figure"])
+    summary = result.summary()
+    summary["wall_s"] = wall
+    summary["files"] = {k: str(v) for k, v in files.items()}
+    _write_json(files["summary"], summary)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        m = summary.get("metrics", {})
+        print(f"{sc.name} method {sc.method}: {result.n} samples, {wall:.3f} s wall, "
+              f"peak ||tau|| = {result.tau_peak:.4g}")  # fmt: skip
+        for window, vals in m.items():
+            print(f"  [{window.replace('_', ', ')}] s: J_p = {vals['J_p']:.4g} m, "
+                  f"J_o = {vals['J_o']:.4g} rad, J_tau = {vals['J_tau']:.4g}")  # fmt: skip
+        for k, v in files.items():
+            print(f"  {k}: {v}")
+    return 0
+
+
+# ---------------------------------------------------------------------------- table1
+def table1_rows(results: dict[str, Any], walls: dict[str, float]) -> dict[str, dict[str, float]]:
+    """The Table 1 entries (plus tau_peak, wall_s) per method from 50-s results."""
+    rows: dict[str, dict[str, float]] = {}
+    for name, r in results.items():
+        t_end = float(r.t[-1])
+        a = r.metrics(5.0, min(50.0, t_end))
+        t30 = min(30.0, 0.6 * t_end)
+        b = r.metrics(t30, min(50.0, t_end))
+        rows[name] = {
+            "J_p_5_50": a.J_p,
+            "J_o_5_50": a.J_o,
+            "J_p_30_50": b.J_p,
+            "J_o_30_50": b.J_o,
+            "J_tau_5_50": a.J_tau,
+            "tau_peak": r.tau_peak,
+            "wall_s": walls[name],
+        }
+    return rows
+
+
+def format_table1(rows: dict[str, dict[str, float]]) -> str:
+    """Markdown table: ours beside the paper's Table 1, with the peak ‖τ‖."""
+    head = ("| method | | J_p^{5,50} | J_o^{5,50} | J_p^{30,50} | J_o^{30,50} | J_τ^{5,50} "
+            "| max‖τ‖ |")  # fmt: skip
+    lines = [head, "|---|---|---|---|---|---|---|---|"]
+    for name, row in rows.items():
+        vals = " | ".join(_fmt(row[k]) for k in TABLE1_KEYS)
+        lines.append(f"| {name} | velscale | {vals} | {row['tau_peak']:.3g} |")
+        paper = PAPER_TABLE1.get(name)
+        if paper is not None:
+            pv = " | ".join(_fmt(paper[k]) for k in TABLE1_KEYS)
+            lines.append(f"| | paper | {pv} | ≈{'100' if name == 'saturation' else '10'} |")
+    return "\n".join(lines)
+
+
+def _fmt(v: float) -> str:
+    return f"{v:.4g}" if abs(v) >= 1e-3 else f"{v:.3g}"
+
+
+def _cmd_table1(args: argparse.Namespace) -> int:
+    from velscale.sim import paper_simulation
+
+    t_start_wall = time.perf_counter()
+    results: dict[str, Any] = {}
+    walls: dict[str, float] = {}
+    for name in TABLE1_METHODS:
+        sc = paper_simulation(name)
+        if args.t_end is not None:
+            if args.t_end <= 5.0:
+                raise ValidationError(f"--t-end = {args.t_end!r} must be > 5 (T_start) (s)")
+            sc = sc.replace(t_end=args.t_end)
+        results[name], walls[name] = _run(sc, f"table1: method {name}")
+    rows = table1_rows(results, walls)
+    payload = {
+        "methods": rows,
+        "paper": PAPER_TABLE1,
+        "scenario": "paper-simulation",
+        "t_end": float(results["I"].t[-1]),
+        "wall_total_s": time.perf_counter() - t_start_wall,
+    }
+    if args.out is not None:
+        from velscale.plots.sim import plot_comparison, plot_run
+
+        out: Path = args.out
+        out.mkdir(parents=True, exist_ok=True)
+        plot_comparison(results, out / "table1_comparison.png")
+        plot_run(results["I"], out / "table1_method_I.png")
+        payload["files"] = [str(out / "table1.json"), str(out / "table1_comparison.png"),
+                            str(out / "table1_method_I.png")]  # fmt: skip
+        payload["wall_total_s"] = time.perf_counter() - t_start_wall
+        _write_json(out / "table1.json", payload)
+    if args.json:
+        print(json.dumps(payload, indent=2))
+    else:
+        print("Table 1 (paper §4): performance indices, velscale vs the paper")
+        print(format_table1(rows))
+        print(f"wall: {payload['wall_total_s']:.2f} s for 3 runs of {payload['t_end']:g} s")
+        if args.out is not None:
+            for f in payload["files"]:
+                print(f"  wrote {f}")
+    return 0
