@@ -24,7 +24,7 @@ them, so no array views are reference-counted per row). The arithmetic is still 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, TypeVar
+from typing import Any, TypeVar, cast
 
 import numba
 import numpy as np
@@ -34,9 +34,7 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 def _kernel(func: F) -> F:
     """`velscale._jit.njit` with ``error_model="numpy"`` and ``inline="always"`` (see module notes)."""
-    return numba.njit(  # type: ignore[no-any-return]
-        cache=True, nogil=True, error_model="numpy", inline="always"
-    )(func)
+    return cast(F, numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")(func))
 
 
 METHOD_NONE = 0
@@ -48,7 +46,7 @@ METHOD_TWO = 3
 @_kernel
 def none_row(c, prev, nu_max, a_max, dt, out):  # type: ignore[no-untyped-def]
     """ν̄_s = ν̄_c (no scaling; for debugging, spec §5.1). `amp` still reports violations of (9)."""
-    amp = 0
+    amp = np.int64(0)
     for i in range(4):
         out[i] = c[i]
         amp |= np.int64(abs(c[i]) > nu_max[i]) << i
@@ -58,7 +56,7 @@ def none_row(c, prev, nu_max, a_max, dt, out):  # type: ignore[no-untyped-def]
 @_kernel
 def saturation_row(c, prev, nu_max, a_max, dt, out):  # type: ignore[no-untyped-def]
     """ν_is = ν_im sat(ν_ic / ν_im), per component (paper §4, the baseline; spec §5.1)."""
-    amp = 0
+    amp = np.int64(0)
     for i in range(4):
         v = c[i]
         m = nu_max[i]
@@ -81,14 +79,14 @@ def method_one_row(c, prev, nu_max, a_max, dt, out):  # type: ignore[no-untyped-
     D_ν exactly in real arithmetic).
     """
     r_v = 1.0
-    amp = 0
+    amp = np.int64(0)
     for i in range(4):
         r = abs(c[i]) / nu_max[i]
         amp |= np.int64(r > 1.0) << i
         r_v = max(r_v, r)
     s_v = 1.0 / r_v  # (14)
     r_a = 1.0
-    rate = 0
+    rate = np.int64(0)
     for i in range(4):
         r = abs(s_v * c[i] - prev[i]) / (a_max[i] * dt)  # |Δ*_i| / ν̃_i, (16)-(17)
         rate |= np.int64(r > 1.0) << i
@@ -109,13 +107,13 @@ def method_two_row(c, prev, nu_max, a_max, dt, out):  # type: ignore[no-untyped-
     per-component clip x_i = clip(ν*_ic, max(−ν_im, prev_i − ν̃_i), min(ν_im, prev_i + ν̃_i)).
     """
     r_v = 1.0
-    amp = 0
+    amp = np.int64(0)
     for i in range(4):
         r = abs(c[i]) / nu_max[i]
         amp |= np.int64(r > 1.0) << i
         r_v = max(r_v, r)
     s_v = 1.0 / r_v  # (14)
-    rate = 0
+    rate = np.int64(0)
     for i in range(4):
         x = s_v * c[i]  # (15)
         d = a_max[i] * dt  # ν̃_i, (13)
