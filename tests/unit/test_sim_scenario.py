@@ -201,9 +201,9 @@ def test_sample_times_nominal_and_jittered():
     np.testing.assert_array_equal(t1, t2)
     d = np.diff(t1)
     assert t1[0] == 0.0
-    assert t1[-1] <= 1.0
-    assert t1[-1] > 1.0 - 0.014
-    assert d.min() >= 0.006 - 1e-15
-    assert d.max() <= 0.014 + 1e-15
+    assert t1[-1] == 1.0
+    assert d.min() >= 0.002 - 1e-15  # min_fraction = 0.2
+    assert d[:-1].min() >= 0.006 - 1e-15
+    assert d.max() <= 0.014 + 0.002 + 1e-15
     big = sc.replace(jitter=SamplingJitter(kind="normal", scale=0.05, min_fraction=0.5))
     assert np.diff(sample_times(big, np.random.default_rng(1))).min() >= 0.005 - 1e-15

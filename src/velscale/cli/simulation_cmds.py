@@ -211,7 +211,7 @@ def _cmd_table1(args: argparse.Namespace) -> int:
             sc = sc.replace(t_end=args.t_end)
         results[name], walls[name] = _run(sc, f"table1: method {name}")
     rows = table1_rows(results, walls)
-    payload = {
+    payload: dict[str, Any] = {
         "methods": rows,
         "paper": PAPER_TABLE1,
         "scenario": "paper-simulation",

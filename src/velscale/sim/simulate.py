@@ -37,7 +37,9 @@ def sample_times(scenario: Scenario, rng: np.random.Generator) -> FloatArray:
     """Control sample times t_0 = 0 < t_1 < … ≤ t_end (s).
 
     Without jitter t_k = k·τ_s exactly. With jitter the intervals are τ_s + δ_k, δ_k drawn from
-    `scenario.jitter` (normal or uniform) and clipped below at ``min_fraction``·τ_s; t_k = Σ intervals.
+    `scenario.jitter` (normal or uniform) and clipped below at ``min_fraction``·τ_s; t_k = Σ intervals,
+    and the last sample is placed exactly at t_end (appended, or the last one moved there when the gap
+    is shorter than ``min_fraction``·τ_s).
     """
     sc = scenario
     if not sc.jitter.enabled:
@@ -56,7 +58,14 @@ def sample_times(scenario: Scenario, rng: np.random.Generator) -> FloatArray:
         chunks.append(d)
         total += float(d.sum())
     t = np.concatenate([[0.0], np.cumsum(np.concatenate(chunks))])
-    return t[t <= sc.t_end + 1e-12 * max(1.0, sc.t_end)]
+    t = t[t < sc.t_end]
+    # end exactly at t_end (so that windows [T1, t_end] are covered): append it, or move the last
+    # sample there when the gap is shorter than the smallest admissible interval
+    if sc.t_end - t[-1] < j.min_fraction * sc.dt and t.size > 1:
+        t[-1] = sc.t_end
+    else:
+        t = np.append(t, sc.t_end)
+    return t
 
 
 def _controller(sc: Scenario) -> CascadeController:

@@ -1,0 +1,74 @@
+"""SimResult: save/load round trip (NPZ + JSON meta, atomic, no pickle) and summaries."""
+
+from __future__ import annotations
+
+import json
+import zipfile
+
+import numpy as np
+import pytest
+
+from velscale.errors import ValidationError
+from velscale.sim import SimResult, paper_experiment, paper_simulation, simulate
+from velscale.sim.results import ARRAYS
+
+
+@pytest.fixture(scope="module")
+def short_run():
+    return simulate(paper_simulation("II", t_end=6.0, tau_dist=[0.1, 0, 0, 0, 0, 0]))
+
+
+def test_result_shapes(short_run):
+    r = short_run
+    assert r.n == 601
+    for name, (tail, _) in ARRAYS.items():
+        assert getattr(r, name).shape == (r.n, *tail), name
+    assert r.t[-1] == pytest.approx(6.0)
+    assert r.active.sum() == 101
+
+
+def test_save_load_round_trip(tmp_path, short_run):
+    path = short_run.save(tmp_path / "run.npz")
+    again = SimResult.load(path)
+    for name in ARRAYS:
+        np.testing.assert_array_equal(getattr(again, name), getattr(short_run, name))
+    assert again.scenario.to_dict() == short_run.scenario.to_dict()
+    assert again.status == "ok"
+    assert again.metrics(5, 6) == short_run.metrics(5, 6)
+    # the file is a plain NPZ: arrays and a JSON meta entry, loadable without pickle
+    with np.load(path, allow_pickle=False) as data:
+        meta = json.loads(bytes(data["meta"]).decode())
+    assert meta["format"] == "velscale.SimResult"
+    assert meta["scenario"]["method"] == "II"
+    assert not list(tmp_path.glob(".run.npz.*"))  # no temporary file left behind
+
+
+def test_save_load_experiment_with_noise(tmp_path):
+    r = simulate(paper_experiment("I", t_end=1.0, seed=4))
+    again = SimResult.load(r.save(tmp_path / "exp.npz"))
+    np.testing.assert_array_equal(again.eta_meas, r.eta_meas)
+    assert again.scenario.noise.position_std == 1e-3
+    assert again.scenario.jitter.kind == "normal"
+
+
+def test_load_rejects_other_files(tmp_path):
+    np.savez(tmp_path / "x.npz", a=np.zeros(3))
+    with pytest.raises(ValidationError, match="not a velscale result"):
+        SimResult.load(tmp_path / "x.npz")
+    bad = tmp_path / "y.npz"
+    meta = {"format": "velscale.SimResult", "format_version": 99}
+    np.savez(bad, meta=np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8))
+    with pytest.raises(ValidationError, match="format_version = 99"):
+        SimResult.load(bad)
+    assert zipfile.is_zipfile(bad)
+
+
+def test_summary_and_metrics_defaults(short_run):
+    s = short_run.summary()
+    assert s["method"] == "II"
+    assert s["n_samples"] == 601
+    assert "5_6" in s["metrics"]
+    assert len(s["max_abs_rate_nubar_s"]) == 4
+    m = short_run.metrics()
+    assert (m.T1, m.T2) == (5.0, 6.0)
+    json.dumps(s)
