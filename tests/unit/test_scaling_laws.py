@@ -1,0 +1,191 @@
+"""Hand-worked cases of the scaling laws (paper eq. 14-22) and of `ScalingLimits` / `ScalingStep`."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from velscale.errors import ValidationError
+from velscale.scaling import (
+    ScalingLimits,
+    ScalingStep,
+    scale_method_one,
+    scale_method_two,
+    scale_saturation,
+)
+
+LIM = ScalingLimits(nu_max=[1.0, 0.5, 0.5, 0.5], a_max=1.0)
+Z4 = np.zeros(4)
+
+
+def test_method_one_worked_by_hand() -> None:
+    # ν̄_c = [2, 0.5, 0, 0], ν_m = [1, .5, .5, .5]: ratios [2, 1, 0, 0] → s_v = 1/2           (14)
+    # ν̄*_c = [1, 0.25, 0, 0]; Δ* = ν̄*_c − 0; ν̃ = a_m τ_s = 0.1 → |Δ*|/ν̃ = [10, 2.5, 0, 0]   (13, 17)
+    # s_a = 1/10, ν̄_s = 0 + 0.1 Δ* = [0.1, 0.025, 0, 0]                                      (19)
+    st = scale_method_one(np.array([2.0, 0.5, 0.0, 0.0]), Z4, LIM, 0.1)
+    assert st.s_v == 0.5
+    assert st.s_a == pytest.approx(0.1, rel=1e-15)
+    np.testing.assert_allclose(st.nu_s, [0.1, 0.025, 0.0, 0.0], rtol=1e-15)
+    assert st.amp_mask == 0b0001  # only u exceeded its amplitude (p is exactly at the limit)
+    assert st.rate_mask == 0b0011  # u and p exceeded ν̃
+    np.testing.assert_array_equal(st.amp_active, [True, False, False, False])
+    np.testing.assert_array_equal(st.rate_active, [True, True, False, False])
+    assert st.dt == 0.1
+    assert st.held is False
+    assert st.faults == 0
+    assert st.limited is True
+
+
+def test_method_one_from_nonzero_prev_keeps_the_step_direction() -> None:
+    prev = np.array([0.5, -0.2, 0.1, 0.0])
+    c = np.array([0.8, 0.4, 0.1, -0.3])  # feasible in D_ν: s_v = 1
+    st = scale_method_one(c, prev, LIM, 0.2)  # ν̃ = 0.2; Δ* = [.3, .6, 0, -.3] → s_a = 1/3
+    assert st.s_v == 1.0
+    assert st.s_a == pytest.approx(1 / 3, rel=1e-15)
+    np.testing.assert_allclose(st.nu_s, prev + (c - prev) / 3, rtol=1e-15, atol=1e-16)
+
+
+def test_method_two_worked_by_hand() -> None:
+    # same data: box per axis [max(−ν_m, −ν̃), min(ν_m, ν̃)] = [−0.1, 0.1] → clip([1, 0.25, 0, 0])
+    st = scale_method_two(np.array([2.0, 0.5, 0.0, 0.0]), Z4, LIM, 0.1)
+    np.testing.assert_array_equal(st.nu_s, [0.1, 0.1, 0.0, 0.0])
+    assert st.s_v == 0.5
+    assert st.s_a == 1.0
+    assert st.amp_mask == 0b0001
+    assert st.rate_mask == 0b0011
+
+
+def test_method_two_rate_box_is_centred_on_the_previous_output() -> None:
+    """Pins the correction of eq. 22 (spec §5.3): the box is centred on ν_s(t−τ_s), not ν*_c(t−τ_s).
+
+    With the printed box the second sample after a jump of the command could move by the whole jump.
+    """
+    c = np.array([1.0, 0.0, 0.0, 0.0])
+    first = scale_method_two(c, Z4, LIM, 0.1)
+    second = scale_method_two(c, first.nu_s, LIM, 0.1)
+    np.testing.assert_allclose(second.nu_s, [0.2, 0, 0, 0], rtol=1e-15)
+
+
+def test_saturation_clips_each_axis_and_ignores_rate() -> None:
+    st = scale_saturation(np.array([2.0, -0.7, 0.3, 0.5]), None, LIM)
+    np.testing.assert_array_equal(st.nu_s, [1.0, -0.5, 0.3, 0.5])
+    assert st.amp_mask == 0b0011
+    assert st.rate_mask == 0
+    assert st.s_v == 1.0
+    assert st.s_a == 1.0
+    # prev and dt are ignored entirely
+    st2 = scale_saturation([2.0, -0.7, 0.3, 0.5], np.full(4, 99.0), LIM, -1.0)
+    np.testing.assert_array_equal(st2.nu_s, st.nu_s)
+
+
+@pytest.mark.parametrize("law", [scale_method_one, scale_method_two, scale_saturation])
+def test_feasible_command_passes_unchanged(law) -> None:  # type: ignore[no-untyped-def]
+    prev = np.array([0.2, 0.1, -0.1, 0.0])
+    c = prev + np.array([0.05, -0.05, 0.02, 0.0])  # inside D_ν and inside prev + D_a (ν̃ = 0.1)
+    st = law(c, prev, LIM, 0.1)
+    np.testing.assert_allclose(st.nu_s, c, rtol=0, atol=1e-16)
+    assert st.amp_mask == 0
+    assert st.rate_mask == 0
+    assert not st.limited
+
+
+def test_six_vector_in_six_vector_out() -> None:
+    c6 = np.array([2.0, 0.0, 0.0, 0.5, 0.0, 0.0])  # [u, v, w, p, q, r]
+    st = scale_method_one(c6, Z4, LIM, 0.1)
+    np.testing.assert_allclose(st.nu_s, [0.1, 0, 0, 0.025, 0, 0], rtol=1e-15)
+    # v and w are not commanded: they come back as 0 whatever they were
+    st = scale_method_two(np.array([0.0, 3.0, -3.0, 0.0, 0.0, 0.0]), np.zeros(6), LIM, 0.1)
+    np.testing.assert_array_equal(st.nu_s, np.zeros(6))
+
+
+def test_batch_with_broadcast_prev_and_dt() -> None:
+    c = np.array([[2.0, 0.5, 0.0, 0.0], [0.05, 0.0, 0.0, 0.0], [-3.0, 0.0, 1.0, 0.0]])
+    dt = np.array([0.1, 0.1, 0.2])
+    st = scale_method_one(c, Z4, LIM, dt)
+    assert st.nu_s.shape == (3, 4)
+    assert st.s_v.shape == (3,)
+    assert st.amp_mask.dtype == np.uint8
+    for k in range(3):
+        row = scale_method_one(c[k], Z4, LIM, float(dt[k]))
+        np.testing.assert_array_equal(st.nu_s[k], row.nu_s)
+        assert (st.s_v[k], st.s_a[k], st.amp_mask[k], st.rate_mask[k]) == (
+            row.s_v,
+            row.s_a,
+            row.amp_mask,
+            row.rate_mask,
+        )
+    assert st.amp_active.shape == (3, 4)
+    np.testing.assert_array_equal(st.limited, [True, False, True])
+
+
+def test_batch_of_higher_rank() -> None:
+    rng = np.random.default_rng(1)
+    c = rng.normal(size=(2, 3, 4))
+    dt = np.array([0.05, 0.1, 0.2])  # broadcast along the last batch axis
+    st = scale_method_two(c, Z4, LIM, dt)
+    assert st.nu_s.shape == (2, 3, 4)
+    for i in range(2):
+        for j in range(3):
+            np.testing.assert_array_equal(
+                st.nu_s[i, j], scale_method_two(c[i, j], Z4, LIM, float(dt[j])).nu_s
+            )
+
+
+def test_lists_and_ints_are_accepted() -> None:
+    st = scale_method_one([2, 0, 0, 0], [0, 0, 0, 0], LIM, 1)
+    np.testing.assert_array_equal(st.nu_s, [1.0, 0, 0, 0])
+
+
+# ---------------------------------------------------------------------------------------------------
+def test_limits_broadcast_copy_and_freeze() -> None:
+    src = np.array([1.0, 2.0, 3.0, 4.0])
+    lim = ScalingLimits(src, 0.5)
+    src[0] = 100.0
+    assert lim.nu_max[0] == 1.0
+    np.testing.assert_array_equal(lim.a_max, [0.5] * 4)
+    with pytest.raises(ValueError, match="read-only"):
+        lim.nu_max[0] = 3.0
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        lim.nu_max = np.ones(4)  # type: ignore[misc]
+    np.testing.assert_allclose(lim.rate_bound(0.1), [0.05] * 4)
+    assert lim.rate_bound([0.1, 0.2]).shape == (2, 4)
+    assert lim.contains([1.0, -2.0, 0, 4.0])
+    assert not lim.contains([1.1, 0, 0, 0])
+    assert "nu_max=[1.0, 2.0, 3.0, 4.0]" in repr(lim)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        (
+            {"nu_max": 1.0, "a_max": [1, 1, -0.4, 1]},
+            r"a_max\[2\] = -0.4 must be finite and > 0 \(rad/s\^2\)",
+        ),
+        (
+            {"nu_max": [0, 1, 1, 1], "a_max": 1.0},
+            r"nu_max\[0\] = 0.0 must be finite and > 0 \(m/s\)",
+        ),
+        ({"nu_max": [1, np.nan, 1, 1], "a_max": 1.0}, r"nu_max\[1\] = nan .*\(rad/s\)"),
+        ({"nu_max": 1.0, "a_max": [np.inf, 1, 1, 1]}, r"a_max\[0\] = inf .*\(m/s\^2\)"),
+        ({"nu_max": [1, 1, 1], "a_max": 1.0}, r"nu_max must be a scalar or have length 4"),
+        ({"nu_max": "fast", "a_max": 1.0}, r"nu_max = 'fast' is not numeric"),
+    ],
+)
+def test_limits_reject_bad_values(kwargs, message) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(ValidationError, match=message):
+        ScalingLimits(**kwargs)
+
+
+def test_step_record_is_immutable_and_compared_by_identity() -> None:
+    st = scale_method_one(np.ones(4), Z4, LIM, 0.1)
+    assert isinstance(st, ScalingStep)
+    with pytest.raises(AttributeError):
+        st.s_v = 2.0  # type: ignore[misc]
+    again = scale_method_one(np.ones(4), Z4, LIM, 0.1)
+    assert st == st
+    assert st != again
+    assert hash(st) != hash(again)
+    # the returned array is a new object each call: never a reused buffer
+    assert st.nu_s is not again.nu_s
