@@ -43,7 +43,17 @@ METHODS: dict[str, int] = {
     "saturation": SK.METHOD_SATURATION,
     "none": SK.METHOD_NONE,
 }
-_ALIASES = {"1": "I", "one": "I", "2": "II", "two": "II", "sat": "saturation"}
+_ALIASES = {
+    "i": "I",
+    "1": "I",
+    "one": "I",
+    "ii": "II",
+    "2": "II",
+    "two": "II",
+    "saturation": "saturation",
+    "sat": "saturation",
+    "none": "none",
+}
 
 # Positions of the elements of CascadeController.kernel_args() (the `*cascade_args` of cascade_step).
 ARG_METHOD = 0
@@ -76,12 +86,13 @@ Scaler = Callable[[FloatArray, FloatArray, float], Any]
 
 
 def method_code(method: Any) -> int:
-    """The kernel code of a method name: "I", "II", "saturation" (alias "sat") or "none"."""
+    """The kernel code of a method name: "I", "II", "saturation" (alias "sat") or "none".
+
+    Case-insensitive; "1"/"one" and "2"/"two" are accepted for I and II.
+    """
     if isinstance(method, str):
-        name = _ALIASES.get(method.strip().lower(), method.strip())
-        if name.lower() in ("saturation", "none"):
-            name = name.lower()
-        if name in METHODS:
+        name = _ALIASES.get(method.strip().lower())
+        if name is not None:
             return METHODS[name]
     raise ValidationError(f"method = {method!r} must be one of {sorted(METHODS)}")
 

@@ -38,7 +38,7 @@ def _square(name: str, value: Any, n: int, unit: str, *, psd: bool, pd: bool) ->
     """An n-vector (taken as a diagonal) or an (n, n) symmetric matrix, checked; a read-only copy."""
     arr = finite_array(name, value, unit=unit)
     if arr.shape == (n,):
-        for i, v in enumerate(arr):
+        for i, v in enumerate(arr.tolist()):
             if pd and not v > 0.0:
                 raise ValidationError(f"{name}[{i}] = {v!r} must be > 0 ({unit})")
             if psd and not v >= 0.0:
@@ -52,11 +52,11 @@ def _square(name: str, value: Any, n: int, unit: str, *, psd: bool, pd: bool) ->
         ev = np.linalg.eigvalsh(0.5 * (arr + arr.T))
         if pd and not ev.min() > 0.0:
             raise ValidationError(
-                f"{name} must be positive definite, min eigenvalue {ev.min()!r} ({unit})"
+                f"{name} must be positive definite, min eigenvalue {float(ev.min())!r} ({unit})"
             )
         if psd and ev.min() < -1e-12 * max(1.0, float(np.abs(ev).max())):
             raise ValidationError(
-                f"{name} must be positive semidefinite, min eigenvalue {ev.min()!r} ({unit})"
+                f"{name} must be positive semidefinite, min eigenvalue {float(ev.min())!r} ({unit})"
             )
     return readonly(arr)
 
@@ -65,7 +65,7 @@ def _nonneg6(name: str, value: Any, units: tuple[str, ...]) -> FloatArray:
     arr = finite_array(name, value)
     if arr.shape != (6,):
         raise ValidationError(f"{name} must have shape (6,), got {arr.shape}")
-    for i, v in enumerate(arr):
+    for i, v in enumerate(arr.tolist()):
         if not v >= 0.0:
             raise ValidationError(f"{name}[{i}] = {v!r} must be finite and >= 0 ({units[i]})")
     return readonly(arr)

@@ -1,0 +1,253 @@
+"""The cascade step (spec §3): class = compiled kernel = the stages called one by one; start-up rules."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from velscale.control import (
+    ADR_SIM,
+    VFO_SIM,
+    ADRController,
+    CascadeController,
+    VFOController,
+    method_code,
+)
+from velscale.control import _kernels as K
+from velscale.control import cascade as C
+from velscale.errors import ValidationError
+from velscale.scaling import _kernels as SK
+from velscale.vehicle import SIM
+from velscale.vehicle import _kernels as VK
+
+DT = 0.01
+W = math.pi / 25
+
+
+def _ref(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Paper eq. 24 (spec §7)."""
+    s, c = math.sin(W * t), math.cos(W * t)
+    s2, c2 = math.sin(2 * W * t), math.cos(2 * W * t)
+    return (
+        np.array([2 * c, 4 * s, s2]),
+        np.array([-2 * W * s, 4 * W * c, 2 * W * c2]),
+        np.array([-2 * W * W * c, -4 * W * W * s, -4 * W * W * s2]),
+    )
+
+
+def _closed_loop(ctrl: CascadeController, eta0, T: float, body=SIM, **step_kw):  # type: ignore[no-untyped-def]
+    eta, nu = np.array(eta0, dtype=float), np.zeros(6)
+    ctrl.reset(0.0, eta)
+    args, dist = body.kernel_args(), np.zeros(6)
+    out = []
+    for k in range(round(T / DT) + 1):
+        t = k * DT
+        st = ctrl.step(t, eta, *_ref(t), **step_kw)
+        out.append((st, eta.copy(), nu.copy()))
+        VK.plant_step_rk4(eta, nu, np.array(st.tau), dist, DT, 5, *args)
+    return out
+
+
+ETA0 = [-1.0, -1.0, -0.5, 0.0, 0.0, 0.3]
+
+
+def test_kernel_args_layout_and_live_outputs() -> None:
+    ctrl = CascadeController(SIM)
+    args = ctrl.kernel_args()
+    assert len(args) == 22
+    assert args[C.ARG_METHOD] == SK.METHOD_ONE
+    assert args[C.ARG_BUMPLESS] is False
+    o = ctrl.outputs
+    assert args[C.ARG_NUBAR_C] is o.nubar_c
+    assert args[C.ARG_NUBAR_S] is o.nubar_s
+    assert args[C.ARG_NU_C] is o.nu_c
+    assert args[C.ARG_NU_S] is o.nu_s
+    assert args[C.ARG_TAU] is o.tau
+    assert args[C.ARG_NU_HAT] is o.nu_hat
+    assert args[C.ARG_VFO_AUX] is o.vfo_aux
+    for a in args[2:]:
+        assert a.dtype == np.float64
+        assert a.flags.c_contiguous
+        assert a.flags.writeable
+    assert args[C.ARG_Z].shape == (3, 6)
+    assert args[C.ARG_WORK].shape == (6, 6)
+
+
+def test_step_equals_the_compiled_kernel() -> None:
+    a = CascadeController(SIM, T_start=1.0)
+    b = CascadeController(SIM, T_start=1.0)
+    eta, nu = np.array(ETA0), np.zeros(6)
+    a.reset(0.0, eta)
+    b.reset(0.0, eta)
+    args, dist = SIM.kernel_args(), np.zeros(6)
+    for k in range(301):
+        t = k * DT
+        st = a.step(t, eta, *_ref(t))
+        r = K.cascade_step(t, eta, *_ref(t), *b.kernel_args())
+        ob = b.outputs
+        np.testing.assert_array_equal(st.tau, ob.tau)
+        np.testing.assert_array_equal(st.nubar_s, ob.nubar_s)
+        np.testing.assert_array_equal(st.nu_hat, ob.nu_hat)
+        assert (st.s_v, st.s_a, st.amp_mask, st.rate_mask) == r
+        VK.plant_step_rk4(eta, nu, np.array(st.tau), dist, DT, 5, *args)
+
+
+@pytest.mark.parametrize("bumpless", [False, True])
+def test_cascade_equals_calling_the_stages(bumpless: bool) -> None:
+    """CascadeController.step ≡ ADRController.estimate → VFOController.step → scale_row → ADR.step."""
+    T_start = 1.0
+    heavy = SIM.replace(B_f=0.8 * SIM.W)  # sinks while dormant, so the bumpless start matters
+    ctrl = CascadeController(heavy, method="I", T_start=T_start, bumpless=bumpless)
+    vfo = VFOController(VFO_SIM)
+    adr = ADRController(heavy, ADR_SIM, dt=DT, T_start=T_start)
+    eta, nu = np.array(ETA0), np.zeros(6)
+    ctrl.reset(0.0, eta)
+    vfo.reset(0.0, eta)
+    adr.reset(0.0, eta)
+    nu_max, a_max = np.ones(4), np.ones(4)
+    memory = np.zeros(4)
+    started = False
+    args, dist = heavy.kernel_args(), np.zeros(6)
+    for k in range(251):
+        t = k * DT
+        ref = _ref(t)
+        st = ctrl.step(t, eta, *ref)
+        # --- the stages by hand
+        nu_hat = adr.estimate(t, eta)
+        v = vfo.step(t, eta, nu_hat, *ref)
+        if t < T_start:
+            nubar_s = np.zeros(4)
+        else:
+            if not started:
+                started = True
+                memory = np.clip(nu_hat[[0, 3, 4, 5]], -nu_max, nu_max) if bumpless else np.zeros(4)
+            nubar_s = np.empty(4)
+            dt = t - (k - 1) * DT  # the measured interval (eq. 13)
+            SK.scale_row(SK.METHOD_ONE, np.array(v.nubar_c), memory, nu_max, a_max, dt, nubar_s)
+            memory = nubar_s
+        s = adr.step(t, eta, nubar_s)
+        # --- identical, bit for bit: the same kernels in the same order
+        np.testing.assert_array_equal(st.nu_hat, nu_hat)
+        np.testing.assert_array_equal(st.nu_c, v.nu_c)
+        np.testing.assert_array_equal(st.nubar_s, nubar_s)
+        np.testing.assert_array_equal(st.nu_s, s.nu_s)
+        np.testing.assert_array_equal(st.tau, s.tau)
+        assert st.active == s.active == (t >= T_start)
+        assert st.theta_a == v.theta_a
+        assert st.psi_a == v.psi_a
+        VK.plant_step_rk4(eta, nu, np.array(st.tau), dist, DT, 5, *args)
+
+
+def test_custom_scaler_equals_the_built_in_law() -> None:
+    calls = []
+
+    def scaler(c: np.ndarray, prev: np.ndarray, dt: float) -> np.ndarray:
+        calls.append(dt)
+        out = np.empty(4)
+        SK.scale_row(SK.METHOD_TWO, c, prev, np.ones(4), np.ones(4), dt, out)
+        return out
+
+    a = _closed_loop(CascadeController(SIM, method="II", T_start=1.0), ETA0, 2.0)
+    b = _closed_loop(CascadeController(SIM, method="II", T_start=1.0), ETA0, 2.0, scaler=scaler)
+    for (sa, ea, _), (sb, eb, _) in zip(a, b, strict=True):
+        np.testing.assert_array_equal(ea, eb)
+        np.testing.assert_array_equal(sa.tau, sb.tau)
+        np.testing.assert_array_equal(sa.nubar_s, sb.nubar_s)
+    assert len(calls) == 101
+    assert all(d == pytest.approx(DT) for d in calls)
+
+
+def test_custom_scaler_may_return_a_record_with_nu_s() -> None:
+    from velscale.scaling import ScalingLimits, scale_method_one
+
+    lim = ScalingLimits(nu_max=np.ones(4), a_max=np.ones(4))
+    a = _closed_loop(CascadeController(SIM, T_start=0.5), ETA0, 1.0)
+    b = _closed_loop(
+        CascadeController(SIM, T_start=0.5),
+        ETA0,
+        1.0,
+        scaler=lambda c, p, dt: scale_method_one(c, p, lim, dt),
+    )
+    for (sa, _, _), (sb, _, _) in zip(a, b, strict=True):
+        np.testing.assert_allclose(sb.tau, sa.tau, rtol=1e-12, atol=1e-12)
+        assert sb.s_a == pytest.approx(sa.s_a)
+
+    def bad(c: np.ndarray, p: np.ndarray, dt: float) -> np.ndarray:
+        return np.array([np.nan, 0, 0, 0])
+
+    ctrl = CascadeController(SIM, T_start=0.0)
+    ctrl.reset(0.0, np.zeros(6))
+    with pytest.raises(ValidationError, match="scaler returned"):
+        ctrl.step(0.0, np.zeros(6), *_ref(0.0), scaler=bad)
+
+
+@pytest.mark.parametrize("method", ["I", "II"])
+def test_dormant_phase_then_limits_hold_at_every_sample(method: str) -> None:
+    T_start = 1.0
+    run = _closed_loop(CascadeController(SIM, method=method, T_start=T_start), ETA0, 3.0)
+    for st, _, _ in run:
+        if st.t < T_start:
+            assert not st.active
+            assert not st.tau.any()
+            assert not st.nu_s.any()
+            assert not st.nubar_s.any()
+            assert st.nubar_c.any()  # the VFO runs while dormant
+    active = np.array([st.nubar_s for st, _, _ in run if st.active])
+    assert np.abs(active).max() <= 1.0 + 1e-12
+    # from the zero memory: the first active step is bounded by a_m τ_s as well (spec §3)
+    steps = np.diff(np.vstack([np.zeros(4), active]), axis=0)
+    assert np.abs(steps).max() <= 1.0 * DT + 1e-12
+    assert np.abs(active[0]).max() > 0.0
+    # v_s = w_s = 0 always (paper eq. 7-8)
+    assert all(st.nu_s[1] == 0.0 and st.nu_s[2] == 0.0 for st, _, _ in run)
+
+
+def test_saturation_jumps_at_t_start() -> None:
+    run = _closed_loop(CascadeController(SIM, method="saturation", T_start=1.0), ETA0, 1.2)
+    first = next(st for st, _, _ in run if st.active)
+    assert np.abs(first.nubar_s).max() > 10 * DT  # no rate limit
+
+
+def test_bumpless_start_begins_from_the_clipped_estimate() -> None:
+    heavy = SIM.replace(B_f=0.8 * SIM.W)
+    run = _closed_loop(CascadeController(heavy, T_start=1.0, bumpless=True), ETA0, 1.1, body=heavy)
+    k = next(i for i, (st, _, _) in enumerate(run) if st.active)
+    st, _, nu = run[k]
+    memory = np.clip(st.nu_hat[[0, 3, 4, 5]], -1, 1)
+    assert np.abs(st.nubar_s - memory).max() <= DT + 1e-12
+    assert st.nu_hat[2] == pytest.approx(nu[2], abs=0.05)  # the ESO has learned the sinking
+
+
+def test_reset_restarts_identically() -> None:
+    ctrl = CascadeController(SIM, T_start=0.3)
+    a = _closed_loop(ctrl, ETA0, 0.6)
+    b = _closed_loop(ctrl, ETA0, 0.6)
+    for (sa, _, _), (sb, _, _) in zip(a, b, strict=True):
+        np.testing.assert_array_equal(sa.tau, sb.tau)
+
+
+def test_inputs_and_options_are_checked() -> None:
+    with pytest.raises(ValidationError, match="method"):
+        CascadeController(SIM, method="III")
+    assert method_code("sat") == SK.METHOD_SATURATION
+    assert method_code("ii") == SK.METHOD_TWO
+    with pytest.raises(ValidationError, match=r"a_max\[2\]"):
+        CascadeController(SIM, a_max=[1, 1, -0.4, 1])
+    with pytest.raises(ValidationError, match="omega_o"):
+        CascadeController(SIM, dt=0.1)
+    with pytest.raises(ValidationError, match="sigma"):
+        CascadeController(SIM, sigma=2)
+    ctrl = CascadeController(SIM)
+    ctrl.reset(0.0, np.zeros(6))
+    ctrl.step(0.0, np.zeros(6), *_ref(0.0))
+    with pytest.raises(ValidationError, match="time must increase"):
+        ctrl.step(0.0, np.zeros(6), *_ref(0.0))
+    with pytest.raises(ValidationError, match=r"eta_meas.*finite"):
+        ctrl.step(0.01, [0, 0, np.nan, 0, 0, 0], *_ref(0.0))
+    with pytest.raises(ValidationError, match="unstable"):
+        ctrl.step(0.5, np.zeros(6), *_ref(0.5))  # a measured interval of 0.49 s
+    rec = ctrl.step(0.02, np.zeros(6), *_ref(0.02))
+    assert not rec.tau.flags.writeable
+    assert rec.dt == pytest.approx(0.02)
