@@ -7,7 +7,8 @@ statements into measured numbers on any run (simulated or logged):
 
 - ``ramp_slope``: least-squares slope of u_s while it rises from 10 % to 90 % of ν_1m, m/s²;
 - ``time_at_limit``: time with |u_s| within 0.5 % of ν_1m, s;
-- ``max_rate``: max_k |ν_is,k − ν_is,k−1| / τ_s,k per axis after T_start (compare with a_im, eq. 12-13);
+- ``max_rate``: max_k |ν_is,k − ν_is,k−1| / τ_s,k per axis over consecutive samples at or after
+  T_start (compare with a_im, eq. 12-13);
 - ``rate_violations``: samples where that ratio exceeds a_im (by more than 1e-9 relative);
 - ``hf_rms_nu_s`` / ``hf_rms_tau``: RMS of the high-frequency part (signal minus its centred moving
   average over ``hf_window`` seconds) of ν̄_s and τ per axis — the noise level;
@@ -157,11 +158,10 @@ def experiment_summary(
     dt_a = np.diff(ta)
     time_at_limit = float(np.sum(dt_a[at_limit[1:]]))
 
-    # rates over the measured intervals, including the step into the first active sample (eq. 12-13)
-    s_prev = s[k0 - 1 : -1] if k0 > 0 else sa[:-1]
-    s_next = sa if k0 > 0 else sa[1:]
-    dt_r = np.diff(tt)[k0 - 1 :] if k0 > 0 else dt_a
-    rates = np.abs(s_next - s_prev) / dt_r[:, None]
+    # rates over the measured intervals between consecutive active samples (eq. 12-13). The step into
+    # the first active sample is not a rate of the scaler: its memory there is 0 or, with a bumpless
+    # start, the velocity estimate (spec §3), not the logged dormant value.
+    rates = np.abs(np.diff(sa, axis=0)) / dt_a[:, None]
     max_rate = rates.max(axis=0)
     violations = (rates > am * (1.0 + 1e-9) + 1e-12).sum(axis=0)
 

@@ -38,7 +38,8 @@ def test_ramp_slope_and_cruise_time() -> None:
 
 def test_rate_violations_counted() -> None:
     t, s, tau = _ramp_run()
-    # the drop to 0.1 m/s at 40 s is a jump: one violation on u, none elsewhere
+    # the drop to 0.1 m/s at 40 s is a jump: one violation on u, none elsewhere (the start at 5 s is
+    # not counted: the scaler memory is not the logged dormant value there)
     summ = experiment_summary(t, s, tau, nu_max=0.25, a_max=[0.1, 0.4, 0.4, 0.4], t_start=5.0)
     assert summ.rate_violations == (1, 0, 0, 0)
     assert summ.max_rate[0] == pytest.approx(0.15 / 0.006, rel=1e-6)

@@ -47,7 +47,7 @@ def time_steps(
     *,
     between: Callable[[int], object] | None = None,
     warmup: int = 50,
-    clock: Callable[[], float] = time.perf_counter,
+    clock: Callable[[], float] | None = None,
 ) -> StepTiming:
     """Time `n` calls ``step(k)``; ``between(k)`` (e.g. the plant update) runs untimed after each.
 
@@ -61,9 +61,10 @@ def time_steps(
         Work done between steps and excluded from the timing.
     warmup : int
         Untimed iterations first (JIT dispatch, caches).
-    clock : callable
-        Monotonic clock in seconds.
+    clock : callable, optional
+        Monotonic clock in seconds (default `time.perf_counter`).
     """
+    clock = time.perf_counter if clock is None else clock
     if n < 2:
         raise ValidationError(f"n = {n} must be >= 2 iterations")
     for k in range(warmup):
@@ -114,8 +115,8 @@ def run_fixed_rate(
     *,
     rate: float,
     duration: float,
-    clock: Callable[[], float] = time.perf_counter,
-    sleep: Callable[[float], object] = time.sleep,
+    clock: Callable[[], float] | None = None,
+    sleep: Callable[[float], object] | None = None,
     spin: float = 3e-4,
 ) -> LoopReport:
     """Call ``step(t)`` at `rate` Hz for `duration` s of wall-clock time, `t` the measured time since start.
@@ -128,8 +129,8 @@ def run_fixed_rate(
         Target loop frequency, Hz (> 0).
     duration : float
         Wall-clock duration, s (> 0).
-    clock, sleep : callable
-        Monotonic clock (s) and sleep function; injectable for tests.
+    clock, sleep : callable, optional
+        Monotonic clock (s) and sleep function (default `time.perf_counter`, `time.sleep`).
     spin : float
         The last `spin` seconds before a release are busy-waited instead of slept, s.
 
@@ -138,6 +139,8 @@ def run_fixed_rate(
     LoopReport
         Achieved rate, jitter (std of release periods), step times, overruns and skipped ticks.
     """
+    clock = time.perf_counter if clock is None else clock
+    sleep = time.sleep if sleep is None else sleep
     f = finite_scalar("rate", rate, unit="Hz", positive=True)
     T = finite_scalar("duration", duration, unit="s", positive=True)
     period = 1.0 / f

@@ -1,0 +1,403 @@
+"""CLI commands of the airship experiment (paper §5): ``experiment``, ``table3`` and ``loop``.
+
+``experiment`` runs the airship scenario of `velscale.sim.paper_experiment` (eq. 32, underactuated
+AIRSHIP, motion-capture noise and sampling jitter unless ``--no-noise``) and writes, under
+``--out DIR``: ``experiment_<method>.npz``, a Fig. 6-like ``experiment_<method>.png`` and
+``experiment.json`` with, per method, the features of `velscale.analysis.experiment_summary` (ramp
+slope of u_s, time at ν_1m, max |Δν_is/τ_s| per axis, high-frequency RMS of ν_s and τ, max |τ_u|) and
+J_p, J_o, J_τ over [T_start, t_end]. ``--compare`` runs I, II and saturation and adds one comparison
+figure.
+
+``table3`` measures the achievable control-loop frequency (paper Table 3): the whole controller step
+(VFO + scaling + ADR, `velscale.control.CascadeController.step`) back to back on one vehicle, the
+plant advanced between steps but not timed, for method I, method II in closed form and method II
+through the DAQP QP solver (`velscale.scaling.scale_method_two_qp`, extra ``qp``).
+
+``loop`` runs the controller in real (wall-clock) time at a fixed rate against the simulated plant and
+reports the achieved rate, the jitter of the release period and every overrun.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from velscale.cli._realtime import LoopReport, StepTiming, run_fixed_rate, time_steps
+from velscale.cli.simulation_cmds import _run, _write_json
+from velscale.errors import ValidationError
+
+#: The paper's Table 3: loop frequency f (Hz) and std of the sampling time σ_s (s).
+PAPER_TABLE3: dict[str, dict[str, float]] = {
+    "I": {"f_hz": 164.52, "sigma_s": 0.0003},
+    "II": {"f_hz": 84.57, "sigma_s": 0.0023},
+}
+EXPERIMENT_METHODS = ("I", "II", "saturation")
+TABLE3_VARIANTS = ("I", "II", "II-qp")
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``experiment``, ``table3`` and ``loop`` subcommands."""
+    p = subparsers.add_parser(
+        "experiment",
+        help="the airship experiment (paper §5, Fig. 6) in simulation",
+        description=(
+            "Run the underactuated airship on the eq. 32 trajectory with motion-capture noise and "
+            "sampling jitter; write the result, a Fig. 6-like figure and a JSON summary (ramp slope, "
+            "time at the speed limit, max velocity rates, noise RMS, J_p/J_o/J_tau, max |tau_u|)."
+        ),
+    )
+    p.add_argument("--method", default="I", help="scaling method: I, II, saturation, none")
+    p.add_argument("--compare", action="store_true",
+                   help="run I, II and saturation and write one comparison figure")  # fmt: skip
+    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    p.add_argument("--no-noise", action="store_true",
+                   help="switch measurement noise and sampling jitter off")  # fmt: skip
+    p.add_argument("--seed", type=int, default=0, help="seed of the noise and jitter (default 0)")
+    p.add_argument("--t-end", type=float, default=None, metavar="S", help="horizon override, s")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
+    p.set_defaults(func=_cmd_experiment)
+
+    q = subparsers.add_parser(
+        "table3",
+        help="achievable control-loop frequency per method (paper Table 3)",
+        description=(
+            "Time the whole controller step (VFO + scaling + ADR) of the airship scenario back to "
+            "back for method I, method II (closed form) and method II through DAQP; the simulated "
+            "plant is advanced between steps and not timed. Prints f [Hz] and sigma [s] beside the "
+            "paper's Table 3."
+        ),
+    )
+    q.add_argument("--iterations", type=int, default=20000, metavar="N",
+                   help="timed steps per method (default 20000)")  # fmt: skip
+    q.add_argument("--json", action="store_true", help="print the results as JSON on stdout")
+    q.add_argument("--out", type=Path, default=None, metavar="DIR", help="also write table3.json")
+    q.set_defaults(func=_cmd_table3)
+
+    r = subparsers.add_parser(
+        "loop",
+        help="run the controller in wall-clock real time at a fixed rate (pre-flight check)",
+        description=(
+            "Run the airship controller at --rate Hz for --duration s of wall-clock time against the "
+            "simulated plant, passing the measured sampling interval to the scaler (eq. 13). Reports "
+            "the achieved rate, the jitter (std of the release period), step times and overruns; "
+            "exits with status 3 when any step overran its period."
+        ),
+    )
+    r.add_argument("--rate", type=float, default=165.0, help="loop frequency, Hz (default 165)")
+    r.add_argument("--duration", type=float, default=20.0, help="wall-clock duration, s")
+    r.add_argument("--method", default="I", help="scaling method: I, II, II-qp, saturation, none")
+    r.add_argument("--no-noise", action="store_true", help="switch measurement noise off")
+    r.add_argument("--seed", type=int, default=0, help="seed of the measurement noise")
+    r.add_argument("--json", action="store_true", help="print the report as JSON on stdout")
+    r.set_defaults(func=_cmd_loop)
+
+
+# ---------------------------------------------------------------------------- experiment
+def experiment_record(result: Any, wall_s: float) -> dict[str, Any]:
+    """The JSON summary of one experiment run: Fig. 6 features and J_p, J_o, J_τ over [T_start, end]."""
+    from velscale.analysis import experiment_summary
+
+    sc = result.scenario
+    feats = experiment_summary(
+        result.t,
+        result.nubar_s,
+        result.tau,
+        nu_max=sc.limits.nu_max,
+        a_max=sc.limits.a_max,
+        t_start=sc.t_start,
+    )
+    m = result.metrics(sc.t_start, float(result.t[-1]))
+    rec: dict[str, Any] = feats.to_dict()
+    rec.update(
+        {
+            "J_p": m.J_p,
+            "J_o": m.J_o,
+            "J_tau": m.J_tau,
+            "window_s": [m.T1, m.T2],
+            "tau_peak": result.tau_peak,
+            "wall_s": wall_s,
+        }
+    )
+    return rec
+
+
+def _cmd_experiment(args: argparse.Namespace) -> int:
+    from velscale.plots.sim import plot_comparison, plot_run
+    from velscale.sim import paper_experiment
+
+    methods = EXPERIMENT_METHODS if args.compare else (args.method,)
+    out: Path = args.out
+    out.mkdir(parents=True, exist_ok=True)
+    summary: dict[str, Any] = {
+        "scenario": "paper-experiment",
+        "noise": not args.no_noise,
+        "seed": args.seed,
+        "methods": {},
+    }
+    results: dict[str, Any] = {}
+    for method in methods:
+        sc = paper_experiment(method, noise=not args.no_noise, seed=args.seed)
+        if args.t_end is not None:
+            sc = sc.replace(t_end=args.t_end)
+        result, wall = _run(sc, f"experiment ({sc.method})")
+        results[sc.method] = result
+        result.save(out / f"experiment_{sc.method}.npz")
+        plot_run(result, out / f"experiment_{sc.method}.png",
+                 title=f"airship experiment (simulated), method {sc.method}")  # fmt: skip
+        summary["methods"][sc.method] = experiment_record(result, wall)
+    if args.compare:
+        plot_comparison(results, out / "experiment_comparison.png")
+    _write_json(out / "experiment.json", summary)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(format_experiment(summary))
+        print(f"written to {out}/")
+    return 0
+
+
+def format_experiment(summary: dict[str, Any]) -> str:
+    """A markdown table of the per-method experiment features."""
+    lines = [
+        "Airship experiment (paper §5) in simulation"
+        + (" with noise and jitter" if summary["noise"] else " without noise"),
+        "| method | ramp slope u_s [m/s²] | time at ν_1m [s] | max |Δν/τ_s| u,p,q,r | "
+        "rate violations | HF RMS ν_s q,r [rad/s] | J_p | J_o | J_τ | max|τ_u| [N] |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for name, r in summary["methods"].items():
+        mr = ", ".join(f"{v:.3g}" for v in r["max_rate"].values())
+        viol = ", ".join(str(v) for v in r["rate_violations"].values())
+        hf = f"{r['hf_rms_nu_s']['q']:.2e}, {r['hf_rms_nu_s']['r']:.2e}"
+        lines.append(
+            f"| {name} | {r['ramp_slope']:.4f} | {r['time_at_limit']:.2f} | {mr} | {viol} | {hf} | "
+            f"{r['J_p']:.4f} | {r['J_o']:.4f} | {r['J_tau']:.4f} | {r['max_abs_tau_u']:.3f} |"
+        )
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------- table3 and loop
+class _Bench:
+    """One airship controller and plant: ``control(t)`` is the timed part, ``advance(dt)`` is not.
+
+    The plant is the scenario's vehicle advanced with `velscale.vehicle._kernels.plant_step_rk4`
+    over each interval with τ held (spec §3 step 6); the controller sees η plus motion-capture noise.
+    """
+
+    def __init__(self, variant: str, *, noise: bool = True, seed: int = 0) -> None:
+        from velscale.sim import paper_experiment
+        from velscale.sim.simulate import _controller
+
+        if variant not in (*TABLE3_VARIANTS, "saturation", "none"):
+            raise ValidationError(
+                f"method = {variant!r} must be one of I, II, II-qp, saturation, none"
+            )
+        base = "II" if variant == "II-qp" else variant
+        sc = paper_experiment(base, noise=noise, seed=seed)
+        self.scenario = sc
+        self.ctrl = _controller(sc)
+        self.scaler = None
+        if variant == "II-qp":
+            from velscale.scaling import scale_method_two_qp
+
+            limits = sc.limits
+
+            def qp(nubar_c: Any, prev: Any, dt: float) -> Any:
+                return scale_method_two_qp(nubar_c, prev, limits, dt)
+
+            qp(
+                np.zeros(4), np.zeros(4), sc.dt
+            )  # fail now, with a clear message, if DAQP is missing
+            self.scaler = qp
+        self.rng = np.random.default_rng(seed)
+        self.noise_std = np.r_[np.full(3, sc.noise.position_std), np.full(3, sc.noise.angle_std)]
+        self.eta = np.array(sc.eta0, dtype=np.float64)
+        self.nu = np.array(sc.nu0, dtype=np.float64)
+        self.tau = np.zeros(6)
+        self.tau_dist = np.ascontiguousarray(np.broadcast_to(sc.tau_dist, (6,)), dtype=np.float64)
+        self.plant_args = sc.vehicle.kernel_args()
+        self.t = 0.0
+        self.t_prev = 0.0
+        self._traj = sc.trajectory
+        self.log_t: list[float] = []
+        self.log_ep: list[float] = []
+
+    def reference(self, t: float) -> tuple[Any, Any, Any]:
+        ref = self._traj(t)
+        return ref.p[0], ref.dp[0], ref.ddp[0]
+
+    def measure(self) -> Any:
+        return self.eta + self.noise_std * self.rng.standard_normal(6)
+
+    def control(self, t: float, eta_m: Any, ref: tuple[Any, Any, Any]) -> None:
+        step = self.ctrl.step(t, eta_m, *ref, scaler=self.scaler)
+        self.tau = np.array(step.tau)
+
+    def advance(self, dt: float) -> None:
+        from velscale.vehicle._kernels import plant_step_rk4
+
+        plant_step_rk4(self.eta, self.nu, self.tau, self.tau_dist, dt, self.scenario.n_sub,
+                       *self.plant_args)  # fmt: skip
+        if not (np.isfinite(self.eta).all() and np.isfinite(self.nu).all()):
+            raise ValidationError(f"the simulated plant diverged: eta = {self.eta.tolist()}")
+
+
+def time_variant(variant: str, iterations: int) -> StepTiming:
+    """Time `iterations` controller steps of one variant after the dormant phase.
+
+    References and noisy measurements are prepared outside the timed region; the plant advances one
+    τ_s between steps, untimed.
+    """
+    b = _Bench(variant)
+    dt = b.scenario.dt
+    # start timing after the dormant phase (T_start) so that every timed step does the full work
+    warm = int(np.ceil(b.scenario.t_start / dt)) + 10
+    t_grid = np.arange(1, warm + iterations + 1) * dt
+    ref = b.scenario.trajectory(t_grid)
+    meas = [b.measure()]
+
+    def step(k: int) -> None:
+        j = k + warm
+        b.control(float(t_grid[j]), meas[0], (ref.p[j], ref.dp[j], ref.ddp[j]))
+
+    def between(k: int) -> None:
+        b.advance(dt)
+        meas[0] = b.measure()
+
+    for k in range(-warm, 0):
+        step(k)
+        between(k)
+    return time_steps(step, iterations, between=between, warmup=0)
+
+
+def measure_table3(
+    iterations: int, *, variants: tuple[str, ...] = TABLE3_VARIANTS
+) -> dict[str, StepTiming]:
+    """Time `iterations` controller steps per variant (see `time_variant`)."""
+    if iterations < 100:
+        raise ValidationError(f"iterations = {iterations} must be >= 100")
+    return {v: time_variant(v, iterations) for v in variants}
+
+
+def table3_json(timings: dict[str, StepTiming]) -> dict[str, Any]:
+    """``{"methods": {variant: {"f_hz", "sigma_s", ...}}}`` plus the paper's values."""
+    methods = {
+        k: {
+            "f_hz": v.f_hz,
+            "sigma_s": v.std_s,
+            "mean_s": v.mean_s,
+            "median_s": v.median_s,
+            "p99_s": v.p99_s,
+            "max_s": v.max_s,
+            "n": v.n,
+        }
+        for k, v in timings.items()
+    }
+    ratios = {}
+    if "I" in timings:
+        for k, v in timings.items():
+            ratios[k] = v.f_hz / timings["I"].f_hz
+    return {"methods": methods, "ratio_to_I": ratios, "paper": PAPER_TABLE3}
+
+
+def format_table3(data: dict[str, Any]) -> str:
+    """Markdown: our f and σ beside the paper's Table 3."""
+    lines = [
+        "Table 3 (paper §5): achievable control-loop frequency, velscale vs the paper",
+        "| method | f [Hz] | σ [s] | f / f(I) | paper f [Hz] | paper σ [s] |",
+        "|---|---|---|---|---|---|",
+    ]
+    for k, v in data["methods"].items():
+        paper = PAPER_TABLE3.get("II" if k == "II-qp" else k)
+        pf = f"{paper['f_hz']:.2f}" if paper else "—"
+        ps = f"{paper['sigma_s']:.4f}" if paper else "—"
+        ratio = data["ratio_to_I"].get(k, float("nan"))
+        lines.append(f"| {k} | {v['f_hz']:.0f} | {v['sigma_s']:.2e} | {ratio:.2f} | {pf} | {ps} |")
+    lines.append(
+        "velscale times the in-process controller step only (the paper's loop included motion "
+        "capture and radio). The paper's method II used MATLAB's quadprog, so its row is shown "
+        "beside both II (closed form) and II-qp (DAQP)."
+    )
+    return "\n".join(lines)
+
+
+def _cmd_table3(args: argparse.Namespace) -> int:
+    timings = measure_table3(args.iterations)
+    data = table3_json(timings)
+    if args.out is not None:
+        _write_json(Path(args.out) / "table3.json", data)
+    if args.json:
+        print(json.dumps({"methods": data["methods"], "ratio_to_I": data["ratio_to_I"]}, indent=2))
+    else:
+        print(format_table3(data))
+    return 0
+
+
+def run_loop(
+    variant: str, *, rate: float, duration: float, noise: bool = True, seed: int = 0, **kw: Any
+) -> tuple[LoopReport, dict[str, Any]]:
+    """Run the airship controller at `rate` Hz for `duration` s against the simulated plant.
+
+    Each release at measured time t advances the plant from the previous release to t with the held
+    τ, measures η (with noise), evaluates the reference and runs the controller with that time, so
+    the scaler sees the real interval (eq. 13). Extra keywords (``clock``, ``sleep``) go to
+    `run_fixed_rate`. Returns the loop report and the tracking result of the run.
+    """
+    # warm up on a throw-away copy: loading the compiled kernels takes ~0.1 s on the first call,
+    # which would otherwise be the first (overrun) step of the real-time run
+    w = _Bench(variant, noise=noise, seed=seed)
+    for k in range(1, 4):
+        w.control(k * w.scenario.dt, w.measure(), w.reference(k * w.scenario.dt))
+        w.advance(w.scenario.dt)
+    b = _Bench(variant, noise=noise, seed=seed)
+    e_p: list[float] = []
+    t_log: list[float] = []
+
+    def step(t: float) -> None:
+        if t > b.t_prev:
+            b.advance(t - b.t_prev)
+        b.t_prev = t
+        ref = b.reference(t)
+        b.control(t, b.measure(), ref)
+        e_p.append(float(np.linalg.norm(ref[0] - b.eta[:3])))
+        t_log.append(t)
+
+    report = run_fixed_rate(step, rate=rate, duration=duration, **kw)
+    tracking = {
+        "simulated_s": t_log[-1] if t_log else 0.0,
+        "e_p_final_m": e_p[-1] if e_p else float("nan"),
+        "e_p_max_m": max(e_p) if e_p else float("nan"),
+    }
+    return report, tracking
+
+
+def _cmd_loop(args: argparse.Namespace) -> int:
+    from dataclasses import asdict
+
+    report, tracking = run_loop(
+        args.method, rate=args.rate, duration=args.duration, noise=not args.no_noise, seed=args.seed
+    )
+    data = {"method": args.method, **asdict(report), "ok": report.ok, "tracking": tracking}
+    if args.json:
+        print(json.dumps(data, indent=2))
+    else:
+        print(
+            f"loop {args.method} at {report.rate_hz:g} Hz for {report.duration_s:g} s: "
+            f"achieved {report.achieved_hz:.2f} Hz, jitter σ = {report.jitter_s * 1e3:.3f} ms, "
+            f"max release delay {report.max_release_delay_s * 1e3:.3f} ms, "
+            f"step mean {report.step_mean_s * 1e6:.1f} µs (max {report.step_max_s * 1e6:.1f} µs), "
+            f"overruns {report.overruns} (skipped ticks {report.skipped_ticks}); "
+            f"|e_p| {tracking['e_p_max_m']:.3f} m max, {tracking['e_p_final_m']:.3f} m at the end"
+        )
+    if not report.ok:
+        print(
+            f"velscale loop: {report.overruns} step(s) overran the {1e3 / report.rate_hz:.3f} ms period",
+            file=sys.stderr,
+        )
+        return 3
+    return 0
