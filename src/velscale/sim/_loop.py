@@ -68,3 +68,49 @@ def run_chunk(  # type: ignore[no-untyped-def]
             if bad:
                 return k + 1
     return OK
+
+
+# ------------------------------------------------------------------------------------------------
+# Numba's on-disk cache of `run_chunk` is keyed on this file only, but the cached machine code also
+# contains the kernels it calls (control, vehicle, scaling). When one of those files changes, drop
+# the stale cache entry so that the loop is recompiled against the current kernels.
+# ------------------------------------------------------------------------------------------------
+def _dependency_stamp() -> str:
+    import hashlib
+    import importlib
+
+    h = hashlib.sha256()
+    for name in ("velscale.control._kernels", "velscale.vehicle._kernels",
+                 "velscale.scaling._kernels", "velscale._jit"):  # fmt: skip
+        mod = importlib.import_module(name)
+        path = getattr(mod, "__file__", None)
+        if path:
+            with open(path, "rb") as fh:
+                h.update(fh.read())
+    return h.hexdigest()
+
+
+def _drop_stale_cache() -> None:
+    cache = getattr(run_chunk, "_cache", None)
+    index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
+    if cache is None or index is None:  # NUMBA_DISABLE_JIT=1 or no cache: nothing to do
+        return
+    import contextlib
+    import os
+
+    stamp_file = index + ".deps"
+    stamp = _dependency_stamp()
+    try:
+        with open(stamp_file, encoding="ascii") as fh:
+            if fh.read().strip() == stamp:
+                return
+    except OSError:
+        pass
+    with contextlib.suppress(OSError):
+        cache.flush()
+        os.makedirs(os.path.dirname(stamp_file), exist_ok=True)
+        with open(stamp_file, "w", encoding="ascii") as fh:
+            fh.write(stamp + "\n")
+
+
+_drop_stale_cache()
