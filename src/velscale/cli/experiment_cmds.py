@@ -151,7 +151,8 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
                  title=f"airship experiment (simulated), method {sc.method}")  # fmt: skip
         summary["methods"][sc.method] = experiment_record(result, wall)
     if args.compare:
-        plot_comparison(results, out / "experiment_comparison.png")
+        plot_comparison(results, out / "experiment_comparison.png",
+                        title="Airship experiment (simulated): scaling methods compared")  # fmt: skip
     _write_json(out / "experiment.json", summary)
     if args.json:
         print(json.dumps(summary, indent=2))
@@ -166,16 +167,17 @@ def format_experiment(summary: dict[str, Any]) -> str:
     lines = [
         "Airship experiment (paper §5) in simulation"
         + (" with noise and jitter" if summary["noise"] else " without noise"),
-        "| method | ramp slope u_s [m/s²] | time at ν_1m [s] | max |Δν/τ_s| u,p,q,r | "
-        "rate violations | HF RMS ν_s q,r [rad/s] | J_p | J_o | J_τ | max|τ_u| [N] |",
+        "| method | ramp slope u_s [m/s²] | time at ν_1m [s] | max rate Δν/τ_s u,p,q,r | "
+        "rate violations | HF RMS ν_s q,r [rad/s] | J_p | J_o | J_τ | max τ_u [N] |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name, r in summary["methods"].items():
         mr = ", ".join(f"{v:.3g}" for v in r["max_rate"].values())
         viol = ", ".join(str(v) for v in r["rate_violations"].values())
         hf = f"{r['hf_rms_nu_s']['q']:.2e}, {r['hf_rms_nu_s']['r']:.2e}"
+        slope = "step (no ramp)" if r["ramp_slope"] != r["ramp_slope"] else f"{r['ramp_slope']:.4f}"
         lines.append(
-            f"| {name} | {r['ramp_slope']:.4f} | {r['time_at_limit']:.2f} | {mr} | {viol} | {hf} | "
+            f"| {name} | {slope} | {r['time_at_limit']:.2f} | {mr} | {viol} | {hf} | "
             f"{r['J_p']:.4f} | {r['J_o']:.4f} | {r['J_tau']:.4f} | {r['max_abs_tau_u']:.3f} |"
         )
     return "\n".join(lines)
