@@ -190,6 +190,9 @@ def test_estimate_is_idempotent_and_step_reuses_it() -> None:
         np.testing.assert_array_equal(sa.nu_hat, n1)
     with pytest.raises(ValidationError, match="time must increase"):
         a.step(0.0, eta, np.zeros(6))
+    a.estimate(0.05, eta)
+    with pytest.raises(ValidationError, match="time must increase"):
+        a.estimate(0.045, eta)  # between the last step and a pending estimate
 
 
 def test_mass_scale_changes_only_the_nominal_input_matrix() -> None:

@@ -251,3 +251,20 @@ def test_inputs_and_options_are_checked() -> None:
     rec = ctrl.step(0.02, np.zeros(6), *_ref(0.02))
     assert not rec.tau.flags.writeable
     assert rec.dt == pytest.approx(0.02)
+
+
+def test_qp_scaler_between_the_stages_matches_the_closed_form() -> None:
+    pytest.importorskip("daqp")
+    from velscale.scaling import ScalingLimits, scale_method_two_qp
+
+    lim = ScalingLimits(nu_max=np.ones(4), a_max=np.ones(4))
+    a = _closed_loop(CascadeController(SIM, method="II", T_start=0.2), ETA0, 0.6)
+    b = _closed_loop(
+        CascadeController(SIM, method="II", T_start=0.2),
+        ETA0,
+        0.6,
+        scaler=lambda c, p, dt: scale_method_two_qp(c, p, lim, dt),
+    )
+    for (sa, _, _), (sb, _, _) in zip(a, b, strict=True):
+        np.testing.assert_allclose(sb.nubar_s, sa.nubar_s, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(sb.tau, sa.tau, rtol=1e-9, atol=1e-9)

@@ -51,6 +51,7 @@ def check_time(name: str, t: Any, t_last: float, *, allow_equal: bool) -> float:
 
 def check_eso_dt(omega_o: float, dt: float, *, where: str) -> None:
     """Raise when ω_o dt ≥ 2 (forward-Euler ESO unstable), warn when ω_o dt > 0.35 (spec §6)."""
+    omega_o, dt = float(omega_o), float(dt)
     x = omega_o * dt
     if x >= ESO_STABILITY:
         raise ValidationError(

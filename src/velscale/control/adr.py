@@ -190,10 +190,12 @@ class ADRController:
 
         Idempotent within one sample: calling it again at the same `t` before `step` changes nothing.
         """
-        if self._t_est > self._t_done and float(t) == self._t_est:  # already done at this sample
+        pending = self._t_est > self._t_done  # estimated at a sample that has no step yet
+        if pending and float(t) == self._t_est:
             return self._nu_hat.copy()
-        t_last = self._t_done if self._t_done > -math.inf else self._t0
-        tf = check_time("t", t, t_last, allow_equal=self._t_done == -math.inf)
+        first = self._t_done == -math.inf and not pending
+        t_last = max(self._t_done, self._t_est) if not first else self._t0
+        tf = check_time("t", t, t_last, allow_equal=first)
         e = vec("eta_meas", eta_meas, 6, "m, rad")
         dt = tf - self._state[0]
         if dt > 0.0 and self.gains.omega_o * dt >= 2.0:

@@ -192,6 +192,18 @@ class CascadeController:
     mass_scale : float
         Scales M̂ (robustness tests 0.7-1.3).
 
+    Examples
+    --------
+    The built-in law runs compiled; any other scaler goes between the same compiled stages, e.g.
+    method II through the DAQP QP (Table 3)::
+
+        from velscale.scaling import ScalingLimits, scale_method_two_qp
+        lim = ScalingLimits(nu_max=1.0, a_max=1.0)
+        ctrl = CascadeController(SIM, method="II")
+        ctrl.reset(0.0, eta0)
+        out = ctrl.step(t, eta, p_d, dp_d, ddp_d,
+                        scaler=lambda c, prev, dt: scale_method_two_qp(c, prev, lim, dt))
+
     Notes
     -----
     ``reset(t0, eta0)`` must be called before the first step. Time must increase strictly between

@@ -30,6 +30,7 @@ import numpy as np
 from velscale._validate import FloatArray, finite_array, finite_scalar, readonly
 from velscale.errors import ValidationError
 from velscale.vehicle import _kernels as _k
+from velscale.vehicle.kinematics import _check_theta
 
 _DOF_UNITS = ("kg", "kg", "kg", "kg m^2", "kg m^2", "kg m^2")
 
@@ -251,8 +252,6 @@ class RigidBody:
         deta, dnu : numpy.ndarray, shape (6,)
             η̇ = J(η)ν and ν̇ = M⁻¹(S_act τ + τ_dist − C(ν)ν − D(ν)ν − g(η)).
         """
-        from velscale.vehicle.kinematics import _check_theta
-
         e = finite_array("eta", eta, shape=(6,), unit="m, rad").reshape(6)
         n = finite_array("nu", nu, shape=(6,), unit="m/s, rad/s").reshape(6)
         t = finite_array("tau", tau, shape=(6,), unit="N, N m").reshape(6)
