@@ -28,6 +28,7 @@ bench: $(STAMP)
 	-$(PY) -m pip install --quiet quadprog
 	$(PY) benchmarks/bench_scaling.py
 	$(PY) benchmarks/bench_simulation.py
+	$(PY) benchmarks/bench_control_loop.py
 
 ## lint: ruff + mypy
 lint: $(STAMP)

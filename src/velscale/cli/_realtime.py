@@ -14,6 +14,7 @@ Both take the clock and sleep functions as arguments so tests drive them with a 
 
 from __future__ import annotations
 
+import gc
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -117,7 +118,8 @@ def run_fixed_rate(
     duration: float,
     clock: Callable[[], float] | None = None,
     sleep: Callable[[float], object] | None = None,
-    spin: float = 3e-4,
+    spin: float = 1e-3,
+    pause_gc: bool = True,
 ) -> LoopReport:
     """Call ``step(t)`` at `rate` Hz for `duration` s of wall-clock time, `t` the measured time since start.
 
@@ -132,7 +134,11 @@ def run_fixed_rate(
     clock, sleep : callable, optional
         Monotonic clock (s) and sleep function (default `time.perf_counter`, `time.sleep`).
     spin : float
-        The last `spin` seconds before a release are busy-waited instead of slept, s.
+        The last `spin` seconds before a release are busy-waited instead of slept, s (the OS may
+        oversleep by a fraction of a millisecond on a busy machine).
+    pause_gc : bool
+        Collect garbage before the loop and pause the cyclic collector during it (its pauses would
+        show up as jitter); it is restored afterwards.
 
     Returns
     -------
@@ -147,31 +153,18 @@ def run_fixed_rate(
     n_ticks = max(int(T * f), 1)
     releases: list[float] = []
     step_times: list[float] = []
-    overruns = 0
-    skipped = 0
-    start = clock()
-    k = 0
-    while k < n_ticks:
-        deadline = start + k * period
-        remaining = deadline - clock()
-        if remaining > spin:
-            sleep(remaining - spin)
-        while clock() < deadline:
-            pass
-        released = clock()
-        releases.append(released)
-        step(released - start)
-        done = clock()
-        step_times.append(done - released)
-        next_deadline = start + (k + 1) * period
-        if done > next_deadline:
-            overruns += 1
-            # skip the ticks whose release time has already passed: never bunch steps up
-            k_next = int((done - start) / period) + 1
-            skipped += k_next - (k + 1)
-            k = k_next
-        else:
-            k += 1
+    gc_was_enabled = gc.isenabled()
+    if pause_gc:
+        gc.collect()
+        gc.disable()
+    try:
+        start = clock()
+        overruns, skipped = _ticks(step, clock, sleep, spin, start, period, n_ticks, releases,
+                                   step_times)  # fmt: skip
+    finally:
+        if pause_gc and gc_was_enabled:
+            gc.enable()
+
     rel = np.asarray(releases)
     periods = np.diff(rel) if rel.size > 1 else np.array([period])
     delays = rel - (start + period * np.round((rel - start) / period))
@@ -189,3 +182,41 @@ def run_fixed_rate(
         overruns=overruns,
         skipped_ticks=skipped,
     )
+
+
+def _ticks(
+    step: Callable[[float], object],
+    clock: Callable[[], float],
+    sleep: Callable[[float], object],
+    spin: float,
+    start: float,
+    period: float,
+    n_ticks: int,
+    releases: list[float],
+    step_times: list[float],
+) -> tuple[int, int]:
+    """The release loop of `run_fixed_rate`; returns (overruns, skipped ticks)."""
+    overruns = 0
+    skipped = 0
+    k = 0
+    while k < n_ticks:
+        deadline = start + k * period
+        remaining = deadline - clock()
+        if remaining > spin:
+            sleep(remaining - spin)
+        while clock() < deadline:
+            pass
+        released = clock()
+        releases.append(released)
+        step(released - start)
+        done = clock()
+        step_times.append(done - released)
+        if done > start + (k + 1) * period:
+            overruns += 1
+            # skip the ticks whose release time has already passed: never bunch steps up
+            k_next = int((done - start) / period) + 1
+            skipped += k_next - (k + 1)
+            k = k_next
+        else:
+            k += 1
+    return overruns, skipped
