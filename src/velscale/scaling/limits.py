@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from velscale._validate import FloatArray, finite_scalar, positive_vector
 
@@ -16,7 +17,7 @@ VELOCITY_UNITS = ("m/s", "rad/s", "rad/s", "rad/s")
 RATE_UNITS = ("m/s^2", "rad/s^2", "rad/s^2", "rad/s^2")
 
 
-@dataclass(frozen=True, slots=True, eq=False)
+@dataclass(frozen=True, slots=True, eq=False, init=False)
 class ScalingLimits:
     """Amplitude and rate limits of the reduced commanded velocity ν̄ = [u, p, q, r].
 
@@ -49,10 +50,10 @@ class ScalingLimits:
     a_max: FloatArray
     _lim: FloatArray = field(init=False, repr=False)
 
-    def __post_init__(self) -> None:
-        nu_max = positive_vector("nu_max", self.nu_max, size=4, unit=VELOCITY_UNITS)
-        a_max = positive_vector("a_max", self.a_max, size=4, unit=RATE_UNITS)
-        lim = np.ascontiguousarray(np.stack([nu_max, a_max]))  # (2, 4) for the compiled step
+    def __init__(self, nu_max: ArrayLike, a_max: ArrayLike) -> None:
+        nu = positive_vector("nu_max", nu_max, size=4, unit=VELOCITY_UNITS)
+        a = positive_vector("a_max", a_max, size=4, unit=RATE_UNITS)
+        lim = np.ascontiguousarray(np.stack([nu, a]))  # (2, 4) for the compiled step
         lim.setflags(write=False)
         object.__setattr__(self, "nu_max", lim[0])
         object.__setattr__(self, "a_max", lim[1])
