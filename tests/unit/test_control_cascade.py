@@ -37,8 +37,9 @@ def _ref(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     )
 
 
-def _closed_loop(ctrl: CascadeController, eta0, T: float, body=SIM, **step_kw):  # type: ignore[no-untyped-def]
-    eta, nu = np.array(eta0, dtype=float), np.zeros(6)
+def _closed_loop(ctrl: CascadeController, eta0, T: float, body=SIM, nu0=None, **step_kw):  # type: ignore[no-untyped-def]
+    eta = np.array(eta0, dtype=float)
+    nu = np.zeros(6) if nu0 is None else np.array(nu0, dtype=float)
     ctrl.reset(0.0, eta)
     args, dist = body.kernel_args(), np.zeros(6)
     out = []
@@ -210,14 +211,22 @@ def test_saturation_jumps_at_t_start() -> None:
     assert np.abs(first.nubar_s).max() > 10 * DT  # no rate limit
 
 
-def test_bumpless_start_begins_from_the_clipped_estimate() -> None:
-    heavy = SIM.replace(B_f=0.8 * SIM.W)
-    run = _closed_loop(CascadeController(heavy, T_start=1.0, bumpless=True), ETA0, 1.1, body=heavy)
+@pytest.mark.parametrize("bumpless", [False, True])
+def test_bumpless_start_begins_from_the_clipped_estimate(bumpless: bool) -> None:
+    # the vehicle coasts forward and turns while dormant; at T_start the scaling memory is 0, or
+    # ν̂[[0, 3, 4, 5]] clipped to D_ν with bumpless=True (spec §3)
+    nu0 = [0.8, 0, 0, 0, 0, 2.0]
+    ctrl = CascadeController(SIM, T_start=0.3, bumpless=bumpless)
+    run = _closed_loop(ctrl, ETA0, 0.4, nu0=nu0)
     k = next(i for i, (st, _, _) in enumerate(run) if st.active)
     st, _, nu = run[k]
-    memory = np.clip(st.nu_hat[[0, 3, 4, 5]], -1, 1)
+    assert st.nu_hat[0] == pytest.approx(nu[0], abs=0.02)  # the ESO has learned the surge
+    assert st.nu_hat[0] > 0.4
+    assert st.nu_hat[5] > 1.0  # r above ν_max: the memory is clipped
+    memory = np.clip(st.nu_hat[[0, 3, 4, 5]], -1, 1) if bumpless else np.zeros(4)
     assert np.abs(st.nubar_s - memory).max() <= DT + 1e-12
-    assert st.nu_hat[2] == pytest.approx(nu[2], abs=0.05)  # the ESO has learned the sinking
+    if bumpless:
+        assert st.nubar_s[0] > 0.4
 
 
 def test_reset_restarts_identically() -> None:

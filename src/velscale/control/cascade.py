@@ -188,7 +188,10 @@ class CascadeController:
     sigma : {1, -1}
         VFO motion strategy (spec §4.2).
     bumpless : bool
-        Start the scaling memory from clip(ν̂, D_ν) instead of 0 at the first active sample (spec §3).
+        Start the scaling memory from clip(ν̂[[0, 3, 4, 5]], D_ν) instead of 0 at the first active
+        sample (spec §3). Only the reduced axes [u, p, q, r] can be initialised (ν_s has v = w = 0), so
+        a vehicle that sinks or slips sideways while dormant still sees a heave/sway velocity error at
+        T_start (spec §9, B_f = 0.8W: the same ≈42 N peak with either start).
     mass_scale : float
         Scales M̂ (robustness tests 0.7-1.3).
 
