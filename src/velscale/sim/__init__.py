@@ -24,7 +24,7 @@ from velscale.sim.scenario import (
     paper_experiment,
     paper_simulation,
 )
-from velscale.sim.simulate import sample_times, simulate
+from velscale.sim.simulate import controller_for, sample_times, simulate
 from velscale.sim.trajectories import (
     ExperimentTrajectory,
     Reference,
@@ -45,6 +45,7 @@ __all__ = [
     "SimResult",
     "SimulationTrajectory",
     "Trajectory",
+    "controller_for",
     "desired_angles",
     "load_scenario",
     "mean_over_window",

@@ -27,7 +27,7 @@ from velscale.vehicle import THETA_GUARD
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["ProgressCallback", "sample_times", "simulate"]
+__all__ = ["ProgressCallback", "controller_for", "sample_times", "simulate"]
 
 #: ``progress(done_samples, total_samples)``, called between chunks of about one simulated second.
 ProgressCallback = Callable[[int, int], None]
@@ -68,7 +68,7 @@ def sample_times(scenario: Scenario, rng: np.random.Generator) -> FloatArray:
     return t
 
 
-def _controller(sc: Scenario) -> CascadeController:
+def controller_for(sc: Scenario) -> CascadeController:
     """The cascade controller of the scenario, reset to t = 0 at η₀ (spec §3, §9).
 
     Its nominal model is the simulated vehicle with M̂ = nominal_mass_scale · diag(M) (spec §6).
@@ -88,6 +88,9 @@ def _controller(sc: Scenario) -> CascadeController:
     )
     ctrl.reset(0.0, sc.eta0)
     return ctrl
+
+
+_controller = controller_for  # kept: velscale.cli.experiment_cmds imports this name
 
 
 def simulate(scenario: Scenario, progress: ProgressCallback | None = None) -> SimResult:
@@ -152,7 +155,7 @@ def simulate(scenario: Scenario, progress: ProgressCallback | None = None) -> Si
     nu = np.array(sc.nu0, dtype=np.float64)
     eta_m = np.empty(6)
     plant_args = sc.vehicle.kernel_args()
-    ctrl = _controller(sc)
+    ctrl = controller_for(sc)
     cascade_args = ctrl.kernel_args()
     buf = ctrl.outputs
     outs = (buf.nubar_c, buf.nubar_s, buf.tau, buf.nu_hat)
