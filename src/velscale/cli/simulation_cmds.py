@@ -74,21 +74,29 @@ def register(subparsers: Any) -> None:
 
 
 # ---------------------------------------------------------------------------- helpers
-def _progress_cb(label: str, total: int) -> tuple[Progress, Any]:
-    prog = Progress(label, total)
-    return prog, (lambda done, n: prog.update(done)) if prog.enabled else None
-
-
 def _run(scenario: Any, label: str) -> tuple[Any, float]:
+    """Simulate with a progress line on a terminal; returns (result, wall seconds)."""
     from velscale.sim import simulate
 
-    prog, cb = _progress_cb(label, scenario.n_samples_nominal)
+    prog = Progress(label, scenario.n_samples_nominal)
     t0 = time.perf_counter()
-    if cb is None:
-        result = simulate(scenario)
-    else:
-        result = simulate(scenario, progress=lambda done, n: prog.update(min(done, prog.total)))
-        prog.update(prog.total)
+    if not prog.enabled:
+        return simulate(scenario), time.perf_counter() - t0
+
+    state = {"open": False}
+
+    def report(done: int, n: int) -> None:
+        prog.total = max(int(n), 1)  # the jittered grid may differ from the nominal count
+        prog.update(done)
+        state["open"] = done < n
+
+    try:
+        result = simulate(scenario, progress=report)
+    except BaseException:
+        if state["open"]:  # end the progress line before the error message
+            prog.stream.write("\n")
+            prog.stream.flush()
+        raise
     return result, time.perf_counter() - t0
 
 

@@ -64,7 +64,7 @@ def _plot_run(result: Any, path: str | os.PathLike[str], title: str | None) -> N
     # velocities: commanded dashed (clipped view), scaled solid, limits dotted
     nu_max = sc.limits.nu_max
     a = ax[1, 0]
-    a.plot(t, r.nubar_c[:, 0], color=COMPONENT_COLORS[0], linestyle="--", linewidth=0.8,
+    a.plot(t, r.nubar_c[:, 0], color=COMPONENT_COLORS[0], linestyle="--", linewidth=0.8, alpha=0.6,
            label="$u_c$")  # fmt: skip
     a.plot(t, r.nubar_s[:, 0], color=COMPONENT_COLORS[0], label="$u_s$")
     for s in (1, -1):
@@ -76,7 +76,7 @@ def _plot_run(result: Any, path: str | os.PathLike[str], title: str | None) -> N
     names = ("p", "q", "r")
     for i in range(3):
         col = COMPONENT_COLORS[i + 1]
-        a.plot(t, r.nubar_c[:, i + 1], color=col, linestyle="--", linewidth=0.8,
+        a.plot(t, r.nubar_c[:, i + 1], color=col, linestyle="--", linewidth=0.8, alpha=0.6,
                label=f"${names[i]}_c$")  # fmt: skip
         a.plot(t, r.nubar_s[:, i + 1], color=col, label=f"${names[i]}_s$")
     m = float(nu_max[1:].max())

@@ -613,6 +613,11 @@ def paper_simulation(method: str = "I", **overrides: Any) -> Scenario:
         Scaling method.
     **overrides
         Any `Scenario` field, e.g. ``nominal_mass_scale=0.7`` or ``tau_dist=[1, 0.5, 0, 0, 0, 0.2]``.
+
+    Notes
+    -----
+    Reconstructed, not from the paper: the vehicle parameters (spec §2 SIM), the gains (spec §4.5, §6)
+    and η₀ (spec §9); the paper states the trajectory, the limits, T_start and the horizon.
     """
     sc = Scenario(
         name="paper-simulation",
@@ -655,6 +660,12 @@ def paper_experiment(
         Seed of the noise and jitter generator.
     **overrides
         Any `Scenario` field (e.g. ``jitter=SamplingJitter()`` to keep noise but drop jitter).
+
+    Notes
+    -----
+    Reconstructed, not from the paper: the airship parameters (spec §2 AIR), the gains, η₀, the 60-s
+    horizon (spec §9 guesses), the noise levels (spec §9) and the jitter model — the paper gives only
+    the mean rate and σ_s of the sampling interval (Table 3), so δ_k is taken Gaussian and independent.
     """
     sc = Scenario(
         name="paper-experiment",
