@@ -1,0 +1,295 @@
+"""Benchmark of the scaling block: the paper's Table 2 done properly, side by side in one process.
+
+Per method, 10 000 calls on prepared, seeded samples (a 4-vector command, a previous output inside
+D_ν, a varying dt around 10 ms), each call timed on its own with ``perf_counter_ns``; reports mean,
+std, median, p99 and worst in µs and the ratio of medians to method I. Then a batch of 10⁶ vehicles
+through ``scale_method_one`` / ``scale_method_two`` against one ``np.clip`` over the same array, with
+the peak extra memory of each (tracemalloc). Prints a markdown table and the machine and versions.
+
+Run: ``.venv/bin/python benchmarks/bench_scaling.py`` (``make bench``); ``--quick`` for a smoke run.
+Timings on a shared machine drift; compare the ratios, which are measured in the same process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import math
+import os
+import platform
+import sys
+import time
+import tracemalloc
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from velscale.scaling import (
+    ScalingLimits,
+    VelocityScaler,
+    scale_method_one,
+    scale_method_two,
+    scale_method_two_qp,
+    scale_saturation,
+)
+
+LIMITS = ScalingLimits(nu_max=[1.0, 0.5, 0.5, 0.5], a_max=[1.0, 2.0, 2.0, 2.0])
+
+
+def _optional(name: str) -> Any:
+    try:
+        return __import__(name)
+    except ImportError:
+        return None
+
+
+def samples(n: int, seed: int = 0) -> dict[str, Any]:
+    """Seeded inputs: about half the commands leave D_ν, most steps hit the rate limit."""
+    rng = np.random.default_rng(seed)
+    m = LIMITS.nu_max
+    c = rng.normal(scale=1.2, size=(n, 4)) * m
+    prev = rng.uniform(-1.0, 1.0, size=(n, 4)) * m
+    dt = rng.uniform(0.008, 0.012, n)
+    return {
+        "c": [np.ascontiguousarray(row) for row in c],
+        "prev": [np.ascontiguousarray(row) for row in prev],
+        "dt": [float(d) for d in dt],
+        "t": [float(v) for v in np.cumsum(dt)],
+        "C": c,
+        "P": prev,
+        "D": dt,
+    }
+
+
+RESETS: dict[str, Callable[[], None]] = {}
+
+
+def timed(
+    fn: Callable[[int], Any], n: int, warmup: int = 300, reset: Callable[[], None] | None = None
+) -> np.ndarray:
+    """Per-call times in µs of ``fn(k)`` for k = 0..n-1 (after `warmup` untimed calls and `reset`)."""
+    for k in range(min(warmup, n)):
+        fn(k)
+    if reset is not None:
+        reset()
+    out = np.empty(n)
+    clock = time.perf_counter_ns
+    gc.disable()
+    try:
+        for k in range(n):
+            t0 = clock()
+            fn(k)
+            out[k] = clock() - t0
+    finally:
+        gc.enable()
+    return out / 1e3
+
+
+def per_call_cases(s: dict[str, Any]) -> dict[str, Callable[[int], Any]]:
+    """name -> fn(k) for every per-call contender available here."""
+    c, prev, dt, t = s["c"], s["prev"], s["dt"], s["t"]
+    lim = LIMITS
+    cases: dict[str, Callable[[int], Any]] = {
+        "method I (scale_method_one)": lambda k: scale_method_one(c[k], prev[k], lim, dt[k]),
+        "method II closed form (scale_method_two)": lambda k: scale_method_two(
+            c[k], prev[k], lim, dt[k]
+        ),
+        "saturation (scale_saturation)": lambda k: scale_saturation(c[k], prev[k], lim, dt[k]),
+    }
+    b1 = VelocityScaler(lim, "I")
+    b2 = VelocityScaler(lim, "II")
+    cases["VelocityScaler.step, method I"] = lambda k: b1.step(t[k], c[k])
+    cases["VelocityScaler.step, method II"] = lambda k: b2.step(t[k], c[k])
+    RESETS["VelocityScaler.step, method I"] = lambda: b1.reset(0.0)
+    RESETS["VelocityScaler.step, method II"] = lambda: b2.reset(0.0)
+
+    daqp = _optional("daqp")
+    n = len(c)
+    m = lim.nu_max
+    star = [1.0 / max(1.0, float(np.max(np.abs(x) / m))) * x for x in c]
+    width = [lim.a_max * d for d in dt]
+    if daqp is not None:
+        H = np.eye(4)
+        A = np.eye(4)
+        f = [-x for x in star]
+        bu = [np.concatenate([m, prev[k] + width[k]]) for k in range(n)]
+        bl = [np.concatenate([-m, prev[k] - width[k]]) for k in range(n)]
+        cases["method II via DAQP (daqp.solve, bounds precomputed)"] = lambda k: daqp.solve(
+            H, f[k], A, bu[k], bl[k]
+        )
+        cases["method II via DAQP (scale_method_two_qp wrapper)"] = lambda k: scale_method_two_qp(
+            c[k], prev[k], lim, dt[k]
+        )
+    quadprog = _optional("quadprog")
+    if quadprog is not None:
+        G = np.eye(4)
+        Cm = np.hstack([np.eye(4), -np.eye(4), np.eye(4), -np.eye(4)])  # Cᵀx ≥ b
+        bq = [np.concatenate([-m, -m, prev[k] - width[k], -(prev[k] + width[k])]) for k in range(n)]
+        cases["method II via quadprog (solve_qp, bounds precomputed)"] = lambda k: (
+            quadprog.solve_qp(G, star[k], Cm, bq[k], 0)
+        )
+    ruckig = _optional("ruckig")
+    if ruckig is not None:
+        otg = ruckig.Ruckig(4, 0.01)
+        out = ruckig.OutputParameter(4)
+        inputs = []
+        for k in range(n):
+            inp = ruckig.InputParameter(4)
+            inp.control_interface = ruckig.ControlInterface.Velocity
+            inp.synchronization = ruckig.Synchronization.Phase
+            inp.current_velocity = list(prev[k])
+            inp.current_acceleration = [0.0] * 4
+            inp.target_velocity = list(star[k])
+            inp.target_acceleration = [0.0] * 4
+            inp.max_velocity = [1e9] * 4
+            inp.max_acceleration = list(lim.a_max)
+            inp.max_jerk = [math.inf] * 4
+            inputs.append(inp)
+        cases["Ruckig velocity update (otg.update, input prepared)"] = lambda k: otg.update(
+            inputs[k], out
+        )
+    return cases
+
+
+def batch_case(n: int, repeat: int) -> list[tuple[str, float, float]]:
+    """(name, median ms, peak extra memory / input bytes) for the batch contenders."""
+    rng = np.random.default_rng(1)
+    C = rng.normal(scale=1.2, size=(n, 4)) * LIMITS.nu_max
+    P = rng.uniform(-1.0, 1.0, size=(n, 4)) * LIMITS.nu_max
+    m = LIMITS.nu_max
+    contenders: list[tuple[str, Callable[[], Any]]] = [
+        ("np.clip(C, -nu_max, nu_max), per-axis bounds (the same job)", lambda: np.clip(C, -m, m)),
+        ("np.clip(C, -1.0, 1.0), scalar bounds (fastest clip)", lambda: np.clip(C, -1.0, 1.0)),
+        ("scale_method_one(C, P, limits, 0.01)", lambda: scale_method_one(C, P, LIMITS, 0.01)),
+        ("scale_method_two(C, P, limits, 0.01)", lambda: scale_method_two(C, P, LIMITS, 0.01)),
+    ]
+    rows = []
+    for name, fn in contenders:
+        fn()  # compile / warm up
+        times = []
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            res = fn()
+            times.append(time.perf_counter() - t0)
+            del res
+        tracemalloc.start()
+        res = fn()
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
+        del res
+        rows.append((name, 1e3 * float(np.median(times)), peak / C.nbytes))
+    return rows
+
+
+def machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    import numba
+
+    parts = [
+        f"CPU: {cpu} ({os.cpu_count()} logical cores), {platform.system()} {platform.release()}",
+        f"Python {platform.python_version()}, NumPy {np.__version__}, Numba {numba.__version__}",
+    ]
+    for name in ("daqp", "quadprog", "ruckig"):
+        mod = _optional(name)
+        ver = getattr(mod, "__version__", None) if mod is not None else None
+        if mod is not None and ver is None:
+            from importlib.metadata import PackageNotFoundError, version
+
+            try:
+                ver = version(name)
+            except PackageNotFoundError:
+                ver = "?"
+        parts.append(f"{name}: {ver if mod is not None else 'not installed'}")
+    blas = {k: os.environ[k] for k in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE") if k in os.environ}
+    parts.append(f"OpenBLAS overrides: {blas or 'none'}")
+    return "\n".join(parts)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="smoke run: 1000 calls, 10^5 batch")
+    parser.add_argument("--calls", type=int, default=None, help="calls per method (10000)")
+    parser.add_argument("--batch", type=int, default=None, help="batch rows (10^6)")
+    args = parser.parse_args(argv)
+    calls = args.calls or (1000 if args.quick else 10_000)
+    nbatch = args.batch or (100_000 if args.quick else 1_000_000)
+
+    s = samples(calls)
+    cases = per_call_cases(s)
+    stats: dict[str, dict[str, float]] = {}
+    for name, fn in cases.items():
+        us = timed(fn, calls, reset=RESETS.get(name))
+        stats[name] = {
+            "mean": float(us.mean()),
+            "std": float(us.std()),
+            "median": float(np.median(us)),
+            "p99": float(np.percentile(us, 99)),
+            "max": float(us.max()),
+        }
+    base = stats["method I (scale_method_one)"]["median"]
+    empty = timed(lambda k: None, calls)
+
+    print(f"## velscale scaling benchmark ({calls} calls per method, one process)\n")
+    print(machine())
+    print(
+        f"timer + call overhead (empty lambda): median {np.median(empty):.3f} µs (not subtracted)\n"
+    )
+    print("| contender | mean µs | std µs | median µs | p99 µs | worst µs | median / method I |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    for name, st in stats.items():
+        print(
+            f"| {name} | {st['mean']:.2f} | {st['std']:.2f} | {st['median']:.2f} | "
+            f"{st['p99']:.2f} | {st['max']:.1f} | {st['median'] / base:.2f} |"
+        )
+
+    rows = batch_case(nbatch, repeat=3 if args.quick else 7)
+    clip_ms, clip_scalar_ms = rows[0][1], rows[1][1]
+    print(f"\n### batch of {nbatch:,} vehicles × 4 (median of repeats)\n")
+    print(
+        "| contender | median ms | / np.clip per-axis | / np.clip scalar | peak extra memory / input |"
+    )
+    print("|---|---:|---:|---:|---:|")
+    for name, ms, mem in rows:
+        print(f"| {name} | {ms:.2f} | {ms / clip_ms:.2f} | {ms / clip_scalar_ms:.2f} | {mem:.2f} |")
+
+    # targets of issue 2
+    med = {k: v["median"] for k, v in stats.items()}
+    step1, step2 = med["VelocityScaler.step, method I"], med["VelocityScaler.step, method II"]
+    checks = [
+        ("VelocityScaler.step median ≤ 3 µs (I, II)", max(step1, step2) <= 3.0,
+         f"{step1:.2f}, {step2:.2f} µs"),
+        ("pure laws median ≤ 2.5 µs", max(base, med["method II closed form (scale_method_two)"]) <= 2.5,
+         f"I {base:.2f}, II {med['method II closed form (scale_method_two)']:.2f} µs"),
+        ("method II / method I ≤ 1.2",
+         med["method II closed form (scale_method_two)"] / base <= 1.2,
+         f"{med['method II closed form (scale_method_two)'] / base:.2f}"),
+    ]  # fmt: skip
+    q = med.get("method II via quadprog (solve_qp, bounds precomputed)")
+    if q is not None:
+        checks.append(("step(II) ≥ 3× faster than quadprog", q / step2 >= 3.0, f"{q / step2:.1f}×"))
+    d = med.get("method II via DAQP (daqp.solve, bounds precomputed)")
+    if d is not None:
+        checks.append(("step(II) ≥ 1.5× faster than DAQP", d / step2 >= 1.5, f"{d / step2:.1f}×"))
+    for name, ms, mem in rows[2:]:
+        checks.append((f"batch {name.split('(')[0]} ≤ 4× np.clip (per-axis bounds)",
+                       ms / clip_ms <= 4.0, f"{ms / clip_ms:.2f}× (scalar-bound clip: "
+                       f"{ms / clip_scalar_ms:.2f}×)"))  # fmt: skip
+        checks.append((f"batch {name.split('(')[0]} extra memory ≤ 3× input", mem <= 3.0,
+                       f"{mem:.2f}×"))  # fmt: skip
+    print("\n### targets\n")
+    for name, ok, value in checks:
+        print(f"- [{'x' if ok else ' '}] {name}: {value}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
