@@ -232,3 +232,16 @@ def test_airship_experiment_shape():
     assert t_top - 5.0 == pytest.approx(2.5, abs=0.1)  # 0.25 m/s at 0.1 m/s²
     assert np.all(np.abs(np.diff(u[act])) <= 0.1 * r.dt[act][1:] + TOL)
     assert r.metrics(50.0, 60.0).J_p < 0.05
+
+
+def test_non_finite_state_is_a_divergence():
+    sc = paper_simulation("I", t_end=2.0, t_start=0.0, tau_dist=[1e300, 0, 0, 0, 0, 0])
+    with pytest.raises(DivergenceError, match="non-finite state") as info:
+        simulate(sc)
+    assert info.value.partial.n == 1
+    assert info.value.t == pytest.approx(0.01)
+
+
+def test_unstable_observer_sampling_is_rejected_before_running():
+    with pytest.raises(ValueError, match=r"omega_o \* dt"):
+        simulate(paper_simulation("I", dt=0.1, t_end=1.0))
