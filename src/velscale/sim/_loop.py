@@ -71,23 +71,39 @@ def run_chunk(  # type: ignore[no-untyped-def]
 
 
 # ------------------------------------------------------------------------------------------------
-# Numba's on-disk cache of `run_chunk` is keyed on this file only, but the cached machine code also
-# contains the kernels it calls (control, vehicle, scaling). When one of those files changes, drop
-# the stale cache entry so that the loop is recompiled against the current kernels.
+# Numba's on-disk cache of a function is keyed on its own source file only, but the cached machine
+# code also contains the kernels it calls from other files. `run_chunk` calls the control kernels,
+# which call the scaling and vehicle kernels. When any of those files changes, drop the cached
+# entries of `run_chunk` and of the control kernels (which call across files) so that they are
+# recompiled against the current code. Only cache index files are touched, never sources.
 # ------------------------------------------------------------------------------------------------
+_DEPENDENCIES = (
+    "velscale.control._kernels",
+    "velscale.vehicle._kernels",
+    "velscale.scaling._kernels",
+    "velscale._jit",
+)
+
+
 def _dependency_stamp() -> str:
     import hashlib
     import importlib
 
     h = hashlib.sha256()
-    for name in ("velscale.control._kernels", "velscale.vehicle._kernels",
-                 "velscale.scaling._kernels", "velscale._jit"):  # fmt: skip
+    for name in _DEPENDENCIES:
         mod = importlib.import_module(name)
         path = getattr(mod, "__file__", None)
         if path:
             with open(path, "rb") as fh:
                 h.update(fh.read())
     return h.hexdigest()
+
+
+def _cross_file_callers() -> list[object]:
+    """The compiled functions whose cache may hold code of other files: the control kernels."""
+    from velscale.control import _kernels as ck
+
+    return [f for f in vars(ck).values() if getattr(f, "_cache", None) is not None]
 
 
 def _drop_stale_cache() -> None:
@@ -108,6 +124,8 @@ def _drop_stale_cache() -> None:
         pass
     with contextlib.suppress(OSError):
         cache.flush()
+        for fn in _cross_file_callers():
+            fn._cache.flush()  # type: ignore[attr-defined]
         os.makedirs(os.path.dirname(stamp_file), exist_ok=True)
         with open(stamp_file, "w", encoding="ascii") as fh:
             fh.write(stamp + "\n")
