@@ -245,3 +245,14 @@ def test_non_finite_state_is_a_divergence():
 def test_unstable_observer_sampling_is_rejected_before_running():
     with pytest.raises(ValueError, match=r"omega_o \* dt"):
         simulate(paper_simulation("I", dt=0.1, t_end=1.0))
+
+
+def test_nominal_vehicle_equals_mass_scale_for_a_uniform_scale(paper):
+    """M̂ from a nominal vehicle with every inertia ×1.3 equals nominal_mass_scale = 1.3."""
+    from velscale.vehicle import SIM
+
+    k = 1.3
+    heavy = SIM.replace(m=k * SIM.m, I_b=k * np.asarray(SIM.I_b), M_A=k * np.asarray(SIM.M_A))
+    a = simulate(paper_simulation("I", t_end=12.0, nominal_vehicle=heavy))
+    b = simulate(paper_simulation("I", t_end=12.0, nominal_mass_scale=k))
+    np.testing.assert_allclose(a.tau, b.tau, rtol=1e-9, atol=1e-9)

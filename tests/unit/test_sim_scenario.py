@@ -207,3 +207,18 @@ def test_sample_times_nominal_and_jittered():
     assert d.max() <= 0.014 + 0.002 + 1e-15
     big = sc.replace(jitter=SamplingJitter(kind="normal", scale=0.05, min_fraction=0.5))
     assert np.diff(sample_times(big, np.random.default_rng(1))).min() >= 0.005 - 1e-15
+
+
+def test_nominal_vehicle_field_and_toml(tmp_path):
+    heavy = SIM.replace(m=6.5)
+    sc = paper_simulation(nominal_vehicle=heavy)
+    _same(Scenario.from_dict(sc.to_dict()), sc)
+    assert Scenario.from_dict(sc.to_dict()).nominal_vehicle.m == 6.5
+    text = 'base = "paper-simulation"\n[nominal_vehicle]\nm = 6.5\n'
+    loaded = load_scenario(_write(tmp_path, text))
+    assert loaded.nominal_vehicle.m == 6.5
+    assert loaded.vehicle.m == SIM.m
+    with pytest.raises(ValidationError, match="nominal_vehicle must be a RigidBody"):
+        paper_simulation(nominal_vehicle="SIM")
+    with pytest.raises(ConfigError, match=r"unknown key 'nominal_vehicle\.mass'"):
+        load_scenario(_write(tmp_path, 'base = "paper-simulation"\n[nominal_vehicle]\nmass = 1\n'))

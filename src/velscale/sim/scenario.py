@@ -180,6 +180,8 @@ class Scenario:
     nominal_mass_scale : float
         The controller's nominal inertia is M̂ = nominal_mass_scale · diag(M) (spec §6; the robustness
         study uses 0.7 and 1.3). Dimensionless, > 0.
+    nominal_vehicle : RigidBody, optional
+        The controller's nominal model (its M and S_act give B̂); default: the simulated `vehicle`.
     eta0 : array_like, shape (6,)
         Initial configuration [x, y, z, φ, θ, ψ], m and rad (|θ| < THETA_GUARD).
     nu0 : array_like, shape (6,)
@@ -215,6 +217,7 @@ class Scenario:
     vfo_gains: VFOGains = VFO_SIM
     adr_gains: ADRGains = ADR_SIM
     nominal_mass_scale: float = 1.0
+    nominal_vehicle: RigidBody | None = None
     eta0: FloatArray = field(default_factory=lambda: readonly(np.zeros(6)))
     nu0: FloatArray = field(default_factory=lambda: readonly(np.zeros(6)))
     t_end: float = 50.0
@@ -238,6 +241,9 @@ class Scenario:
             if not isinstance(getattr(self, fname), cls):
                 got = type(getattr(self, fname)).__name__
                 raise ValidationError(f"{fname} must be a {cls.__name__}, got {got}")
+        if self.nominal_vehicle is not None and not isinstance(self.nominal_vehicle, RigidBody):
+            got = type(self.nominal_vehicle).__name__
+            raise ValidationError(f"nominal_vehicle must be a RigidBody or None, got {got}")
         s(self, "method", canonical_method(self.method))
         s(self, "nominal_mass_scale",
           finite_scalar("nominal_mass_scale", self.nominal_mass_scale, positive=True))  # fmt: skip
@@ -286,21 +292,11 @@ class Scenario:
     # ------------------------------------------------------------------ (de)serialisation
     def to_dict(self) -> dict[str, Any]:
         """The scenario as nested plain data in the TOML schema of `from_dict` (JSON-serialisable)."""
-        body = self.vehicle
-        vehicle: dict[str, Any] = {}
-        for f in dataclasses.fields(body):
-            if not f.init:
-                continue
-            v = getattr(body, f.name)
-            arr = np.asarray(v, dtype=np.float64)
-            if arr.ndim == 2 and np.array_equal(arr, np.diag(np.diag(arr))):
-                arr = np.diag(arr)
-            vehicle[f.name] = arr.tolist() if arr.ndim else float(arr)
         return {
             "name": self.name,
             "method": self.method,
             "seed": self.seed,
-            "vehicle": vehicle,
+            "vehicle": _body_dict(self.vehicle),
             "controller": {
                 "t_start": self.t_start,
                 "sigma": self.sigma,
@@ -315,6 +311,11 @@ class Scenario:
             "disturbance": {"tau_dist": self.tau_dist.tolist()},
             "noise": self.noise.to_dict(),
             "jitter": self.jitter.to_dict(),
+            **(
+                {"nominal_vehicle": _body_dict(self.nominal_vehicle)}
+                if self.nominal_vehicle is not None
+                else {}
+            ),
         }
 
     @classmethod
@@ -331,6 +332,8 @@ class Scenario:
             seed = 0
             [vehicle]       preset = "SIM" | "AIRSHIP", then RigidBody parameters to override:
                             m, I_b, M_A, d_l, d_q, B_f, BG, S_act, g
+            [nominal_vehicle]  the controller's model, same keys (default: the vehicle); overrides
+                            apply to the vehicle above unless a preset is given
             [controller]    t_start (s), sigma (±1), bumpless (bool), nominal_mass_scale
             [gains]         k_p, k_a, k_phi (1/s), theta_max (rad), eps_h (m/s),
                             omega_c, omega_o (rad/s)
@@ -350,7 +353,8 @@ class Scenario:
         """
         if not isinstance(data, dict):
             raise ConfigError(f"a scenario must be a table, got {type(data).__name__}")
-        top = ("base", "name", "method", "seed", "vehicle", "controller", "gains", "limits",
+        top = ("base", "name", "method", "seed", "vehicle", "nominal_vehicle", "controller", "gains",
+               "limits",
                "trajectory", "initial", "time", "disturbance", "noise", "jitter")  # fmt: skip
         cfg.check_keys(data, top, where="")
         base_name = data.get("base")
@@ -376,6 +380,9 @@ class Scenario:
                 raise ConfigError(f"seed = {seed!r} must be an integer >= 0")
             kw["seed"] = seed
         kw.update(_vehicle_from(data, base))
+        if "nominal_vehicle" in data:
+            default = kw.get("vehicle", base.vehicle if base is not None else None)
+            kw["nominal_vehicle"] = _body_from(data, "nominal_vehicle", default)
         kw.update(_controller_from(data))
         if "gains" in data:
             g = cfg.table(data, "gains", where="")
@@ -473,36 +480,56 @@ def _vehicle_from(data: dict[str, Any], base: Scenario | None) -> dict[str, Any]
         if base is None:
             raise ConfigError("vehicle is missing (add [vehicle] with preset = 'SIM' or 'AIRSHIP')")
         return {}
-    v = cfg.table(data, "vehicle", where="")
+    return {"vehicle": _body_from(data, "vehicle", base.vehicle if base is not None else None)}
+
+
+def _body_from(data: dict[str, Any], key: str, default: RigidBody | None) -> RigidBody:
+    """A RigidBody from table `key`: ``preset`` plus parameter overrides, or every parameter."""
+    v = cfg.table(data, key, where="")
     params = [f.name for f in dataclasses.fields(RigidBody) if f.init]
-    cfg.check_keys(v, ["preset", *params], where="vehicle")
+    cfg.check_keys(v, ["preset", *params], where=key)
     preset = v.pop("preset", None)
     if preset is not None:
         if preset not in PRESETS:
-            raise ConfigError(f"vehicle.preset = {preset!r} must be one of {sorted(PRESETS)}")
+            raise ConfigError(f"{key}.preset = {preset!r} must be one of {sorted(PRESETS)}")
         body = PRESETS[preset]
-    elif base is not None and not set(params) - {"g"} <= set(v):
-        body = base.vehicle
+    elif default is not None and not set(params) - {"g"} <= set(v):
+        body = default
     else:
         missing = [p for p in params if p not in v and p != "g"]
         if missing:
-            raise ConfigError(f"vehicle: give preset = 'SIM' | 'AIRSHIP' or all of {missing}")
-        return {"vehicle": _wrap(lambda: RigidBody(**_vehicle_values(v)), "vehicle")}
+            raise ConfigError(f"{key}: give preset = 'SIM' | 'AIRSHIP' or all of {missing}")
+        vals = _vehicle_values(v, key)
+        return _wrap(lambda: RigidBody(**vals), key)
     if not v:
-        return {"vehicle": body}
-    return {"vehicle": _wrap(lambda: body.replace(**_vehicle_values(v)), "vehicle")}
+        return body
+    vals = _vehicle_values(v, key)
+    return _wrap(lambda: body.replace(**vals), key)
 
 
-def _vehicle_values(v: dict[str, Any]) -> dict[str, Any]:
+def _vehicle_values(v: dict[str, Any], key: str = "vehicle") -> dict[str, Any]:
     out: dict[str, Any] = {}
-    for key, val in v.items():
-        if key in _VEHICLE_UNITS:
-            out[key] = cfg.scalar(val, f"vehicle.{key}", unit=_VEHICLE_UNITS[key])
+    for name, val in v.items():
+        if name in _VEHICLE_UNITS:
+            out[name] = cfg.scalar(val, f"{key}.{name}", unit=_VEHICLE_UNITS[name])
         else:
             try:
-                out[key] = np.asarray(val, dtype=np.float64)
+                out[name] = np.asarray(val, dtype=np.float64)
             except (TypeError, ValueError) as exc:
-                raise ConfigError(f"vehicle.{key} = {val!r} must be numbers") from exc
+                raise ConfigError(f"{key}.{name} = {val!r} must be numbers") from exc
+    return out
+
+
+def _body_dict(body: RigidBody) -> dict[str, Any]:
+    """Every init parameter of `body` as plain data (diagonal matrices as their diagonal)."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(body):
+        if not f.init:
+            continue
+        arr = np.asarray(getattr(body, f.name), dtype=np.float64)
+        if arr.ndim == 2 and np.array_equal(arr, np.diag(np.diag(arr))):
+            arr = np.diag(arr)
+        out[f.name] = arr.tolist() if arr.ndim else float(arr)
     return out
 
 

@@ -71,10 +71,11 @@ def sample_times(scenario: Scenario, rng: np.random.Generator) -> FloatArray:
 def controller_for(sc: Scenario) -> CascadeController:
     """The cascade controller of the scenario, reset to t = 0 at η₀ (spec §3, §9).
 
-    Its nominal model is the simulated vehicle with M̂ = nominal_mass_scale · diag(M) (spec §6).
+    Its nominal model is `nominal_vehicle` (default: the simulated vehicle) with
+    M̂ = nominal_mass_scale · diag(M) (spec §6).
     """
     ctrl = CascadeController(
-        sc.vehicle,
+        sc.vehicle if sc.nominal_vehicle is None else sc.nominal_vehicle,
         sc.vfo_gains,
         sc.adr_gains,
         nu_max=sc.limits.nu_max,
