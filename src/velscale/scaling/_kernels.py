@@ -66,6 +66,62 @@ def saturation_row(c, prev, nu_max, a_max, dt, out):  # type: ignore[no-untyped-
 
 
 @_kernel
+def _recip(v):  # type: ignore[no-untyped-def]
+    """(1/v_0, ..., 1/v_3): the reciprocals of the limits, computed once per batch."""
+    return (1.0 / v[0], 1.0 / v[1], 1.0 / v[2], 1.0 / v[3])
+
+
+@_kernel
+def _prescale(c, nu_max, inv_nu_max):  # type: ignore[no-untyped-def]
+    """s_v of eq. (14) and the amplitude mask.
+
+    The mask compares |ν_ic| > ν_im exactly; the ratio uses the reciprocal 1/ν_im (a product is
+    4-8× cheaper than a division in a batch, where 1/ν_im is computed once). When no axis exceeds
+    its limit, s_v is exactly 1, so a feasible command passes bit for bit.
+    """
+    r_v = 1.0
+    amp = np.int64(0)
+    for i in range(4):
+        a = abs(c[i])
+        amp |= np.int64(a > nu_max[i]) << i
+        r_v = max(r_v, a * inv_nu_max[i])
+    return (1.0 / r_v if amp != 0 else 1.0), amp
+
+
+@_kernel
+def _method_one(c, prev, nu_max, a_max, dt, inv_nu_max, inv_a_max, out):  # type: ignore[no-untyped-def]
+    s_v, amp = _prescale(c, nu_max, inv_nu_max)  # (14)
+    inv_dt = 1.0 / dt
+    r_a = 1.0
+    rate = np.int64(0)
+    for i in range(4):
+        d = abs(s_v * c[i] - prev[i])  # |Δ*_i|, (15)-(16)
+        rate |= np.int64(d > a_max[i] * dt) << i  # beyond ν̃_i = a_im τ_s (13)
+        r_a = max(r_a, d * (inv_a_max[i] * inv_dt))  # |Δ*_i| / ν̃_i (17)
+    s_a = 1.0 / r_a if rate != 0 else 1.0  # (17)
+    for i in range(4):
+        x = prev[i] + s_a * (s_v * c[i] - prev[i])  # (18)-(19)
+        m = nu_max[i]
+        out[i] = min(max(x, -m), m)
+    return s_v, s_a, amp, rate
+
+
+@_kernel
+def _method_two(c, prev, nu_max, a_max, dt, inv_nu_max, out):  # type: ignore[no-untyped-def]
+    s_v, amp = _prescale(c, nu_max, inv_nu_max)  # (14)
+    rate = np.int64(0)
+    for i in range(4):
+        x = s_v * c[i]  # (15)
+        d = a_max[i] * dt  # ν̃_i, (13)
+        lo = prev[i] - d
+        hi = prev[i] + d
+        rate |= np.int64((x > hi) | (x < lo)) << i
+        m = nu_max[i]
+        out[i] = min(max(min(max(x, lo), hi), -m), m)  # clip onto D_ν ∩ (prev + D_a)
+    return s_v, 1.0, amp, rate
+
+
+@_kernel
 def method_one_row(c, prev, nu_max, a_max, dt, out):  # type: ignore[no-untyped-def]
     """Method I (paper eq. 14-19): amplitude factor s_v, then rate factor s_a on the change.
 
@@ -75,28 +131,12 @@ def method_one_row(c, prev, nu_max, a_max, dt, out):  # type: ignore[no-untyped-
     s_a = 1/max(1, max_i |Δ*_i| / ν̃_i),  ν̃_i = a_im τ_s      (17), (13)
     ν̄_s = ν̄_s(t−τ_s) + s_a Δ*                                (18), (19)
 
-    A final clamp to D_ν only removes floating-point round-off (the convex combination (19) lies in
-    D_ν exactly in real arithmetic).
+    The ratios are formed with the reciprocals 1/ν_im, 1/a_im and 1/τ_s (within 3 ulp of the
+    quotients); the masks use exact comparisons, and s_v = 1 (s_a = 1) exactly when no axis exceeds
+    its limit. A final clamp to D_ν only removes floating-point round-off (the convex combination
+    (19) lies in D_ν exactly in real arithmetic).
     """
-    r_v = 1.0
-    amp = np.int64(0)
-    for i in range(4):
-        r = abs(c[i]) / nu_max[i]
-        amp |= np.int64(r > 1.0) << i
-        r_v = max(r_v, r)
-    s_v = 1.0 / r_v  # (14)
-    r_a = 1.0
-    rate = np.int64(0)
-    for i in range(4):
-        r = abs(s_v * c[i] - prev[i]) / (a_max[i] * dt)  # |Δ*_i| / ν̃_i, (16)-(17)
-        rate |= np.int64(r > 1.0) << i
-        r_a = max(r_a, r)
-    s_a = 1.0 / r_a  # (17)
-    for i in range(4):
-        x = prev[i] + s_a * (s_v * c[i] - prev[i])  # (18)-(19)
-        m = nu_max[i]
-        out[i] = min(max(x, -m), m)
-    return s_v, s_a, amp, rate
+    return _method_one(c, prev, nu_max, a_max, dt, _recip(nu_max), _recip(a_max), out)
 
 
 @_kernel
@@ -106,23 +146,7 @@ def method_two_row(c, prev, nu_max, a_max, dt, out):  # type: ignore[no-untyped-
     After the prescale (14)-(15), x = argmin ½‖x − ν̄*_c‖² over D_ν ∩ (ν̄_s(t−τ_s) + D_a), which is the
     per-component clip x_i = clip(ν*_ic, max(−ν_im, prev_i − ν̃_i), min(ν_im, prev_i + ν̃_i)).
     """
-    r_v = 1.0
-    amp = np.int64(0)
-    for i in range(4):
-        r = abs(c[i]) / nu_max[i]
-        amp |= np.int64(r > 1.0) << i
-        r_v = max(r_v, r)
-    s_v = 1.0 / r_v  # (14)
-    rate = np.int64(0)
-    for i in range(4):
-        x = s_v * c[i]  # (15)
-        d = a_max[i] * dt  # ν̃_i, (13)
-        lo = prev[i] - d
-        hi = prev[i] + d
-        rate |= np.int64((x > hi) | (x < lo)) << i
-        m = nu_max[i]
-        out[i] = min(max(min(max(x, lo), hi), -m), m)
-    return s_v, 1.0, amp, rate
+    return _method_two(c, prev, nu_max, a_max, dt, _recip(nu_max), out)
 
 
 @_kernel
@@ -222,22 +246,25 @@ def law_row(method, c, prev, nu_max, a_max, dt, out):  # type: ignore[no-untyped
 
 @_kernel
 def _batch_one(c, prev, nu_max, a_max, dt, out, s_v, s_a, amp, rate):  # type: ignore[no-untyped-def]
+    inv_m = _recip(nu_max)
+    inv_a = _recip(a_max)
     for k in range(c.shape[0]):
         if not row_ok(True, c[k], prev[k], nu_max, a_max, dt[k]):
             return k, check_row(METHOD_ONE, c[k], prev[k], nu_max, a_max, dt[k])
-        s_v[k], s_a[k], amp[k], rate[k] = method_one_row(
-            c[k], prev[k], nu_max, a_max, dt[k], out[k]
+        s_v[k], s_a[k], amp[k], rate[k] = _method_one(
+            c[k], prev[k], nu_max, a_max, dt[k], inv_m, inv_a, out[k]
         )
     return -1, 0
 
 
 @_kernel
 def _batch_two(c, prev, nu_max, a_max, dt, out, s_v, s_a, amp, rate):  # type: ignore[no-untyped-def]
+    inv_m = _recip(nu_max)
     for k in range(c.shape[0]):
         if not row_ok(True, c[k], prev[k], nu_max, a_max, dt[k]):
             return k, check_row(METHOD_TWO, c[k], prev[k], nu_max, a_max, dt[k])
-        s_v[k], s_a[k], amp[k], rate[k] = method_two_row(
-            c[k], prev[k], nu_max, a_max, dt[k], out[k]
+        s_v[k], s_a[k], amp[k], rate[k] = _method_two(
+            c[k], prev[k], nu_max, a_max, dt[k], inv_m, out[k]
         )
     return -1, 0
 
