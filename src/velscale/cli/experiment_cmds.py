@@ -192,8 +192,7 @@ class _Bench:
     """
 
     def __init__(self, variant: str, *, noise: bool = True, seed: int = 0) -> None:
-        from velscale.sim import paper_experiment
-        from velscale.sim.simulate import _controller
+        from velscale.sim import controller_for, paper_experiment
 
         if variant not in (*TABLE3_VARIANTS, "saturation", "none"):
             raise ValidationError(
@@ -202,7 +201,7 @@ class _Bench:
         base = "II" if variant == "II-qp" else variant
         sc = paper_experiment(base, noise=noise, seed=seed)
         self.scenario = sc
-        self.ctrl = _controller(sc)
+        self.ctrl = controller_for(sc)
         self.scaler = None
         if variant == "II-qp":
             from velscale.scaling import scale_method_two_qp

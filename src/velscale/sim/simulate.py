@@ -91,7 +91,6 @@ def controller_for(sc: Scenario) -> CascadeController:
     return ctrl
 
 
-_controller = controller_for  # kept: velscale.cli.experiment_cmds imports this name
 
 
 def simulate(scenario: Scenario, progress: ProgressCallback | None = None) -> SimResult:
