@@ -19,7 +19,7 @@ from velscale.scaling import (
 )
 
 REL = 1e-9
-PROFILE = settings(max_examples=120, deadline=None, derandomize=True)
+PROFILE = settings(max_examples=300, deadline=None, derandomize=True)
 
 positive = st.floats(min_value=0.05, max_value=20.0)
 limits_st = st.builds(
@@ -103,12 +103,16 @@ def test_method_one_lies_on_the_segment_of_eq_19(seq) -> None:  # type: ignore[n
         star = step.s_v * c
         assert np.all(np.abs(star) <= lim.nu_max * (1 + REL))  # ν̄*_c ∈ D_ν (15)
         d = star - prev
-        lam = float(d @ (step.nu_s - prev) / (d @ d)) if d @ d > 0 else 1.0
+        scale = float(np.max(lim.nu_max))
+        if np.linalg.norm(d) <= 1e-9 * scale:  # already at ν̄*_c: the segment is a point
+            np.testing.assert_allclose(step.nu_s, star, rtol=0, atol=1e-9 * scale)
+            continue
+        lam = float(d @ (step.nu_s - prev) / (d @ d))
         assert -REL <= lam <= 1 + REL
         np.testing.assert_allclose(
             step.nu_s, prev + lam * d, rtol=REL, atol=REL * np.max(lim.nu_max)
         )
-        np.testing.assert_allclose(lam, step.s_a, rtol=1e-7, atol=1e-12)
+        np.testing.assert_allclose(lam, step.s_a, rtol=1e-7, atol=1e-9 * scale / np.linalg.norm(d))
 
 
 @PROFILE

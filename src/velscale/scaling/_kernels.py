@@ -221,11 +221,11 @@ def check_row(method, c, prev, nu_max, a_max, dt):  # type: ignore[no-untyped-de
 def row_ok(uses_prev, c, prev, nu_max, a_max, dt):  # type: ignore[no-untyped-def]
     """Branch-free validity test of one row (`check_row` finds the reason when it fails).
 
-    ``x - x == 0`` is false exactly for NaN and ±inf; ``|prev_i| <= ν_im`` is false for NaN too.
+    ``|prev_i| <= ν_im`` is false for NaN as well as for values outside the box.
     """
     ok = True
     for i in range(4):
-        ok &= c[i] - c[i] == 0.0
+        ok &= np.isfinite(c[i])
     if uses_prev:
         for i in range(4):
             ok &= abs(prev[i]) <= nu_max[i]
