@@ -8,7 +8,7 @@ is how coverage and debuggers see them: there is one implementation of each law.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from typing import Any, TypeVar
 
 import numba
@@ -19,3 +19,53 @@ F = TypeVar("F", bound=Callable[..., Any])
 def njit(func: F) -> F:
     """Compile `func` in nopython mode with an on-disk cache (no fastmath: results are IEEE exact)."""
     return numba.njit(cache=True, nogil=True)(func)  # type: ignore[return-value]
+
+
+def refresh_stale_cache(callers: Iterable[Any], dependencies: Iterable[str]) -> None:
+    """Flush the on-disk cache of `callers` when the source of any module in `dependencies` changed.
+
+    Numba keys a function's cache on its own source file only, but the cached machine code also
+    contains the kernels it calls from other files. A compiled function that calls across files
+    registers here (once, at import of its module) with the modules it depends on; a SHA-256 of their
+    sources is kept beside the first caller's cache index, and a change flushes the callers' cached
+    entries so that they are recompiled against the current code. Only cache files are touched.
+
+    Parameters
+    ----------
+    callers : iterable of numba dispatchers
+        Compiled functions whose cached code includes other files' kernels (the first one owns the
+        stamp file).
+    dependencies : iterable of str
+        Module names whose source the callers' machine code depends on.
+    """
+    import contextlib
+    import hashlib
+    import importlib
+    import os
+
+    funcs = [f for f in callers if getattr(f, "_cache", None) is not None]
+    if not funcs:  # NUMBA_DISABLE_JIT=1 or no cache: nothing to do
+        return
+    index = getattr(getattr(funcs[0]._cache, "_cache_file", None), "_index_path", None)
+    if index is None:
+        return
+    h = hashlib.sha256()
+    for name in dependencies:
+        path = getattr(importlib.import_module(name), "__file__", None)
+        if path:
+            with open(path, "rb") as fh:
+                h.update(fh.read())
+    stamp = h.hexdigest()
+    stamp_file = index + ".deps"
+    try:
+        with open(stamp_file, encoding="ascii") as fh:
+            if fh.read().strip() == stamp:
+                return
+    except OSError:
+        pass
+    with contextlib.suppress(OSError):
+        for f in funcs:
+            f._cache.flush()
+        os.makedirs(os.path.dirname(stamp_file), exist_ok=True)
+        with open(stamp_file, "w", encoding="ascii") as fh:
+            fh.write(stamp + "\n")

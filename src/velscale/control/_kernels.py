@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 
-from velscale._jit import njit
+from velscale._jit import njit, refresh_stale_cache
 from velscale.scaling._kernels import scale_row
 from velscale.vehicle._kernels import body_to_global, global_to_body
 
@@ -445,3 +445,11 @@ def cascade_step(  # type: ignore[no-untyped-def]
     )  # fmt: skip
     cascade_post(eta_m, adr_par, B_pinv, z, casc_state, work, nubar_s, nu_s, tau)
     return res
+
+
+# These kernels call the scaling and vehicle kernels of other files: keep their on-disk cache in
+# step with those files (see `velscale._jit.refresh_stale_cache`).
+refresh_stale_cache(
+    [f for f in tuple(globals().values()) if getattr(f, "_cache", None) is not None],
+    ("velscale.scaling._kernels", "velscale.vehicle._kernels", "velscale._jit"),
+)

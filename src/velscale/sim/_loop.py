@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-from velscale._jit import njit
+from velscale._jit import njit, refresh_stale_cache
 from velscale.control._kernels import cascade_step
 from velscale.vehicle._kernels import plant_step_rk4
 
@@ -73,9 +73,9 @@ def run_chunk(  # type: ignore[no-untyped-def]
 # ------------------------------------------------------------------------------------------------
 # Numba's on-disk cache of a function is keyed on its own source file only, but the cached machine
 # code also contains the kernels it calls from other files. `run_chunk` calls the control kernels,
-# which call the scaling and vehicle kernels. When any of those files changes, drop the cached
-# entries of `run_chunk` and of the control kernels (which call across files) so that they are
-# recompiled against the current code. Only cache index files are touched, never sources.
+# which call the scaling and vehicle kernels. When any of those files changes, the cached entries of
+# `run_chunk` are dropped so that it is recompiled against the current code (the control kernels
+# register themselves the same way). See `velscale._jit.refresh_stale_cache`.
 # ------------------------------------------------------------------------------------------------
 _DEPENDENCIES = (
     "velscale.control._kernels",
@@ -85,50 +85,4 @@ _DEPENDENCIES = (
 )
 
 
-def _dependency_stamp() -> str:
-    import hashlib
-    import importlib
-
-    h = hashlib.sha256()
-    for name in _DEPENDENCIES:
-        mod = importlib.import_module(name)
-        path = getattr(mod, "__file__", None)
-        if path:
-            with open(path, "rb") as fh:
-                h.update(fh.read())
-    return h.hexdigest()
-
-
-def _cross_file_callers() -> list[object]:
-    """The compiled functions whose cache may hold code of other files: the control kernels."""
-    from velscale.control import _kernels as ck
-
-    return [f for f in vars(ck).values() if getattr(f, "_cache", None) is not None]
-
-
-def _drop_stale_cache() -> None:
-    cache = getattr(run_chunk, "_cache", None)
-    index = getattr(getattr(cache, "_cache_file", None), "_index_path", None)
-    if cache is None or index is None:  # NUMBA_DISABLE_JIT=1 or no cache: nothing to do
-        return
-    import contextlib
-    import os
-
-    stamp_file = index + ".deps"
-    stamp = _dependency_stamp()
-    try:
-        with open(stamp_file, encoding="ascii") as fh:
-            if fh.read().strip() == stamp:
-                return
-    except OSError:
-        pass
-    with contextlib.suppress(OSError):
-        cache.flush()
-        for fn in _cross_file_callers():
-            fn._cache.flush()  # type: ignore[attr-defined]
-        os.makedirs(os.path.dirname(stamp_file), exist_ok=True)
-        with open(stamp_file, "w", encoding="ascii") as fh:
-            fh.write(stamp + "\n")
-
-
-_drop_stale_cache()
+refresh_stale_cache([run_chunk], _DEPENDENCIES)
