@@ -450,6 +450,11 @@ def cascade_step(  # type: ignore[no-untyped-def]
 # These kernels call the scaling and vehicle kernels of other files: keep their on-disk cache in
 # step with those files (see `velscale._jit.refresh_stale_cache`).
 refresh_stale_cache(
-    [f for f in tuple(globals().values()) if getattr(f, "_cache", None) is not None],
+    [
+        f
+        for f in tuple(globals().values())
+        if getattr(f, "_cache", None) is not None
+        and getattr(getattr(f, "py_func", None), "__module__", None) == __name__
+    ],
     ("velscale.scaling._kernels", "velscale.vehicle._kernels", "velscale._jit"),
 )
