@@ -19,6 +19,7 @@ import numpy as np
 
 from velscale._validate import finite_array
 from velscale.errors import MissingExtraError, ValidationError, VelscaleError
+from velscale.scaling import _kernels as K
 from velscale.scaling.laws import _as_dt, _check_limits, _dt_error, _expand, _vector
 from velscale.scaling.limits import AXES, VELOCITY_UNITS, ScalingLimits
 from velscale.scaling.step import ScalingStep
@@ -37,6 +38,25 @@ def _daqp() -> Any:
             "extra: pip install 'velscale[qp]'"
         ) from exc
     return daqp
+
+
+def _solve_row(
+    daqp: Any, c: Any, prev: Any, limits: ScalingLimits, dt: float, k: int
+) -> tuple[Any, float, int, int]:
+    """One QP: (x, s_v, amp_mask, rate_mask); `k` names the row in an error."""
+    m = limits.nu_max
+    ratio = np.abs(c) / m
+    s_v = 1.0 / max(1.0, float(ratio.max()))  # eq. (14)
+    target = s_v * c  # eq. (15)
+    width = limits.a_max * dt  # eq. (13)
+    upper = np.concatenate([m, prev + width])  # simple bounds (D_ν), then I x ≤ prev + ν̃
+    lower = np.concatenate([-m, prev - width])
+    x, _fval, flag, info = daqp.solve(_EYE4, -target, _EYE4, upper, lower)
+    if flag != 1:
+        raise VelscaleError(f"DAQP did not solve the method-II QP of row {k} (exitflag {flag})")
+    amp = int(np.packbits(ratio > 1.0, bitorder="little")[0])
+    rate = int(np.packbits(np.asarray(info["lam"])[4:] != 0.0, bitorder="little")[0])
+    return np.asarray(x, dtype=np.float64), s_v, amp, rate
 
 
 def scale_method_two_qp(
@@ -74,6 +94,20 @@ def scale_method_two_qp(
         The solver did not report an optimal solution.
     """
     daqp = _daqp()
+    if (
+        type(nubar_c) is np.ndarray
+        and type(nubar_s_prev) is np.ndarray
+        and type(dt) is float
+        and type(limits) is ScalingLimits
+        and nubar_c.shape == (4,)
+        and nubar_s_prev.shape == (4,)
+        and nubar_c.dtype == np.float64
+        and nubar_s_prev.dtype == np.float64
+        and K.check_row(K.METHOD_TWO, nubar_c, nubar_s_prev, limits.nu_max, limits.a_max, dt) == 0
+    ):
+        # one row, valid (checked by the compiled validator, not by the law): skip broadcasting
+        x, s_v, amp, rate = _solve_row(daqp, nubar_c, nubar_s_prev, limits, dt, 0)
+        return ScalingStep(x, s_v, 1.0, amp, rate, dt, False, 0)
     limits = _check_limits(limits)
     c, six = _vector("nubar_c", nubar_c)
     p, _ = _vector("nubar_s_prev", nubar_s_prev)
@@ -103,34 +137,26 @@ def scale_method_two_qp(
     db = np.broadcast_to(d, shape).reshape(-1)
     n = cb.shape[0]
     out = np.empty((n, 4))
-    s_v = np.empty(n)
-    amp = np.zeros(n, dtype=np.uint8)
-    rate = np.zeros(n, dtype=np.uint8)
-    bits = (1 << np.arange(4)).astype(np.uint8)
+    s_v_b = np.empty(n)
+    amp_b = np.zeros(n, dtype=np.uint8)
+    rate_b = np.zeros(n, dtype=np.uint8)
     for k in range(n):
-        ratio = np.abs(cb[k]) / m
-        s_v[k] = 1.0 / max(1.0, float(ratio.max()))  # eq. (14)
-        target = s_v[k] * cb[k]  # eq. (15)
-        width = limits.a_max * db[k]  # eq. (13)
-        upper = np.concatenate([m, pb[k] + width])
-        lower = np.concatenate([-m, pb[k] - width])
-        x, _fval, flag, info = daqp.solve(_EYE4, -target, _EYE4, upper, lower)
-        if flag != 1:
-            raise VelscaleError(f"DAQP did not solve the method-II QP of row {k} (exitflag {flag})")
-        out[k] = x
-        amp[k] = int(bits[ratio > 1.0].sum())
-        rate[k] = int(bits[np.asarray(info["lam"])[4:] != 0.0].sum())
+        out[k], s_v_b[k], amp_b[k], rate_b[k] = _solve_row(
+            daqp, cb[k], pb[k], limits, float(db[k]), k
+        )
     nu_s = out.reshape((*shape, 4))
     if six:
         nu_s = _expand(nu_s)
     if shape == ():
-        return ScalingStep(nu_s, float(s_v[0]), 1.0, int(amp[0]), int(rate[0]), float(d), False, 0)
+        return ScalingStep(
+            nu_s, float(s_v_b[0]), 1.0, int(amp_b[0]), int(rate_b[0]), float(d), False, 0
+        )
     return ScalingStep(
         nu_s,
-        s_v.reshape(shape),
+        s_v_b.reshape(shape),
         np.ones(shape),
-        amp.reshape(shape),
-        rate.reshape(shape),
+        amp_b.reshape(shape),
+        rate_b.reshape(shape),
         np.broadcast_to(d, shape).copy(),
         False,
         0,
