@@ -372,10 +372,6 @@ def scale_method_two(
         ν̄_s(t) = \arg\min_x \tfrac12 \|x − ν̄^*_c\|^2
         \quad\text{s.t.}\quad |x_i| ≤ ν_{im},\ |x_i − ν_{is}(t−τ_s)| ≤ ν̃_i = a_{im}τ_s .
 
-    The printed eq. (21)-(22) minimise over data rather than over the unknown and centre the rate box
-    on ν*_c(t−τ_s); the reading above (decision variable ν̄_s(t), box centred on the previous
-    *output*) is the one that enforces (10); see the spec's list of misprints.
-
     **Why the QP is a per-component clip.** Write p = ν̄_s(t−τ_s) and c = ν̄*_c.
     (a) Both constraint sets are boxes whose faces are normal to the coordinate axes, and so is their
     intersection: x_i ∈ [ℓ_i, υ_i] with ℓ_i = max(−ν_im, p_i − ν̃_i), υ_i = min(ν_im, p_i + ν̃_i).
@@ -420,5 +416,14 @@ def scale_method_two(
     See Also
     --------
     scale_method_two_qp : the same problem handed to the DAQP solver (the test oracle).
+
+    Notes
+    -----
+    Deviation from the printed paper (controller spec §5.3): eq. (21) minimises over
+    Δν̄*_s(t) = ν̄*_c(t) − ν̄_s(t−τ_s), which is data, not an unknown, and eq. (22) centres the rate box
+    on ν*_ic(t−τ_s), which does not enforce (10): after a jump of the command the second sample could
+    move by the whole jump. Here the unknown is ν̄_s(t), the cost ½‖ν̄_s(t) − ν̄*_c(t)‖² and the box is
+    centred on the previous *output* ν̄_s(t−τ_s); the redundant |x_i| ≤ ν_im is kept. Pinned by
+    ``tests/unit/test_scaling_laws.py::test_method_two_rate_box_is_centred_on_the_previous_output``.
     """
     return _method_two(nubar_c, nubar_s_prev, limits, dt)

@@ -68,7 +68,7 @@ class ScalingStep(NamedTuple):
 
     @property
     def limited(self) -> Any:
-        """True (per sample) when any limit acted, i.e. ν̄_s differs from ν̄_c."""
+        """True (per sample) when a limit acted (for method "none": was violated), shape (...)."""
         return (
             (np.asarray(self.amp_mask) | np.asarray(self.rate_mask)) != 0
             if np.ndim(self.amp_mask)
