@@ -189,3 +189,15 @@ def test_step_record_is_immutable_and_compared_by_identity() -> None:
     assert hash(st) != hash(again)
     # the returned array is a new object each call: never a reused buffer
     assert st.nu_s is not again.nu_s
+
+
+@pytest.mark.parametrize("module", ["laws", "limits", "scaler"])
+def test_docstring_examples_run(module: str) -> None:
+    import doctest
+    import importlib
+
+    mod = importlib.import_module(f"velscale.scaling.{module}")
+    extra = {"np": np, "ScalingLimits": ScalingLimits}
+    result = doctest.testmod(mod, extraglobs=extra, optionflags=doctest.NORMALIZE_WHITESPACE)
+    assert result.attempted > 0
+    assert result.failed == 0
