@@ -32,6 +32,7 @@ _REDUCED = np.array(REDUCED_INDEX)
 
 _ndarray = np.ndarray
 _F64 = np.dtype(np.float64)
+_F64_SCALAR = np.float64
 _SHAPE4 = (4,)
 _empty = np.empty
 _new = tuple.__new__
@@ -237,7 +238,7 @@ def _make_law(method: int) -> Callable[[Any, Any, Any, Any], ScalingStep]:
         if (
             type(nubar_c) is _ndarray
             and type(nubar_s_prev) is _ndarray
-            and type(dt) is float
+            and (type(dt) is float or type(dt) is _F64_SCALAR)
             and type(limits) is ScalingLimits
             and nubar_c.shape == _SHAPE4
             and nubar_s_prev.shape == _SHAPE4

@@ -38,6 +38,7 @@ _ALIASES = {"1": "I", "i": "I", "2": "II", "ii": "II", "sat": "saturation"}
 
 _ndarray = np.ndarray
 _F64 = np.dtype(np.float64)
+_F64_SCALAR = np.float64
 _SHAPE4 = (4,)
 _empty = np.empty
 _new = tuple.__new__
@@ -219,7 +220,7 @@ class VelocityScaler:
         """
         if (
             type(nubar_c) is _ndarray
-            and type(t) is float
+            and (type(t) is float or type(t) is _F64_SCALAR)
             and nubar_c.shape == _SHAPE4
             and nubar_c.dtype is _F64
         ):
@@ -269,6 +270,7 @@ class VelocityScaler:
     def _message(
         self, status: int, t: float, arr: Any, dt: float, six: bool, t_prev: float | None = None
     ) -> str:
+        t = float(t)
         if status == K.STATUS_BAD_TIME:
             t_prev = float(self._state[0]) if t_prev is None else t_prev
             if not np.isfinite(t):
