@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -108,3 +109,26 @@ def test_bad_eta_is_a_validation_error() -> None:
         jacobian([0, 0, float("nan"), 0, 0, 0])
     with pytest.raises(ValidationError, match="shape"):
         jacobian([0, 0, 0])
+
+
+@pytest.mark.parametrize("shape", [(2, 6), (1, 6), (6, 1), (3,)])
+def test_eta_must_be_exactly_a_6_vector(shape: tuple[int, ...]) -> None:
+    bad = np.zeros(shape)
+    pretty = str(shape)
+    for fn in (jacobian, jacobian_inv):
+        with pytest.raises(
+            ValidationError, match=rf"eta must have shape \(6,\), got {re.escape(pretty)}"
+        ):
+            fn(bad)
+
+
+def test_singularity_message_names_the_field() -> None:
+    with pytest.raises(SingularityError, match=r"eta\[4\]: theta = 1\.6 rad .*THETA_GUARD = 1\.55"):
+        jacobian([0, 0, 0, 0, 1.6, 0])
+
+
+def test_body_axis_is_column_0_of_r_by_hand() -> None:
+    # θ = π/6, ψ = π/3: x^B = [cψcθ, sψcθ, −sθ] = [√3/4, 3/4, −1/2]
+    np.testing.assert_allclose(
+        body_axis(math.pi / 6, math.pi / 3), [S3 / 4, 0.75, -0.5], rtol=1e-15, atol=1e-15
+    )

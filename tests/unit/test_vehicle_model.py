@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
 
 from velscale.errors import SingularityError, ValidationError
-from velscale.vehicle import AIRSHIP, SIM, RigidBody, airship, lamb_factors
+from velscale.vehicle import AIRSHIP, SIM, THETA_GUARD, RigidBody, airship, lamb_factors
 from velscale.vehicle import _kernels as VK
 
 
@@ -197,3 +198,126 @@ def test_step_rk4_wrapper_matches_kernel_and_checks_input() -> None:
         SIM.step_rk4(np.zeros(6), np.zeros(6), np.zeros(6), 0.01, n_sub=0)
     with pytest.raises(ValidationError, match="dt"):
         SIM.step_rk4(np.zeros(6), np.zeros(6), np.zeros(6), -0.01)
+
+
+def _full_body() -> RigidBody:
+    """A body with a full symmetric M_A and I_b (off-diagonal terms), no damping or restoring."""
+    rng = np.random.default_rng(11)
+    A = rng.normal(size=(6, 6))
+    return RigidBody(
+        m=5.0,
+        I_b=[[0.4, 0.05, -0.02], [0.05, 2.0, 0.1], [-0.02, 0.1, 2.0]],
+        M_A=0.3 * A @ A.T,
+        d_l=np.zeros(6),
+        d_q=np.zeros(6),
+        B_f=5.0 * 9.81,
+        BG=0.0,
+        S_act=np.ones(6),
+    )
+
+
+def _skew(a: np.ndarray) -> np.ndarray:
+    return np.array([[0, -a[2], a[1]], [a[2], 0, -a[0]], [-a[1], a[0], 0]])
+
+
+def test_coriolis_with_a_full_mass_matrix_matches_the_explicit_formula() -> None:
+    # M ν̇ = −(C(ν) + D(ν))ν − g(η) + S_act τ with C = [[0, −S(a₁)], [−S(a₁), −S(a₂)]] (spec §2),
+    # built here from scratch for a full symmetric M, with damping, restoring forces and τ
+    base = _full_body()
+    body = base.replace(
+        d_l=[2.0, 8.0, 8.0, 0.5, 2.0, 2.0], d_q=[3.0, 10.0, 10.0, 0.5, 3.0, 3.0],
+        B_f=0.8 * base.W, BG=0.07,
+    )  # fmt: skip
+    M = body.M
+    assert np.abs(M - np.diag(np.diag(M))).max() > 0.1  # really off-diagonal
+    rng = np.random.default_rng(12)
+    for _ in range(30):
+        nu = rng.normal(size=6)
+        tau = rng.normal(size=6)
+        eta = np.concatenate([rng.normal(size=3), rng.uniform(-1, 1, 3)])
+        a1 = M[:3, :3] @ nu[:3] + M[:3, 3:] @ nu[3:]
+        a2 = M[3:, :3] @ nu[:3] + M[3:, 3:] @ nu[3:]
+        C = np.zeros((6, 6))
+        C[:3, 3:] = -_skew(a1)
+        C[3:, :3] = -_skew(a1)
+        C[3:, 3:] = -_skew(a2)
+        D = np.diag(body.d_l) + np.diag(body.d_q * np.abs(nu))
+        sf, cf, st, ct = math.sin(eta[3]), math.cos(eta[3]), math.sin(eta[4]), math.cos(eta[4])
+        wb, bgb = body.W - body.B_f, body.BG * body.B_f
+        g = np.array([wb * st, -wb * ct * sf, -wb * ct * cf, bgb * ct * sf, bgb * st, 0.0])
+        _, dnu = body.dynamics(eta, nu, tau)
+        np.testing.assert_allclose(M @ dnu, -(C + D) @ nu - g + tau, rtol=1e-12, atol=1e-12)
+        assert abs(nu @ C @ nu) < 1e-12  # C does no work
+        np.testing.assert_allclose(C + C.T, 0.0, atol=1e-12)  # skew
+
+
+def test_pitch_restoring_moment_by_hand() -> None:
+    # pitched by θ = 0.2 at rest: q̇ = −BG·B_f·sθ / (I_y + I_Aq) = −0.05·49.05·sin 0.2 / 3
+    _, dnu = SIM.dynamics([0, 0, 0, 0, 0.2, 0], np.zeros(6), np.zeros(6))
+    assert dnu[4] == pytest.approx(-0.05 * 49.05 * math.sin(0.2) / 3.0, rel=1e-14)
+    np.testing.assert_allclose(dnu[[0, 1, 2, 3, 5]], 0.0, atol=1e-15)  # neutral: no force
+
+
+@pytest.mark.parametrize("shape", [(2, 6), (1, 6), (6, 1), (5,)])
+def test_plant_inputs_must_be_exactly_6_vectors(shape: tuple[int, ...]) -> None:
+    bad, z = np.zeros(shape), np.zeros(6)
+    pretty = re.escape(str(shape))
+    for name, args in (("eta", (bad, z, z)), ("nu", (z, bad, z)), ("tau", (z, z, bad))):
+        with pytest.raises(ValidationError, match=rf"^{name} must have shape \(6,\), got {pretty}"):
+            SIM.dynamics(*args)
+        with pytest.raises(ValidationError, match=rf"^{name} must have shape \(6,\), got {pretty}"):
+            SIM.step_rk4(*args, 0.01)
+    with pytest.raises(ValidationError, match=rf"^tau_dist must have shape \(6,\), got {pretty}"):
+        SIM.dynamics(z, z, z, tau_dist=bad)
+    with pytest.raises(ValidationError, match=rf"^nu must have shape \(6,\), got {pretty}"):
+        SIM.kinetic_energy(bad)
+    with pytest.raises(ValidationError, match=rf"^eta must have shape \(6,\), got {pretty}"):
+        SIM.potential_energy(bad)
+
+
+@pytest.mark.parametrize("n_sub", [float("nan"), float("inf"), 2.5, True, np.True_, 0, -3, "5"])
+def test_step_rk4_rejects_bad_n_sub(n_sub: object) -> None:
+    with pytest.raises(ValidationError, match=r"n_sub = .* must be .*integer >= 1"):
+        SIM.step_rk4(np.zeros(6), np.zeros(6), np.zeros(6), 0.01, n_sub=n_sub)  # type: ignore[arg-type]
+
+
+def test_step_rk4_accepts_integral_n_sub() -> None:
+    a = SIM.step_rk4(np.zeros(6), [1, 0, 0, 0, 0, 0], np.zeros(6), 0.01, n_sub=5)
+    for n in (5.0, np.int64(5)):
+        b = SIM.step_rk4(np.zeros(6), [1, 0, 0, 0, 0, 0], np.zeros(6), 0.01, n_sub=n)  # type: ignore[arg-type]
+        np.testing.assert_array_equal(a[0], b[0])
+        np.testing.assert_array_equal(a[1], b[1])
+
+
+@pytest.mark.parametrize("theta", [math.pi / 2, 1.56, -THETA_GUARD])
+def test_step_rk4_checks_theta(theta: float) -> None:
+    with pytest.raises(SingularityError, match=r"eta\[4\]: theta = .*THETA_GUARD"):
+        SIM.step_rk4([0, 0, 0, 0, theta, 0], [0, 0, 0, 0, 3, 0], np.zeros(6), 1.0)
+
+
+def test_bg_must_be_nonnegative_and_symmetry_error_names_the_entry() -> None:
+    with pytest.raises(ValidationError, match=r"BG = -1\.0 must be >= 0 \(m\)"):
+        SIM.replace(BG=-1.0)
+    assert SIM.replace(BG=0.0).BG == 0.0
+    I_b = [[0.4, 0.05, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 2.0]]
+    with pytest.raises(ValidationError, match=r"I_b\[0, 1\] = 0\.05 must equal I_b\[1, 0\] = 0\.0"):
+        SIM.replace(I_b=I_b)
+
+
+def test_checked_wrappers_match_the_kernel_called_with_kernel_args() -> None:
+    # the wrappers use a parameter tuple cached at construction; kernel_args hands out fresh copies
+    body = _full_body()
+    a, b = body.kernel_args(), body.kernel_args()
+    assert a[0] is not b[0]
+    assert a[8] is not b[8]
+    e1 = body.dynamics(np.zeros(6), np.ones(6), np.zeros(6))
+    e2 = body.dynamics(np.zeros(6), np.ones(6), np.zeros(6))
+    np.testing.assert_array_equal(e1[1], e2[1])
+    _, dnu = _kernel_rhs(body, np.ones(6))
+    np.testing.assert_array_equal(dnu, e1[1])
+
+
+def _kernel_rhs(body: RigidBody, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    deta, dnu = np.empty(6), np.empty(6)
+    VK.plant_rhs(np.zeros(6), nu, np.zeros(6), np.zeros(6), deta, dnu, *body.kernel_args())
+    return deta, dnu

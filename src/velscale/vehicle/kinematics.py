@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from velscale._validate import FloatArray, finite_array, finite_scalar
-from velscale.errors import SingularityError
+from velscale.errors import SingularityError, ValidationError
 from velscale.vehicle import _kernels as _k
 
 #: |θ| at or above this value (rad, = π/2 − 0.02, i.e. 88.85°, cθ ≈ 0.02) is treated as the
@@ -27,20 +27,34 @@ from velscale.vehicle import _kernels as _k
 THETA_GUARD: float = math.pi / 2.0 - 0.02
 
 
-def _check_theta(theta: float) -> None:
+def _check_theta(theta: float, field: str | None = None) -> None:
+    """Raise `SingularityError` unless |θ| < `THETA_GUARD`; `field` names the configuration (η[4])."""
     if not abs(theta) < THETA_GUARD:
+        where = f"{field}[4]: " if field else ""
         raise SingularityError(
-            f"theta = {theta!r} rad ({math.degrees(theta):.3f} deg): |theta| must be < THETA_GUARD = "
-            f"{THETA_GUARD:.6f} rad; the Euler-rate matrix T(phi, theta) is singular at +-pi/2 "
-            "(paper Remark 1)"
+            f"{where}theta = {theta!r} rad ({math.degrees(theta):.3f} deg): |theta| must be < "
+            f"THETA_GUARD = {THETA_GUARD:.6f} rad; the Euler-rate matrix T(phi, theta) is singular "
+            "at +-pi/2 (paper Remark 1)"
         )
 
 
-def _eta(eta: Any) -> FloatArray:
-    arr = finite_array("eta", eta, shape=(6,), unit="m, rad")
-    if arr.ndim != 1:
-        arr = arr.reshape(6)
-    _check_theta(float(arr[4]))
+def _vec6(name: str, value: Any, unit: str) -> FloatArray:
+    """A finite float64 array of shape exactly (6,) (a (1, 6) or (k, 6) batch is rejected)."""
+    try:
+        shape = np.shape(value)
+    except (TypeError, ValueError):  # ragged nesting: let finite_array report it
+        shape = None
+    if shape is not None and shape != (6,):
+        raise ValidationError(f"{name} must have shape (6,), got {shape}")
+    arr = finite_array(name, value, unit=unit)
+    if arr.shape != (6,):
+        raise ValidationError(f"{name} must have shape (6,), got {arr.shape}")
+    return arr
+
+
+def _eta(eta: Any, name: str = "eta") -> FloatArray:
+    arr = _vec6(name, eta, "m, rad")
+    _check_theta(float(arr[4]), name)
     return arr
 
 
@@ -182,4 +196,4 @@ def body_axis(theta: float, psi: float) -> FloatArray:
     """
     t = finite_scalar("theta", theta, unit="rad")
     p = finite_scalar("psi", psi, unit="rad")
-    return np.array([math.cos(p) * math.cos(t), math.sin(p) * math.cos(t), -math.sin(t)])
+    return np.array(_k.rotation_matrix(0.0, t, p)[:, 0])  # column 0 of eq. 3

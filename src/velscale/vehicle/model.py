@@ -30,7 +30,7 @@ import numpy as np
 from velscale._validate import FloatArray, finite_array, finite_scalar, readonly
 from velscale.errors import ValidationError
 from velscale.vehicle import _kernels as _k
-from velscale.vehicle.kinematics import _check_theta
+from velscale.vehicle.kinematics import _check_theta, _vec6
 
 _DOF_UNITS = ("kg", "kg", "kg", "kg m^2", "kg m^2", "kg m^2")
 
@@ -48,7 +48,12 @@ def _square(name: str, value: Any, n: int, unit: str, *, psd: bool, pd: bool) ->
     elif arr.shape != (n, n):
         raise ValidationError(f"{name} must have shape ({n},) or ({n}, {n}), got {arr.shape}")
     if (psd or pd) and not np.allclose(arr, arr.T, rtol=1e-12, atol=1e-12):
-        raise ValidationError(f"{name} must be symmetric ({unit})")
+        asym = np.abs(arr - arr.T)
+        i, j = (int(k) for k in np.unravel_index(int(np.argmax(asym)), asym.shape))
+        raise ValidationError(
+            f"{name}[{i}, {j}] = {float(arr[i, j])!r} must equal {name}[{j}, {i}] = "
+            f"{float(arr[j, i])!r}: {name} must be symmetric ({unit})"
+        )
     if pd or psd:
         ev = np.linalg.eigvalsh(0.5 * (arr + arr.T))
         if pd and not ev.min() > 0.0:
@@ -72,6 +77,28 @@ def _nonneg6(name: str, value: Any, units: tuple[str, ...]) -> FloatArray:
     return readonly(arr)
 
 
+def positive_int(name: str, value: Any, *, minimum: int = 1) -> int:
+    """`value` as an int ≥ `minimum`: integers and integral finite floats; bools, strings and
+    non-integral or non-finite floats are a `ValidationError` (shared by the control blocks)."""
+    if isinstance(value, bool | np.bool_):
+        raise ValidationError(f"{name} = {value!r} must be an integer >= {minimum}, not a bool")
+    if isinstance(value, int | np.integer):
+        iv = int(value)
+    else:
+        if not isinstance(value, float | np.floating):
+            raise ValidationError(f"{name} = {value!r} must be an integer >= {minimum}")
+        fv = float(value)
+        if not (math.isfinite(fv) and fv == math.floor(fv)):
+            raise ValidationError(
+                f"{name} = {value!r} must be a finite integer >= {minimum} (got a non-integral or "
+                "non-finite value)"
+            )
+        iv = int(fv)
+    if iv < minimum:
+        raise ValidationError(f"{name} = {value!r} must be an integer >= {minimum}")
+    return iv
+
+
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class RigidBody:
     """Parameters of the 6-DOF rigid-body vehicle of spec §2; arrays are stored read-only.
@@ -91,7 +118,9 @@ class RigidBody:
     B_f : float
         Buoyancy force, N (≥ 0); B_f = m g is neutral buoyancy.
     BG : float
-        Height of the centre of buoyancy above the CG, m (> 0 makes roll and pitch pendulum-stable).
+        Height of the centre of buoyancy above the CG, m (≥ 0; > 0 makes roll and pitch
+        pendulum-stable, 0 is neutral). A centre of buoyancy below the CG (BG < 0, pendulum-unstable)
+        is rejected.
     S_act : array_like, shape (6,) or (6, 6)
         Actuation matrix (ν̇ gets M⁻¹S_act τ); a 6-vector is a diagonal (1 = actuated, 0 = not).
     g : float
@@ -100,8 +129,10 @@ class RigidBody:
     Notes
     -----
     Derived (read-only) attributes: `M` = M_RB + M_A (6, 6), `M_inv`, `W` = m g (N). The plant itself
-    is `dynamics` (checked) or the compiled `velscale.vehicle._kernels.plant_rhs` / `plant_step_rk4`
-    with ``*body.kernel_args()``.
+    is `dynamics` / `step_rk4` (checked) or the compiled `velscale.vehicle._kernels.plant_rhs` /
+    `plant_step_rk4` with ``*body.kernel_args()``. The checked wrappers share one cached copy of the
+    parameters and allocate only their (8, 6) scratch per call, so they may be called from several
+    threads at once.
     """
 
     m: float
@@ -116,6 +147,7 @@ class RigidBody:
     M: FloatArray = field(init=False, repr=False)
     M_inv: FloatArray = field(init=False, repr=False)
     W: float = field(init=False, repr=False)
+    _plant: tuple[Any, ...] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         s = object.__setattr__
@@ -124,7 +156,7 @@ class RigidBody:
         s(self, "m", m)
         s(self, "g", g)
         s(self, "B_f", finite_scalar("B_f", self.B_f, unit="N", nonnegative=True))
-        s(self, "BG", finite_scalar("BG", self.BG, unit="m"))
+        s(self, "BG", finite_scalar("BG", self.BG, unit="m", nonnegative=True))
         I_b = _square("I_b", self.I_b, 3, "kg m^2", psd=False, pd=True)
         M_A = _square("M_A", self.M_A, 6, "kg, kg m^2", psd=True, pd=False)
         s(self, "I_b", I_b)
@@ -146,6 +178,10 @@ class RigidBody:
         s(self, "M", readonly(M))
         s(self, "M_inv", readonly(np.asarray(np.linalg.inv(M), dtype=np.float64)))
         s(self, "W", m * g)
+        # The parameter part of `kernel_args` for the checked wrappers `dynamics` / `step_rk4`:
+        # private writable copies (the same array types as `kernel_args`, so one compiled
+        # specialisation serves both), built once; each call adds its own fresh `work` scratch.
+        s(self, "_plant", self._plant_params())
 
     # ------------------------------------------------------------------ derived quantities
     @property
@@ -174,7 +210,7 @@ class RigidBody:
 
     def kinetic_energy(self, nu: Any) -> float:
         """½ νᵀ M ν, J."""
-        n = finite_array("nu", nu, shape=(6,), unit="m/s, rad/s").reshape(6)
+        n = _vec6("nu", nu, "m/s, rad/s")
         return float(0.5 * n @ self.M @ n)
 
     def potential_energy(self, eta: Any) -> float:
@@ -183,10 +219,22 @@ class RigidBody:
         (W − B_f)·z (z down, NED) plus the righting term BG·B_f·(1 − cφcθ); its gradient mapped by
         J(η)ᵀ is g(η), so that ½νᵀMν + U(η) is non-increasing for the unforced plant.
         """
-        e = finite_array("eta", eta, shape=(6,), unit="m, rad").reshape(6)
+        e = _vec6("eta", eta, "m, rad")
         return float(
             -(self.W - self.B_f) * e[2]
             + self.BG * self.B_f * (1.0 - math.cos(e[3]) * math.cos(e[4]))
+        )
+
+    def _plant_params(self) -> tuple[Any, ...]:
+        return (
+            np.array(self.M),
+            np.array(self.M_inv),
+            np.array(self.S_act),
+            np.array(self.d_l),
+            np.array(self.d_q),
+            float(self.W),
+            float(self.B_f),
+            float(self.BG),
         )
 
     def kernel_args(self) -> tuple[Any, ...]:
@@ -210,17 +258,7 @@ class RigidBody:
             The arrays are fresh writable copies, so each tuple can be used by one loop at a time
             (``work`` is not shareable between concurrently running loops).
         """
-        return (
-            np.array(self.M),
-            np.array(self.M_inv),
-            np.array(self.S_act),
-            np.array(self.d_l),
-            np.array(self.d_q),
-            float(self.W),
-            float(self.B_f),
-            float(self.BG),
-            np.zeros((8, 6)),
-        )
+        return (*self._plant_params(), np.zeros((8, 6)))
 
     def replace(self, **changes: Any) -> RigidBody:
         """A copy with some parameters changed (validated again); derived fields are recomputed."""
@@ -239,7 +277,7 @@ class RigidBody:
         Parameters
         ----------
         eta : array_like, shape (6,)
-            Configuration [x, y, z, φ, θ, ψ], m and rad.
+            Configuration [x, y, z, φ, θ, ψ], m and rad; |θ| < `THETA_GUARD`.
         nu : array_like, shape (6,)
             Body velocities [u, v, w, p, q, r], m/s and rad/s.
         tau : array_like, shape (6,)
@@ -251,22 +289,18 @@ class RigidBody:
         -------
         deta, dnu : numpy.ndarray, shape (6,)
             η̇ = J(η)ν and ν̇ = M⁻¹(S_act τ + τ_dist − C(ν)ν − D(ν)ν − g(η)).
+
+        Raises
+        ------
+        ValidationError
+            When an input is not a finite array of shape exactly (6,).
+        SingularityError
+            When |θ| = |eta[4]| ≥ `THETA_GUARD` (paper Remark 1).
         """
-        e = finite_array("eta", eta, shape=(6,), unit="m, rad").reshape(6)
-        n = finite_array("nu", nu, shape=(6,), unit="m/s, rad/s").reshape(6)
-        t = finite_array("tau", tau, shape=(6,), unit="N, N m").reshape(6)
-        d = (
-            np.zeros(6)
-            if tau_dist is None
-            else finite_array("tau_dist", tau_dist, shape=(6,), unit="N, N m").reshape(6)
-        )
-        _check_theta(float(e[4]))
+        e, n, t, d = self._inputs(eta, nu, tau, tau_dist)
         deta = np.empty(6)
         dnu = np.empty(6)
-        _k.plant_rhs(
-            np.ascontiguousarray(e), np.ascontiguousarray(n), np.ascontiguousarray(t),
-            np.ascontiguousarray(d), deta, dnu, *self.kernel_args()
-        )  # fmt: skip
+        _k.plant_rhs(e, n, t, d, deta, dnu, *self._args_with_work())
         return deta, dnu
 
     def step_rk4(
@@ -274,20 +308,52 @@ class RigidBody:
     ) -> tuple[FloatArray, FloatArray]:
         """Advance (η, ν) over `dt` s with RK4 in `n_sub` substeps, τ and τ_dist held (spec §2, §9).
 
-        Returns new arrays; the compiled `plant_step_rk4` is the in-place version the simulator uses.
+        Parameters
+        ----------
+        eta, nu, tau, tau_dist : array_like, shape (6,)
+            As in `dynamics` (m and rad; m/s and rad/s; N and N m); |θ| < `THETA_GUARD` at the start.
+        dt : float
+            Interval, s (> 0).
+        n_sub : int
+            Number of equal RK4 substeps (an integer ≥ 1; bools are rejected).
+
+        Returns
+        -------
+        eta, nu : numpy.ndarray, shape (6,)
+            New arrays at t + dt; the compiled `plant_step_rk4` is the in-place version the simulator
+            uses. Only the initial θ is checked: like the simulator, check the result before the next
+            step.
+
+        Raises
+        ------
+        ValidationError
+            Bad shapes, non-finite values, dt ≤ 0 or a bad `n_sub`.
+        SingularityError
+            When |θ| = |eta[4]| ≥ `THETA_GUARD` (paper Remark 1).
         """
-        e = np.array(finite_array("eta", eta, shape=(6,), unit="m, rad").reshape(6))
-        n = np.array(finite_array("nu", nu, shape=(6,), unit="m/s, rad/s").reshape(6))
-        t = np.ascontiguousarray(finite_array("tau", tau, shape=(6,), unit="N, N m").reshape(6))
+        e, n, t, d = self._inputs(eta, nu, tau, tau_dist)
+        h = finite_scalar("dt", dt, unit="s", positive=True)
+        ns = positive_int("n_sub", n_sub)
+        e = e.copy()
+        n = n.copy()
+        _k.plant_step_rk4(e, n, t, d, h, ns, *self._args_with_work())
+        return e, n
+
+    def _args_with_work(self) -> tuple[Any, ...]:
+        """The cached parameters plus a fresh (8, 6) scratch (so concurrent calls never share it)."""
+        return (*self._plant, np.zeros((8, 6)))
+
+    def _inputs(
+        self, eta: Any, nu: Any, tau: Any, tau_dist: Any
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Checked, contiguous (6,) float64 inputs of the plant wrappers (θ guarded)."""
+        e = np.ascontiguousarray(_vec6("eta", eta, "m, rad"))
+        n = np.ascontiguousarray(_vec6("nu", nu, "m/s, rad/s"))
+        t = np.ascontiguousarray(_vec6("tau", tau, "N, N m"))
         d = (
             np.zeros(6)
             if tau_dist is None
-            else np.ascontiguousarray(
-                finite_array("tau_dist", tau_dist, shape=(6,), unit="N, N m").reshape(6)
-            )
+            else np.ascontiguousarray(_vec6("tau_dist", tau_dist, "N, N m"))
         )
-        h = finite_scalar("dt", dt, unit="s", positive=True)
-        if int(n_sub) != n_sub or n_sub < 1:
-            raise ValidationError(f"n_sub = {n_sub!r} must be an integer >= 1")
-        _k.plant_step_rk4(e, n, t, d, h, int(n_sub), *self.kernel_args())
-        return e, n
+        _check_theta(float(e[4]), "eta")
+        return e, n, t, d
