@@ -24,8 +24,13 @@ from __future__ import annotations
 import math
 
 from velscale._jit import njit, refresh_stale_cache
-from velscale.scaling._kernels import scale_row
-from velscale.vehicle._kernels import body_to_global, global_to_body
+from velscale.scaling._kernels import saturation_row, scale_row
+from velscale.vehicle._kernels import (
+    body_to_global,
+    euler_rates_to_body,
+    global_to_body,
+    rotate_body_to_global3,
+)
 
 # vfo_par
 VFO_KP = 0
@@ -86,10 +91,7 @@ def vfo_core(eta, nu_hat, p_d, dp_d, ddp_d, par, state, nu_c, aux):  # type: ign
     st, ct = math.sin(theta), math.cos(theta)
     sp, cp = math.sin(psi), math.cos(psi)
     # ṗ = R(η) ν̂[0:3] (paper eq. 2-3)
-    u, v, w = nu_hat[0], nu_hat[1], nu_hat[2]
-    pdx = cp * ct * u + (cp * sf * st - cf * sp) * v + (cp * cf * st + sf * sp) * w
-    pdy = sp * ct * u + (sp * sf * st + cf * cp) * v + (sp * cf * st - sf * cp) * w
-    pdz = -st * u + sf * ct * v + cf * ct * w
+    pdx, pdy, pdz = rotate_body_to_global3(sf, cf, st, ct, sp, cp, nu_hat[0], nu_hat[1], nu_hat[2])
     # convergence field and its rate (spec §4.1)
     hx = k_p * (p_d[0] - eta[0]) + dp_d[0]
     hy = k_p * (p_d[1] - eta[1]) + dp_d[1]
@@ -150,9 +152,7 @@ def vfo_core(eta, nu_hat, p_d, dp_d, ddp_d, par, state, nu_c, aux):  # type: ign
     nu_c[0] = u_c
     nu_c[1] = 0.0
     nu_c[2] = 0.0
-    nu_c[3] = d_phi - st * d_psi
-    nu_c[4] = cf * d_theta + sf * ct * d_psi
-    nu_c[5] = -sf * d_theta + cf * ct * d_psi
+    nu_c[3], nu_c[4], nu_c[5] = euler_rates_to_body(sf, cf, st, ct, d_phi, d_theta, d_psi)
     aux[0] = theta_a
     aux[1] = psi_a
     aux[2] = dtheta_a
@@ -317,10 +317,12 @@ def scaling_memory(active, bumpless, nu_hat, nu_max, casc_state, nubar_s, prev):
     if casc_state[0] == 0.0:
         casc_state[0] = 1.0
         if bumpless:
-            for i in range(4):
-                x = nu_hat[0] if i == 0 else nu_hat[2 + i]
-                m = nu_max[i]
-                prev[i] = m if x > m else (-m if x < -m else x)
+            prev[0] = nu_hat[0]
+            for i in range(1, 4):
+                prev[i] = nu_hat[2 + i]
+            # clip to D_ν in place (saturation_row reads c[i] before writing out[i]; it ignores
+            # prev, a_max and dt)
+            saturation_row(prev, prev, nu_max, nu_max, 1.0, prev)
         else:
             for i in range(4):
                 prev[i] = 0.0

@@ -84,15 +84,31 @@ def euler_rate_matrix_inv(phi, theta):  # type: ignore[no-untyped-def]
 
 
 @njit
+def rotate_body_to_global3(sf, cf, st, ct, sp, cp, u, v, w):  # type: ignore[no-untyped-def]
+    """R(φ, θ, ψ)[u, v, w] (paper eq. 3) from the sines and cosines of φ, θ, ψ; returns (x, y, z)."""
+    x = cp * ct * u + (cp * sf * st - cf * sp) * v + (cp * cf * st + sf * sp) * w
+    y = sp * ct * u + (sp * sf * st + cf * cp) * v + (sp * cf * st - sf * cp) * w
+    z = -st * u + sf * ct * v + cf * ct * w
+    return x, y, z
+
+
+@njit
+def euler_rates_to_body(sf, cf, st, ct, dphi, dtheta, dpsi):  # type: ignore[no-untyped-def]
+    """T⁻¹(φ, θ)[φ̇, θ̇, ψ̇] = [p, q, r] (spec §1) from the sines and cosines of φ, θ; a tuple."""
+    p = dphi - st * dpsi
+    q = cf * dtheta + sf * ct * dpsi
+    r = -sf * dtheta + cf * ct * dpsi
+    return p, q, r
+
+
+@njit
 def body_to_global(eta, nu, out):  # type: ignore[no-untyped-def]
     """out = J(η)ν (paper eq. 2): [R ν₁, T ν₂]. `out` must not alias `nu`."""
     sf, cf = math.sin(eta[3]), math.cos(eta[3])
     st, ct = math.sin(eta[4]), math.cos(eta[4])
     sp, cp = math.sin(eta[5]), math.cos(eta[5])
-    u, v, w, p, q, r = nu[0], nu[1], nu[2], nu[3], nu[4], nu[5]
-    out[0] = cp * ct * u + (cp * sf * st - cf * sp) * v + (cp * cf * st + sf * sp) * w
-    out[1] = sp * ct * u + (sp * sf * st + cf * cp) * v + (sp * cf * st - sf * cp) * w
-    out[2] = -st * u + sf * ct * v + cf * ct * w
+    p, q, r = nu[3], nu[4], nu[5]
+    out[0], out[1], out[2] = rotate_body_to_global3(sf, cf, st, ct, sp, cp, nu[0], nu[1], nu[2])
     tt = st / ct
     out[3] = p + sf * tt * q + cf * tt * r
     out[4] = cf * q - sf * r
@@ -109,9 +125,7 @@ def global_to_body(eta, v, out):  # type: ignore[no-untyped-def]
     out[0] = cp * ct * x + sp * ct * y - st * z
     out[1] = (cp * sf * st - cf * sp) * x + (sp * sf * st + cf * cp) * y + sf * ct * z
     out[2] = (cp * cf * st + sf * sp) * x + (sp * cf * st - sf * cp) * y + cf * ct * z
-    out[3] = a - st * c
-    out[4] = cf * b + sf * ct * c
-    out[5] = -sf * b + cf * ct * c
+    out[3], out[4], out[5] = euler_rates_to_body(sf, cf, st, ct, a, b, c)
 
 
 @njit
