@@ -1,6 +1,8 @@
 """Hypothesis properties of the scaling laws over sequences with a varying sampling interval.
 
-Tolerance: about 1e-9 relative (spec and style guide); float round-off reaches ~1e-15 here.
+Tolerance: about 1e-9 relative (spec and style guide); float round-off reaches ~1e-15 here. When the
+rate bound ν̃ is tiny against |ν| the stored step is exact only to an ulp of |ν|, which the rate checks
+allow for.
 """
 
 from __future__ import annotations
@@ -167,3 +169,30 @@ def test_class_equals_pure_law(seq, name, t0) -> None:  # type: ignore[no-untype
         np.testing.assert_array_equal(got.nu_s, ref.nu_s)
         assert (got.s_v, got.s_a, got.rate_mask) == (ref.s_v, ref.s_a, ref.rate_mask)
         t, prev = t_new, got.nu_s
+
+
+@PROFILE
+@given(
+    st.lists(st.floats(1e-3, 1e3), min_size=4, max_size=4),
+    st.lists(st.floats(1e-3, 1e3), min_size=4, max_size=4),
+    st.lists(
+        hnp.arrays(np.float64, 4, elements=st.floats(allow_nan=False, allow_infinity=False)),
+        min_size=1,
+        max_size=8,
+    ),
+    st.lists(st.floats(1e-9, 1e3), min_size=8, max_size=8),
+    st.sampled_from(sorted(LAWS)),
+)
+def test_any_finite_command_even_near_the_float_range(nu, a, cmds, dts, name) -> None:  # type: ignore[no-untyped-def]
+    lim = ScalingLimits(nu, a)
+    prev = np.zeros(4)
+    for c, dt in zip(cmds, dts, strict=False):
+        step = LAWS[name](c, prev, lim, dt)
+        assert np.all(np.isfinite(step.nu_s))
+        assert np.all(np.abs(step.nu_s) <= lim.nu_max)
+        # a step of ν̃ on top of |ν| can only be stored to within an ulp of |ν|
+        ulps = 4 * np.finfo(float).eps * np.maximum(np.abs(prev), np.abs(step.nu_s))
+        assert np.all(np.abs(step.nu_s - prev) <= lim.a_max * dt * (1 + REL) + ulps)
+        assert 0.0 < step.s_v <= 1.0
+        assert 0.0 < step.s_a <= 1.0
+        prev = step.nu_s

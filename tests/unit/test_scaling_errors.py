@@ -104,3 +104,17 @@ def test_qp_without_daqp_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> Non
         scale_method_two_qp(Z4, Z4, LIM, 0.1)
     with pytest.raises(ImportError):
         scale_method_two_qp(Z4, Z4, LIM, 0.1)
+
+
+def test_subnormal_limits_are_rejected() -> None:
+    with pytest.raises(
+        ValidationError, match=r"a_max\[1\] = 1e-310 must be >= 2.2250738585072014e-308"
+    ):
+        ScalingLimits(1.0, [1.0, 1e-310, 1.0, 1.0])
+
+
+def test_dt_whose_rate_bound_underflows_is_rejected_with_a_hint() -> None:
+    with pytest.raises(
+        ValidationError, match=r"dt = 1e-310 must be finite and > 0 \(s\); a_max \* dt underflows"
+    ):
+        scale_method_two(np.ones(4), Z4, LIM, 1e-310)

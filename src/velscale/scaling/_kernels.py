@@ -37,6 +37,11 @@ def _kernel(func: F) -> F:
     return cast(F, numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")(func))
 
 
+#: The largest finite float: caps an overflowed ratio so that 1/ratio stays > 0 (subnormal).
+_BIG = 1.7976931348623157e308
+#: The smallest normal float: every ν̃_i = a_im dt must reach it, so 1/ν̃_i is finite.
+TINY = 2.2250738585072014e-308
+
 METHOD_NONE = 0
 METHOD_SATURATION = 1
 METHOD_ONE = 2
@@ -85,6 +90,7 @@ def _prescale(c, nu_max, inv_nu_max):  # type: ignore[no-untyped-def]
         a = abs(c[i])
         amp |= np.int64(a > nu_max[i]) << i
         r_v = max(r_v, a * inv_nu_max[i])
+    r_v = min(r_v, _BIG)  # an overflowed ratio (|ν_ic| near the float range) still gives s_v > 0
     return (1.0 / r_v if amp != 0 else 1.0), amp
 
 
@@ -98,6 +104,7 @@ def _method_one(c, prev, nu_max, a_max, dt, inv_nu_max, inv_a_max, out):  # type
         d = abs(s_v * c[i] - prev[i])  # |Δ*_i|, (15)-(16)
         rate |= np.int64(d > a_max[i] * dt) << i  # beyond ν̃_i = a_im τ_s (13)
         r_a = max(r_a, d * (inv_a_max[i] * inv_dt))  # |Δ*_i| / ν̃_i (17)
+    r_a = min(r_a, _BIG)  # an overflowed ratio still gives s_a > 0
     s_a = 1.0 / r_a if rate != 0 else 1.0  # (17)
     for i in range(4):
         x = prev[i] + s_a * (s_v * c[i] - prev[i])  # (18)-(19)
@@ -197,7 +204,7 @@ STATUS_BAD_TIME = 14  # t is not finite or does not increase (stateful block)
 def check_row(method, c, prev, nu_max, a_max, dt):  # type: ignore[no-untyped-def]
     """Status code of one row of inputs (0 when valid); prev and dt matter for methods I and II only.
 
-    dt must be finite, > 0 and large enough that every ν̃_i = a_im dt is > 0 (no underflow).
+    dt must be finite, > 0 and large enough that every ν̃_i = a_im dt is a normal float (≥ TINY).
     """
     for i in range(4):
         if not np.isfinite(c[i]):
@@ -212,7 +219,7 @@ def check_row(method, c, prev, nu_max, a_max, dt):  # type: ignore[no-untyped-de
         if not (dt > 0.0 and dt < np.inf):
             return STATUS_BAD_DT
         for i in range(4):
-            if not a_max[i] * dt > 0.0:
+            if not a_max[i] * dt >= TINY:
                 return STATUS_BAD_DT
     return STATUS_OK
 
@@ -229,7 +236,7 @@ def row_ok(uses_prev, c, prev, nu_max, a_max, dt):  # type: ignore[no-untyped-de
     if uses_prev:
         for i in range(4):
             ok &= abs(prev[i]) <= nu_max[i]
-            ok &= a_max[i] * dt > 0.0
+            ok &= a_max[i] * dt >= TINY
         ok &= dt < np.inf
     return ok
 
@@ -320,7 +327,7 @@ def scaler_step(method, lim, state, c, t, hold, out):  # type: ignore[no-untyped
     time_ok = np.isfinite(t) and dt > 0.0
     if time_ok:
         for i in range(4):
-            time_ok = time_ok and lim[1, i] * dt > 0.0
+            time_ok = time_ok and lim[1, i] * dt >= TINY
     status = STATUS_OK
     for i in range(4):
         if not np.isfinite(c[i]):

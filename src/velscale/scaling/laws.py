@@ -117,7 +117,8 @@ def _status_error(
         where = _source_index(idx, shapes["dt"])
         v = float(d[where]) if np.ndim(d) else float(d)
         label = _fmt("dt", where) if where else "dt"
-        return ValidationError(f"{label} = {v!r} must be finite and > 0 (s)")
+        hint = "; a_max * dt underflows" if 0.0 < v < np.inf else ""
+        return ValidationError(f"{label} = {v!r} must be finite and > 0 (s){hint}")
     kind, i = divmod(status - 1, 4)
     name = "nubar_c" if kind == 0 else "nubar_s_prev"
     comp = REDUCED_INDEX[i] if six[name] else i

@@ -9,6 +9,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from velscale._validate import FloatArray, finite_scalar, positive_vector
+from velscale.errors import ValidationError
+
+_TINY = float(np.finfo(np.float64).tiny)
 
 #: Names of the reduced axes ν̄ = [u, p, q, r] (paper eq. 6-8), in kernel order.
 AXES = ("u", "p", "q", "r")
@@ -53,6 +56,13 @@ class ScalingLimits:
     def __init__(self, nu_max: ArrayLike, a_max: ArrayLike) -> None:
         nu = positive_vector("nu_max", nu_max, size=4, unit=VELOCITY_UNITS)
         a = positive_vector("a_max", a_max, size=4, unit=RATE_UNITS)
+        for name, arr, units in (("nu_max", nu, VELOCITY_UNITS), ("a_max", a, RATE_UNITS)):
+            for i, v in enumerate(arr):
+                if v < _TINY:  # a subnormal limit would make 1/limit overflow in the kernels
+                    raise ValidationError(
+                        f"{name}[{i}] = {float(v)!r} must be >= {_TINY!r}, a normal float "
+                        f"({units[i]})"
+                    )
         lim = np.ascontiguousarray(np.stack([nu, a]))  # (2, 4) for the compiled step
         lim.setflags(write=False)
         object.__setattr__(self, "nu_max", lim[0])
