@@ -355,8 +355,10 @@ def scale_method_one(
     >>> import numpy as np
     >>> lim = ScalingLimits(nu_max=[1.0, 0.5, 0.5, 0.5], a_max=1.0)
     >>> st = scale_method_one(np.array([2.0, 0.5, 0.0, 0.0]), np.zeros(4), lim, 0.1)
-    >>> st.s_v, st.s_a, st.nu_s
-    (0.5, 0.1, array([0.1  , 0.025, 0.   , 0.   ]))
+    >>> print(st.s_v, st.s_a)
+    0.5 0.1
+    >>> st.nu_s
+    array([0.1  , 0.025, 0.   , 0.   ])
     """
     return _method_one(nubar_c, nubar_s_prev, limits, dt)
 
