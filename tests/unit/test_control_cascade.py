@@ -277,3 +277,41 @@ def test_qp_scaler_between_the_stages_matches_the_closed_form() -> None:
     for (sa, _, _), (sb, _, _) in zip(a, b, strict=True):
         np.testing.assert_allclose(sb.nubar_s, sa.nubar_s, rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(sb.tau, sa.tau, rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("method", ["I", "II", "saturation"])
+def test_zero_start_first_scaled_command_is_scale_row_from_zero(method: str) -> None:
+    # bumpless=False (spec §3): at the first active sample the memory is exactly 0, even though the
+    # vehicle moves (ν̂ ≠ 0): ν̄_s = scale_row(method, ν̄_c, prev = 0, ν_max, a_max, dt)
+    ctrl = CascadeController(SIM, method=method, T_start=0.3, bumpless=False)
+    run = _closed_loop(ctrl, ETA0, 0.4, nu0=[0.8, 0, 0, 0, 0, 2.0])
+    k = next(i for i, (s, _, _) in enumerate(run) if s.active)
+    st = run[k][0]
+    assert np.abs(st.nu_hat[[0, 5]]).min() > 0.4  # a bumpless start would differ
+    dt = st.t - run[k - 1][0].t  # the measured interval (eq. 13), not exactly DT in floats
+    assert st.dt == dt
+    want = np.empty(4)
+    res = SK.scale_row(
+        method_code(method), np.array(st.nubar_c), np.zeros(4), np.ones(4), np.ones(4), dt, want
+    )
+    np.testing.assert_array_equal(st.nubar_s, want)
+    assert (st.s_v, st.s_a, st.amp_mask, st.rate_mask) == res
+
+
+def test_theta_at_the_guard_is_refused() -> None:
+    from velscale.errors import SingularityError
+
+    ctrl = CascadeController(SIM, T_start=0.0)
+    bad = [0, 0, 0, 0, math.pi / 2 - 1e-9, 0]
+    with pytest.raises(SingularityError, match=r"eta0\[4\]: theta = "):
+        ctrl.reset(0.0, bad)
+    ctrl.reset(0.0, np.zeros(6))
+    with pytest.raises(SingularityError, match=r"eta_meas\[4\]: theta = 1\.57.*THETA_GUARD"):
+        ctrl.step(0.0, bad, *_ref(0.0))
+    with pytest.raises(ValidationError, match=r"^t = 'x' is not a number"):
+        ctrl.step("x", bad, *_ref(0.0))  # type: ignore[arg-type]
+    with pytest.raises(ValidationError, match=r"^eta_meas must have shape \(6,\), got \(2, 6\)"):
+        ctrl.step(0.0, np.zeros((2, 6)), *_ref(0.0))
+    rec = ctrl.step(0.0, np.zeros(6), *_ref(0.0))  # nothing was half done
+    assert np.isfinite(rec.tau).all()
+    assert np.abs(rec.tau).max() < 1e-9  # z = 0 at the first sample

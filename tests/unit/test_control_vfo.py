@@ -181,3 +181,80 @@ def test_vfo_aligns_and_position_error_decays_like_exp_minus_kp_t(sigma: int) ->
     i1, i2 = np.searchsorted(ts, [5.0, 9.0])
     rate = (math.log(ep[i2]) - math.log(ep[i1])) / (ts[i2] - ts[i1])
     assert rate == pytest.approx(-VFO_SIM.k_p, rel=0.02)
+
+
+def _vfo_raw(eta, nu_hat, pd, dpd, ddpd, sigma: int, prev=None):  # type: ignore[no-untyped-def]
+    """One `vfo_core` call with k_p = 1.3 (not 1, so that k_p errors show) and optional (ψ_a, θ_a)."""
+    par = np.array([1.3, 2.0, 2.0, float(sigma), 1.3, 1e-6])
+    state = np.zeros(3) if prev is None else np.array([prev[0], prev[1], 1.0])
+    nu_c, aux = np.zeros(6), np.zeros(8)
+    K.vfo_core(eta, nu_hat, pd, dpd, ddpd, par, state, nu_c, aux)
+    return nu_c, aux
+
+
+def _along(case, t: float, prev=None):  # type: ignore[no-untyped-def]
+    """`vfo_core` at time t of a case: p(t) = p₀ + t·v, p_d(t) = A sin(wt + φ) + Bt."""
+    eta, nu_hat, v, A, B, w, ph, sigma = case
+    e = eta.copy()
+    e[:3] += t * v
+    pd = A * np.sin(w * t + ph) + B * t
+    dpd = A * w * np.cos(w * t + ph) + B
+    ddpd = -A * w * w * np.sin(w * t + ph)
+    return _vfo_raw(e, nu_hat, pd, dpd, ddpd, sigma, prev)
+
+
+@pytest.mark.parametrize("sigma", [1, -1])
+def test_closed_form_rates_match_central_differences(sigma: int) -> None:
+    # h(t) = k_p(p_d(t) − p(t)) + ṗ_d(t) along a smooth random reference, with p(t) = p₀ + t·Rν̂₁
+    # (so ṗ = R(η)ν̂₁ exactly as in ḣ): θ̇_a, ψ̇_a of spec §4.2 against d/dt of θ_a(t), ψ_a(t)
+    rng = np.random.default_rng(7 if sigma == 1 else 8)
+    checked = 0
+    for _ in range(40):
+        eta = np.concatenate([rng.normal(size=3), rng.uniform(-1, 1, 2), rng.uniform(-4, 4, 1)])
+        nu_hat = rng.normal(size=6)
+        v = jacobian(eta)[:3, :3] @ nu_hat[:3]
+        A, B = rng.normal(size=3), rng.normal(size=3)
+        w, ph = rng.uniform(0.2, 2.0, 3), rng.uniform(0.0, 6.0, 3)
+        case = (eta, nu_hat, v, A, B, w, ph, sigma)
+        _, aux = _along(case, 0.0)
+        if aux[7] != 0.0:  # a guard is active: no closed-form rates to check
+            continue
+        prev = (aux[1], aux[0])
+        d = 1e-5
+        _, ap = _along(case, d, prev)
+        _, am = _along(case, -d, prev)
+        assert (ap[1] - am[1]) / (2 * d) == pytest.approx(aux[3], rel=1e-6, abs=1e-9)
+        assert (ap[0] - am[0]) / (2 * d) == pytest.approx(aux[2], rel=1e-6, abs=1e-9)
+        # x^B(θ_a, ψ_a) points along σh (spec §4.2)
+        h = 1.3 * (A * np.sin(ph) - eta[:3]) + A * w * np.cos(ph) + B
+        xb = [math.cos(aux[1]) * math.cos(aux[0]), math.sin(aux[1]) * math.cos(aux[0]),
+              -math.sin(aux[0])]  # fmt: skip
+        np.testing.assert_allclose(xb, sigma * h / np.linalg.norm(h), atol=1e-12)
+        checked += 1
+    assert checked >= 30
+
+
+def test_vertical_h_branch_zeroes_both_rates_below_the_clamp() -> None:
+    # Notes of velscale.control.vfo: a small, almost vertical h (ρ < ε_ρ ≈ 1e-6) with |θ_a| < θ_max:
+    # ψ_a is held and θ̇_a = 0 too (the spec names only ψ̇_a); θ_a itself is exact
+    h = np.array([0.6e-6, 0.0, -2e-6])  # ‖h‖ ≈ 2.1e-6 > ε_h, ρ = 0.6e-6 < 1e-6 + 1e-3‖h‖
+    _, aux = _vfo_raw(Z6, Z6, h / 1.3, Z3, np.array([0.3, -0.2, 0.5]), 1, prev=(0.4, 0.0))
+    assert int(aux[7]) == K.FLAG_PSI_HELD  # not clamped
+    assert aux[0] == pytest.approx(math.atan2(2e-6, 0.6e-6), rel=1e-6)
+    assert abs(aux[0]) < 1.3
+    assert aux[1] == 0.4
+    assert aux[2] == 0.0
+    assert aux[3] == 0.0
+
+
+def test_theta_at_the_guard_is_a_singularity_error_and_sigma_must_be_a_scalar() -> None:
+    from velscale.errors import SingularityError
+
+    v = _vfo()
+    with pytest.raises(SingularityError, match=r"eta\[4\]: theta = 1\.56 rad"):
+        v.step(0.0, [0, 0, 0, 0, 1.56, 0], Z6, Z3, Z3, Z3)
+    with pytest.raises(ValidationError, match="sigma"):
+        VFOController(sigma=np.array([1]))  # type: ignore[arg-type]
+    with pytest.raises(ValidationError, match="sigma"):
+        VFOController(sigma=True)
+    assert VFOController(sigma=np.int64(-1)).sigma == -1  # type: ignore[arg-type]

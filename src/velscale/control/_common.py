@@ -1,4 +1,5 @@
-"""Helpers shared by the control blocks: cheap per-step input checks, time and ESO-step checks."""
+"""Helpers shared by the control blocks: cheap per-step input checks, time and ESO-step checks, the
+read-only copies of the result records and the |θ| > θ_max warning."""
 
 from __future__ import annotations
 
@@ -10,6 +11,21 @@ import numpy as np
 
 from velscale._validate import FloatArray, finite_array
 from velscale.errors import ValidationError
+from velscale.vehicle.kinematics import _check_theta
+from velscale.vehicle.model import positive_int
+
+__all__ = [
+    "ESO_RECOMMENDED",
+    "ESO_STABILITY",
+    "check_eso_dt",
+    "check_time",
+    "eta_vec",
+    "positive_int",
+    "ro",
+    "time_value",
+    "vec",
+    "warn_theta_large",
+]
 
 _F64 = np.dtype(np.float64)
 
@@ -20,7 +36,7 @@ ESO_STABILITY = 2.0
 
 
 def vec(name: str, value: Any, n: int, unit: str) -> FloatArray:
-    """A finite float64 vector of length `n`, contiguous; fast path for the per-step checks."""
+    """A finite float64 vector of shape exactly (n,), contiguous; fast path for the per-step checks."""
     if (
         type(value) is np.ndarray
         and value.dtype == _F64
@@ -28,20 +44,45 @@ def vec(name: str, value: Any, n: int, unit: str) -> FloatArray:
         and np.isfinite(value).all()
     ):
         return value if value.flags.c_contiguous else np.ascontiguousarray(value)
-    arr = finite_array(name, value, shape=(n,), unit=unit)
+    try:
+        shape = np.shape(value)
+    except (TypeError, ValueError):  # ragged nesting: finite_array reports it
+        shape = None
+    if shape is not None and shape != (n,):
+        raise ValidationError(f"{name} must have shape ({n},), got {shape}")
+    arr = finite_array(name, value, unit=unit)
     if arr.shape != (n,):
         raise ValidationError(f"{name} must have shape ({n},), got {arr.shape}")
     return np.ascontiguousarray(arr)
 
 
-def check_time(name: str, t: Any, t_last: float, *, allow_equal: bool) -> float:
-    """`t` as a finite float that increases strictly past `t_last` (or equals it when `allow_equal`)."""
+def eta_vec(name: str, value: Any) -> FloatArray:
+    """A configuration η (6,) as `vec`, with |θ| = |η[4]| < THETA_GUARD (else `SingularityError`).
+
+    The ESO, η_ν and τ use J(η) and J⁻¹(η), whose 1/cθ entries blow up near θ = ±π/2 (paper
+    Remark 1), so a measured θ at the guard is refused instead of producing a huge ẑ.
+    """
+    e = vec(name, value, 6, "m, rad")
+    _check_theta(float(e[4]), name)
+    return e
+
+
+def time_value(name: str, t: Any) -> float:
+    """`t` as a finite float (s); a `ValidationError` for anything else (None, strings, nan)."""
+    if isinstance(t, bool | np.bool_):
+        raise ValidationError(f"{name} = {t!r} is not a number (s)")
     try:
         tf = float(t)
     except (TypeError, ValueError) as exc:
         raise ValidationError(f"{name} = {t!r} is not a number (s)") from exc
     if not math.isfinite(tf):
         raise ValidationError(f"{name} = {tf!r} must be finite (s)")
+    return tf
+
+
+def check_time(name: str, t: Any, t_last: float, *, allow_equal: bool) -> float:
+    """`t` as a finite float that increases strictly past `t_last` (or equals it when `allow_equal`)."""
+    tf = time_value(name, t)
     if tf < t_last or (tf == t_last and not allow_equal):
         raise ValidationError(
             f"{name} = {tf!r} must be > the previous sample time {t_last!r} (s): time must increase"
@@ -49,8 +90,30 @@ def check_time(name: str, t: Any, t_last: float, *, allow_equal: bool) -> float:
     return tf
 
 
+def ro(a: FloatArray) -> FloatArray:
+    """A read-only copy of `a` (the arrays of the result records)."""
+    b = a.copy()
+    b.setflags(write=False)
+    return b
+
+
+def warn_theta_large(who: str, theta_max: float, t: float, *, stacklevel: int = 4) -> None:
+    """The once-per-reset `UserWarning` for |θ| > θ_max (spec §4.6); the caller keeps the flag."""
+    warnings.warn(
+        f"{who}: |theta| exceeds theta_max = {theta_max} rad at t = {t} s (spec §4.6; the Euler "
+        "kinematics is singular at +-pi/2)",
+        UserWarning,
+        stacklevel=stacklevel,
+    )
+
+
 def check_eso_dt(omega_o: float, dt: float, *, where: str) -> None:
-    """Raise when ω_o dt ≥ 2 (forward-Euler ESO unstable), warn when ω_o dt > 0.35 (spec §6)."""
+    """Raise when ω_o dt ≥ 2 (forward-Euler ESO unstable), warn when ω_o dt > 0.35 (spec §6).
+
+    The blocks call it with the nominal period at construction (error and warning) and, per sample,
+    with the measured interval only when ω_o dt ≥ 2 (the error): a jittered interval that exceeds the
+    recommended 0.35 now and then is not warned about.
+    """
     omega_o, dt = float(omega_o), float(dt)
     x = omega_o * dt
     if x >= ESO_STABILITY:

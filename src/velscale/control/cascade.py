@@ -19,7 +19,6 @@ compiled stages run before and after it (`cascade_pre`, `cascade_post`), and the
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -28,7 +27,14 @@ import numpy as np
 
 from velscale._validate import FloatArray, finite_scalar, positive_vector
 from velscale.control import _kernels as K
-from velscale.control._common import check_eso_dt, check_time, vec
+from velscale.control._common import (
+    check_eso_dt,
+    check_time,
+    eta_vec,
+    ro,
+    vec,
+    warn_theta_large,
+)
 from velscale.control.adr import nominal_matrices
 from velscale.control.gains import ADR_SIM, VFO_SIM, ADRGains, VFOGains
 from velscale.control.vfo import check_sigma, vfo_par
@@ -159,12 +165,6 @@ class CascadeStep:
     vfo_flags: int
 
 
-def _ro(a: FloatArray) -> FloatArray:
-    b = a.copy()
-    b.setflags(write=False)
-    return b
-
-
 class CascadeController:
     """VFO kinematic loop → velocity scaling → output-feedback ADR (paper Fig. 2, spec §3-6).
 
@@ -182,7 +182,8 @@ class CascadeController:
     method : {"I", "II", "saturation", "none"}
         Scaling law (spec §5).
     dt : float
-        Nominal sampling period τ_s, s (ESO check; the interval of the very first sample).
+        Nominal sampling period τ_s, s (the interval of the very first sample). ESO check:
+        ω_o τ_s < 2 required, > 0.35 a warning; measured intervals are checked against 2 only.
     T_start : float
         End of the dormant phase, s (absolute time; default 5).
     sigma : {1, -1}
@@ -329,7 +330,7 @@ class CascadeController:
         ẑ = 0, η_ν = eta0 (so ξ(0) = 0), ν_s = τ = 0, scaling memory 0, ψ_a on the branch of ψ(0).
         """
         self._t0 = check_time("t0", t0, -math.inf, allow_equal=True)
-        e = vec("eta0", eta0, 6, "m, rad")
+        e = eta_vec("eta0", eta0)
         self._vfo_state[:] = (e[5], e[4], 1.0)
         self._z[:] = 0.0
         self._eta_v[:] = e
@@ -386,7 +387,8 @@ class CascadeController:
         t : float
             Sample time, s (≥ t0 at the first call, then strictly increasing).
         eta_meas : array_like, shape (6,)
-            Measured configuration [x, y, z, φ, θ, ψ], m and rad (ψ unwrapped).
+            Measured configuration [x, y, z, φ, θ, ψ], m and rad (ψ unwrapped); |θ| < THETA_GUARD,
+            else `velscale.errors.SingularityError` (J(η) in the ESO is singular at ±π/2).
         p_d, dp_d, ddp_d : array_like, shape (3,)
             Reference position (m), velocity (m/s) and acceleration (m/s²) at `t` (spec §7).
         scaler : callable, optional
@@ -402,7 +404,7 @@ class CascadeController:
         """
         t_last = self._t_done if self._t_done > -math.inf else self._t0
         tf = check_time("t", t, t_last, allow_equal=self._t_done == -math.inf)
-        e = vec("eta_meas", eta_meas, 6, "m, rad")
+        e = eta_vec("eta_meas", eta_meas)
         a = vec("p_d", p_d, 3, "m")
         b = vec("dp_d", dp_d, 3, "m/s")
         c = vec("ddp_d", ddp_d, 3, "m/s^2")
@@ -457,14 +459,9 @@ class CascadeController:
         flags = int(aux[7])
         if flags & K.FLAG_THETA_LARGE and not self._warned:
             self._warned = True
-            warnings.warn(
-                f"CascadeController: |theta| exceeds theta_max = {self.vfo_gains.theta_max} rad at "
-                f"t = {t} s (spec §4.6)",
-                UserWarning,
-                stacklevel=3,
-            )
+            warn_theta_large("CascadeController", self.vfo_gains.theta_max, t)
         return CascadeStep(
-            t, float(dt), bool(self._casc_state[1] != 0.0), _ro(bf.nubar_c), _ro(bf.nubar_s),
-            _ro(bf.nu_c), _ro(bf.nu_s), _ro(bf.tau), _ro(bf.nu_hat), float(s_v), float(s_a),
+            t, float(dt), bool(self._casc_state[1] != 0.0), ro(bf.nubar_c), ro(bf.nubar_s),
+            ro(bf.nu_c), ro(bf.nu_s), ro(bf.tau), ro(bf.nu_hat), float(s_v), float(s_a),
             int(amp), int(rate), float(aux[0]), float(aux[1]), flags,
         )  # fmt: skip

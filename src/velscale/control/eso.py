@@ -7,7 +7,9 @@ the total disturbance) is observed with all poles at −ω_o (bandwidth tuning, 
 
 Second order (the state-feedback ADR, spec §6 end): ẏ_i = −b_i + F_i with gains 2ω_o, ω_o².
 
-Forward Euler is stable for ω_o dt < 2 (an error here); ω_o dt ≤ 0.35 is recommended (a warning above).
+Forward Euler is stable for ω_o dt < 2 (an error here, for the nominal `dt` and for every measured
+interval); ω_o dt ≤ 0.35 is recommended (a warning, for the nominal `dt` at construction only: a
+jittered interval above it now and then is accepted silently).
 The update from t_k to t_{k+1} uses the data of sample k (y_k, b_k), i.e. it is done at the next sample,
 once the interval t_{k+1} − t_k is known (spec §3 step 7): ẑ(t_k) is a one-step prediction from the
 samples up to t_{k−1}. The law is `velscale.control._kernels.eso_update` / `eso2_update`.
@@ -23,7 +25,7 @@ import numpy as np
 
 from velscale._validate import FloatArray, finite_scalar
 from velscale.control import _kernels as K
-from velscale.control._common import check_eso_dt, check_time, vec
+from velscale.control._common import check_eso_dt, check_time, positive_int, vec
 from velscale.errors import ValidationError
 
 
@@ -54,11 +56,13 @@ class ExtendedStateObserver:
     omega_o : float
         Observer bandwidth ω_o, rad/s (all poles at −ω_o).
     dt : float
-        Nominal sampling period τ_s, s; ω_o τ_s ≥ 2 is an error, > 0.35 a warning.
+        Nominal sampling period τ_s, s; ω_o τ_s ≥ 2 is an error, > 0.35 a warning. A measured interval
+        in `step` is checked against 2 only (an error).
     order : {3, 2}
         Observer order.
     n : int
-        Number of decoupled channels (6 for a rigid body).
+        Number of decoupled channels (6 for a rigid body); an integer ≥ 1 (bools, nan and
+        non-integral values are a `ValidationError`).
     """
 
     __slots__ = ("_b", "_t0", "_t_done", "_y", "_z", "dt", "n", "omega_o", "order")
@@ -66,12 +70,10 @@ class ExtendedStateObserver:
     def __init__(self, omega_o: float, dt: float, *, order: int = 3, n: int = 6) -> None:
         self.omega_o = finite_scalar("omega_o", omega_o, unit="rad/s", positive=True)
         self.dt = finite_scalar("dt", dt, unit="s", positive=True)
-        if order not in (2, 3):
+        if isinstance(order, bool | np.bool_) or order not in (2, 3):
             raise ValidationError(f"order = {order!r} must be 2 or 3")
-        if int(n) != n or n < 1:
-            raise ValidationError(f"n = {n!r} must be an integer >= 1")
         self.order = int(order)
-        self.n = int(n)
+        self.n = positive_int("n", n)
         check_eso_dt(self.omega_o, self.dt, where="ExtendedStateObserver")
         self._z = np.zeros((self.order, self.n))
         self._y = np.zeros(self.n)

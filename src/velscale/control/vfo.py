@@ -17,12 +17,21 @@ the *orienting* variables are (θ, ψ), the *pushing* variable is u, and roll ha
   reset. ψ is the unwrapped yaw and e_ψ = ψ_a − ψ is not wrapped (both angles are continuous).
 
 The law itself is `velscale.control._kernels.vfo_core`; this block only keeps ψ_a, θ_a and checks input.
+
+Notes
+-----
+Deviation from spec §4.6: when ρ < ε_ρ (h almost vertical) the kernel holds ψ_a *and* sets θ̇_a = 0
+(the spec names only ψ̇_a = 0), because the closed-form θ̇_a needs ρ̇ = (h_x ḣ_x + h_y ḣ_y)/ρ, which
+divides by ρ → 0. θ_a itself stays exact (atan2(−σh_z, ρ)). For ‖h‖ ≫ 1e-3 m/s the branch means
+|θ_a| > atan(1000) ≈ 1.5698 rad, beyond any useful θ_max, so the clamp's θ̇_a = 0 already applies;
+for a tiny ‖h‖ (just above ε_h) it can be reached with |θ_a| < θ_max. Pinned by
+``test_vertical_h_branch_zeroes_both_rates_below_the_clamp``.
 """
 
 from __future__ import annotations
 
 import math
-import warnings
+import numbers
 from dataclasses import dataclass
 from typing import Any
 
@@ -30,15 +39,9 @@ import numpy as np
 
 from velscale._validate import FloatArray
 from velscale.control import _kernels as K
-from velscale.control._common import check_time, vec
+from velscale.control._common import check_time, eta_vec, ro, vec, warn_theta_large
 from velscale.control.gains import VFO_SIM, VFOGains
 from velscale.errors import ValidationError
-
-
-def _ro(a: FloatArray) -> FloatArray:
-    b = a.copy()
-    b.setflags(write=False)
-    return b
 
 
 def vfo_par(gains: VFOGains, sigma: int) -> FloatArray:
@@ -51,9 +54,13 @@ def vfo_par(gains: VFOGains, sigma: int) -> FloatArray:
 
 def check_sigma(sigma: Any) -> int:
     """σ ∈ {+1, −1} (forward / backward motion strategy, paper eq. 26, spec §4.2)."""
-    if sigma not in (1, -1) or isinstance(sigma, bool):
+    if (
+        isinstance(sigma, bool | np.bool_)
+        or not isinstance(sigma, numbers.Real)
+        or sigma not in (1, -1)
+    ):
         raise ValidationError(f"sigma = {sigma!r} must be +1 (forward) or -1 (backward)")
-    return int(sigma)
+    return 1 if sigma == 1 else -1
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -135,7 +142,7 @@ class VFOController:
         self._warned = False
         self._state[:] = 0.0
         if eta0 is not None:
-            e = vec("eta0", eta0, 6, "m, rad")
+            e = eta_vec("eta0", eta0)
             self._state[0] = e[5]
             self._state[1] = e[4]
             self._state[2] = 1.0
@@ -148,7 +155,8 @@ class VFOController:
         t : float
             Sample time, s (≥ t0 at the first call, then strictly increasing).
         eta : array_like, shape (6,)
-            Measured configuration [x, y, z, φ, θ, ψ], m and rad (ψ unwrapped).
+            Measured configuration [x, y, z, φ, θ, ψ], m and rad (ψ unwrapped); |θ| < THETA_GUARD
+            (`velscale.errors.SingularityError` otherwise).
         nu_hat : array_like, shape (6,)
             Velocity estimate ν̂ (e.g. ESO, spec §6) used in ḣ, m/s and rad/s.
         p_d, dp_d, ddp_d : array_like, shape (3,)
@@ -159,7 +167,7 @@ class VFOController:
         VFOStep
         """
         t = check_time("t", t, max(self._t_done, self._t0), allow_equal=self._t_done < self._t0)
-        e = vec("eta", eta, 6, "m, rad")
+        e = eta_vec("eta", eta)
         n = vec("nu_hat", nu_hat, 6, "m/s, rad/s")
         a = vec("p_d", p_d, 3, "m")
         b = vec("dp_d", dp_d, 3, "m/s")
@@ -173,13 +181,8 @@ class VFOController:
         flags = int(aux[7])
         if flags & K.FLAG_THETA_LARGE and not self._warned:
             self._warned = True
-            warnings.warn(
-                f"VFO: |theta| exceeds theta_max = {self.gains.theta_max} rad at t = {t} s "
-                "(spec §4.6; the Euler kinematics is singular at +-pi/2)",
-                UserWarning,
-                stacklevel=3,
-            )
-        nu_c = _ro(self._nu_c)
+            warn_theta_large("VFO", self.gains.theta_max, t)
+        nu_c = ro(self._nu_c)
         nubar = nu_c[[0, 3, 4, 5]]
         nubar.setflags(write=False)
         return VFOStep(
