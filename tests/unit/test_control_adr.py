@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -201,3 +202,98 @@ def test_mass_scale_changes_only_the_nominal_input_matrix() -> None:
     np.testing.assert_allclose(c.B_pinv @ c.B_hat, np.eye(6), atol=1e-12)
     a = ADRController(AIRSHIP, dt=0.006)
     np.testing.assert_allclose(np.diag(a.B_pinv), np.diag(AIRSHIP.M) * [1, 0, 1, 0, 1, 1])
+
+
+def test_state_feedback_reacts_at_the_first_active_sample() -> None:
+    # Notes of StateFeedbackADR: τ_k = B̂⁺(ω_c e_k + ẑ₂) with the measured e_k, so a new command (or a
+    # velocity error present at the first sample) reaches τ at once; ν̂ is the measured ν
+    c = StateFeedbackADR(SIM, T_start=0.5)
+    c.reset(0.0)
+    eta, nu, args = np.zeros(6), np.zeros(6), SIM.kernel_args()
+    cmd = np.array([0.5, 0, 0, 0.0, 0.0, 0.3])
+    first = None
+    for k in range(80):
+        t = k * DT
+        s = c.step(t, nu, cmd)
+        np.testing.assert_array_equal(s.nu_hat, nu)
+        if s.active and first is None:
+            first = s
+            # at rest and undisturbed the ESO has ẑ = 0: τ = diag(M) ω_c (ν_s − ν) by hand
+            np.testing.assert_allclose(s.z, 0.0, atol=1e-15)
+            np.testing.assert_allclose(s.tau, np.diag(SIM.M) * W_C * cmd, rtol=1e-14)
+        VK.plant_step_rk4(eta, nu, np.array(s.tau), np.zeros(6), DT, 5, *args)
+    assert first is not None
+    assert first.t == pytest.approx(0.5)
+    # an error at the very first sample (coasting vehicle, T_start = 0) gives τ ≠ 0 at once
+    c0 = StateFeedbackADR(SIM)
+    c0.reset(0.0)
+    s0 = c0.step(0.0, [0.4, 0, 0, 0, 0, 0], np.zeros(6))
+    assert s0.active
+    assert s0.tau[0] == pytest.approx(-SIM.M[0, 0] * W_C * 0.4, rel=1e-14)
+
+
+def test_dormant_virtual_configuration_stays_at_eta0() -> None:
+    # while dormant ν_s = 0, so η_ν = η(0) and ξ = η(0) − η records the passive drift (module docs)
+    heavy = SIM.replace(B_f=0.8 * SIM.W)
+    eta0 = np.array([0.5, -0.2, 1.0, 0.0, 0.0, 0.4])
+    ctrl = ADRController(heavy, T_start=1.0)
+    ctrl.reset(0.0, eta0)
+    eta, nu, args = eta0.copy(), np.zeros(6), heavy.kernel_args()
+    for k in range(60):
+        s = ctrl.step(k * DT, eta, [0.5, 0.1, 0.1, 0.1])
+        np.testing.assert_array_equal(s.xi, eta0 - eta)
+        VK.plant_step_rk4(eta, nu, np.array(s.tau), np.zeros(6), DT, 5, *args)
+    assert eta[2] - eta0[2] > 0.01  # it really sank
+
+
+@pytest.mark.parametrize("n", [float("nan"), 2.5, True, 0, "6"])
+def test_eso_rejects_a_bad_channel_count(n: object) -> None:
+    with pytest.raises(ValidationError, match=r"^n = .* must be .*integer >= 1"):
+        ExtendedStateObserver(35.0, 0.01, n=n)  # type: ignore[arg-type]
+    with pytest.raises(ValidationError, match="order"):
+        ExtendedStateObserver(35.0, 0.01, order=True)  # type: ignore[arg-type]
+    assert ExtendedStateObserver(35.0, 0.01, n=np.int64(2)).n == 2  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("t", ["x", None, float("nan"), [0.0]])
+def test_adr_time_is_checked_first(t: object) -> None:
+    a = ADRController(SIM)
+    a.reset(0.0, np.zeros(6))
+    bad_eta = np.zeros((2, 6))  # also bad: the time is reported
+    for call in (lambda: a.estimate(t, bad_eta), lambda: a.step(t, bad_eta, np.zeros(6))):  # type: ignore[arg-type]
+        with pytest.raises(ValidationError, match=r"^t = .*(not a number|must be finite) \(s\)"):
+            call()
+    sf = StateFeedbackADR(SIM)
+    with pytest.raises(ValidationError, match=r"^t = "):
+        sf.step(t, np.zeros(6), np.zeros(6))  # type: ignore[arg-type]
+
+
+def test_adr_refuses_theta_at_the_guard() -> None:
+    from velscale.errors import SingularityError
+
+    eta = np.array([0, 0, 0, 0.0, math.pi / 2 - 1e-9, 0.0])
+    a = ADRController(SIM, T_start=0.0)
+    with pytest.raises(SingularityError, match=r"eta0\[4\]: theta = .*THETA_GUARD"):
+        a.reset(0.0, eta)
+    a.reset(0.0, np.zeros(6))
+    with pytest.raises(
+        SingularityError, match=r"eta_meas\[4\]: theta = 1\.57.* THETA_GUARD = 1\.55"
+    ):
+        a.estimate(0.0, eta)
+    with pytest.raises(SingularityError, match=r"eta_meas\[4\]"):
+        a.step(0.0, -eta, [0.1, 0, 0, 0.2])
+    # the refused sample left no trace: the controller still starts at t0 = 0
+    assert np.isfinite(a.step(0.0, np.zeros(6), [0.1, 0, 0, 0.2]).z).all()
+
+
+def test_command_shape_messages() -> None:
+    a = ADRController(SIM)
+    a.reset(0.0, np.zeros(6))
+    for shape in ((5,), (2, 6), (1, 4)):
+        with pytest.raises(
+            ValidationError,
+            match=rf"^nu_s must have shape \(6,\) .* or \(4,\) .*, got {re.escape(str(shape))}",
+        ):
+            a.step(0.0, np.zeros(6), np.zeros(shape))
+    with pytest.raises(ValidationError, match=r"^eta_meas must have shape \(6,\), got \(1, 6\)"):
+        a.step(0.0, np.zeros((1, 6)), np.zeros(6))

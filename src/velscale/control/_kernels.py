@@ -77,8 +77,12 @@ def vfo_core(eta, nu_hat, p_d, dp_d, ddp_d, par, state, nu_c, aux):  # type: ign
     ψ̇_a = (ḣ_y h_x − h_y ḣ_x)/ρ², θ̇_a = −σ(ḣ_z ρ − h_z ρ̇)/(ρ² + h_z²)
     u_c = hᵀ x^B(θ, ψ)                                                   (spec §4.3)
     [p_c, q_c, r_c] = T⁻¹(φ, θ) [k_φ(0 − φ), k_a(θ_a − θ) + θ̇_a, k_a(ψ_a − ψ) + ψ̇_a]  (spec §4.4)
-    Guards of spec §4.6: ρ < ε_ρ = 1e-6 + 1e-3‖h‖ holds ψ_a; ‖h‖ < ε_h holds both angles;
+    Guards of spec §4.6: ρ < ε_ρ = 1e-6 + 1e-3‖h‖ holds ψ_a (ψ̇_a = 0); ‖h‖ < ε_h holds both angles;
     |θ_a| ≤ θ_max with θ̇_a = 0 while clamped. On the first call ψ_a starts from ψ (branch nearest ψ(0)).
+    Deviation: in the ρ < ε_ρ branch θ̇_a is set to 0 as well (the spec zeroes only ψ̇_a), because ρ̇
+    divides by ρ → 0; θ_a = atan2(−σh_z, ρ) is still exact there. With ‖h‖ ≫ 1e-3 this branch means
+    |θ_a| > atan(1000) ≈ 1.5698 rad, which the clamp (θ_max < π/2) usually hides; for a small ‖h‖
+    (the 1e-6 term dominates ε_ρ) it can happen below θ_max.
     """
     k_p = par[0]
     k_a = par[1]
@@ -264,9 +268,12 @@ def sf_adr_step(  # type: ignore[no-untyped-def]
 ):
     """State-feedback ADR sample [reconstructed, spec §6 end]: e = ν_s − ν, ė = −B̂τ + F_ν.
 
-    First advances the 2nd-order ESO (`eso2_update`) over dt = t − t_prev with the previous e_k and
-    b_k = B̂τ_k (state = [t_prev, e_k (6 entries)], i.e. shape (7,)); then τ = B̂⁺(ω_c ê + F̂) with
-    ê = ẑ₁, F̂ = ẑ₂; dormant: ν_s = τ = 0. Uses work rows 0-1. Returns dt.
+    First advances the 2nd-order ESO (`eso2_update`) over dt = t − t_prev with the previous e_{k−1}
+    and b_{k−1} = B̂τ_{k−1} (state = [t_prev, e (6 entries)], i.e. shape (7,)); then stores the
+    measured e_k = ν_s,k − ν_k and applies τ_k = B̂⁺(ω_c e_k + F̂) with F̂ = ẑ₂. The error is
+    measured, so the law uses e_k itself, not the observer's one-step prediction ẑ₁ ≈ e_k from
+    e_{k−1}: a new command ν_s,k reaches τ at sample k. Dormant: ν_s = τ = 0. Uses work rows 0-1.
+    Returns dt.
     """
     dt = t - state[0]
     if dt > 0.0:
@@ -292,7 +299,7 @@ def sf_adr_step(  # type: ignore[no-untyped-def]
         for i in range(6):
             acc = 0.0
             for j in range(6):
-                acc += B_pinv[i, j] * (omega_c * z[0, j] + z[1, j])
+                acc += B_pinv[i, j] * (omega_c * state[1 + j] + z[1, j])
             tau[i] = acc
     else:
         for i in range(6):

@@ -16,11 +16,14 @@ kinematic loop is ν̂ = ν_s,k−1 − J⁻¹(η_k) ẑ₂ (spec §6, §3 step 
 
 Timing (spec §3): at a sample t_k the observer and η_ν are first advanced over t_k − t_{k−1} with the
 data of sample k−1 (ξ_{k−1}, τ_{k−1}, ν_s,k−1, J(η_{k−1})), then τ_k is computed from ẑ(t_k). For
-t < T_start the controller is dormant: τ = 0 and ν_s = 0 (the command is ignored, so η_ν stays with η),
-while the observer runs with τ = 0 fed to it (spec §3 start-up).
+t < T_start the controller is dormant: τ = 0 and ν_s = 0 (the command is ignored), so η_ν stays at η(0)
+and ξ = η(0) − η records the passive drift of the vehicle, while the observer runs with τ = 0 fed to
+it (spec §3 start-up) and learns that drift.
 
 **State feedback** (`StateFeedbackADR`, spec §6 end, for tests or when ν is measured): e = ν_s − ν,
-ė = −B̂τ + F_ν, a 2nd-order ESO per axis (gains 2ω_o, ω_o²) and τ = B̂⁺(ω_c ê + F̂_ν).
+ė = −B̂τ + F_ν, a 2nd-order ESO per axis (gains 2ω_o, ω_o²) estimates F̂_ν = ẑ₂ and
+τ_k = B̂⁺(ω_c e_k + F̂_ν) with the *measured* e_k (the observer's ẑ₁ is only a one-step prediction of
+e_k from e_{k−1}; using it would delay a new command by one sample).
 
 The laws are `velscale.control._kernels.adr_observe` / `adr_control` / `sf_adr_step`.
 """
@@ -35,16 +38,10 @@ import numpy as np
 
 from velscale._validate import FloatArray, finite_scalar
 from velscale.control import _kernels as K
-from velscale.control._common import check_eso_dt, check_time, vec
+from velscale.control._common import check_eso_dt, check_time, eta_vec, ro, time_value, vec
 from velscale.control.gains import ADR_SIM, ADRGains
 from velscale.errors import ValidationError
 from velscale.vehicle.model import RigidBody
-
-
-def _ro(a: FloatArray) -> FloatArray:
-    b = a.copy()
-    b.setflags(write=False)
-    return b
 
 
 def nominal_matrices(
@@ -61,10 +58,21 @@ def nominal_matrices(
 
 
 def command6(nu_s: Any) -> FloatArray:
-    """ν_s as a 6-vector: a reduced [u, p, q, r] is expanded to [u, 0, 0, p, q, r] (paper eq. 8)."""
-    if np.shape(nu_s) == (4,):
+    """ν_s as a 6-vector: a reduced [u, p, q, r] is expanded to [u, 0, 0, p, q, r] (paper eq. 8).
+
+    Only the shapes (6,) and (4,) are accepted (one sample, no batches).
+    """
+    try:
+        shape = np.shape(nu_s)
+    except (TypeError, ValueError):  # ragged nesting
+        shape = None
+    if shape == (4,):
         r = vec("nu_s", nu_s, 4, "m/s, rad/s")
         return np.array([r[0], 0.0, 0.0, r[1], r[2], r[3]])
+    if shape != (6,):
+        raise ValidationError(
+            f"nu_s must have shape (6,) [u, v, w, p, q, r] or (4,) [u, p, q, r], got {shape}"
+        )
     return vec("nu_s", nu_s, 6, "m/s, rad/s")
 
 
@@ -83,7 +91,8 @@ class ADRStep:
     nu_s : numpy.ndarray, shape (6,)
         The command applied (stored for the next observer update), m/s and rad/s.
     nu_hat : numpy.ndarray, shape (6,)
-        Velocity estimate ν̂ at `t`, m/s and rad/s.
+        Velocity estimate ν̂ at `t`, m/s and rad/s: ν_s,k−1 − J⁻¹(η)ẑ₂ for the output feedback; the
+        measured ν itself for the state feedback (ν is measured there, nothing is estimated).
     z : numpy.ndarray, shape (3, 6) or (2, 6)
         Observer state at `t`.
     xi : numpy.ndarray, shape (6,)
@@ -109,9 +118,11 @@ class ADRController:
     gains : ADRGains
         ω_c, ω_o (default `ADR_SIM`).
     dt : float
-        Nominal sampling period τ_s, s (ESO check: ω_o τ_s < 2 required, ≤ 0.35 recommended).
+        Nominal sampling period τ_s, s (ESO check: ω_o τ_s < 2 required, ≤ 0.35 recommended, a
+        warning above). Measured intervals are checked against 2 only (an error).
     T_start : float
-        End of the dormant phase, s (absolute time; τ = ν_s = 0 for t < T_start).
+        End of the dormant phase, s (absolute time; τ = ν_s = 0 for t < T_start). Default 5 (spec §3,
+        §9); `StateFeedbackADR` defaults to 0.
     mass_scale : float
         M̂ = mass_scale · diag(M) (robustness tests: 0.7-1.3).
 
@@ -173,7 +184,7 @@ class ADRController:
     def reset(self, t0: float, eta0: Any) -> None:
         """Restart at `t0` s from the configuration `eta0` (6,): ẑ = 0, η_ν = η_prev = eta0, ν_s = τ = 0."""
         self._t0 = check_time("t0", t0, -math.inf, allow_equal=True)
-        e = vec("eta0", eta0, 6, "m, rad")
+        e = eta_vec("eta0", eta0)
         self._z[:] = 0.0
         self._eta_v[:] = e
         self._eta_prev[:] = e
@@ -189,14 +200,18 @@ class ADRController:
         """Advance the ESO and η_ν to `t` and return ν̂ = ν_s,prev − J⁻¹(η)ẑ₂ (spec §6), shape (6,).
 
         Idempotent within one sample: calling it again at the same `t` before `step` changes nothing.
+        `t` is checked first (a number, finite, increasing); `eta_meas` must be a finite (6,) array
+        with |θ| < THETA_GUARD (`velscale.errors.SingularityError` otherwise: J(η) in the ESO update
+        is singular at ±π/2).
         """
+        tf = time_value("t", t)
+        e = eta_vec("eta_meas", eta_meas)
         pending = self._t_est > self._t_done  # estimated at a sample that has no step yet
-        if pending and float(t) == self._t_est:
+        if pending and tf == self._t_est:
             return self._nu_hat.copy()
         first = self._t_done == -math.inf and not pending
         t_last = max(self._t_done, self._t_est) if not first else self._t0
-        tf = check_time("t", t, t_last, allow_equal=first)
-        e = vec("eta_meas", eta_meas, 6, "m, rad")
+        tf = check_time("t", tf, t_last, allow_equal=first)
         dt = tf - self._state[0]
         if dt > 0.0 and self.gains.omega_o * dt >= 2.0:
             check_eso_dt(self.gains.omega_o, dt, where="ADRController.estimate")
@@ -224,10 +239,11 @@ class ADRController:
         -------
         ADRStep
         """
+        tf = time_value("t", t)
+        e = eta_vec("eta_meas", eta_meas)
         cmd = command6(nu_s)
-        if not (self._t_est > self._t_done and float(t) == self._t_est):
-            self.estimate(t, eta_meas)
-        e = vec("eta_meas", eta_meas, 6, "m, rad")
+        if not (self._t_est > self._t_done and tf == self._t_est):
+            self.estimate(tf, e)
         tf = self._t_est
         active = tf >= self.T_start
         K.adr_control(
@@ -235,18 +251,29 @@ class ADRController:
             self._work,
         )  # fmt: skip
         self._t_done = tf
-        z = _ro(self._z)
+        z = ro(self._z)
         return ADRStep(
-            tf, bool(active), _ro(self._tau), _ro(self._nu_s), _ro(self._nu_hat), z,
-            _ro(self._eta_v - e),
+            tf, bool(active), ro(self._tau), ro(self._nu_s), ro(self._nu_hat), z,
+            ro(self._eta_v - e),
         )  # fmt: skip
 
 
 class StateFeedbackADR:
-    """State-feedback error-based ADR [reconstructed, spec §6 end]: e = ν_s − ν, τ = B̂⁺(ω_c ê + F̂).
+    """State-feedback error-based ADR [reconstructed, spec §6 end]: e = ν_s − ν, τ = B̂⁺(ω_c e + F̂).
 
-    Parameters are those of `ADRController`. `step(t, nu_meas, nu_s)` first advances the 2nd-order ESO
-    over the measured interval with the previous sample's e and τ, then computes τ.
+    Parameters are those of `ADRController`, except that `T_start` defaults to 0 (active from the
+    first sample): this block is meant for unit tests and for plants with measured ν, which start from
+    a known state and need no dormant phase for the observer to settle; pass ``T_start=5.0`` for the
+    start-up of spec §3. `step(t, nu_meas, nu_s)` first advances the 2nd-order ESO over the measured
+    interval with the previous sample's e and τ, then applies τ_k = B̂⁺(ω_c e_k + ẑ₂) with the measured
+    e_k = ν_s,k − ν_k (so τ responds to a new command or error at the same sample).
+
+    Notes
+    -----
+    Deviation from the spec's "τ = B̂⁺(ω_c ê + F̂_ν)": ê is the measured e_k, not ẑ₁. With the
+    predictor-form ESO (updated at the next sample, spec §3 step 7) ẑ₁ at t_k is predicted from
+    e_{k−1}, which made τ react one sample late; pinned by
+    ``test_state_feedback_reacts_at_the_first_active_sample``. ADRStep.nu_hat is the measured ν.
     """
 
     __slots__ = (
@@ -319,6 +346,6 @@ class StateFeedbackADR:
         )  # fmt: skip
         self._t_done = tf
         return ADRStep(
-            tf, bool(active), _ro(self._tau), _ro(self._nu_s), _ro(self._nu_s - self._z[0]),
-            _ro(self._z), _ro(self._state[1:]),
+            tf, bool(active), ro(self._tau), ro(self._nu_s), ro(n), ro(self._z),
+            ro(self._state[1:]),
         )  # fmt: skip
