@@ -14,11 +14,15 @@ the amplitude limit (9) on axis i); bit i of `rate` is set when the change ν*_i
 law; the batch kernels apply a row kernel to every row of an (n, 4) array.
 
 Compilation: `_kernel` is `velscale._jit.njit` (nopython, on-disk cache, nogil, no fastmath) plus two
-options measured to matter for the 10⁶-row batch (76 ms → 18 ms per 10⁶ rows on the reference machine):
-``error_model="numpy"`` (a division by zero gives inf instead of raising, which removes the exception
-branches that stop LLVM from vectorising the four lanes; the divisors ν_im and a_im·dt are validated
-> 0 before any kernel runs) and ``inline="always"`` (row kernels are inlined into the loops that call
-them, so no array views are reference-counted per row). The arithmetic is still IEEE exact.
+options measured to matter for the 10⁶-row batch (about 4× on this machine): ``error_model="numpy"``
+(a division by zero would give inf instead of raising, which removes the exception branches that stop
+LLVM from vectorising the four lanes) and ``inline="always"`` (row kernels are inlined into the loops
+that call them, so no array view is reference-counted per row). The methods form their ratios with
+the reciprocals 1/ν_im, 1/a_im, 1/τ_s (computed once per batch) instead of one division per axis; the
+masks use exact comparisons. Inputs reach the kernels validated: finite, limits and every
+ν̃_i = a_im τ_s normal floats (≥ `TINY`), so no reciprocal overflows; a ratio that overflows because a
+command is near the float range is capped, so s_v and s_a stay in (0, 1] for any finite input. All
+this file's kernels call only each other, so Numba's per-file cache never goes stale across files.
 """
 
 from __future__ import annotations
