@@ -1,7 +1,8 @@
 """Benchmark of the scaling block: the paper's Table 2 done properly, side by side in one process.
 
 Per method, 10 000 calls on prepared, seeded samples (a 4-vector command, a previous output inside
-D_ν, a varying dt around 10 ms), each call timed on its own with ``perf_counter_ns``; reports mean,
+D_ν, a varying dt around 10 ms), each call timed on its own with ``perf_counter_ns``, the contenders
+interleaved in ten rounds so that load from other processes hits all of them alike; reports mean,
 std, median, p99 and worst in µs and the ratio of medians to method I. Then a batch of 10⁶ vehicles
 through ``scale_method_one`` / ``scale_method_two`` against one ``np.clip`` over the same array, with
 the peak extra memory of each (tracemalloc). Prints a markdown table and the machine and versions.
@@ -69,21 +70,41 @@ def timed(
     fn: Callable[[int], Any], n: int, warmup: int = 300, reset: Callable[[], None] | None = None
 ) -> np.ndarray:
     """Per-call times in µs of ``fn(k)`` for k = 0..n-1 (after `warmup` untimed calls and `reset`)."""
-    for k in range(min(warmup, n)):
-        fn(k)
-    if reset is not None:
-        reset()
-    out = np.empty(n)
+    return timed_interleaved({"f": (fn, reset)}, n, rounds=1, warmup=warmup)["f"]
+
+
+def timed_interleaved(
+    cases: dict[str, tuple[Callable[[int], Any], Callable[[], None] | None]],
+    n: int,
+    rounds: int = 10,
+    warmup: int = 300,
+) -> dict[str, np.ndarray]:
+    """Per-call times in µs of every case, measured in `rounds` interleaved slices of n/rounds calls.
+
+    Interleaving spreads a burst of load from other processes over all contenders instead of
+    penalising whichever ran at that moment, so the ratios stay fair on a shared machine. The sample
+    index k runs 0..n-1 across the rounds (time keeps increasing for the stateful block).
+    """
+    for fn, reset in cases.values():
+        for k in range(min(warmup, n)):
+            fn(k)
+        if reset is not None:
+            reset()
+    out = {name: np.empty(n) for name in cases}
     clock = time.perf_counter_ns
+    bounds = np.linspace(0, n, rounds + 1).astype(int)
     gc.disable()
     try:
-        for k in range(n):
-            t0 = clock()
-            fn(k)
-            out[k] = clock() - t0
+        for r in range(rounds):
+            for name, (fn, _reset) in cases.items():
+                buf = out[name]
+                for k in range(bounds[r], bounds[r + 1]):
+                    t0 = clock()
+                    fn(k)
+                    buf[k] = clock() - t0
     finally:
         gc.enable()
-    return out / 1e3
+    return {name: v / 1e3 for name, v in out.items()}
 
 
 def per_call_cases(s: dict[str, Any]) -> dict[str, Callable[[int], Any]]:
@@ -164,21 +185,23 @@ def batch_case(n: int, repeat: int) -> list[tuple[str, float, float]]:
         ("scale_method_one(C, P, limits, 0.01)", lambda: scale_method_one(C, P, LIMITS, 0.01)),
         ("scale_method_two(C, P, limits, 0.01)", lambda: scale_method_two(C, P, LIMITS, 0.01)),
     ]
-    rows = []
-    for name, fn in contenders:
+    for _name, fn in contenders:
         fn()  # compile / warm up
-        times = []
-        for _ in range(repeat):
+    times: dict[str, list[float]] = {name: [] for name, _ in contenders}
+    for _ in range(repeat):  # interleaved, like the per-call table
+        for name, fn in contenders:
             t0 = time.perf_counter()
             res = fn()
-            times.append(time.perf_counter() - t0)
+            times[name].append(time.perf_counter() - t0)
             del res
+    rows = []
+    for name, fn in contenders:
         tracemalloc.start()
         res = fn()
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
         del res
-        rows.append((name, 1e3 * float(np.median(times)), peak / C.nbytes))
+        rows.append((name, 1e3 * float(np.median(times[name])), peak / C.nbytes))
     return rows
 
 
@@ -226,8 +249,8 @@ def main(argv: list[str] | None = None) -> int:
     s = samples(calls)
     cases = per_call_cases(s)
     stats: dict[str, dict[str, float]] = {}
-    for name, fn in cases.items():
-        us = timed(fn, calls, reset=RESETS.get(name))
+    times = timed_interleaved({k: (f, RESETS.get(k)) for k, f in cases.items()}, calls)
+    for name, us in times.items():
         stats[name] = {
             "mean": float(us.mean()),
             "std": float(us.std()),
