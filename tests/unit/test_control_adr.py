@@ -251,7 +251,7 @@ def test_eso_rejects_a_bad_channel_count(n: object) -> None:
     with pytest.raises(ValidationError, match=r"^n = .* must be .*integer >= 1"):
         ExtendedStateObserver(35.0, 0.01, n=n)  # type: ignore[arg-type]
     with pytest.raises(ValidationError, match="order"):
-        ExtendedStateObserver(35.0, 0.01, order=True)  # type: ignore[arg-type]
+        ExtendedStateObserver(35.0, 0.01, order=True)
     assert ExtendedStateObserver(35.0, 0.01, n=np.int64(2)).n == 2  # type: ignore[arg-type]
 
 

@@ -206,7 +206,7 @@ def _full_body() -> RigidBody:
     A = rng.normal(size=(6, 6))
     return RigidBody(
         m=5.0,
-        I_b=[[0.4, 0.05, -0.02], [0.05, 2.0, 0.1], [-0.02, 0.1, 2.0]],
+        I_b=np.array([[0.4, 0.05, -0.02], [0.05, 2.0, 0.1], [-0.02, 0.1, 2.0]]),
         M_A=0.3 * A @ A.T,
         d_l=np.zeros(6),
         d_q=np.zeros(6),
@@ -266,7 +266,7 @@ def test_plant_inputs_must_be_exactly_6_vectors(shape: tuple[int, ...]) -> None:
         with pytest.raises(ValidationError, match=rf"^{name} must have shape \(6,\), got {pretty}"):
             SIM.dynamics(*args)
         with pytest.raises(ValidationError, match=rf"^{name} must have shape \(6,\), got {pretty}"):
-            SIM.step_rk4(*args, 0.01)
+            SIM.step_rk4(args[0], args[1], args[2], 0.01)
     with pytest.raises(ValidationError, match=rf"^tau_dist must have shape \(6,\), got {pretty}"):
         SIM.dynamics(z, z, z, tau_dist=bad)
     with pytest.raises(ValidationError, match=rf"^nu must have shape \(6,\), got {pretty}"):
