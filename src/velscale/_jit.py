@@ -9,16 +9,54 @@ is how coverage and debuggers see them: there is one implementation of each law.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
-from typing import Any, TypeVar
+from typing import Any, TypeVar, overload
 
 import numba
 
 F = TypeVar("F", bound=Callable[..., Any])
 
 
-def njit(func: F) -> F:
-    """Compile `func` in nopython mode with an on-disk cache (no fastmath: results are IEEE exact)."""
-    return numba.njit(cache=True, nogil=True)(func)  # type: ignore[return-value]
+@overload
+def njit(func: F) -> F: ...
+@overload
+def njit(*, inline: str = ..., error_model: str = ...) -> Callable[[F], F]: ...
+def njit(
+    func: F | None = None, *, inline: str = "never", error_model: str = "python"
+) -> F | Callable[[F], F]:
+    """Compile `func` in nopython mode with an on-disk cache (no fastmath: results are IEEE exact).
+
+    Use as ``@njit`` or ``@njit(inline="always", error_model="numpy")``. ``error_model="numpy"``
+    lets division follow IEEE (no Python ZeroDivisionError check), which allows vectorised loops;
+    ``inline="always"`` inlines a small kernel into its compiled callers (a batch loop).
+    """
+
+    def wrap(f: F) -> F:
+        options: dict[str, Any] = {"inline": inline, "error_model": error_model}
+        return numba.njit(cache=True, nogil=True, **options)(f)
+
+    return wrap if func is None else wrap(func)
+
+
+def source_digest(modules: Iterable[str]) -> str:
+    """SHA-256 (hex) of the source files of the named modules, in order."""
+    import hashlib
+    import importlib
+
+    h = hashlib.sha256()
+    for name in modules:
+        path = getattr(importlib.import_module(name), "__file__", None)
+        if path:
+            with open(path, "rb") as fh:
+                h.update(fh.read())
+    return h.hexdigest()
+
+
+def stamp_path(func: Any) -> str | None:
+    """Where `refresh_stale_cache` keeps the dependency stamp of `func` (None without a cache)."""
+    index = getattr(
+        getattr(getattr(func, "_cache", None), "_cache_file", None), "_index_path", None
+    )
+    return None if index is None else index + ".deps"
 
 
 def refresh_stale_cache(callers: Iterable[Any], dependencies: Iterable[str]) -> None:
@@ -39,24 +77,15 @@ def refresh_stale_cache(callers: Iterable[Any], dependencies: Iterable[str]) -> 
         Module names whose source the callers' machine code depends on.
     """
     import contextlib
-    import hashlib
-    import importlib
     import os
 
     funcs = [f for f in callers if getattr(f, "_cache", None) is not None]
     if not funcs:  # NUMBA_DISABLE_JIT=1 or no cache: nothing to do
         return
-    index = getattr(getattr(funcs[0]._cache, "_cache_file", None), "_index_path", None)
-    if index is None:
+    stamp_file = stamp_path(funcs[0])
+    if stamp_file is None:
         return
-    h = hashlib.sha256()
-    for name in dependencies:
-        path = getattr(importlib.import_module(name), "__file__", None)
-        if path:
-            with open(path, "rb") as fh:
-                h.update(fh.read())
-    stamp = h.hexdigest()
-    stamp_file = index + ".deps"
+    stamp = source_digest(dependencies)
     try:
         with open(stamp_file, encoding="ascii") as fh:
             if fh.read().strip() == stamp:

@@ -27,18 +27,12 @@ this file's kernels call only each other, so Numba's per-file cache never goes s
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any, TypeVar, cast
-
-import numba
 import numpy as np
 
-F = TypeVar("F", bound=Callable[..., Any])
+from velscale._jit import njit
 
-
-def _kernel(func: F) -> F:
-    """`velscale._jit.njit` with ``error_model="numpy"`` and ``inline="always"`` (see module notes)."""
-    return cast(F, numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")(func))
+#: `velscale._jit.njit` with ``error_model="numpy"`` and ``inline="always"`` (see module notes).
+_kernel = njit(inline="always", error_model="numpy")
 
 
 #: The largest finite float: caps an overflowed ratio so that 1/ratio stays > 0 (subnormal).

@@ -91,8 +91,6 @@ def controller_for(sc: Scenario) -> CascadeController:
     return ctrl
 
 
-
-
 def simulate(scenario: Scenario, progress: ProgressCallback | None = None) -> SimResult:
     """Run the closed loop of `scenario` and return its logs (spec §3, paper Fig. 2).
 
