@@ -121,3 +121,25 @@ def readonly(arr: FloatArray) -> FloatArray:
     out = np.array(arr, dtype=np.float64, copy=True)
     out.setflags(write=False)
     return out
+
+
+def positive_int(name: str, value: Any, *, minimum: int = 1) -> int:
+    """`value` as an int ≥ `minimum`: integers and integral finite floats; bools, strings and
+    non-integral or non-finite floats are a `ValidationError` ."""
+    if isinstance(value, bool | np.bool_):
+        raise ValidationError(f"{name} = {value!r} must be an integer >= {minimum}, not a bool")
+    if isinstance(value, int | np.integer):
+        iv = int(value)
+    else:
+        if not isinstance(value, float | np.floating):
+            raise ValidationError(f"{name} = {value!r} must be an integer >= {minimum}")
+        fv = float(value)
+        if not (math.isfinite(fv) and fv == math.floor(fv)):
+            raise ValidationError(
+                f"{name} = {value!r} must be a finite integer >= {minimum} (got a non-integral or "
+                "non-finite value)"
+            )
+        iv = int(fv)
+    if iv < minimum:
+        raise ValidationError(f"{name} = {value!r} must be an integer >= {minimum}")
+    return iv

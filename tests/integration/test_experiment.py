@@ -154,4 +154,3 @@ def test_experiment_command_compare_writes_files(tmp_path, capsys) -> None:  # t
                  "experiment_saturation.npz"):  # fmt: skip
         assert (out / name).stat().st_size > 0
     assert json.loads((out / "experiment.json").read_text())["methods"]["II"]["J_p"] > 0
-

@@ -9,10 +9,9 @@ from typing import Any
 
 import numpy as np
 
-from velscale._validate import FloatArray, finite_array
+from velscale._validate import FloatArray, finite_array, positive_int
 from velscale.errors import ValidationError
 from velscale.vehicle.kinematics import _check_theta
-from velscale.vehicle.model import positive_int
 
 __all__ = [
     "ESO_RECOMMENDED",

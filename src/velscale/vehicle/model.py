@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from velscale._validate import FloatArray, finite_array, finite_scalar, readonly
+from velscale._validate import FloatArray, finite_array, finite_scalar, positive_int, readonly
 from velscale.errors import ValidationError
 from velscale.vehicle import _kernels as _k
 from velscale.vehicle.kinematics import _check_theta, _vec6
@@ -75,28 +75,6 @@ def _nonneg6(name: str, value: Any, units: tuple[str, ...]) -> FloatArray:
         if not v >= 0.0:
             raise ValidationError(f"{name}[{i}] = {v!r} must be finite and >= 0 ({units[i]})")
     return readonly(arr)
-
-
-def positive_int(name: str, value: Any, *, minimum: int = 1) -> int:
-    """`value` as an int ≥ `minimum`: integers and integral finite floats; bools, strings and
-    non-integral or non-finite floats are a `ValidationError` (shared by the control blocks)."""
-    if isinstance(value, bool | np.bool_):
-        raise ValidationError(f"{name} = {value!r} must be an integer >= {minimum}, not a bool")
-    if isinstance(value, int | np.integer):
-        iv = int(value)
-    else:
-        if not isinstance(value, float | np.floating):
-            raise ValidationError(f"{name} = {value!r} must be an integer >= {minimum}")
-        fv = float(value)
-        if not (math.isfinite(fv) and fv == math.floor(fv)):
-            raise ValidationError(
-                f"{name} = {value!r} must be a finite integer >= {minimum} (got a non-integral or "
-                "non-finite value)"
-            )
-        iv = int(fv)
-    if iv < minimum:
-        raise ValidationError(f"{name} = {value!r} must be an integer >= {minimum}")
-    return iv
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
