@@ -2,7 +2,7 @@
 
 Run: ``make bench`` or ``.venv/bin/python benchmarks/bench_control_loop.py [--quick]``.
 
-Times, in one process and interleaved in rounds (these machines are shared and noisy):
+Times, in one process, the contenders taken in turn in blocks (these machines are shared and noisy):
 - ``CascadeController.step`` (VFO + scaling + ADR, Python entry point with input checks) for method I,
   method II in closed form, method II through DAQP (``scaler=`` hook) and saturation, on the airship
   scenario after the dormant phase, the plant advanced between steps and not timed;
@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from velscale.cli.experiment_cmds import _Bench, run_loop, time_variant
+from velscale.cli.experiment_cmds import _Bench, measure_table3, run_loop
 from velscale.control._kernels import cascade_step
 
 VARIANTS = ("I", "II", "II-qp", "saturation")
@@ -53,45 +53,32 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer iterations, short loop (CI smoke)")
     ap.add_argument("--iterations", type=int, default=None)
-    ap.add_argument("--rounds", type=int, default=None)
+    ap.add_argument("--block", type=int, default=250, help="steps per turn (interleaving)")
     ap.add_argument("--loop-seconds", type=float, default=None)
     args = ap.parse_args()
-    n = args.iterations or (500 if args.quick else 10000)
-    rounds = args.rounds or (1 if args.quick else 3)
+    n = args.iterations or (500 if args.quick else 20000)
+    block = args.block
     loop_s = args.loop_seconds if args.loop_seconds is not None else (1.0 if args.quick else 10.0)
 
     print(f"# control-loop benchmark — {platform.processor() or platform.machine()}, "
           f"Python {platform.python_version()}, numpy {np.__version__}")  # fmt: skip
-    print(
-        f"{n} timed steps per method and round, {rounds} rounds interleaved; median of round medians\n"
-    )
-    med: dict[str, list[float]] = {v: [] for v in VARIANTS}
-    mean: dict[str, list[float]] = {v: [] for v in VARIANTS}
-    p99: dict[str, list[float]] = {v: [] for v in VARIANTS}
-    for _ in range(rounds):
-        for v in VARIANTS:
-            tm = time_variant(v, n)
-            med[v].append(tm.median_s)
-            mean[v].append(tm.mean_s)
-            p99[v].append(tm.p99_s)
+    print(f"{n} timed steps per method, the methods taken in turn in blocks of {block}\n")
+    timings = measure_table3(n, variants=VARIANTS, block=block)
     kern = kernel_timing(n)
 
-    def m(x: list[float]) -> float:
-        return float(np.median(x))
-
-    f_i = 1.0 / m(mean["I"])
+    f_i = timings["I"].f_hz
     print("| controller step | median µs | mean µs | p99 µs | f = 1/mean [Hz] | f / f(I) |")
     print("|---|---|---|---|---|---|")
     for v in VARIANTS:
-        f = 1.0 / m(mean[v])
-        print(f"| CascadeController.step, {v} | {m(med[v]) * 1e6:.1f} | {m(mean[v]) * 1e6:.1f} | "
-              f"{m(p99[v]) * 1e6:.1f} | {f:.0f} | {f / f_i:.2f} |")  # fmt: skip
+        tm = timings[v]
+        print(f"| CascadeController.step, {v} | {tm.median_s * 1e6:.1f} | {tm.mean_s * 1e6:.1f} | "
+              f"{tm.p99_s * 1e6:.1f} | {tm.f_hz:.0f} | {tm.f_hz / f_i:.2f} |")  # fmt: skip
     print(f"| compiled cascade_step, I | {np.median(kern) * 1e6:.1f} | {kern.mean() * 1e6:.1f} | "
           f"{np.percentile(kern, 99) * 1e6:.1f} | {1 / kern.mean():.0f} | "
           f"{(1 / kern.mean()) / f_i:.2f} |")  # fmt: skip
     print("\npaper Table 3: method I 164.52 Hz, method II (MATLAB quadprog) 84.57 Hz, ratio 0.51")
     ok_f = f_i >= 20000
-    ok_r = (1.0 / m(mean["II"])) / f_i >= 0.95
+    ok_r = timings["II"].f_hz / f_i >= 0.95
     print(f"target step ≥ 20 kHz for I: {'met' if ok_f else 'MISSED'} ({f_i:.0f} Hz); "
           f"f(II)/f(I) ≥ 0.95: {'met' if ok_r else 'MISSED'}")  # fmt: skip
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import gc
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -65,28 +65,67 @@ def time_steps(
     clock : callable, optional
         Monotonic clock in seconds (default `time.perf_counter`).
     """
-    clock = time.perf_counter if clock is None else clock
-    if n < 2:
-        raise ValidationError(f"n = {n} must be >= 2 iterations")
     for k in range(warmup):
         step(k)
         if between is not None:
             between(k)
-    times = np.empty(n)
-    for k in range(n):
-        t0 = clock()
-        step(warmup + k)
-        times[k] = clock() - t0
-        if between is not None:
-            between(warmup + k)
-    return StepTiming(
-        n=n,
-        mean_s=float(times.mean()),
-        std_s=float(times.std()),
-        median_s=float(np.median(times)),
-        p99_s=float(np.percentile(times, 99)),
-        max_s=float(times.max()),
+    shifted = (
+        lambda k: step(warmup + k),
+        None if between is None else lambda k: between(warmup + k),
     )
+    return time_interleaved({"step": shifted}, n, block=n, clock=clock)["step"]
+
+
+def time_interleaved(
+    contenders: Mapping[str, tuple[Callable[[int], object], Callable[[int], object] | None]],
+    n: int,
+    *,
+    block: int = 500,
+    clock: Callable[[], float] | None = None,
+) -> dict[str, StepTiming]:
+    """Time `n` calls of each contender's ``step(k)``, in blocks of `block` calls taken in turn.
+
+    Taking the contenders in turn, block by block, spreads the load of a shared machine evenly over
+    them, so that their ratios are fair. ``between(k)`` runs untimed after each step. Each contender
+    keeps its own iteration index k = 0 … n−1.
+
+    Parameters
+    ----------
+    contenders : mapping
+        name → (step, between or None).
+    n : int
+        Timed calls per contender (>= 2).
+    block : int
+        Calls per turn (>= 1).
+    clock : callable, optional
+        Monotonic clock in seconds (default `time.perf_counter`).
+    """
+    clock = time.perf_counter if clock is None else clock
+    if n < 2:
+        raise ValidationError(f"n = {n} must be >= 2 iterations")
+    if block < 1:
+        raise ValidationError(f"block = {block} must be >= 1 iteration")
+    times = {name: np.empty(n) for name in contenders}
+    for k0 in range(0, n, block):
+        for name, (step, between) in contenders.items():
+            out = times[name]
+            for k in range(k0, min(k0 + block, n)):
+                t0 = clock()
+                step(k)
+                out[k] = clock() - t0
+                if between is not None:
+                    between(k)
+    return {
+        name: StepTiming(
+            n=n,
+            mean_s=float(x.mean()),
+            std_s=float(x.std()),
+            median_s=float(np.median(x)),
+            p99_s=float(np.percentile(x, 99)),
+            max_s=float(x.max()),
+        )
+        for name, x in times.items()
+    }
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -22,12 +22,13 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from velscale.cli._realtime import LoopReport, StepTiming, run_fixed_rate, time_steps
+from velscale.cli._realtime import LoopReport, StepTiming, run_fixed_rate, time_interleaved
 from velscale.cli.simulation_cmds import _run, _write_json
 from velscale.errors import ValidationError
 
@@ -248,11 +249,13 @@ class _Bench:
             raise ValidationError(f"the simulated plant diverged: eta = {self.eta.tolist()}")
 
 
-def time_variant(variant: str, iterations: int) -> StepTiming:
-    """Time `iterations` controller steps of one variant after the dormant phase.
+def prepare_variant(
+    variant: str, iterations: int
+) -> tuple[Callable[[int], None], Callable[[int], None]]:
+    """A controller of one variant run past the dormant phase: its timed ``step(k)`` and untimed
+    ``between(k)`` (plant advanced by τ_s, new noisy measurement), for k = 0 … iterations−1.
 
-    References and noisy measurements are prepared outside the timed region; the plant advances one
-    τ_s between steps, untimed.
+    References and noisy measurements are prepared outside the timed region.
     """
     b = _Bench(variant)
     dt = b.scenario.dt
@@ -273,16 +276,17 @@ def time_variant(variant: str, iterations: int) -> StepTiming:
     for k in range(-warm, 0):
         step(k)
         between(k)
-    return time_steps(step, iterations, between=between, warmup=0)
+    return step, between
 
 
 def measure_table3(
-    iterations: int, *, variants: tuple[str, ...] = TABLE3_VARIANTS
+    iterations: int, *, variants: tuple[str, ...] = TABLE3_VARIANTS, block: int = 500
 ) -> dict[str, StepTiming]:
-    """Time `iterations` controller steps per variant (see `time_variant`)."""
+    """Time `iterations` controller steps per variant, the variants taken in turn in blocks."""
     if iterations < 100:
         raise ValidationError(f"iterations = {iterations} must be >= 100")
-    return {v: time_variant(v, iterations) for v in variants}
+    contenders = {v: prepare_variant(v, iterations) for v in variants}
+    return time_interleaved(contenders, iterations, block=block)
 
 
 def table3_json(timings: dict[str, StepTiming]) -> dict[str, Any]:
