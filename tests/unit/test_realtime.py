@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from velscale.cli._realtime import run_fixed_rate, time_steps
+from velscale.cli._realtime import run_fixed_rate, time_interleaved, time_steps
 from velscale.errors import ValidationError
 
 
@@ -77,3 +77,23 @@ def test_time_steps_excludes_between_work() -> None:
     assert timing.std_s == pytest.approx(1e-5, rel=1e-6)
     assert timing.f_hz == pytest.approx(1 / 3e-5, rel=1e-6)
     assert timing.max_s == pytest.approx(4e-5, rel=1e-6)
+
+
+def test_time_interleaved_takes_turns_and_keeps_indices() -> None:
+    clock = FakeClock(spin_tick=0.0)
+    order: list[tuple[str, int]] = []
+
+    def make(name: str, cost: float):  # type: ignore[no-untyped-def]
+        def step(k: int) -> None:
+            order.append((name, k))
+            clock.now += cost
+
+        return step, None
+
+    res = time_interleaved({"a": make("a", 1e-5), "b": make("b", 3e-5)}, 6, block=2, clock=clock)
+    assert order[:4] == [("a", 0), ("a", 1), ("b", 0), ("b", 1)]
+    assert [k for n, k in order if n == "b"] == list(range(6))
+    assert res["a"].mean_s == pytest.approx(1e-5)
+    assert res["b"].f_hz == pytest.approx(1 / 3e-5)
+    with pytest.raises(ValidationError, match="block = 0 must be >= 1"):
+        time_interleaved({"a": make("a", 0.0)}, 4, block=0, clock=clock)
