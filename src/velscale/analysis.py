@@ -7,8 +7,12 @@ statements into measured numbers on any run (simulated or logged):
 
 - ``ramp_slope``: least-squares slope of u_s while it rises from 10 % to 90 % of ν_1m, m/s²;
 - ``time_at_limit``: time with |u_s| within 0.5 % of ν_1m, s;
-- ``max_rate``: max_k |ν_is,k − ν_is,k−1| / τ_s,k per axis over consecutive samples at or after
-  T_start (compare with a_im, eq. 12-13);
+- ``max_rate``: max_k |ν_is,k − ν_is,k−1| / τ_s,k per axis over the samples at or after T_start
+  (compare with a_im, eq. 12-13). The step into the first active sample is measured from
+  ``start_memory``, the scaler's previous output there: 0 for a zero start (and for saturation, which
+  has no memory: the last applied command was 0), clip(ν̂, D_ν) for a bumpless start (spec §3);
+- ``start_rate``: that first step's |ν_is − memory_i| / τ_s per axis (saturation's jump at T_start,
+  spec §8.1);
 - ``rate_violations``: samples where that ratio exceeds a_im (by more than 1e-9 relative);
 - ``hf_rms_nu_s`` / ``hf_rms_tau``: RMS of the high-frequency part (signal minus its centred moving
   average over ``hf_window`` seconds) of ν̄_s and τ per axis — the noise level;
@@ -43,6 +47,7 @@ class ExperimentSummary:
     ramp_end: float
     time_at_limit: float
     max_rate: tuple[float, float, float, float]
+    start_rate: tuple[float, float, float, float]
     rate_limit: tuple[float, float, float, float]
     rate_violations: tuple[int, int, int, int]
     hf_rms_nu_s: tuple[float, float, float, float]
@@ -109,6 +114,7 @@ def experiment_summary(
     nu_max: ArrayLike,
     a_max: ArrayLike,
     t_start: float,
+    start_memory: ArrayLike | None = None,
     hf_window: float = 0.5,
 ) -> ExperimentSummary:
     """Measure the Fig. 6 features of a run.
@@ -125,6 +131,8 @@ def experiment_summary(
         Amplitude limits ν_im (eq. 9) and rate limits a_im (eq. 10).
     t_start : float
         End of the dormant phase T_start, s; only samples at or after it are analysed.
+    start_memory : array_like, shape (4,), optional
+        The scaler's previous output at the first active sample (default zeros), m/s and rad/s.
     hf_window : float
         Width of the moving average whose residual is the high-frequency part, s.
 
@@ -158,10 +166,15 @@ def experiment_summary(
     dt_a = np.diff(ta)
     time_at_limit = float(np.sum(dt_a[at_limit[1:]]))
 
-    # rates over the measured intervals between consecutive active samples (eq. 12-13). The step into
-    # the first active sample is not a rate of the scaler: its memory there is 0 or, with a bumpless
-    # start, the velocity estimate (spec §3), not the logged dormant value.
-    rates = np.abs(np.diff(sa, axis=0)) / dt_a[:, None]
+    # rates over the measured intervals (eq. 12-13); the first one from the scaler's memory at T_start
+    mem = (
+        np.zeros(4)
+        if start_memory is None
+        else finite_array("start_memory", start_memory, shape=(4,))
+    )
+    dt0 = float(tt[k0] - tt[k0 - 1]) if k0 > 0 else float(np.median(dt_a))
+    start_rate = np.abs(sa[0] - mem) / dt0
+    rates = np.vstack([start_rate, np.abs(np.diff(sa, axis=0)) / dt_a[:, None]])
     max_rate = rates.max(axis=0)
     violations = (rates > am * (1.0 + 1e-9) + 1e-12).sum(axis=0)
 
@@ -176,6 +189,7 @@ def experiment_summary(
         ramp_end=r1,
         time_at_limit=time_at_limit,
         max_rate=tuple(float(v) for v in max_rate),  # type: ignore[arg-type]
+        start_rate=tuple(float(v) for v in start_rate),  # type: ignore[arg-type]
         rate_limit=tuple(float(v) for v in am),  # type: ignore[arg-type]
         rate_violations=tuple(int(v) for v in violations),  # type: ignore[arg-type]
         hf_rms_nu_s=tuple(float(v) for v in rms_s),  # type: ignore[arg-type]

@@ -9,7 +9,7 @@ import pytest
 
 from velscale.analysis import experiment_summary
 from velscale.cli import _realtime, main
-from velscale.cli.experiment_cmds import run_loop
+from velscale.cli.experiment_cmds import run_loop, start_memory
 from velscale.sim import paper_experiment, simulate
 
 A_MAX = np.array([0.1, 0.4, 0.4, 0.4])
@@ -25,7 +25,8 @@ def runs() -> dict[tuple[str, bool], object]:
 def _summary(result):  # type: ignore[no-untyped-def]
     sc = result.scenario
     return experiment_summary(result.t, result.nubar_s, result.tau, nu_max=sc.limits.nu_max,
-                              a_max=sc.limits.a_max, t_start=sc.t_start)  # fmt: skip
+                              a_max=sc.limits.a_max, t_start=sc.t_start,
+                              start_memory=start_memory(result))  # fmt: skip
 
 
 def test_scenario_is_the_papers() -> None:
@@ -63,10 +64,21 @@ def test_no_sway_force_ever(runs, method, noise) -> None:  # type: ignore[no-unt
 def test_rate_limits_hold_with_noise(runs, method) -> None:  # type: ignore[no-untyped-def]
     r = runs[(method, True)]
     act = np.flatnonzero(r.active)
-    d_nu = np.abs(np.diff(r.nubar_s[act], axis=0))
-    bound = A_MAX * r.dt[act[1:], None]  # the measured interval tau_s,k (eq. 13)
+    # every step from the scaler's memory: clip(nu_hat) at the bumpless start, then its own output
+    prev = np.vstack([start_memory(r), r.nubar_s[act[:-1]]])
+    assert np.all(start_memory(r) != 0.0)  # the start really is bumpless (not from zero)
+    d_nu = np.abs(r.nubar_s[act] - prev)
+    bound = A_MAX * r.dt[act, None]  # the measured interval tau_s,k (eq. 13)
     assert np.all(d_nu <= bound * (1 + 1e-9) + 1e-12)
     assert _summary(r).rate_violations == (0, 0, 0, 0)
+
+
+def test_saturation_jumps_at_t_start_without_noise(runs) -> None:  # type: ignore[no-untyped-def]
+    s = _summary(runs[("saturation", False)])
+    assert s.start_rate[0] == pytest.approx(NU_MAX[0] / 0.006, rel=1e-9)  # 0 -> nu_1m in one sample
+    assert s.rate_violations[0] >= 1
+    for method in ("I", "II"):
+        assert _summary(runs[(method, False)]).start_rate[0] <= A_MAX[0] * (1 + 1e-9)
 
 
 def test_saturation_breaks_the_rate_limits_with_noise(runs) -> None:  # type: ignore[no-untyped-def]
@@ -154,3 +166,10 @@ def test_experiment_command_compare_writes_files(tmp_path, capsys) -> None:  # t
                  "experiment_saturation.npz"):  # fmt: skip
         assert (out / name).stat().st_size > 0
     assert json.loads((out / "experiment.json").read_text())["methods"]["II"]["J_p"] > 0
+
+
+def test_experiment_rejects_a_horizon_without_active_phase(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    out = tmp_path / "none"
+    assert main(["experiment", "--t-end", "3", "--out", str(out)]) == 2
+    assert "--t-end = 3.0 s must exceed T_start" in capsys.readouterr().err
+    assert not out.exists()  # nothing written before the input was checked

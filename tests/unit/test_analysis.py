@@ -81,3 +81,17 @@ def test_bad_time_axis_named() -> None:
     s[1, 2] = np.nan
     with pytest.raises(ValidationError, match=r"nubar_s\[1, 2\] = nan must be finite"):
         experiment_summary(np.arange(4.0), s, np.zeros((4, 6)), nu_max=1, a_max=1, t_start=0)
+
+
+def test_start_step_measured_from_the_scaler_memory() -> None:
+    t = np.arange(0.0, 10.0, 0.01)
+    s = np.zeros((t.size, 4))
+    s[t >= 5.0 - 1e-9, 2] = 0.3  # a jump of 0.3 rad/s at T_start, constant afterwards
+    tau = np.zeros((t.size, 6))
+    kw = {"nu_max": 1.0, "a_max": 1.0, "t_start": 5.0}
+    jump = experiment_summary(t, s, tau, **kw)  # zero start: the jump is a rate of 30 rad/s^2
+    assert jump.start_rate[2] == pytest.approx(30.0)
+    assert jump.rate_violations == (0, 0, 1, 0)
+    held = experiment_summary(t, s, tau, start_memory=[0, 0, 0.3, 0], **kw)  # bumpless memory
+    assert held.start_rate == (0.0, 0.0, 0.0, 0.0)
+    assert held.rate_violations == (0, 0, 0, 0)

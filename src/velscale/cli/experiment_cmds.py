@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -30,7 +31,7 @@ import numpy as np
 
 from velscale.cli._realtime import LoopReport, StepTiming, run_fixed_rate, time_interleaved
 from velscale.cli.simulation_cmds import _run, _write_json
-from velscale.errors import ValidationError
+from velscale.errors import DivergenceError, ValidationError
 
 #: The paper's Table 3: loop frequency f (Hz) and std of the sampling time σ_s (s).
 PAPER_TABLE3: dict[str, dict[str, float]] = {
@@ -99,6 +100,20 @@ def register(subparsers: Any) -> None:
 
 
 # ---------------------------------------------------------------------------- experiment
+def start_memory(result: Any) -> Any:
+    """The scaler's previous output at the first active sample of `result` (spec §3).
+
+    clip(ν̂ reduced, D_ν) for a bumpless start of a method with memory (I, II); otherwise 0 (a zero
+    start, or saturation / none, whose last applied command before T_start was 0).
+    """
+    sc = result.scenario
+    active = np.flatnonzero(result.t >= sc.t_start)
+    if not (sc.bumpless and sc.method in ("I", "II")) or active.size == 0:
+        return np.zeros(4)
+    nu_hat = result.nu_hat[active[0], [0, 3, 4, 5]]
+    return np.clip(nu_hat, -sc.limits.nu_max, sc.limits.nu_max)
+
+
 def experiment_record(result: Any, wall_s: float) -> dict[str, Any]:
     """The JSON summary of one experiment run: Fig. 6 features and J_p, J_o, J_τ over [T_start, end]."""
     from velscale.analysis import experiment_summary
@@ -111,6 +126,7 @@ def experiment_record(result: Any, wall_s: float) -> dict[str, Any]:
         nu_max=sc.limits.nu_max,
         a_max=sc.limits.a_max,
         t_start=sc.t_start,
+        start_memory=start_memory(result),
     )
     m = result.metrics(sc.t_start, float(result.t[-1]))
     rec: dict[str, Any] = feats.to_dict()
@@ -132,6 +148,17 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     from velscale.sim import paper_experiment
 
     methods = EXPERIMENT_METHODS if args.compare else (args.method,)
+    scenarios = []
+    for method in methods:  # build and check every scenario before anything is written
+        sc = paper_experiment(method, noise=not args.no_noise, seed=args.seed)
+        if args.t_end is not None:
+            sc = sc.replace(t_end=args.t_end)
+        if sc.t_end < sc.t_start + 3 * sc.dt:
+            raise ValidationError(
+                f"--t-end = {sc.t_end} s must exceed T_start = {sc.t_start} s by at least "
+                f"3 samples ({3 * sc.dt:g} s): the experiment features need an active phase"
+            )
+        scenarios.append(sc)
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
     summary: dict[str, Any] = {
@@ -141,10 +168,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         "methods": {},
     }
     results: dict[str, Any] = {}
-    for method in methods:
-        sc = paper_experiment(method, noise=not args.no_noise, seed=args.seed)
-        if args.t_end is not None:
-            sc = sc.replace(t_end=args.t_end)
+    for sc in scenarios:
         result, wall = _run(sc, f"experiment ({sc.method})")
         results[sc.method] = result
         result.save(out / f"experiment_{sc.method}.npz")
@@ -238,15 +262,20 @@ class _Bench:
 
     def control(self, t: float, eta_m: Any, ref: tuple[Any, Any, Any]) -> None:
         step = self.ctrl.step(t, eta_m, *ref, scaler=self.scaler)
-        self.tau = np.array(step.tau)
+        self.tau[:] = step.tau
 
     def advance(self, dt: float) -> None:
         from velscale.vehicle._kernels import plant_step_rk4
 
         plant_step_rk4(self.eta, self.nu, self.tau, self.tau_dist, dt, self.scenario.n_sub,
                        *self.plant_args)  # fmt: skip
+        self.t += dt
         if not (np.isfinite(self.eta).all() and np.isfinite(self.nu).all()):
-            raise ValidationError(f"the simulated plant diverged: eta = {self.eta.tolist()}")
+            raise DivergenceError(
+                f"the simulated plant diverged at t = {self.t:.4f} s: eta = {self.eta.tolist()}, "
+                f"nu = {self.nu.tolist()}",
+                t=self.t,
+            )
 
 
 def prepare_variant(
@@ -360,15 +389,20 @@ def run_loop(
         w.control(k * w.scenario.dt, w.measure(), w.reference(k * w.scenario.dt))
         w.advance(w.scenario.dt)
     b = _Bench(variant, noise=noise, seed=seed)
+    clock = kw.get("clock") or time.perf_counter
     e_p: list[float] = []
     t_log: list[float] = []
+    ctrl_s: list[float] = []
 
     def step(t: float) -> None:
         if t > b.t_prev:
-            b.advance(t - b.t_prev)
+            b.advance(t - b.t_prev)  # the world between two samples (not the controller's cost)
         b.t_prev = t
         ref = b.reference(t)
-        b.control(t, b.measure(), ref)
+        eta_m = b.measure()
+        c0 = clock()
+        b.control(t, eta_m, ref)
+        ctrl_s.append(clock() - c0)
         e_p.append(float(np.linalg.norm(ref[0] - b.eta[:3])))
         t_log.append(t)
 
@@ -377,6 +411,9 @@ def run_loop(
         "simulated_s": t_log[-1] if t_log else 0.0,
         "e_p_final_m": e_p[-1] if e_p else float("nan"),
         "e_p_max_m": max(e_p) if e_p else float("nan"),
+        # the controller alone; the loop's step time also holds the simulated plant and reference
+        "controller_mean_s": float(np.mean(ctrl_s)) if ctrl_s else float("nan"),
+        "controller_max_s": float(np.max(ctrl_s)) if ctrl_s else float("nan"),
     }
     return report, tracking
 
@@ -395,7 +432,9 @@ def _cmd_loop(args: argparse.Namespace) -> int:
             f"loop {args.method} at {report.rate_hz:g} Hz for {report.duration_s:g} s: "
             f"achieved {report.achieved_hz:.2f} Hz, jitter σ = {report.jitter_s * 1e3:.3f} ms, "
             f"max release delay {report.max_release_delay_s * 1e3:.3f} ms, "
-            f"step mean {report.step_mean_s * 1e6:.1f} µs (max {report.step_max_s * 1e6:.1f} µs), "
+            f"controller {tracking['controller_mean_s'] * 1e6:.1f} µs mean "
+            f"(max {tracking['controller_max_s'] * 1e6:.1f} µs), step incl. simulated plant "
+            f"{report.step_mean_s * 1e6:.1f} µs (max {report.step_max_s * 1e6:.1f} µs), "
             f"overruns {report.overruns} (skipped ticks {report.skipped_ticks}); "
             f"|e_p| {tracking['e_p_max_m']:.3f} m max, {tracking['e_p_final_m']:.3f} m at the end"
         )
