@@ -244,7 +244,7 @@ def test_non_finite_state_is_a_divergence():
 
 def test_unstable_observer_sampling_is_rejected_before_running():
     with pytest.raises(ValueError, match=r"omega_o \* dt"):
-        simulate(paper_simulation("I", dt=0.1, t_end=1.0))
+        simulate(paper_simulation("I", dt=0.1, t_end=1.0, t_start=0.5))
 
 
 def test_nominal_vehicle_equals_mass_scale_for_a_uniform_scale(paper):

@@ -44,7 +44,7 @@ def test_save_load_round_trip(tmp_path, short_run):
 
 
 def test_save_load_experiment_with_noise(tmp_path):
-    r = simulate(paper_experiment("I", t_end=1.0, seed=4))
+    r = simulate(paper_experiment("I", t_end=1.0, t_start=0.5, seed=4))
     again = SimResult.load(r.save(tmp_path / "exp.npz"))
     np.testing.assert_array_equal(again.eta_meas, r.eta_meas)
     assert again.scenario.noise.position_std == 1e-3

@@ -176,6 +176,8 @@ nu_max = 0.5
 a_max = [0.1, 0.4, 0.4, 0.4]
 [trajectory]
 kind = "eq32"
+[controller]
+t_start = 1.0
 [time]
 t_end = 2.0
 dt = 0.005
@@ -192,7 +194,7 @@ angle_std_deg = 0.5
 
 
 def test_sample_times_nominal_and_jittered():
-    sc = paper_simulation(t_end=1.0)
+    sc = paper_simulation(t_end=1.0, t_start=0.5)
     t = sample_times(sc, np.random.default_rng(0))
     np.testing.assert_array_equal(t, np.arange(101) * 0.01)
     sj = sc.replace(jitter=SamplingJitter(kind="uniform", scale=0.004))
@@ -222,3 +224,99 @@ def test_nominal_vehicle_field_and_toml(tmp_path):
         paper_simulation(nominal_vehicle="SIM")
     with pytest.raises(ConfigError, match=r"unknown key 'nominal_vehicle\.mass'"):
         load_scenario(_write(tmp_path, 'base = "paper-simulation"\n[nominal_vehicle]\nmass = 1\n'))
+
+
+@pytest.mark.parametrize("name", ["../escape", "a/b", "a\\b", "", ".hidden", "x y", "é", "a" * 101])
+def test_name_must_be_a_safe_file_stem(name):
+    with pytest.raises(ValidationError, match=r"name = .* must be 1-100 characters"):
+        paper_simulation(name=name)
+
+
+def test_name_accepts_letters_digits_dash_underscore_dot():
+    assert paper_simulation(name="run-1_v2.0").name == "run-1_v2.0"
+    with pytest.raises(ValidationError, match="name = 3 must be a string"):
+        paper_simulation(name=3)
+
+
+def test_toml_name_escaping_out_is_rejected(tmp_path):
+    with pytest.raises(ConfigError, match=r"s\.toml: name = '\.\./escape' must be") as info:
+        load_scenario(_write(tmp_path, 'base = "paper-simulation"\nname = "../escape"\n'))
+    assert str(tmp_path / "s.toml") in str(info.value)
+    with pytest.raises(ConfigError, match="name = 3 must be a string"):
+        load_scenario(_write(tmp_path, 'base = "paper-simulation"\nname = 3\n'))
+
+
+def test_huge_horizon_is_rejected_before_allocating():
+    with pytest.raises(
+        ValidationError, match=r"gives 1e\+14 control samples, more than 5e\+07"
+    ) as info:
+        paper_simulation(t_end=1e12)
+    assert "GB" in str(info.value)
+    from velscale.sim.scenario import MAX_SAMPLES
+
+    ok = paper_simulation(t_end=(MAX_SAMPLES - 1) * 0.01)  # validating does not allocate the logs
+    assert ok.n_samples_nominal == MAX_SAMPLES
+
+
+def test_t_start_must_precede_t_end():
+    with pytest.raises(ValidationError, match=r"t_start = 5\.0 must be < t_end = 4\.0 \(s\)"):
+        paper_simulation(t_end=4.0)
+    with pytest.raises(ValidationError, match=r"t_start = 5\.0 must be < t_end = 5\.0"):
+        paper_simulation(t_end=5.0)
+    assert paper_simulation(t_end=4.0, t_start=0.0).t_start == 0.0
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        ({"seed": math.inf}, r"seed = inf must be a finite integer >= 0"),
+        ({"seed": -1}, r"seed = -1 must be an integer >= 0"),
+        ({"seed": True}, r"seed = True must be an integer >= 0, not a bool"),
+        ({"seed": 1.5}, r"seed = 1\.5 must be a finite integer"),
+        ({"n_sub": math.nan}, r"n_sub = nan must be a finite integer >= 1"),
+        ({"n_sub": True}, r"n_sub = True must be an integer >= 1, not a bool"),
+        ({"t_end": True}, r"t_end = True must be a number, not a bool \(s\)"),
+        ({"dt": True}, r"dt = True must be a number, not a bool \(s\)"),
+        ({"t_start": False}, r"t_start = False must be a number, not a bool \(s\)"),
+        ({"nominal_mass_scale": True}, r"nominal_mass_scale = True must be a number, not a bool"),
+        ({"eta0": [True, 0, 0, 0, 0, 0]}, r"eta0 = .* must be numbers, not bools"),
+        ({"tau_dist": np.zeros(6, dtype=bool)}, r"tau_dist = .* must be numbers, not bools"),
+        ({"sigma": np.True_}, r"sigma = .* must be \+1 or -1"),
+    ],
+)
+def test_numeric_fields_reject_non_numbers(overrides, message):
+    with pytest.raises(ValidationError, match=message):
+        paper_simulation(**overrides)
+
+
+def test_sub_objects_reject_bools():
+    with pytest.raises(ValidationError, match="position_std = True must be a number, not a bool"):
+        MeasurementNoise(position_std=True)
+    with pytest.raises(ValidationError, match="scale = True must be a number, not a bool"):
+        SamplingJitter(kind="normal", scale=True)
+    with pytest.raises(ValidationError, match="w = True must be a number, not a bool"):
+        SimulationTrajectory(w=True)
+    with pytest.raises(ValidationError, match="v = False must be a number, not a bool"):
+        ExperimentTrajectory(v=False)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("[limits]\nnu_max = 1e-310", r"limits\.nu_max\[0\] = 1e-310 must be >= .*a normal float"),
+        ("[limits]\na_max = [1, 1, 1, 1e-320]", r"limits\.a_max\[3\] = 1e-320 must be"),
+        ("[initial]\neta0 = [0, 0, 0, 0, 1.56, 0]", r"initial\.eta0\[4\] = 1\.56 must satisfy"),
+        (
+            "[time]\nt_end = 1e12",
+            r"time\.t_end = 1e\+12 with dt = 0\.01 gives 1e\+14 control samples",
+        ),
+        ("[time]\nt_end = 0.001", r"time\.t_end = 0\.001 must be >= dt = 0\.01 \(s\)"),
+        ("[controller]\nt_start = 60.0", r"controller\.t_start = 60\.0 must be < t_end = 50\.0"),
+        ("[trajectory]\nkind = 'eq24'\nw = true", r"trajectory\.w = True must be a number"),
+    ],
+)
+def test_toml_errors_from_sub_objects_name_file_and_key(tmp_path, text, message):
+    path = _write(tmp_path, 'base = "paper-simulation"\n' + text + "\n")
+    with pytest.raises(ConfigError, match=message) as info:
+        load_scenario(path)
+    assert str(info.value).startswith(f"{path}: ")

@@ -2,6 +2,7 @@
 
 Every error is a `velscale.errors.ConfigError` whose message starts with the dotted key, e.g.
 ``unknown key 'gains.kp' (did you mean 'k_p'?)`` or ``limits.a_max[2] = -1 must be > 0 (rad/s^2)``.
+The exception is `number`, the scalar check of the sim dataclasses themselves (a `ValidationError`).
 """
 
 from __future__ import annotations
@@ -15,9 +16,22 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from velscale._validate import finite_scalar
 from velscale.errors import ConfigError, ValidationError
 
 FloatArray = NDArray[np.float64]
+
+
+def number(
+    name: str, value: Any, *, unit: str = "", positive: bool = False, nonnegative: bool = False
+) -> float:
+    """`velscale._validate.finite_scalar` that also refuses bools (``True`` is not a time or a gain).
+
+    Raises `ValidationError` (the Python API's error; the TOML readers use `scalar`).
+    """
+    if isinstance(value, bool | np.bool_):
+        raise ValidationError(f"{name} = {value!r} must be a number, not a bool{_u(unit)}")
+    return finite_scalar(name, value, unit=unit, positive=positive, nonnegative=nonnegative)
 
 
 def check_keys(data: Mapping[str, Any], allowed: Iterable[str], *, where: str) -> None:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import re
 import tomllib
 from dataclasses import dataclass, field
 from typing import Any
@@ -23,11 +24,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from velscale._validate import finite_array, finite_scalar, readonly
+from velscale._validate import finite_array, positive_int, readonly
 from velscale.control.gains import ADR_AIRSHIP, ADR_SIM, VFO_AIRSHIP, VFO_SIM, ADRGains, VFOGains
 from velscale.errors import ConfigError, ValidationError
 from velscale.scaling.limits import RATE_UNITS, VELOCITY_UNITS, ScalingLimits
 from velscale.sim import _config as cfg
+from velscale.sim._config import number
 from velscale.sim.trajectories import (
     ExperimentTrajectory,
     SimulationTrajectory,
@@ -39,6 +41,7 @@ from velscale.vehicle import AIRSHIP, SIM, THETA_GUARD, RigidBody
 FloatArray = NDArray[np.float64]
 
 __all__ = [
+    "MAX_SAMPLES",
     "METHODS",
     "MeasurementNoise",
     "SamplingJitter",
@@ -61,6 +64,15 @@ PRESETS: dict[str, RigidBody] = {"SIM": SIM, "AIRSHIP": AIRSHIP}
 _ETA_UNITS = ("m", "m", "m", "rad", "rad", "rad")
 _NU_UNITS = ("m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s")
 _TAU_UNITS = ("N", "N", "N", "N m", "N m", "N m")
+
+#: Most control samples a scenario may have (⌊t_end/τ_s⌋ + 1): the logs are preallocated, so the
+#: horizon sets the memory of a run before it starts.
+MAX_SAMPLES = 50_000_000
+#: Approximate memory per control sample of `simulate` (logs, reference, noise, desired angles), bytes.
+BYTES_PER_SAMPLE = 640
+
+#: Allowed scenario names: they become file names (``<name>_<method>.npz``), so no separators.
+_NAME_RE = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]*")
 
 
 def canonical_method(method: Any) -> str:
@@ -89,11 +101,11 @@ class MeasurementNoise:
     def __post_init__(self) -> None:
         object.__setattr__(
             self, "position_std",
-            finite_scalar("position_std", self.position_std, unit="m", nonnegative=True),
+            number("position_std", self.position_std, unit="m", nonnegative=True),
         )  # fmt: skip
         object.__setattr__(
             self, "angle_std",
-            finite_scalar("angle_std", self.angle_std, unit="rad", nonnegative=True),
+            number("angle_std", self.angle_std, unit="rad", nonnegative=True),
         )  # fmt: skip
 
     @property
@@ -134,10 +146,8 @@ class SamplingJitter:
     def __post_init__(self) -> None:
         if self.kind not in _JITTER_KINDS:
             raise ValidationError(f"kind = {self.kind!r} must be one of {list(_JITTER_KINDS)}")
-        object.__setattr__(
-            self, "scale", finite_scalar("scale", self.scale, unit="s", nonnegative=True)
-        )
-        frac = finite_scalar("min_fraction", self.min_fraction, positive=True)
+        object.__setattr__(self, "scale", number("scale", self.scale, unit="s", nonnegative=True))
+        frac = number("min_fraction", self.min_fraction, positive=True)
         if frac > 1.0:
             raise ValidationError(f"min_fraction = {frac!r} must be in (0, 1]")
         object.__setattr__(self, "min_fraction", frac)
@@ -152,7 +162,25 @@ class SamplingJitter:
         return {"kind": self.kind, "scale": self.scale, "min_fraction": self.min_fraction}
 
 
+def _check_name(name: Any) -> str:
+    """`name` if it is a safe file-name stem (letters, digits, '-', '_', '.'; no leading dot)."""
+    if not isinstance(name, str):
+        raise ValidationError(f"name = {name!r} must be a string")
+    if not name or len(name) > 100 or not _NAME_RE.fullmatch(name):
+        raise ValidationError(
+            f"name = {name!r} must be 1-100 characters of letters, digits, '-', '_' and '.', "
+            "not starting with '.' (it becomes part of file names)"
+        )
+    return name
+
+
 def _vec6(name: str, value: Any, units: tuple[str, ...]) -> FloatArray:
+    if (
+        isinstance(value, bool | np.bool_)
+        or (isinstance(value, list | tuple) and any(isinstance(v, bool | np.bool_) for v in value))
+        or (isinstance(value, np.ndarray) and value.dtype == np.bool_)
+    ):
+        raise ValidationError(f"{name} = {value!r} must be numbers, not bools ({', '.join(units)})")
     arr = finite_array(name, value, unit=units[0])
     if arr.shape != (6,):
         raise ValidationError(f"{name} must have shape (6,), got {arr.shape}")
@@ -187,13 +215,14 @@ class Scenario:
     nu0 : array_like, shape (6,)
         Initial body velocity [u, v, w, p, q, r], m/s and rad/s.
     t_end : float
-        Horizon, s (the last sample is at the largest t_k ≤ t_end).
+        Horizon, s (the last sample is at the largest t_k ≤ t_end); at most `MAX_SAMPLES` samples.
     dt : float
         Nominal sampling interval τ_s, s (also sets ν̃ = a_m τ_s, eq. 13).
     n_sub : int
         RK4 substeps per control interval (spec §9: 5).
     t_start : float
-        T_start, s: before it the dynamic controller is dormant (ν_s = 0, τ = 0, ESO running; spec §3).
+        T_start, s, in [0, t_end): before it the dynamic controller is dormant (ν_s = 0, τ = 0, ESO
+        running; spec §3).
     sigma : {1, -1}
         Motion strategy σ (forward / backward), spec §4.2.
     tau_dist : array_like, shape (6,)
@@ -207,7 +236,8 @@ class Scenario:
     bumpless : bool
         Start the scaling memory at T_start from the estimate ν̂ clipped to D_ν instead of 0 (spec §3).
     name : str
-        A label used in file names and figure titles.
+        A label used in file names and figure titles: 1-100 letters, digits, '-', '_' or '.', not
+        starting with '.' (no path separators, so ``<name>_<method>.npz`` stays in its folder).
     """
 
     vehicle: RigidBody
@@ -246,34 +276,43 @@ class Scenario:
             raise ValidationError(f"nominal_vehicle must be a RigidBody or None, got {got}")
         s(self, "method", canonical_method(self.method))
         s(self, "nominal_mass_scale",
-          finite_scalar("nominal_mass_scale", self.nominal_mass_scale, positive=True))  # fmt: skip
+          number("nominal_mass_scale", self.nominal_mass_scale, positive=True))  # fmt: skip
         s(self, "eta0", _vec6("eta0", self.eta0, _ETA_UNITS))
-        if not abs(self.eta0[4]) < THETA_GUARD:
+        if not abs(self.eta0[4]) < THETA_GUARD:  # the one check of the initial pitch (Remark 1)
             raise ValidationError(
                 f"eta0[4] = {float(self.eta0[4])!r} must satisfy |theta| < {THETA_GUARD:.4f} (rad)"
             )
         s(self, "nu0", _vec6("nu0", self.nu0, _NU_UNITS))
         s(self, "tau_dist", _vec6("tau_dist", self.tau_dist, _TAU_UNITS))
-        dt = finite_scalar("dt", self.dt, unit="s", positive=True)
+        dt = number("dt", self.dt, unit="s", positive=True)
         s(self, "dt", dt)
-        t_end = finite_scalar("t_end", self.t_end, unit="s", positive=True)
+        t_end = number("t_end", self.t_end, unit="s", positive=True)
         if t_end < dt:
             raise ValidationError(f"t_end = {t_end!r} must be >= dt = {dt!r} (s)")
         s(self, "t_end", t_end)
-        s(self, "t_start", finite_scalar("t_start", self.t_start, unit="s", nonnegative=True))
-        if isinstance(self.n_sub, bool) or int(self.n_sub) != self.n_sub or self.n_sub < 1:
-            raise ValidationError(f"n_sub = {self.n_sub!r} must be an integer >= 1")
-        s(self, "n_sub", int(self.n_sub))
-        if self.sigma not in (1, -1) or isinstance(self.sigma, bool):
+        n = self.n_samples_nominal
+        if n > MAX_SAMPLES:
+            raise ValidationError(
+                f"t_end = {t_end:.6g} with dt = {dt:.6g} gives {n:.4g} control samples, more than "
+                f"{MAX_SAMPLES:.0e}; the preallocated logs would need about "
+                f"{n * BYTES_PER_SAMPLE / 1e9:.3g} GB (shorten t_end or lengthen dt)"
+            )
+        t_start = number("t_start", self.t_start, unit="s", nonnegative=True)
+        if not t_start < t_end:
+            raise ValidationError(
+                f"t_start = {t_start!r} must be < t_end = {t_end!r} (s): the dormant phase "
+                "(nu_s = 0, tau = 0) would cover the whole run"
+            )
+        s(self, "t_start", t_start)
+        s(self, "n_sub", positive_int("n_sub", self.n_sub))
+        if self.sigma not in (1, -1) or isinstance(self.sigma, bool | np.bool_):
             raise ValidationError(f"sigma = {self.sigma!r} must be +1 or -1")
         s(self, "sigma", int(self.sigma))
-        if isinstance(self.seed, bool) or int(self.seed) != self.seed or self.seed < 0:
-            raise ValidationError(f"seed = {self.seed!r} must be an integer >= 0")
-        s(self, "seed", int(self.seed))
+        s(self, "seed", positive_int("seed", self.seed, minimum=0))
         if not isinstance(self.bumpless, bool | np.bool_):
             raise ValidationError(f"bumpless = {self.bumpless!r} must be true or false")
         s(self, "bumpless", bool(self.bumpless))
-        s(self, "name", str(self.name))
+        s(self, "name", _check_name(self.name))
 
     # ------------------------------------------------------------------ helpers
     def replace(self, **changes: Any) -> Scenario:
@@ -366,7 +405,9 @@ class Scenario:
             raise ConfigError(f"base = {base_name!r} must be one of {sorted(_BASES)}")
         kw: dict[str, Any] = {}
         if "name" in data:
-            kw["name"] = str(data["name"])
+            if not isinstance(data["name"], str):
+                raise ConfigError(f"name = {data['name']!r} must be a string")
+            kw["name"] = data["name"]
         elif base is None:
             kw["name"] = "custom"
         if "method" in data:
@@ -432,8 +473,8 @@ class Scenario:
                 )
             kw["jitter"] = _wrap(lambda: SamplingJitter(**cur_j), "jitter")
         if base is not None:
-            return _wrap(lambda: base.replace(**kw), "")
-        return _wrap(lambda: cls(**kw), "")
+            return _wrap_scenario(lambda: base.replace(**kw))
+        return _wrap_scenario(lambda: cls(**kw))
 
     @classmethod
     def from_toml(cls, path: str | os.PathLike[str]) -> Scenario:
@@ -441,11 +482,11 @@ class Scenario:
         try:
             with open(path, "rb") as fh:
                 data = tomllib.load(fh)
-        except tomllib.TOMLDecodeError as exc:
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
             raise ConfigError(f"{os.fspath(path)}: invalid TOML: {exc}") from exc
         try:
             return cls.from_dict(data)
-        except ConfigError as exc:
+        except ValidationError as exc:  # ConfigError included: every message gets the file name
             raise ConfigError(f"{os.fspath(path)}: {exc}") from exc
 
 
@@ -473,6 +514,30 @@ def _wrap(fn: Any, where: str) -> Any:
     except ValidationError as exc:
         prefix = f"{where}." if where else ""
         raise ConfigError(f"{prefix}{exc}") from exc
+
+
+#: TOML key of each `Scenario` field whose key is not the field name itself.
+_FIELD_KEYS = {
+    "t_start": "controller.t_start", "sigma": "controller.sigma",
+    "bumpless": "controller.bumpless", "nominal_mass_scale": "controller.nominal_mass_scale",
+    "eta0": "initial.eta0", "nu0": "initial.nu0", "t_end": "time.t_end", "dt": "time.dt",
+    "n_sub": "time.n_sub", "tau_dist": "disturbance.tau_dist",
+}  # fmt: skip
+
+
+def _wrap_scenario(fn: Any) -> Any:
+    """Run `fn` (building the Scenario), naming the TOML key in a ValidationError of a field."""
+    try:
+        return fn()
+    except ConfigError:
+        raise
+    except ValidationError as exc:
+        msg = str(exc)
+        for name, key in _FIELD_KEYS.items():
+            if msg.startswith((name + " ", name + "[")):
+                msg = key + msg[len(name) :]
+                break
+        raise ConfigError(msg) from exc
 
 
 def _vehicle_from(data: dict[str, Any], base: Scenario | None) -> dict[str, Any]:
@@ -572,7 +637,8 @@ def _limits_from(data: dict[str, Any], base: Scenario | None) -> dict[str, Any]:
                                   broadcast=True)  # fmt: skip
         elif cur[key] is None:
             raise ConfigError(f"limits.{key} is missing")
-    return {"limits": ScalingLimits(nu_max=cur["nu_max"], a_max=cur["a_max"])}
+    return {"limits": _wrap(lambda: ScalingLimits(nu_max=cur["nu_max"], a_max=cur["a_max"]),
+                            "limits")}  # fmt: skip
 
 
 def _initial_time_from(data: dict[str, Any]) -> dict[str, Any]:
@@ -582,10 +648,6 @@ def _initial_time_from(data: dict[str, Any]) -> dict[str, Any]:
         cfg.check_keys(ini, ("eta0", "nu0"), where="initial")
         if "eta0" in ini:
             kw["eta0"] = cfg.vector(ini["eta0"], "initial.eta0", size=6, unit=_ETA_UNITS)
-            if not abs(kw["eta0"][4]) < THETA_GUARD:
-                raise ConfigError(
-                    f"initial.eta0[4] = {float(kw['eta0'][4])!r} must satisfy |theta| < {THETA_GUARD:.4f} (rad)"
-                )
         if "nu0" in ini:
             kw["nu0"] = cfg.vector(ini["nu0"], "initial.nu0", size=6, unit=_NU_UNITS)
     if "time" in data:
@@ -618,7 +680,7 @@ def _noise_from(n: dict[str, Any], base: Scenario | None) -> MeasurementNoise:
     if "angle_std_deg" in n:
         deg = cfg.scalar(n["angle_std_deg"], "noise.angle_std_deg", unit="deg", nonnegative=True)
         cur["angle_std"] = math.radians(deg)
-    return MeasurementNoise(**cur)
+    return _wrap(lambda: MeasurementNoise(**cur), "noise")
 
 
 def load_scenario(path: str | os.PathLike[str]) -> Scenario:

@@ -29,8 +29,9 @@ from typing import Any, ClassVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from velscale._validate import finite_array, finite_scalar
-from velscale.errors import ValidationError
+from velscale._validate import finite_array
+from velscale.errors import ConfigError, ValidationError
+from velscale.sim._config import build_dataclass, number
 
 FloatArray = NDArray[np.float64]
 
@@ -146,8 +147,8 @@ class SimulationTrajectory(Trajectory):
 
     def __post_init__(self) -> None:
         for name in ("a_x", "a_y", "a_z"):
-            object.__setattr__(self, name, finite_scalar(name, getattr(self, name), unit="m"))
-        object.__setattr__(self, "w", finite_scalar("w", self.w, unit="rad/s", positive=True))
+            object.__setattr__(self, name, number(name, getattr(self, name), unit="m"))
+        object.__setattr__(self, "w", number("w", self.w, unit="rad/s", positive=True))
 
     def _evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         w = self.w
@@ -185,8 +186,8 @@ class ExperimentTrajectory(Trajectory):
     def __post_init__(self) -> None:
         units = {"x0": "m", "v": "m/s", "A": "m", "k": "1/s", "a0": "1", "z0": "m", "B": "m"}
         for name, unit in units.items():
-            object.__setattr__(self, name, finite_scalar(name, getattr(self, name), unit=unit))
-        object.__setattr__(self, "w", finite_scalar("w", self.w, unit="rad/s", positive=True))
+            object.__setattr__(self, name, number(name, getattr(self, name), unit=unit))
+        object.__setattr__(self, "w", number("w", self.w, unit="rad/s", positive=True))
 
     def _evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         a = self.k * t - self.a0
@@ -222,16 +223,10 @@ def trajectory_from_dict(data: dict[str, Any], *, where: str = "trajectory") -> 
     velscale.errors.ConfigError
         Unknown kind or parameter, or a bad value; the message names the key.
     """
-    from velscale.sim._config import build_dataclass  # local: avoids an import cycle
-
     if "kind" not in data:
-        from velscale.errors import ConfigError
-
         raise ConfigError(f"{where}.kind is missing (one of {sorted(_KINDS)})")
     kind = data["kind"]
     if kind not in _KINDS:
-        from velscale.errors import ConfigError
-
         raise ConfigError(f"{where}.kind = {kind!r} must be one of {sorted(_KINDS)}")
     params = {k: v for k, v in data.items() if k != "kind"}
     return build_dataclass(_KINDS[kind], params, where=where)
