@@ -72,3 +72,88 @@ def test_summary_and_metrics_defaults(short_run):
     m = short_run.metrics()
     assert (m.T1, m.T2) == (5.0, 6.0)
     json.dumps(s)
+
+
+def _entries(path):
+    with np.load(path, allow_pickle=False) as data:
+        return {k: data[k] for k in data.files}
+
+
+def _meta_bytes(meta):
+    return np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
+
+
+@pytest.fixture
+def saved(tmp_path, short_run):
+    return _entries(short_run.save(tmp_path / "run.npz"))
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (
+            lambda e: {"eta": e["eta"][:, :3]},
+            r"eta must have shape \(N, 6\) with N = len\(t\) = 601, got \(601, 3\)",
+        ),
+        (
+            lambda e: {"t": e["t"][:-1]},
+            r"dt must have shape \(N,\) with N = len\(t\) = 600, got \(601,\)",
+        ),
+        (lambda e: {"t": e["t"][:, None]}, r"t must have shape \(N,\)"),
+        (lambda e: {"nubar_s": e["nubar_s"][:10]}, r"nubar_s must have shape \(N, 4\)"),
+        (lambda e: {"s_v": np.array(["a"] * 601)}, r"s_v must hold numbers, got dtype <U1"),
+        (lambda e: {"amp_mask": e["s_v"]}, r"amp_mask must hold integers, got dtype float64"),
+        (lambda e: {"meta": np.frombuffer(b"{x", dtype=np.uint8)}, r"meta is not UTF-8 JSON"),
+        (lambda e: {"meta": np.frombuffer(b"\xff\xfe", dtype=np.uint8)}, r"meta is not UTF-8 JSON"),
+    ],
+)
+def test_load_checks_every_array_and_the_meta(tmp_path, saved, change, message):
+    path = tmp_path / "bad.npz"
+    np.savez(path, **{**saved, **change(saved)})
+    with pytest.raises(ValidationError, match=message) as info:
+        SimResult.load(path)
+    assert str(info.value).startswith(f"{path}: ")
+
+
+@pytest.mark.parametrize("key", ["status", "message", "scenario"])
+def test_load_names_a_missing_meta_field(tmp_path, saved, key):
+    meta = json.loads(bytes(saved["meta"]).decode())
+    del meta[key]
+    path = tmp_path / "bad.npz"
+    np.savez(path, **{**saved, "meta": _meta_bytes(meta)})
+    with pytest.raises(ValidationError, match=rf"bad\.npz: meta\.{key} must be .*, got missing"):
+        SimResult.load(path)
+
+
+def test_load_wraps_a_bad_scenario_with_the_file(tmp_path, saved):
+    meta = json.loads(bytes(saved["meta"]).decode())
+    meta["scenario"]["name"] = "../escape"
+    meta["scenario"]["limits"]["nu_max"] = [1e-310, 1, 1, 1]
+    path = tmp_path / "bad.npz"
+    np.savez(path, **{**saved, "meta": _meta_bytes(meta)})
+    with pytest.raises(
+        ValidationError, match=r"bad\.npz: meta\.scenario: limits\.nu_max\[0\] = 1e-310"
+    ):
+        SimResult.load(path)
+
+
+def test_load_rejects_non_npz_files_clearly(tmp_path, short_run):
+    text = tmp_path / "notes.npz"
+    text.write_text("hello\n", encoding="utf-8")
+    with pytest.raises(
+        ValidationError, match=r"notes\.npz: not a velscale result \(not an NPZ archive\)"
+    ):
+        SimResult.load(text)
+    npy = tmp_path / "a.npy"
+    np.save(npy, np.zeros(3))
+    with pytest.raises(ValidationError, match="not an NPZ archive"):
+        SimResult.load(npy)
+    good = short_run.save(tmp_path / "run.npz").read_bytes()
+    cut = tmp_path / "cut.npz"
+    cut.write_bytes(good[: len(good) // 2])
+    with pytest.raises(ValidationError, match=r"cut\.npz: not a readable velscale result"):
+        SimResult.load(cut)
+    with pytest.raises(FileNotFoundError):
+        SimResult.load(tmp_path / "missing.npz")
+    with pytest.raises(IsADirectoryError):
+        SimResult.load(tmp_path)

@@ -9,9 +9,10 @@ status), written atomically (`velscale.io.atomic_path`).
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
+import zipfile
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -49,6 +50,7 @@ ARRAYS: dict[str, tuple[tuple[int, ...], str]] = {
     "amp_mask": ((), "bits"),
     "rate_mask": ((), "bits"),
 }
+_MASKS = ("amp_mask", "rate_mask")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -162,23 +164,51 @@ class SimResult:
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> SimResult:
-        """Read a result written by `save` (no pickle); the scenario is rebuilt and validated."""
-        with np.load(path, allow_pickle=False) as data:
-            if "meta" not in data.files:
-                raise ValidationError(f"{os.fspath(path)}: not a velscale result (no 'meta' entry)")
-            meta = json.loads(bytes(data["meta"]).decode("utf-8"))
-            if meta.get("format") != "velscale.SimResult":
-                raise ValidationError(f"{os.fspath(path)}: not a velscale result")
-            if meta.get("format_version") != FORMAT_VERSION:
+        """Read a result written by `save` (no pickle); the scenario is rebuilt and validated.
+
+        Raises
+        ------
+        velscale.errors.ValidationError
+            The file is not a readable velscale result (not an NPZ, pickled data, corrupt entries,
+            missing or malformed ``meta`` fields, an array of the wrong shape or type); the message
+            names the file and the entry.
+        FileNotFoundError, IsADirectoryError, PermissionError
+            The file cannot be opened.
+        """
+        where = os.fspath(path)
+        with open(path, "rb") as fh:  # a missing or unreadable file is an OSError, as for open()
+            magic = fh.read(4)
+        if magic not in (b"PK\x03\x04", b"PK\x05\x06"):
+            raise ValidationError(f"{where}: not a velscale result (not an NPZ archive)")
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                if not isinstance(data, np.lib.npyio.NpzFile):
+                    raise ValidationError(f"{where}: not a velscale result (a single .npy array)")
+                if "meta" not in data.files:
+                    raise ValidationError(f"{where}: not a velscale result (no 'meta' entry)")
+                meta = _read_meta(data["meta"], where)
+                missing = [name for name in ARRAYS if name not in data.files]
+                if missing:
+                    raise ValidationError(f"{where}: missing arrays {missing}")
+                arrays = {name: _read_array(data, name, where) for name in ARRAYS}
+        except (FileNotFoundError, IsADirectoryError, PermissionError):
+            raise
+        except ValidationError:
+            raise
+        except (zipfile.BadZipFile, ValueError, OSError, EOFError, KeyError, zlib.error) as exc:
+            raise ValidationError(f"{where}: not a readable velscale result ({exc})") from exc
+        n = arrays["t"].shape[0] if arrays["t"].ndim == 1 else -1
+        for name, (tail, _) in ARRAYS.items():
+            shape = arrays[name].shape
+            if n < 0 or shape != (n, *tail):
+                want = f"({', '.join(['N', *map(str, tail)])})" if tail else "(N,)"
                 raise ValidationError(
-                    f"{os.fspath(path)}: format_version = {meta.get('format_version')!r} "
-                    f"is not supported (expected {FORMAT_VERSION})"
+                    f"{where}: {name} must have shape {want} with N = len(t) = {n}, got {shape}"
                 )
-            missing = [name for name in ARRAYS if name not in data.files]
-            if missing:
-                raise ValidationError(f"{os.fspath(path)}: missing arrays {missing}")
-            arrays = {name: np.array(data[name]) for name in ARRAYS}
-        scenario = Scenario.from_dict(meta["scenario"])
+        try:
+            scenario = Scenario.from_dict(meta["scenario"])
+        except ValidationError as exc:
+            raise ValidationError(f"{where}: meta.scenario: {exc}") from exc
         return cls(**arrays, scenario=scenario, status=meta["status"], message=meta["message"])
 
     def summary(self) -> dict[str, Any]:
@@ -206,6 +236,36 @@ class SimResult:
         return out
 
 
-def result_field_names() -> list[str]:
-    """Names of the `SimResult` fields (arrays first)."""
-    return [f.name for f in dataclasses.fields(SimResult)]
+def _read_meta(raw: Any, where: str) -> dict[str, Any]:
+    """The JSON ``meta`` entry as a dict with the keys `load` needs (ValidationError otherwise)."""
+    try:
+        meta = json.loads(bytes(np.asarray(raw, dtype=np.uint8)).decode("utf-8"))
+    except (ValueError, TypeError) as exc:  # JSONDecodeError and UnicodeDecodeError are ValueErrors
+        raise ValidationError(f"{where}: meta is not UTF-8 JSON ({exc})") from exc
+    if not isinstance(meta, dict) or meta.get("format") != "velscale.SimResult":
+        raise ValidationError(f"{where}: not a velscale result")
+    if meta.get("format_version") != FORMAT_VERSION:
+        raise ValidationError(
+            f"{where}: format_version = {meta.get('format_version')!r} "
+            f"is not supported (expected {FORMAT_VERSION})"
+        )
+    for key in ("status", "message"):
+        if not isinstance(meta.get(key), str):
+            got = "missing" if key not in meta else f"{meta[key]!r}"
+            raise ValidationError(f"{where}: meta.{key} must be a string, got {got}")
+    if not isinstance(meta.get("scenario"), dict):
+        got = "missing" if "scenario" not in meta else type(meta["scenario"]).__name__
+        raise ValidationError(f"{where}: meta.scenario must be a table, got {got}")
+    return meta
+
+
+def _read_array(data: Any, name: str, where: str) -> NDArray[Any]:
+    """Entry `name` of the NPZ as a float64 (int64 for the masks) array."""
+    arr = np.array(data[name])
+    if name in _MASKS:
+        if arr.dtype.kind not in "iu":
+            raise ValidationError(f"{where}: {name} must hold integers, got dtype {arr.dtype}")
+        return arr.astype(np.int64, copy=False)
+    if arr.dtype.kind not in "fiu":
+        raise ValidationError(f"{where}: {name} must hold numbers, got dtype {arr.dtype}")
+    return arr.astype(np.float64, copy=False)
