@@ -105,12 +105,6 @@ class Trajectory:
         p, dp, ddp = self._evaluate(tt)
         return Reference(t=tt, p=p, dp=dp, ddp=ddp)
 
-    def desired(self, t: ArrayLike, *, sigma: int = 1, psi0: float | None = None) -> FloatArray:
-        """Desired configuration η_d = [p_d, φ_d, θ_d, ψ_d] at `t`, shape (N, 6) (eq. 23-27, spec §7)."""
-        ref = self(t)
-        eta_od, _ = desired_angles(ref.dp, ref.ddp, sigma=sigma, psi0=psi0)
-        return np.concatenate([ref.p, eta_od], axis=1)
-
     def to_dict(self) -> dict[str, Any]:
         """Parameters as a plain dict with the ``kind`` key (for TOML/JSON)."""
         out: dict[str, Any] = {"kind": self.kind}
