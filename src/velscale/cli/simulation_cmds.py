@@ -5,18 +5,22 @@
 ``<name>_<method>.png`` (a Fig. 4-like overview). ``table1`` runs the paper's §4 study with methods I,
 II and saturation, prints Table 1 beside the paper's values with the peak ‖τ‖, and with ``--out DIR``
 writes ``table1.json``, ``table1_comparison.png`` and the Fig. 4-like ``table1_method_I.png``.
-Nothing is written without ``--out``.
+Nothing is written without ``--out``. The JSON names the windows it used (``"windows"``): [5, 50] and
+[30, 50] for the paper's 50 s; a shorter ``--t-end`` (smoke tests) uses those of `table1_windows`,
+and the printed table shows them in its header.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import re
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
+from velscale.cli._args import out_dir
 from velscale.cli._progress import Progress
 from velscale.errors import ValidationError
 
@@ -51,7 +55,7 @@ def register(subparsers: Any) -> None:
                      help="scenario file (see examples/*.toml)")  # fmt: skip
     p.add_argument("--method", default=None,
                    help="scaling method: I, II, saturation, none (default: the scenario's)")  # fmt: skip
-    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    p.add_argument("--out", type=out_dir, required=True, metavar="DIR", help="output folder")
     p.add_argument("--t-end", type=float, default=None, metavar="S", help="horizon override, s")
     p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
     p.add_argument("--no-plot", action="store_true", help="skip the figure")
@@ -66,10 +70,11 @@ def register(subparsers: Any) -> None:
         ),
     )
     q.add_argument("--json", action="store_true", help="print the results as JSON on stdout")
-    q.add_argument("--out", type=Path, default=None, metavar="DIR",
+    q.add_argument("--out", type=out_dir, default=None, metavar="DIR",
                    help="also write table1.json and the figures to DIR")  # fmt: skip
     q.add_argument("--t-end", type=float, default=None, metavar="S",
-                   help="horizon override, s (Table 1 needs 50; shorter only for smoke tests)")  # fmt: skip
+                   help="horizon override, s (Table 1 needs 50; a shorter run reports the windows "
+                        "it used, for smoke tests)")  # fmt: skip
     q.set_defaults(func=_cmd_table1)
 
 
@@ -117,6 +122,15 @@ def _scenario_from_args(args: argparse.Namespace) -> Any:
     return sc.replace(**changes) if changes else sc
 
 
+def _file_stem(*parts: str) -> str:
+    """A file-name stem from `parts` joined by '_': only letters, digits, '-', '_', '.', no leading dot.
+
+    `Scenario` already refuses unsafe names; this keeps files inside ``--out`` whatever the name.
+    """
+    stem = re.sub(r"[^A-Za-z0-9._-]", "_", "_".join(parts)).lstrip(".")
+    return stem or "run"
+
+
 def _write_json(path: Path, data: Any) -> None:
     from velscale.io import atomic_write_text
 
@@ -129,7 +143,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
     sc = _scenario_from_args(args)
     out: Path = args.out
-    stem = f"{sc.name}_{sc.method}"
+    stem = _file_stem(sc.name, sc.method)
     try:
         result, wall = _run(sc, f"simulate {sc.name} ({sc.method})")
     except DivergenceError as exc:
@@ -166,14 +180,43 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------------- table1
-def table1_rows(results: dict[str, Any], walls: dict[str, float]) -> dict[str, dict[str, float]]:
-    """The Table 1 entries (plus tau_peak, wall_s) per method from 50-s results."""
+#: The paper's windows (s): "5_50" for J_p, J_o, J_τ and "30_50" for the steady-state J_p, J_o.
+PAPER_WINDOWS: dict[str, tuple[float, float]] = {"5_50": (5.0, 50.0), "30_50": (30.0, 50.0)}
+
+
+def table1_windows(t_start: float, t_last: float) -> dict[str, tuple[float, float]]:
+    """The windows Table 1 is evaluated over for a run whose last sample is `t_last`, s.
+
+    From 50 s on they are the paper's [5, 50] and [30, 50]. A shorter run (smoke tests) ends both at
+    `t_last`, starts the first at T_start and the second at the same fraction of the active phase
+    as 30 s in [5, 50] (5/9), so that it stays after T_start and shrinks continuously with `t_last`.
+    """
+    (a0, hi), (b0, _) = PAPER_WINDOWS["5_50"], PAPER_WINDOWS["30_50"]
+    if t_last >= hi:
+        return dict(PAPER_WINDOWS)
+    frac = (b0 - a0) / (hi - a0)
+    return {"5_50": (t_start, t_last), "30_50": (t_start + frac * (t_last - t_start), t_last)}
+
+
+def table1_rows(
+    results: dict[str, Any], walls: dict[str, float]
+) -> tuple[dict[str, dict[str, float]], dict[str, tuple[float, float]]]:
+    """The Table 1 entries (plus tau_peak, wall_s) per method, and the windows they were taken over.
+
+    The keys stay ``J_p_5_50`` etc.; the windows are [5, 50] and [30, 50] for runs of 50 s or more,
+    and those of `table1_windows` for shorter runs (every result must have the same horizon).
+    """
+    ends = {float(r.t[-1]) for r in results.values()}
+    if len(ends) != 1:
+        raise ValidationError(
+            f"table1 results must share one horizon, got last samples {sorted(ends)}"
+        )
+    first = next(iter(results.values()))
+    windows = table1_windows(first.scenario.t_start, ends.pop())
     rows: dict[str, dict[str, float]] = {}
     for name, r in results.items():
-        t_end = float(r.t[-1])
-        a = r.metrics(5.0, min(50.0, t_end))
-        t30 = min(30.0, 0.6 * t_end)
-        b = r.metrics(t30, min(50.0, t_end))
+        a = r.metrics(*windows["5_50"])
+        b = r.metrics(*windows["30_50"])
         rows[name] = {
             "J_p_5_50": a.J_p,
             "J_o_5_50": a.J_o,
@@ -183,12 +226,20 @@ def table1_rows(results: dict[str, Any], walls: dict[str, float]) -> dict[str, d
             "tau_peak": r.tau_peak,
             "wall_s": walls[name],
         }
-    return rows
+    return rows, windows
 
 
-def format_table1(rows: dict[str, dict[str, float]]) -> str:
-    """Markdown table: ours beside the paper's Table 1, with the peak ‖τ‖."""
-    head = ("| method | | J_p^{5,50} | J_o^{5,50} | J_p^{30,50} | J_o^{30,50} | J_τ^{5,50} "
+def format_table1(
+    rows: dict[str, dict[str, float]], windows: dict[str, tuple[float, float]] | None = None
+) -> str:
+    """Markdown table: ours beside the paper's Table 1, with the peak ‖τ‖.
+
+    With `windows` other than the paper's, the headers show the windows used and a note says that
+    the paper's rows are over [5, 50] and [30, 50].
+    """
+    win = PAPER_WINDOWS if windows is None else windows
+    a, b = (f"{lo:g},{hi:g}" for lo, hi in (win["5_50"], win["30_50"]))
+    head = (f"| method | | J_p^{{{a}}} | J_o^{{{a}}} | J_p^{{{b}}} | J_o^{{{b}}} | J_τ^{{{a}}} "
             "| max‖τ‖ |")  # fmt: skip
     lines = [head, "|---|---|---|---|---|---|---|---|"]
     for name, row in rows.items():
@@ -198,6 +249,11 @@ def format_table1(rows: dict[str, dict[str, float]]) -> str:
         if paper is not None:
             pv = " | ".join(_fmt(paper[k]) for k in TABLE1_KEYS)
             lines.append(f"| | paper | {pv} | ≈{'100' if name == 'saturation' else '10'} |")
+    if win != PAPER_WINDOWS:
+        lines.append(
+            f"(short horizon: velscale rows over [{a.replace(',', ', ')}] and "
+            f"[{b.replace(',', ', ')}] s; the paper's over [5, 50] and [30, 50] s, not comparable)"
+        )
     return "\n".join(lines)
 
 
@@ -209,21 +265,28 @@ def _cmd_table1(args: argparse.Namespace) -> int:
     from velscale.sim import paper_simulation
 
     t_start_wall = time.perf_counter()
+    scenarios = {name: paper_simulation(name) for name in TABLE1_METHODS}
+    if args.t_end is not None:
+        for name, sc in scenarios.items():
+            shortest = sc.t_start + 2 * sc.dt
+            if not args.t_end >= shortest - 1e-9:
+                raise ValidationError(
+                    f"--t-end = {args.t_end!r} must be >= T_start + 2*dt = {shortest:g} (s): the "
+                    "windows start at T_start and need at least two control intervals"
+                )
+            scenarios[name] = sc.replace(t_end=args.t_end)
     results: dict[str, Any] = {}
     walls: dict[str, float] = {}
-    for name in TABLE1_METHODS:
-        sc = paper_simulation(name)
-        if args.t_end is not None:
-            if args.t_end <= 5.0:
-                raise ValidationError(f"--t-end = {args.t_end!r} must be > 5 (T_start) (s)")
-            sc = sc.replace(t_end=args.t_end)
+    for name, sc in scenarios.items():
         results[name], walls[name] = _run(sc, f"table1: method {name}")
-    rows = table1_rows(results, walls)
+    rows, windows = table1_rows(results, walls)
     payload: dict[str, Any] = {
         "methods": rows,
         "paper": PAPER_TABLE1,
         "scenario": "paper-simulation",
         "t_end": float(results["I"].t[-1]),
+        "windows": {k: list(v) for k, v in windows.items()},
+        "paper_windows": windows == PAPER_WINDOWS,
         "wall_total_s": time.perf_counter() - t_start_wall,
     }
     if args.out is not None:
@@ -241,7 +304,7 @@ def _cmd_table1(args: argparse.Namespace) -> int:
         print(json.dumps(payload, indent=2))
     else:
         print("Table 1 (paper §4): performance indices, velscale vs the paper")
-        print(format_table1(rows))
+        print(format_table1(rows, windows))
         print(f"wall: {payload['wall_total_s']:.2f} s for 3 runs of {payload['t_end']:g} s")
         if args.out is not None:
             for f in payload["files"]:
