@@ -295,7 +295,7 @@ def _time_runs(method: str, repeats: int) -> dict[str, float]:
 _JIT_SNIPPET = (
     "import time; t0 = time.perf_counter(); "
     "from velscale.sim import paper_simulation, simulate; t1 = time.perf_counter(); "
-    "simulate(paper_simulation('I', t_end=1.0)); t2 = time.perf_counter(); "
+    "simulate(paper_simulation('I', t_end=1.0, t_start=0.5)); t2 = time.perf_counter(); "
     "simulate(paper_simulation('I')); t3 = time.perf_counter(); "
     "print(t1 - t0, t2 - t1, t3 - t2)"
 )

@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from velscale.cli._args import out_dir
 from velscale.cli._realtime import LoopReport, StepTiming, run_fixed_rate, time_interleaved
 from velscale.cli.simulation_cmds import _run, _write_json
 from velscale.errors import DivergenceError, ValidationError
@@ -56,7 +57,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--method", default="I", help="scaling method: I, II, saturation, none")
     p.add_argument("--compare", action="store_true",
                    help="run I, II and saturation and write one comparison figure")  # fmt: skip
-    p.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder")
+    p.add_argument("--out", type=out_dir, required=True, metavar="DIR", help="output folder")
     p.add_argument("--no-noise", action="store_true",
                    help="switch measurement noise and sampling jitter off")  # fmt: skip
     p.add_argument("--seed", type=int, default=0, help="seed of the noise and jitter (default 0)")
@@ -77,7 +78,9 @@ def register(subparsers: Any) -> None:
     q.add_argument("--iterations", type=int, default=20000, metavar="N",
                    help="timed steps per method (default 20000)")  # fmt: skip
     q.add_argument("--json", action="store_true", help="print the results as JSON on stdout")
-    q.add_argument("--out", type=Path, default=None, metavar="DIR", help="also write table3.json")
+    q.add_argument(
+        "--out", type=out_dir, default=None, metavar="DIR", help="also write table3.json"
+    )
     q.set_defaults(func=_cmd_table3)
 
     r = subparsers.add_parser(
@@ -152,12 +155,12 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     for method in methods:  # build and check every scenario before anything is written
         sc = paper_experiment(method, noise=not args.no_noise, seed=args.seed)
         if args.t_end is not None:
+            if args.t_end < sc.t_start + 3 * sc.dt:
+                raise ValidationError(
+                    f"--t-end = {args.t_end} s must exceed T_start = {sc.t_start} s by at least "
+                    f"3 samples ({3 * sc.dt:g} s): the experiment features need an active phase"
+                )
             sc = sc.replace(t_end=args.t_end)
-        if sc.t_end < sc.t_start + 3 * sc.dt:
-            raise ValidationError(
-                f"--t-end = {sc.t_end} s must exceed T_start = {sc.t_start} s by at least "
-                f"3 samples ({3 * sc.dt:g} s): the experiment features need an active phase"
-            )
         scenarios.append(sc)
     out: Path = args.out
     out.mkdir(parents=True, exist_ok=True)
