@@ -96,7 +96,7 @@ def test_scale_with_dt_and_json_summary(tmp_path: Path, capsys: pytest.CaptureFi
         (
             "t,u,p,q,r\n0,1,1,1,1\n0.1,1,1,1,1\n",
             ["--method", "III"],
-            "method = 'III' is not a scaling",
+            "method = 'III' must be one of 'I', 'II', 'saturation', 'none'",
         ),
         (
             "t,u,p,q,r\n0,1,1,1,1\n0.1,1,1,1,1\n",
@@ -128,7 +128,7 @@ def test_scale_bad_limits_and_missing_file(
     assert "--nu-max = '1,0' must have 1 or 4 value(s)" in capsys.readouterr().err
     assert main(["scale", "--nu-max", "1,1,0,1", "--a-max", "1", str(src), "-o", "x.csv"]) == 2
     assert "nu_max[2] = 0.0 must be finite and > 0 (rad/s)" in capsys.readouterr().err
-    assert main(["scale", *LIMITS, str(tmp_path / "nope.csv"), "-o", "x.csv"]) == 1
+    assert main(["scale", *LIMITS, str(tmp_path / "nope.csv"), "-o", "x.csv"]) == 2  # bad input
     assert "No such file" in capsys.readouterr().err
 
 

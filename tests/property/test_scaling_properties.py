@@ -196,3 +196,51 @@ def test_any_finite_command_even_near_the_float_range(nu, a, cmds, dts, name) ->
         assert 0.0 < step.s_v <= 1.0
         assert 0.0 < step.s_a <= 1.0
         prev = step.nu_s
+
+
+# ------------------------------------------------------------------------------------------------
+# the float range: limits and commands near 1e308, intervals down to the smallest normal float
+# ------------------------------------------------------------------------------------------------
+
+huge = st.floats(min_value=1e300, max_value=1.7976931348623157e308)
+any_limit = st.one_of(huge, st.floats(min_value=2.3e-308, max_value=1e308))
+extreme = st.one_of(huge, huge.map(lambda v: -v), st.floats(allow_nan=False, allow_infinity=False))
+tiny_dt = st.one_of(
+    st.floats(min_value=2.2250738585072014e-308, max_value=1e-300),
+    st.floats(min_value=1e-12, max_value=1e-6),
+    st.floats(min_value=1.0, max_value=1e300),
+)
+
+
+@PROFILE
+@given(
+    st.lists(any_limit, min_size=4, max_size=4),
+    st.lists(any_limit, min_size=4, max_size=4),
+    st.lists(hnp.arrays(np.float64, 4, elements=extreme), min_size=1, max_size=6),
+    st.lists(tiny_dt, min_size=6, max_size=6),
+    hnp.arrays(np.float64, 4, elements=st.floats(-1.0, 1.0)),
+    st.sampled_from(sorted(LAWS)),
+)
+def test_limits_hold_exactly_near_the_float_range(nu, a, cmds, dts, frac, name) -> None:  # type: ignore[no-untyped-def]
+    lim = ScalingLimits(nu, a)
+    prev = frac * lim.nu_max
+    for c, dt in zip(cmds, dts, strict=False):
+        with np.errstate(over="ignore"):
+            if not np.all(lim.a_max * dt >= np.finfo(float).tiny):
+                continue  # the dt rule rejects it (tested elsewhere)
+        step = LAWS[name](c, prev, lim, dt)
+        nu_s = step.nu_s
+        assert np.all(np.isfinite(nu_s))
+        assert np.all(np.abs(nu_s) <= lim.nu_max)  # (9)
+        with np.errstate(over="ignore"):
+            bound = lim.a_max * dt  # may overflow to inf: then (12) cannot bind
+            change = np.abs(nu_s - prev)  # may overflow only when bound is inf as well
+        ulps = 4 * np.finfo(float).eps * np.maximum(np.abs(prev), np.abs(nu_s))
+        assert np.all(change <= bound * (1 + REL) + ulps)  # (12)
+        assert 0.0 < step.s_v <= 1.0
+        assert 0.0 < step.s_a <= 1.0
+        # the batch takes the same rows through the same kernels
+        batch = LAWS[name](c[None], prev[None], lim, np.array([dt]))
+        np.testing.assert_array_equal(batch.nu_s[0], nu_s)
+        assert (batch.s_v[0], batch.s_a[0]) == (step.s_v, step.s_a)
+        prev = nu_s

@@ -71,9 +71,15 @@ def test_error_is_a_value_error_with_the_unit() -> None:
         scale_method_one(np.array([np.nan, 0, 0, 0]), Z4, LIM, 0.1)
 
 
-def test_tiny_dt_that_underflows_the_rate_bound_is_rejected() -> None:
-    with pytest.raises(ValidationError, match=r"dt = 5e-324 must be finite and > 0"):
+def test_subnormal_dt_is_rejected_with_the_rule() -> None:
+    with pytest.raises(
+        ValidationError,
+        match=r"dt = 5e-324 must be >= 2.2250738585072014e-308 \(s; a normal float\)",
+    ):
         scale_method_one(np.ones(4), Z4, ScalingLimits(1.0, 0.1), 5e-324)
+    # a_max * dt is a normal float here, but 1/dt would overflow: dt itself must be normal too
+    with pytest.raises(ValidationError, match=r"dt = 5e-324 must be >= 2.2250738585072014e-308"):
+        scale_method_one(np.ones(4), Z4, ScalingLimits(1.0, 1e300), 5e-324)
 
 
 def test_broadcast_error_points_into_the_original_input() -> None:
@@ -113,8 +119,79 @@ def test_subnormal_limits_are_rejected() -> None:
         ScalingLimits(1.0, [1.0, 1e-310, 1.0, 1.0])
 
 
-def test_dt_whose_rate_bound_underflows_is_rejected_with_a_hint() -> None:
+def test_dt_whose_rate_bound_underflows_is_rejected_with_the_rule() -> None:
     with pytest.raises(
-        ValidationError, match=r"dt = 1e-310 must be finite and > 0 \(s\); a_max \* dt underflows"
+        ValidationError,
+        match=r"dt = 1e-310 must be >= 2.2250738585072014e-308 \(s; a normal float\)",
     ):
         scale_method_two(np.ones(4), Z4, LIM, 1e-310)
+    lim = ScalingLimits(1.0, [1.0, 1e-300, 1.0, 1.0])
+    message = (
+        r"dt\[1\] = 1e-10 s: a_max\[1\]\*dt = 1e-310 must be >= 2.2250738585072014e-308 "
+        r"\(rad/s; a normal float, the rate bound of eq. 13\)"
+    )
+    for law in LAWS:
+        with pytest.raises(ValidationError, match=message):
+            law(np.ones((2, 4)), Z4, lim, [0.1, 1e-10])
+    with pytest.raises(ValidationError, match=message):
+        lim.rate_bound([0.1, 1e-10])
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_dt_never_enlarges_the_batch(law) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(
+        ValidationError,
+        match=r"cannot broadcast nubar_c \(3,\), nubar_s_prev \(\) and dt \(3, 1\) to one batch "
+        r"shape: dt must be a scalar or broadcast to the batch shape \(3,\)",
+    ):
+        law(np.zeros((3, 4)), Z4, LIM, np.full((3, 1), 0.1))
+    with pytest.raises(ValidationError, match=r"and dt \(2,\) to one batch shape"):
+        law(Z4, Z4, LIM, [0.1, 0.2])  # one row, two intervals
+
+
+def test_qp_validates_like_the_closed_form() -> None:
+    pytest.importorskip("daqp")
+    cases = [
+        (Z4, Z4, 1e-320),
+        (np.zeros((2, 4)), Z4, [0.1, 5e-324]),
+        (np.zeros((2, 4)), [[0, 0, 0, 0], [0, 0.7, 0, 0]], 0.1),
+        ([0, 1, 0, np.nan, 0, 0], Z4, 0.1),
+        (Z4, Z4, np.full((1, 1), 0.1)),
+    ]
+    for c, prev, dt in cases:
+        with pytest.raises(ValidationError) as closed:
+            scale_method_two(c, prev, LIM, dt)
+        with pytest.raises(ValidationError) as qp:
+            scale_method_two_qp(c, prev, LIM, dt)
+        assert str(qp.value) == str(closed.value)
+    # the record's dt: a float for a scalar dt, the batch shape otherwise, in both laws
+    c = np.ones((3, 4))
+    assert type(scale_method_two_qp(c, Z4, LIM, 0.1).dt) is float
+    assert type(scale_method_two(c, Z4, LIM, 0.1).dt) is float
+    assert scale_method_two_qp(c, Z4, LIM, np.full(3, 0.1)).dt.shape == (3,)
+
+
+@pytest.mark.parametrize(
+    ("nu_max", "message"),
+    [
+        (True, r"nu_max = True must be a real number, not a bool"),
+        ([1.0, True, 1.0, 1.0], r"nu_max\[1\] = True must be a real number, not a bool \(rad/s\)"),
+        (np.ones(4, dtype=bool), r"nu_max\[0\] = True must be a real number, not a bool"),
+        (1 + 0j, r"nu_max = \(1\+0j\) must be a real number, not complex"),
+        (np.array([1, 1j, 1, 1]), r"nu_max\[1\] = 1j must be a real number, not complex"),
+    ],
+)
+def test_limits_reject_bools_and_complex_numbers(nu_max, message) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(ValidationError, match=message):
+        ScalingLimits(nu_max, 1.0)
+
+
+@pytest.mark.parametrize("law", [*LAWS, scale_saturation])
+def test_complex_commands_are_rejected_not_made_real(law) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(
+        ValidationError, match=r"nubar_c\[2\] = 2j must be a real number, not complex"
+    ):
+        law(np.array([1.0, 0, 2j, 0]), Z4, LIM, 0.1)
+    if law is not scale_saturation:
+        with pytest.raises(ValidationError, match=r"dt = \(0.1\+0j\) must be a real number"):
+            law(Z4, Z4, LIM, np.complex128(0.1))

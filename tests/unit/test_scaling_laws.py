@@ -15,6 +15,7 @@ from velscale.scaling import (
     scale_method_two,
     scale_saturation,
 )
+from velscale.scaling import _kernels as K
 
 LIM = ScalingLimits(nu_max=[1.0, 0.5, 0.5, 0.5], a_max=1.0)
 Z4 = np.zeros(4)
@@ -201,3 +202,80 @@ def test_docstring_examples_run(module: str) -> None:
     result = doctest.testmod(mod, extraglobs=extra, optionflags=doctest.NORMALIZE_WHITESPACE)
     assert result.attempted > 0
     assert result.failed == 0
+
+
+# ------------------------------------------------------------------------------------------------
+# extreme inputs: the rare branch of the kernels (ratios beyond 2^1000, an overflowed Δ*)
+# ------------------------------------------------------------------------------------------------
+
+
+def test_method_one_keeps_the_rate_limit_when_the_ratio_overflows() -> None:
+    # |Δ*_0| / ν̃_0 = 1e308 / 1e-8 = 1e316 is beyond the float range: s_a = 1e-316 (subnormal)
+    lim = ScalingLimits(1e308, 1.0)
+    st = scale_method_one(np.array([1e308, 0.0, 0.0, 0.0]), Z4, lim, 1e-8)
+    np.testing.assert_allclose(st.nu_s, [1e-8, 0, 0, 0], rtol=1e-15)
+    assert st.s_a == pytest.approx(1e-316, rel=1e-6)  # a subnormal s_a has fewer digits
+    assert st.rate_mask == 0b0001
+    # Δ*_0 = 1e308 − (−1e308) overflows: the step is still at most ν̃ = 1 (here 0: an ulp of 1e308)
+    prev = np.array([-1e308, 0.0, 0.0, 0.0])
+    st = scale_method_one(np.array([1e308, 0.0, 0.0, 0.0]), prev, lim, 1.0)
+    assert np.all(np.isfinite(st.nu_s))
+    assert abs(st.nu_s[0] - prev[0]) <= 1.0
+    assert 0.0 < st.s_a < 1e-300
+
+
+def test_method_one_true_factor_below_the_float_range_is_reported_as_the_smallest_float() -> None:
+    lim = ScalingLimits(1.7e308, 2.3e-308)
+    st = scale_method_one(np.array([1.7e308, 0.0, 0.0, 0.0]), Z4, lim, 1.0)  # s_a ≈ 1e-616
+    assert st.s_a == 5e-324
+    np.testing.assert_allclose(st.nu_s, [2.3e-308, 0, 0, 0], rtol=1e-14)
+
+
+@pytest.mark.parametrize("law", [scale_method_one, scale_method_two])
+def test_prescale_keeps_the_direction_when_the_ratio_overflows(law) -> None:  # type: ignore[no-untyped-def]
+    # |ν_ic| / ν_im = 1.7e308 / 1e-300: s_v = 5.9e-609 is not a float, ν̄*_c still is
+    lim = ScalingLimits(1e-300, 1e300)
+    c = np.array([1.7e308, 1e308, 0.0, -1.7e307])
+    st = law(c, Z4, lim, 1.0)
+    np.testing.assert_allclose(st.nu_s, c / 1.7e308 * 1e-300, rtol=1e-15)
+    assert st.s_v == 5e-324  # the true factor underflows
+    assert st.amp_mask == 0b1011
+
+
+def test_wide_kernels_equal_the_common_path_on_ordinary_inputs() -> None:
+    """The rare branch is a second implementation of each law: pin it to the first."""
+    rng = np.random.default_rng(11)
+    for _ in range(500):
+        nu = rng.uniform(0.1, 3.0, 4)
+        a = rng.uniform(0.1, 5.0, 4)
+        c = rng.normal(scale=rng.choice([0.5, 2.0, 20.0]), size=4) * nu
+        prev = rng.uniform(-1.0, 1.0, 4) * nu
+        dt = float(rng.uniform(1e-3, 0.5))
+        for code, row in ((K.METHOD_ONE, K.method_one_row), (K.METHOD_TWO, K.method_two_row)):
+            out = np.empty(4)
+            ref = row(c, prev, nu, a, dt, out)
+            wide = K._wide_row(code, tuple(c), tuple(prev), tuple(nu), tuple(a), dt)
+            np.testing.assert_allclose(wide[4:], out, rtol=1e-14, atol=1e-15)
+            np.testing.assert_allclose(wide[:2], ref[:2], rtol=1e-14)
+            assert wide[2:4] == ref[2:4]
+
+
+def test_batch_with_wide_rows_equals_row_by_row() -> None:
+    lim = ScalingLimits(1e308, [1.0, 1e300, 1.0, 1.0])
+    c = np.array([[1e308, 0, 0, 0], [0.5, 0.1, 0, 0], [-1e308, 1e308, 0, 0], [2.0, 0, 0, 0]])
+    prev = np.array([[0, 0, 0, 0], [0, 0, 0, 0], [1e308, 0, 0, 0], [0, 0, 0, 0.0]])
+    for law in (scale_method_one, scale_method_two):
+        batch = law(c, prev, lim, 0.5)
+        for k in range(4):
+            row = law(c[k], prev[k], lim, 0.5)
+            np.testing.assert_array_equal(batch.nu_s[k], row.nu_s)
+            assert (batch.s_v[k], batch.s_a[k]) == (row.s_v, row.s_a)
+            assert (batch.amp_mask[k], batch.rate_mask[k]) == (row.amp_mask, row.rate_mask)
+
+
+def test_dt_of_the_record_is_a_float_for_a_scalar_dt_and_the_batch_shape_otherwise() -> None:
+    c = np.ones((3, 2, 4))
+    assert type(scale_method_one(c, Z4, LIM, 0.1).dt) is float
+    st = scale_method_two(c, Z4, LIM, np.array([0.1, 0.2]))  # broadcasts along the last batch axis
+    assert st.dt.shape == (3, 2)
+    np.testing.assert_array_equal(st.dt[:, 1], 0.2)

@@ -52,7 +52,9 @@ def test_method_names(name: str, code: str) -> None:
 
 def test_unknown_method_and_option() -> None:
     with pytest.raises(
-        ValidationError, match=r"method = 'III' is not a scaling method; use one of 'I', 'II'"
+        ValidationError,
+        match=r"method = 'III' must be one of 'I', 'II', 'saturation', 'none' \(case-insensitive; "
+        r"aliases: 1, one, method-i, 2, two, method-ii, sat\)",
     ):
         VelocityScaler(LIM, "III")
     with pytest.raises(ValidationError, match=r"on_invalid = 'ignore' must be 'raise' or 'hold'"):
@@ -101,7 +103,7 @@ def test_time_must_increase_and_state_is_kept_on_error() -> None:
         block.step(float("nan"), C)
     with pytest.raises(ValidationError, match=r"nubar_c\[2\] = nan must be finite \(q, rad/s\)"):
         block.step(0.2, np.array([0.0, 0.0, np.nan, 0.0]))
-    with pytest.raises(ValidationError, match=r"nubar_c\[1\] = inf must be finite \(m/s\)"):
+    with pytest.raises(ValidationError, match=r"nubar_c\[1\] = inf must be finite \(v, m/s\)"):
         block.step(0.2, [0.0, np.inf, 0.0, 0.0, 0.0, 0.0])  # v of a 6-vector
     with pytest.raises(ValidationError, match=r"nubar_c must have shape \(4,\) .* got \(5,\)"):
         block.step(0.2, np.zeros(5))
@@ -199,3 +201,54 @@ def test_repr_and_properties() -> None:
     assert "t=1.0" in repr(block)
     r = scale_method_two(C, np.zeros(4), LIM, 0.5)
     np.testing.assert_array_equal(block.step(1.5, C).nu_s, r.nu_s)
+
+
+def test_run_holds_a_bad_v_or_w_like_step() -> None:
+    c = np.array([[1.0, np.nan, 0, 0, 0, 0], [1.0, 0, 0, 0, 0, 0], [1, 0, np.inf, 0, 0, 0]])
+    t = [1.0, 2.0, 3.0]
+    a = VelocityScaler(LIM, "II", on_invalid="hold")
+    b = VelocityScaler(LIM, "II", on_invalid="hold")
+    whole = a.run(t, c)
+    steps = [b.step(t[k], c[k]) for k in range(3)]
+    np.testing.assert_array_equal(whole.held, [True, False, True])
+    np.testing.assert_array_equal(whole.nu_s, [s.nu_s for s in steps])
+    np.testing.assert_array_equal(whole.dt, [s.dt for s in steps])  # the clock advanced
+    assert whole.faults == 2 == steps[-1].faults
+    assert a.t == b.t == 3.0
+    with pytest.raises(
+        ValidationError, match=r"sample 0: nubar_c\[1\] = nan must be finite \(v, m/s\)"
+    ):
+        VelocityScaler(LIM, "II").run(t, c)
+
+
+def test_interval_that_breaks_the_dt_rule_names_the_rule() -> None:
+    block = VelocityScaler(ScalingLimits(1.0, [1.0, 1e-300, 1.0, 1.0]), "I")
+    with pytest.raises(
+        ValidationError,
+        match=r"t = 1e-10 \(previous sample t = 0.0\): dt = t - t_prev = 1e-10 s: a_max\[1\]\*dt = "
+        r"1e-310 must be >= 2.2250738585072014e-308",
+    ):
+        block.step(1e-10, np.zeros(4))
+    with pytest.raises(ValidationError, match=r"dt = t - t_prev = 5e-324 must be >= 2.22"):
+        VelocityScaler(LIM, "II").step(5e-324, np.zeros(4))
+    with pytest.raises(ValidationError, match=r"sample 1: t = 5e-324 .*must be >= 2.22"):
+        VelocityScaler(LIM, "II", t0=-1.0).run([0.0, 5e-324], np.zeros((2, 4)))
+    held = VelocityScaler(LIM, "II", on_invalid="hold").step(5e-324, np.zeros(4))
+    assert held.held
+    assert np.isnan(held.dt)
+
+
+def test_canonical_method_is_the_one_alias_table() -> None:
+    from velscale.scaling import canonical_method
+
+    for alias, name in [
+        ("I", "I"), (" one ", "I"), ("Method-I", "I"), (1, "I"), ("2", "II"), ("TWO", "II"),
+        ("method-ii", "II"), ("Sat", "saturation"), ("SATURATION", "saturation"), ("None", "none"),
+    ]:  # fmt: skip
+        assert canonical_method(alias) == name
+        assert VelocityScaler(LIM, alias).method == name
+    for bad in ("III", True, 1.0, None, 3):
+        with pytest.raises(
+            ValidationError, match=r"must be one of 'I', 'II', 'saturation', 'none'"
+        ):
+            canonical_method(bad)

@@ -27,6 +27,9 @@ API
 `ScalingStep`
     The immutable record of a step: ``nu_s`` and the diagnostics ``s_v``, ``s_a``, masks of active
     limits, ``dt``, ``held``, ``faults``.
+`canonical_method`
+    The one table of method names and aliases ("I", "ii", "2", "sat", ...) → "I", "II",
+    "saturation" or "none"; every package that takes a method name uses it.
 
 The maths of each law exists once, as a compiled kernel in `velscale.scaling._kernels`; everything
 here calls it. This package imports nothing from the rest of velscale except errors and validation.
@@ -34,6 +37,7 @@ here calls it. This package imports nothing from the rest of velscale except err
 
 from velscale.scaling.laws import scale_method_one, scale_method_two, scale_saturation
 from velscale.scaling.limits import ScalingLimits
+from velscale.scaling.methods import canonical_method
 from velscale.scaling.qp import scale_method_two_qp
 from velscale.scaling.scaler import VelocityScaler
 from velscale.scaling.step import ScalingStep
@@ -42,6 +46,7 @@ __all__ = [
     "ScalingLimits",
     "ScalingStep",
     "VelocityScaler",
+    "canonical_method",
     "scale_method_one",
     "scale_method_two",
     "scale_method_two_qp",

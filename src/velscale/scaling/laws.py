@@ -14,14 +14,14 @@ Results are identical, bit for bit, to calling the law row by row.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from velscale._validate import FloatArray, finite_array
+from velscale._validate import FloatArray
 from velscale.errors import ValidationError
 from velscale.scaling import _kernels as K
-from velscale.scaling.limits import AXES, VELOCITY_UNITS, ScalingLimits
+from velscale.scaling.limits import AXES, VELOCITY_UNITS, ScalingLimits, dt_error, real_array
 from velscale.scaling.step import ScalingStep
 
 __all__ = ["scale_method_one", "scale_method_two", "scale_saturation"]
@@ -44,16 +44,21 @@ _law_row = K.law_row
 # --------------------------------------------------------------------------------------------------
 
 
-def _vector(name: str, value: Any) -> tuple[FloatArray, bool]:
-    """(..., 4) float64 array from a (..., 4) or (..., 6) input, and whether it was a 6-vector."""
-    if _is_six(value):
-        arr = finite_array(name, value, min_ndim=1, unit="m/s or rad/s")
-    else:
-        arr = _as_float(name, value)
+def _vector(name: str, value: Any, *, finite_six: bool = True) -> tuple[FloatArray, bool]:
+    """(..., 4) float64 array from a (..., 4) or (..., 6) input, and whether it was a 6-vector.
+
+    The v and w of a 6-vector are not commanded (eq. 6-8) and are dropped here, so they are checked
+    for finiteness first (unless `finite_six` is false: `VelocityScaler.run` holds such samples).
+    """
+    arr = _as_float(name, value)
     n = arr.shape[-1]
     if n == 4:
         return arr, False
     if n == 6:
+        if finite_six:
+            bad = ~np.isfinite(arr)
+            if bad.any():
+                raise ValidationError(six_finite_message(name, arr, np.argwhere(bad)[0]))
         return arr[..., _REDUCED], True
     raise ValidationError(
         f"{name} must have shape (..., 4) [u, p, q, r] or (..., 6) [u, v, w, p, q, r], "
@@ -61,36 +66,27 @@ def _vector(name: str, value: Any) -> tuple[FloatArray, bool]:
     )
 
 
-def _is_six(value: Any) -> bool:
-    return bool(np.shape(value)[-1:] == (6,))
+#: Names and units of the six components of ν = [u, v, w, p, q, r].
+_SIX_AXES = ("u", "v", "w", "p", "q", "r")
+_SIX_UNITS = ("m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s")
+
+
+def six_finite_message(name: str, arr: FloatArray, idx: Any) -> str:
+    """``name[idx] = value must be finite (axis, unit)`` for an entry of a (..., 6) array."""
+    where = tuple(int(i) for i in idx)
+    comp = where[-1]
+    v = float(arr[where])
+    return f"{_fmt(name, where)} = {v!r} must be finite ({_SIX_AXES[comp]}, {_SIX_UNITS[comp]})"
 
 
 def _as_float(name: str, value: Any) -> FloatArray:
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValidationError(f"{name} = {value!r} is not numeric") from exc
+    arr = real_array(name, value)
     if arr.ndim == 0:
         raise ValidationError(
             f"{name} must have shape (..., 4) [u, p, q, r] or (..., 6) [u, v, w, p, q, r], "
             f"got a scalar {value!r}"
         )
     return arr
-
-
-def _as_dt(dt: Any) -> FloatArray:
-    try:
-        return np.asarray(dt, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValidationError(f"dt = {dt!r} is not numeric (s)") from exc
-
-
-def _dt_error(d: FloatArray) -> ValidationError:
-    bad = ~(np.isfinite(d) & (d > 0))
-    if d.ndim == 0:
-        return ValidationError(f"dt = {float(d)!r} must be finite and > 0 (s)")
-    idx = tuple(int(i) for i in np.argwhere(bad)[0])
-    return ValidationError(f"dt{list(idx)} = {float(d[idx])!r} must be finite and > 0 (s)")
 
 
 def _fmt(name: str, idx: tuple[int, ...]) -> str:
@@ -101,37 +97,6 @@ def _source_index(idx: tuple[int, ...], shape: tuple[int, ...]) -> tuple[int, ..
     """Index into an input of batch `shape` that was broadcast to the full batch shape of `idx`."""
     lead = len(idx) - len(shape)
     return tuple(0 if s == 1 else idx[lead + j] for j, s in enumerate(shape))
-
-
-def _status_error(
-    status: int,
-    idx: tuple[int, ...],
-    shapes: dict[str, tuple[int, ...]],
-    six: dict[str, bool],
-    values: dict[str, Any],
-    limits: ScalingLimits,
-) -> ValidationError:
-    """The message for a kernel status code at batch index `idx`."""
-    if status in (K.STATUS_BAD_DT, K.STATUS_BAD_TIME):
-        d = np.asarray(values["dt"], dtype=np.float64)
-        where = _source_index(idx, shapes["dt"])
-        v = float(d[where]) if np.ndim(d) else float(d)
-        label = _fmt("dt", where) if where else "dt"
-        hint = "; a_max * dt underflows" if 0.0 < v < np.inf else ""
-        return ValidationError(f"{label} = {v!r} must be finite and > 0 (s){hint}")
-    kind, i = divmod(status - 1, 4)
-    name = "nubar_c" if kind == 0 else "nubar_s_prev"
-    comp = REDUCED_INDEX[i] if six[name] else i
-    where = (*_source_index(idx, shapes[name]), comp)
-    v = float(np.asarray(values[name], dtype=np.float64)[where])
-    unit = VELOCITY_UNITS[i]
-    if kind in (0, 1):
-        return ValidationError(f"{_fmt(name, where)} = {v!r} must be finite ({AXES[i]}, {unit})")
-    m = float(limits.nu_max[i])
-    return ValidationError(
-        f"{_fmt(name, where)} = {v!r} must lie in the amplitude box [-{m!r}, {m!r}] "
-        f"({AXES[i]}, {unit}; eq. 9)"
-    )
 
 
 def _expand(nu4: FloatArray) -> FloatArray:
@@ -155,47 +120,119 @@ def _check_limits(limits: Any) -> ScalingLimits:
     return limits
 
 
-def _apply(method: int, nubar_c: Any, nubar_s_prev: Any, limits: Any, dt: Any) -> ScalingStep:
-    """Validate, broadcast and run the checked compiled law on one row or a whole batch."""
+class _Batch(NamedTuple):
+    """Inputs of one law call, converted and with a checked batch shape (see `_prepare`)."""
+
+    method: int
+    limits: ScalingLimits
+    c: FloatArray  # (..., 4)
+    p: FloatArray  # (..., 4)
+    d: FloatArray  # dt, broadcastable to `shape`
+    shape: tuple[int, ...]  # the batch shape (...)
+    six_c: bool
+    six_p: bool
+
+    def flat(self) -> tuple[int, FloatArray, FloatArray, FloatArray]:
+        """(n, c (n, 4), p (n, 4), dt (n,)) as views broadcast to the batch."""
+        n = int(np.prod(self.shape))
+        return (
+            n,
+            _flat(self.c, self.shape, n, (4,)),
+            _flat(self.p, self.shape, n, (4,)),
+            _flat(self.d, self.shape, n, ()),
+        )
+
+    def error(self, status: int, k: int) -> ValidationError:
+        """The message for the kernel status code of the (flat) row `k`."""
+        idx = tuple(int(i) for i in np.unravel_index(k, self.shape)) if self.shape else ()
+        if status == K.STATUS_BAD_DT:
+            where = _source_index(idx, self.d.shape)
+            label = _fmt("dt", where) if where else "dt"
+            return dt_error(label, float(self.d[where]), self.limits.a_max)
+        kind, i = divmod(status - 1, 4)
+        name = "nubar_c" if kind == 0 else "nubar_s_prev"
+        arr, six = (self.c, self.six_c) if kind == 0 else (self.p, self.six_p)
+        src = _source_index(idx, arr.shape[:-1])
+        where = (*src, REDUCED_INDEX[i] if six else i)
+        v = float(arr[(*src, i)])
+        unit = VELOCITY_UNITS[i]
+        if kind in (0, 1):
+            return ValidationError(
+                f"{_fmt(name, where)} = {v!r} must be finite ({AXES[i]}, {unit})"
+            )
+        m = float(self.limits.nu_max[i])
+        return ValidationError(
+            f"{_fmt(name, where)} = {v!r} must lie in the amplitude box [-{m!r}, {m!r}] "
+            f"({AXES[i]}, {unit}; eq. 9)"
+        )
+
+    def dt_out(self) -> Any:
+        """dt for the record: a float for a scalar dt, else an array of the batch shape (...)."""
+        if self.d.ndim == 0:
+            return float(self.d)
+        return self.d if self.d.shape == self.shape else np.broadcast_to(self.d, self.shape).copy()
+
+
+def _prepare(method: int, nubar_c: Any, nubar_s_prev: Any, limits: Any, dt: Any) -> _Batch:
+    """Convert the inputs and fix the batch shape: that of nubar_c and nubar_s_prev broadcast together.
+
+    ``dt`` must broadcast to that shape (it never enlarges the batch). Values are checked later, in
+    the compiled kernels (`law_batch` for the laws, `check_batch` for the QP): the same rules for both.
+    """
     limits = _check_limits(limits)
     uses_prev = method in (K.METHOD_ONE, K.METHOD_TWO)
     c, six_c = _vector("nubar_c", nubar_c)
     if uses_prev:
         p, six_p = _vector("nubar_s_prev", nubar_s_prev)
-        d = _as_dt(dt)
+        d = real_array("dt", dt, "s")
     else:
         p, six_p = c, six_c
         d = np.ones(())
     try:
-        shape = np.broadcast_shapes(c.shape[:-1], p.shape[:-1], d.shape)
+        shape = np.broadcast_shapes(c.shape[:-1], p.shape[:-1])
     except ValueError:
         raise ValidationError(
             f"cannot broadcast nubar_c {c.shape[:-1]}, nubar_s_prev {p.shape[:-1]} and dt "
             f"{d.shape} to one batch shape"
         ) from None
-    values = {"nubar_c": nubar_c, "nubar_s_prev": nubar_s_prev, "dt": d}
-    shapes = {"nubar_c": c.shape[:-1], "nubar_s_prev": p.shape[:-1], "dt": d.shape}
-    sixes = {"nubar_c": six_c, "nubar_s_prev": six_p}
-    nu_max, a_max = limits.nu_max, limits.a_max
-    if shape == ():
+    try:
+        ok = np.broadcast_shapes(shape, d.shape) == shape
+    except ValueError:
+        ok = False
+    if not ok:
+        raise ValidationError(
+            f"cannot broadcast nubar_c {c.shape[:-1]}, nubar_s_prev {p.shape[:-1]} and dt "
+            f"{d.shape} to one batch shape: dt must be a scalar or broadcast to the batch shape "
+            f"{shape} of nubar_c and nubar_s_prev (it never enlarges the batch)"
+        )
+    return _Batch(method, limits, c, p, d, shape, six_c, six_p)
+
+
+def _apply(method: int, nubar_c: Any, nubar_s_prev: Any, limits: Any, dt: Any) -> ScalingStep:
+    """Validate, broadcast and run the checked compiled law on one row or a whole batch."""
+    b = _prepare(method, nubar_c, nubar_s_prev, limits, dt)
+    uses_prev = method in (K.METHOD_ONE, K.METHOD_TWO)
+    nu_max, a_max = b.limits.nu_max, b.limits.a_max
+    if b.shape == ():
         out = _empty(4)
-        st, s_v, s_a, amp, rate = _law_row(method, c, p, nu_max, a_max, float(d), out)
+        st, s_v, s_a, amp, rate = _law_row(method, b.c, b.p, nu_max, a_max, float(b.d), out)
         if st:
-            raise _status_error(st, (), shapes, sixes, values, limits)
+            raise b.error(st, 0)
         return _new(
             ScalingStep,
             (
-                _expand(out) if six_c else out,
+                _expand(out) if b.six_c else out,
                 s_v,
                 s_a,
                 amp,
                 rate,
-                float(d) if uses_prev else dt,
+                float(b.d) if uses_prev else dt,
                 False,
                 0,
             ),
         )
-    n = int(np.prod(shape))
+    shape = b.shape
+    n, c, p, d = b.flat()
     out = _empty((*shape, 4))
     s_v_b = _empty(shape)
     s_a_b = _empty(shape)
@@ -203,11 +240,11 @@ def _apply(method: int, nubar_c: Any, nubar_s_prev: Any, limits: Any, dt: Any) -
     rate_b = _empty(shape, dtype=np.uint8)
     k, st = K.law_batch(
         method,
-        _flat(c, shape, n, (4,)),
-        _flat(p, shape, n, (4,)),
+        c,
+        p,
         nu_max,
         a_max,
-        _flat(d, shape, n, ()),
+        d,
         out.reshape(n, 4),
         s_v_b.reshape(n),
         s_a_b.reshape(n),
@@ -215,17 +252,16 @@ def _apply(method: int, nubar_c: Any, nubar_s_prev: Any, limits: Any, dt: Any) -
         rate_b.reshape(n),
     )
     if st:
-        idx = tuple(int(i) for i in np.unravel_index(k, shape))
-        raise _status_error(st, idx, shapes, sixes, values, limits)
+        raise b.error(st, k)
     return _new(
         ScalingStep,
         (
-            _expand(out) if six_c else out,
+            _expand(out) if b.six_c else out,
             s_v_b,
             s_a_b,
             amp_b,
             rate_b,
-            d if uses_prev else dt,
+            b.dt_out() if uses_prev else dt,
             False,
             0,
         ),

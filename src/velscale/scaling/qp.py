@@ -17,16 +17,16 @@ from typing import Any
 
 import numpy as np
 
-from velscale._validate import finite_array
-from velscale.errors import MissingExtraError, ValidationError, VelscaleError
+from velscale.errors import MissingExtraError, VelscaleError
 from velscale.scaling import _kernels as K
-from velscale.scaling.laws import _as_dt, _check_limits, _dt_error, _expand, _vector
-from velscale.scaling.limits import AXES, VELOCITY_UNITS, ScalingLimits
+from velscale.scaling.laws import _expand, _prepare
+from velscale.scaling.limits import ScalingLimits
 from velscale.scaling.step import ScalingStep
 
 __all__ = ["scale_method_two_qp"]
 
 _EYE4 = np.eye(4)
+_BITS = np.array([1, 2, 4, 8])
 
 
 def _daqp() -> Any:
@@ -40,22 +40,61 @@ def _daqp() -> Any:
     return daqp
 
 
-def _solve_row(
-    daqp: Any, c: Any, prev: Any, limits: ScalingLimits, dt: float, k: int
-) -> tuple[Any, float, int, int]:
-    """One QP: (x, s_v, amp_mask, rate_mask); `k` names the row in an error."""
+def _solve(
+    daqp: Any, c: Any, prev: Any, dt: Any, limits: ScalingLimits
+) -> tuple[Any, Any, Any, Any]:
+    """One QP per row of (n, 4) `c`, `prev` and (n,) `dt`: (x (n, 4), s_v (n,), amp (n,), rate (n,)).
+
+    The prescale and the bounds are formed for all rows at once with NumPy (not with the compiled
+    kernels of the law this oracle checks); the loop only fills the rate rows of the bounds and calls
+    the solver. The masks come from the same comparisons as the law's (amplitude: |ν_ic| > ν_im) and
+    from the solver's multipliers (rate: a non-zero multiplier of I x ≤ prev + ν̃ or of its lower side).
+    """
     m = limits.nu_max
+    n = c.shape[0]
     ratio = np.abs(c) / m
-    s_v = 1.0 / max(1.0, float(ratio.max()))  # eq. (14)
-    target = s_v * c  # eq. (15)
+    s_v = 1.0 / np.maximum(1.0, ratio.max(axis=1))  # eq. (14)
+    target = -(s_v[:, None] * c)  # the linear term −ν̄*_c of the cost, eq. (15)
+    width = dt[:, None] * limits.a_max  # eq. (13)
+    upper = np.empty((n, 8))
+    lower = np.empty((n, 8))
+    upper[:, :4] = m  # simple bounds (D_ν), then I x ≤ prev + ν̃
+    lower[:, :4] = -m
+    np.add(prev, width, out=upper[:, 4:])
+    np.subtract(prev, width, out=lower[:, 4:])
+    x = np.empty((n, 4))
+    lam = np.empty((n, 4))
+    solve = daqp.solve
+    for k in range(n):
+        xk, _fval, flag, info = solve(_EYE4, target[k], _EYE4, upper[k], lower[k])
+        if flag != 1:
+            raise VelscaleError(f"DAQP did not solve the method-II QP of row {k} (exitflag {flag})")
+        x[k] = xk
+        lam[k] = info["lam"][4:]
+    amp = ((np.abs(c) > m) @ _BITS).astype(np.uint8)
+    rate = ((lam != 0.0) @ _BITS).astype(np.uint8)
+    return x, s_v, amp, rate
+
+
+def _solve_one(
+    daqp: Any, c: Any, prev: Any, dt: float, limits: ScalingLimits
+) -> tuple[Any, float, int, int]:
+    """`_solve` for one row of (4,) arrays, with Python floats where NumPy's per-call cost dominates.
+
+    The same formulas as `_solve` (IEEE division and products), so the two agree bit for bit.
+    """
+    m = limits.nu_max
+    ratio = [abs(x) / y for x, y in zip(c.tolist(), m.tolist(), strict=True)]
+    s_v = 1.0 / max(1.0, *ratio)  # eq. (14)
     width = limits.a_max * dt  # eq. (13)
-    upper = np.concatenate([m, prev + width])  # simple bounds (D_ν), then I x ≤ prev + ν̃
-    lower = np.concatenate([-m, prev - width])
-    x, _fval, flag, info = daqp.solve(_EYE4, -target, _EYE4, upper, lower)
+    upper = np.concatenate((m, prev + width))
+    lower = np.concatenate((-m, prev - width))
+    x, _fval, flag, info = daqp.solve(_EYE4, -(s_v * c), _EYE4, upper, lower)
     if flag != 1:
-        raise VelscaleError(f"DAQP did not solve the method-II QP of row {k} (exitflag {flag})")
-    amp = int(np.packbits(ratio > 1.0, bitorder="little")[0])
-    rate = int(np.packbits(np.asarray(info["lam"])[4:] != 0.0, bitorder="little")[0])
+        raise VelscaleError(f"DAQP did not solve the method-II QP of row 0 (exitflag {flag})")
+    lam = info["lam"].tolist()
+    amp = sum(1 << i for i in range(4) if ratio[i] > 1.0)  # |ν_ic| > ν_im, as (9) is tested
+    rate = sum(1 << i for i in range(4) if lam[4 + i] != 0.0)
     return np.asarray(x, dtype=np.float64), s_v, amp, rate
 
 
@@ -104,60 +143,31 @@ def scale_method_two_qp(
         and nubar_c.dtype == np.float64
         and nubar_s_prev.dtype == np.float64
         and K.check_row(K.METHOD_TWO, nubar_c, nubar_s_prev, limits.nu_max, limits.a_max, dt) == 0
-    ):
-        # one row, valid (checked by the compiled validator, not by the law): skip broadcasting
-        x, s_v, amp, rate = _solve_row(daqp, nubar_c, nubar_s_prev, limits, dt, 0)
-        return ScalingStep(x, s_v, 1.0, amp, rate, dt, False, 0)
-    limits = _check_limits(limits)
-    c, six = _vector("nubar_c", nubar_c)
-    p, _ = _vector("nubar_s_prev", nubar_s_prev)
-    finite_array("nubar_c", c)
-    finite_array("nubar_s_prev", p)
-    d = _as_dt(dt)
-    if not (np.isfinite(d).all() and (d > 0).all()):
-        raise _dt_error(d)
-    try:
-        shape = np.broadcast_shapes(c.shape[:-1], p.shape[:-1], d.shape)
-    except ValueError:
-        raise ValidationError(
-            f"cannot broadcast nubar_c {c.shape[:-1]}, nubar_s_prev {p.shape[:-1]} and dt "
-            f"{d.shape} to one batch shape"
-        ) from None
-    m = limits.nu_max
-    outside = np.abs(p) > m
-    if outside.any():
-        idx = tuple(int(i) for i in np.argwhere(outside)[0])
-        i = idx[-1]
-        raise ValidationError(
-            f"nubar_s_prev[{', '.join(map(str, idx))}] = {float(p[idx])!r} must lie in the "
-            f"amplitude box [-{float(m[i])!r}, {float(m[i])!r}] ({AXES[i]}, {VELOCITY_UNITS[i]}; eq. 9)"
-        )
-    cb = np.broadcast_to(c, (*shape, 4)).reshape(-1, 4)
-    pb = np.broadcast_to(p, (*shape, 4)).reshape(-1, 4)
-    db = np.broadcast_to(d, shape).reshape(-1)
-    n = cb.shape[0]
-    out = np.empty((n, 4))
-    s_v_b = np.empty(n)
-    amp_b = np.zeros(n, dtype=np.uint8)
-    rate_b = np.zeros(n, dtype=np.uint8)
-    for k in range(n):
-        out[k], s_v_b[k], amp_b[k], rate_b[k] = _solve_row(
-            daqp, cb[k], pb[k], limits, float(db[k]), k
-        )
-    nu_s = out.reshape((*shape, 4))
-    if six:
+    ):  # one valid row (the laws' own compiled validation): skip the broadcasting
+        x1, s_v1, amp1, rate1 = _solve_one(daqp, nubar_c, nubar_s_prev, dt, limits)
+        return ScalingStep(x1, s_v1, 1.0, amp1, rate1, dt, False, 0)
+    b = _prepare(K.METHOD_TWO, nubar_c, nubar_s_prev, limits, dt)
+    _, c, p, d = b.flat()
+    lim = b.limits
+    # the laws' own validation (finite, prev inside D_ν, the dt rule), without their maths
+    k, st = K.check_batch(K.METHOD_TWO, c, p, lim.nu_max, lim.a_max, d)
+    if st:
+        raise b.error(st, k)
+    x, s_v, amp, rate = _solve(daqp, c, p, d, lim)
+    nu_s = x.reshape((*b.shape, 4))
+    if b.six_c:
         nu_s = _expand(nu_s)
-    if shape == ():
+    if b.shape == ():
         return ScalingStep(
-            nu_s, float(s_v_b[0]), 1.0, int(amp_b[0]), int(rate_b[0]), float(d), False, 0
+            nu_s, float(s_v[0]), 1.0, int(amp[0]), int(rate[0]), float(d[0]), False, 0
         )
     return ScalingStep(
         nu_s,
-        s_v_b.reshape(shape),
-        np.ones(shape),
-        amp_b.reshape(shape),
-        rate_b.reshape(shape),
-        np.broadcast_to(d, shape).copy(),
+        s_v.reshape(b.shape),
+        np.ones(b.shape),
+        amp.reshape(b.shape),
+        rate.reshape(b.shape),
+        b.dt_out(),
         False,
         0,
     )

@@ -16,25 +16,19 @@ from velscale._validate import FloatArray, finite_scalar
 from velscale.errors import ValidationError
 from velscale.scaling import _kernels as K
 from velscale.scaling.laws import (
+    _REDUCED,
     REDUCED_INDEX,
     _as_float,
     _check_limits,
     _expand,
     _vector,
+    six_finite_message,
 )
-from velscale.scaling.limits import AXES, VELOCITY_UNITS, ScalingLimits
+from velscale.scaling.limits import AXES, VELOCITY_UNITS, ScalingLimits, dt_message
+from velscale.scaling.methods import METHOD_CODES, canonical_method
 from velscale.scaling.step import ScalingStep
 
 __all__ = ["VelocityScaler"]
-
-#: Method names accepted by `VelocityScaler` and the kernel code of each.
-METHODS = {
-    "I": K.METHOD_ONE,
-    "II": K.METHOD_TWO,
-    "saturation": K.METHOD_SATURATION,
-    "none": K.METHOD_NONE,
-}
-_ALIASES = {"1": "I", "i": "I", "2": "II", "ii": "II", "sat": "saturation"}
 
 _ndarray = np.ndarray
 _F64 = np.dtype(np.float64)
@@ -43,19 +37,6 @@ _SHAPE4 = (4,)
 _empty = np.empty
 _new = tuple.__new__
 _step_kernel = K.scaler_step
-
-
-def _method_name(method: Any) -> str:
-    name = str(method).strip()
-    name = _ALIASES.get(name.lower(), name)
-    if name.lower() in ("saturation", "none"):
-        name = name.lower()
-    if name not in METHODS:
-        raise ValidationError(
-            f"method = {method!r} is not a scaling method; use one of "
-            + ", ".join(repr(m) for m in METHODS)
-        )
-    return name
 
 
 class VelocityScaler:
@@ -68,13 +49,16 @@ class VelocityScaler:
     method : {"I", "II", "saturation", "none"}
         Method I (eq. 14-19, `scale_method_one`), method II (eq. 20-22 corrected, `scale_method_two`),
         per-component saturation (`scale_saturation`, no rate limit) or "none" (ν̄_s = ν̄_c, for
-        debugging). "1", "2" and "sat" are accepted as aliases.
+        debugging). Case-insensitive, with the aliases of `velscale.scaling.canonical_method`
+        ("1", "one", "method-I", "2", "two", "method-II", "sat").
     on_invalid : {"raise", "hold"}
-        What `step` does with an invalid sample (a non-finite command, a wrong shape, a time that is
-        not finite or not later than the previous one). "raise" (default) raises a
-        `velscale.errors.ValidationError` and leaves the state untouched. "hold" — for real-time loops
-        that must not stop — returns the last valid output (which satisfies both limits), sets
-        ``held`` and increments ``faults`` in the record; a valid time still advances the clock.
+        What `step` and `run` do with an invalid sample (a non-finite command, also v or w of a
+        6-vector, a wrong shape, a time that is not finite or not later than the previous one, an
+        interval that breaks the dt rule of `velscale.scaling.limits.dt_message`). "raise" (default)
+        raises a `velscale.errors.ValidationError` and leaves the state untouched. "hold" — for
+        real-time loops that must not stop — returns the last valid output (which satisfies both
+        limits), sets ``held`` and increments ``faults`` in the record; a valid time (with a valid
+        interval) still advances the clock.
     t0 : float
         Time of the initial output, s (see `reset`).
     nubar_s0 : array_like, shape (4,) or (6,), optional
@@ -108,8 +92,8 @@ class VelocityScaler:
         nubar_s0: Any = None,
     ) -> None:
         self._limits = _check_limits(limits)
-        self._method = _method_name(method)
-        self._code = METHODS[self._method]
+        self._method = canonical_method(method)
+        self._code = METHOD_CODES[self._method]
         if on_invalid not in ("raise", "hold"):
             raise ValidationError(f"on_invalid = {on_invalid!r} must be 'raise' or 'hold'")
         self._hold = on_invalid == "hold"
@@ -236,6 +220,8 @@ class VelocityScaler:
     def _step_general(self, t: Any, nubar_c: Any) -> ScalingStep:
         six = np.shape(nubar_c)[-1:] == (6,)
         try:
+            if isinstance(t, complex | np.complexfloating | bool | np.bool_):
+                raise TypeError
             tf = float(t)
         except (TypeError, ValueError):
             return self._reject(f"t = {t!r} is not a number (s)", six)
@@ -248,14 +234,9 @@ class VelocityScaler:
                 )
         except ValidationError as exc:
             return self._reject(str(exc), six)
-        if six:
-            bad = ~np.isfinite(arr[1:3])
-            if bad.any():
-                i = 1 + int(np.argmax(bad))
-                return self._reject(f"nubar_c[{i}] = {float(arr[i])!r} must be finite (m/s)", six)
-            c = np.ascontiguousarray(arr[list(REDUCED_INDEX)])
-        else:
-            c = np.ascontiguousarray(arr)
+        c = np.ascontiguousarray(arr[_REDUCED] if six else arr)
+        if six and not np.isfinite(arr[1:3]).all():
+            c[0] = np.nan  # a bad v or w makes the sample invalid like a bad u (see `_message`)
         out = _empty(4)
         st, s_v, s_a, amp, rate, dt = _step_kernel(
             self._code, self._lim, self._state, c, tf, self._hold, out
@@ -271,20 +252,22 @@ class VelocityScaler:
         self, status: int, t: float, arr: Any, dt: float, six: bool, t_prev: float | None = None
     ) -> str:
         t = float(t)
+        t_prev = float(self._state[0]) if t_prev is None else t_prev
         if status == K.STATUS_BAD_TIME:
-            t_prev = float(self._state[0]) if t_prev is None else t_prev
             if not np.isfinite(t):
                 return f"t = {t!r} must be finite (s)"
             return (
                 f"t = {t!r} must be later than the previous sample t = {t_prev!r} "
                 f"(time must increase; dt = {dt!r} s)"
             )
+        if status == K.STATUS_BAD_DT:
+            rule = dt_message("dt = t - t_prev", dt, self._limits.a_max)
+            return f"t = {t!r} (previous sample t = {t_prev!r}): {rule}"
+        a = np.asarray(arr, dtype=np.float64)
+        if six:  # the first non-finite of [u, v, w, p, q, r] (a bad v or w is reported as such)
+            return six_finite_message("nubar_c", a, (int(np.argmax(~np.isfinite(a))),))
         i = status - 1
-        comp = REDUCED_INDEX[i] if six else i
-        return (
-            f"nubar_c[{comp}] = {float(np.asarray(arr)[comp])!r} must be finite "
-            f"({AXES[i]}, {VELOCITY_UNITS[i]})"
-        )
+        return f"nubar_c[{i}] = {float(a[i])!r} must be finite ({AXES[i]}, {VELOCITY_UNITS[i]})"
 
     def _invalid(
         self, status: int, t: float, arr: Any, out: FloatArray, dt: float, six: bool
@@ -292,7 +275,7 @@ class VelocityScaler:
         if not self._hold:
             raise ValidationError(self._message(status, t, arr, dt, six))
         self._faults += 1
-        d = dt if status != K.STATUS_BAD_TIME else float("nan")
+        d = dt if status < K.STATUS_BAD_DT else float("nan")
         return _new(
             ScalingStep, (_expand(out) if six else out, 1.0, 1.0, 0, 0, d, True, self._faults)
         )
@@ -336,12 +319,19 @@ class VelocityScaler:
         tt = _as_float("t", t)
         if tt.ndim != 1:
             raise ValidationError(f"t must have shape (n,), got {tt.shape}")
-        c, six = _vector("nubar_c", nubar_c)
+        arr = _as_float("nubar_c", nubar_c)
+        c, six = _vector("nubar_c", arr, finite_six=False)
         if c.shape != (tt.shape[0], 4):
             raise ValidationError(
                 f"nubar_c must have shape ({tt.shape[0]}, 4) or ({tt.shape[0]}, 6) to match t, "
                 f"got {np.shape(nubar_c)}"
             )
+        if six:  # a bad v or w makes the sample invalid exactly like a bad u, as in `step`
+            bad_vw = ~np.isfinite(arr[:, 1:3]).all(axis=1)
+            if bad_vw.any():
+                c = c.copy()
+                c[bad_vw, 0] = np.nan
+        c = np.ascontiguousarray(c)
         n = tt.shape[0]
         out = _empty((n, 4))
         s_v = _empty(n)
@@ -369,12 +359,11 @@ class VelocityScaler:
         if k >= 0:
             t_prev = float(self._state[0])  # the last valid sample before k
             self._state[:] = saved
-            arr = np.asarray(nubar_c, dtype=np.float64)[k]
-            msg = self._message(int(status[k]), float(tt[k]), arr, float(dt[k]), six, t_prev)
+            msg = self._message(int(status[k]), float(tt[k]), arr[k], float(dt[k]), six, t_prev)
             raise ValidationError(f"sample {k}: {msg}")
         held = status != 0
         self._faults += int(held.sum())
-        dt[held & (status == K.STATUS_BAD_TIME)] = np.nan
+        dt[held & (status >= K.STATUS_BAD_DT)] = np.nan  # the time (or its interval) was invalid
         return ScalingStep(
             _expand(out) if six else out, s_v, s_a, amp, rate, dt, held, self._faults
         )
