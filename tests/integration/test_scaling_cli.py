@@ -92,7 +92,30 @@ def test_scale_with_dt_and_json_summary(tmp_path: Path, capsys: pytest.CaptureFi
         ("t,u,p,q,r\n0,1,1,1,1\n", [], "one row only; give --dt S"),
         ("t,u,p,q,r\n", [], "no data rows"),
         ("", [], "empty file"),
-        ("t,u,p,q,r\n0,1,x,1,1\n", [], "could not convert"),
+        ("t,u,p,q,r\n0,1,x,1,1\n", [], "line 2, column 'p' = 'x' is not a number (rad/s)"),
+        (
+            "t,u,p,q,r\n0,1,0,0,0\n0.1,1,0,0\n",
+            [],
+            "line 3 has 4 field(s) but the header (line 1) has 5",
+        ),
+        ("t,u,p,q,r\n\n# note\n0,1,0,0,0\n0.1,1,,0,0\n", [], "line 5, column 'p' = '' is not a"),
+        (
+            "t,u,p,q,r\n0,1,0,0,0\n0,1,0,0,0\n",
+            ["--dt", "1e308"],
+            "--dt = 1e+308 s is too large for",
+        ),
+        (
+            "t,u,p,q,r\n0,1,0,0,0\n",
+            ["--dt", "1e-320"],
+            "--dt = 1e-320 must be >= 2.2250738585072014e-308",
+        ),
+        (
+            "t,u,p,q,r\n0,1,0,0,0\n1e-320,1,0,0,0\n",
+            [],
+            "line 3: t - previous t = 1e-320 must be >=",
+        ),
+        ("t;u;p;q;r\n0;1;0;0;0\n", [], "(velscale reads comma-separated files)"),
+        ("t,u,u,p,q,r\n0,1,1,0,0,0\n", [], "line 1, column 'u' appears twice"),
         (
             "t,u,p,q,r\n0,1,1,1,1\n0.1,1,1,1,1\n",
             ["--method", "III"],
@@ -152,3 +175,38 @@ def test_python_dash_m_entry_point_lists_the_commands(capsys: pytest.CaptureFixt
     out = capsys.readouterr().out
     assert "scale" in out
     assert "figure3" in out
+
+
+def test_scale_reads_text_columns_bom_quotes_and_blank_lines(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    plain, odd = tmp_path / "plain.csv", tmp_path / "odd.csv"
+    plain.write_text("t,u,p,q,r\n0,2,0,0,0\n0.1,2,0.5,0,0\n0.2,2,1,0,0\n", encoding="utf-8")
+    odd.write_bytes(
+        '\ufeff"t", "u","p","q","r",mode\r\n0,2,0,0,0,auto\r\n\r\n# a comment\r\n'
+        '0.1,2,0.5,0,0,"manual, slow"\r\n0.2,2,1,0,0,auto\r\n'.encode()
+    )
+    outs = []
+    for src in (plain, odd):
+        dst = tmp_path / f"{src.stem}.out.csv"
+        assert main(["scale", *LIMITS, str(src), "-o", str(dst)]) == 0
+        outs.append(dst.read_text(encoding="utf-8"))
+    assert outs[0] == outs[1]
+    capsys.readouterr()
+
+
+def test_figure3_errors_name_the_options(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    dst = tmp_path / "f.png"
+    assert main(["figure3", "-o", str(dst), "--nu-c", "5,5", "--prev", "2,0"]) == 2
+    err = capsys.readouterr().err
+    assert (
+        "--prev = 2.0,0.0: u = 2.0 must lie in the amplitude box [-1.0, 1.0] of the default" in err
+    )
+    assert "nubar_s_prev" not in err
+    assert main(["figure3", "-o", str(dst), "--nu-max=0,1"]) == 2
+    assert "--nu-max = '0,1': u = 0.0 must be > 0 (m/s)" in capsys.readouterr().err
+    assert main(["figure3", "-o", str(dst), "--nu-c", "nan,1"]) == 2
+    assert "--nu-c = 'nan,1' must be finite numbers" in capsys.readouterr().err
+    assert not dst.exists()

@@ -241,12 +241,13 @@ def test_interval_that_breaks_the_dt_rule_names_the_rule() -> None:
 def test_canonical_method_is_the_one_alias_table() -> None:
     from velscale.scaling import canonical_method
 
-    for alias, name in [
+    cases: list[tuple[object, str]] = [
         ("I", "I"), (" one ", "I"), ("Method-I", "I"), (1, "I"), ("2", "II"), ("TWO", "II"),
         ("method-ii", "II"), ("Sat", "saturation"), ("SATURATION", "saturation"), ("None", "none"),
-    ]:  # fmt: skip
+    ]  # fmt: skip
+    for alias, name in cases:
         assert canonical_method(alias) == name
-        assert VelocityScaler(LIM, alias).method == name
+        assert VelocityScaler(LIM, alias).method == name  # type: ignore[arg-type]
     for bad in ("III", True, 1.0, None, 3):
         with pytest.raises(
             ValidationError, match=r"must be one of 'I', 'II', 'saturation', 'none'"
