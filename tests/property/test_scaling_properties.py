@@ -233,10 +233,10 @@ def test_limits_hold_exactly_near_the_float_range(nu, a, cmds, dts, frac, name) 
         assert np.all(np.isfinite(nu_s))
         assert np.all(np.abs(nu_s) <= lim.nu_max)  # (9)
         with np.errstate(over="ignore"):
-            bound = lim.a_max * dt  # may overflow to inf: then (12) cannot bind
+            bound = lim.a_max * dt * (1 + REL)  # may overflow to inf: then (12) cannot bind
             change = np.abs(nu_s - prev)  # may overflow only when bound is inf as well
         ulps = 4 * np.finfo(float).eps * np.maximum(np.abs(prev), np.abs(nu_s))
-        assert np.all(change <= bound * (1 + REL) + ulps)  # (12)
+        assert np.all(change <= bound + ulps)  # (12)
         assert 0.0 < step.s_v <= 1.0
         assert 0.0 < step.s_a <= 1.0
         # the batch takes the same rows through the same kernels
