@@ -279,3 +279,16 @@ def test_dt_of_the_record_is_a_float_for_a_scalar_dt_and_the_batch_shape_otherwi
     st = scale_method_two(c, Z4, LIM, np.array([0.1, 0.2]))  # broadcasts along the last batch axis
     assert st.dt.shape == (3, 2)
     np.testing.assert_array_equal(st.dt[:, 1], 0.2)
+
+
+@pytest.mark.parametrize("law", [scale_method_one, scale_method_two])
+def test_wide_prescale_stays_inside_the_amplitude_box(law) -> None:  # type: ignore[no-untyped-def]
+    # the wide prescale with no rate limit acting returns ν̄*_c itself, so it must be clamped to D_ν
+    # (the float-range property found a sequence an ulp outside; this exercises the same path)
+    lim = ScalingLimits([1e300, 1e300, 1.964574423515453e-132, 1e300], 1e300)
+    for prev in (
+        Z4,
+        np.array([3.16721803e-140, 3.16721803e-140, 1.96457442e-132, 3.16721803e-140]),
+    ):
+        st = law(np.array([1e300, 1e300, 6.20283923e307, 1e300]), prev, lim, 1e-12)
+        assert np.all(np.abs(st.nu_s) <= lim.nu_max)

@@ -217,7 +217,8 @@ def _prescale_wide(c, nu_max, star):  # type: ignore[no-untyped-def]
         return 1.0, amp
     q, e = _scaled_quotient(nu_max[j], abs(c[j]))  # s_v = q 2^e
     for i in range(4):
-        star[i] = _times_quotient(c[i], q, e)
+        m = nu_max[i]  # ν̄*_c ∈ D_ν exactly in real arithmetic: the clamp removes round-off only
+        star[i] = min(max(_times_quotient(c[i], q, e), -m), m)
     return max(math.ldexp(q, e), _SMALLEST), amp
 
 
