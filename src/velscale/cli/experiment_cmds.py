@@ -33,6 +33,7 @@ from velscale.cli._args import out_dir
 from velscale.cli._realtime import LoopReport, StepTiming, run_fixed_rate, time_interleaved
 from velscale.cli.simulation_cmds import _run, _write_json
 from velscale.errors import DivergenceError, ValidationError
+from velscale.scaling.methods import canonical_method
 
 #: The paper's Table 3: loop frequency f (Hz) and std of the sampling time σ_s (s).
 PAPER_TABLE3: dict[str, dict[str, float]] = {
@@ -222,16 +223,18 @@ class _Bench:
     def __init__(self, variant: str, *, noise: bool = True, seed: int = 0) -> None:
         from velscale.sim import controller_for, paper_experiment
 
-        if variant not in (*TABLE3_VARIANTS, "saturation", "none"):
+        use_qp = isinstance(variant, str) and variant.strip().lower() in ("ii-qp", "qp")
+        try:
+            base = "II" if use_qp else canonical_method(variant)
+        except ValidationError:
             raise ValidationError(
                 f"method = {variant!r} must be one of I, II, II-qp, saturation, none"
-            )
-        base = "II" if variant == "II-qp" else variant
+            ) from None
         sc = paper_experiment(base, noise=noise, seed=seed)
         self.scenario = sc
         self.ctrl = controller_for(sc)
         self.scaler = None
-        if variant == "II-qp":
+        if use_qp:
             from velscale.scaling import scale_method_two_qp
 
             limits = sc.limits

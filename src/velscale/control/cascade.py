@@ -39,27 +39,12 @@ from velscale.control.adr import nominal_matrices
 from velscale.control.gains import ADR_SIM, VFO_SIM, ADRGains, VFOGains
 from velscale.control.vfo import check_sigma, vfo_par
 from velscale.errors import ValidationError
-from velscale.scaling import _kernels as SK
+from velscale.scaling.methods import METHOD_CODES, canonical_method
 from velscale.vehicle.model import RigidBody
 
 #: Scaling method names accepted by `CascadeController` and their kernel codes (METHOD_*).
-METHODS: dict[str, int] = {
-    "I": SK.METHOD_ONE,
-    "II": SK.METHOD_TWO,
-    "saturation": SK.METHOD_SATURATION,
-    "none": SK.METHOD_NONE,
-}
-_ALIASES = {
-    "i": "I",
-    "1": "I",
-    "one": "I",
-    "ii": "II",
-    "2": "II",
-    "two": "II",
-    "saturation": "saturation",
-    "sat": "saturation",
-    "none": "none",
-}
+#: Kernel code of each canonical method name (the one table lives in `velscale.scaling.methods`).
+METHODS: dict[str, int] = METHOD_CODES
 
 # Positions of the elements of CascadeController.kernel_args() (the `*cascade_args` of cascade_step).
 ARG_METHOD = 0
@@ -92,15 +77,8 @@ Scaler = Callable[[FloatArray, FloatArray, float], Any]
 
 
 def method_code(method: Any) -> int:
-    """The kernel code of a method name: "I", "II", "saturation" (alias "sat") or "none".
-
-    Case-insensitive; "1"/"one" and "2"/"two" are accepted for I and II.
-    """
-    if isinstance(method, str):
-        name = _ALIASES.get(method.strip().lower())
-        if name is not None:
-            return METHODS[name]
-    raise ValidationError(f"method = {method!r} must be one of {sorted(METHODS)}")
+    """The kernel code of a method name or alias (`velscale.scaling.canonical_method`)."""
+    return METHOD_CODES[canonical_method(method)]
 
 
 class CascadeBuffers(NamedTuple):

@@ -28,6 +28,7 @@ from velscale._validate import finite_array, positive_int, readonly
 from velscale.control.gains import ADR_AIRSHIP, ADR_SIM, VFO_AIRSHIP, VFO_SIM, ADRGains, VFOGains
 from velscale.errors import ConfigError, ValidationError
 from velscale.scaling.limits import RATE_UNITS, VELOCITY_UNITS, ScalingLimits
+from velscale.scaling.methods import METHOD_NAMES, canonical_method
 from velscale.sim import _config as cfg
 from velscale.sim._config import number
 from velscale.sim.trajectories import (
@@ -51,12 +52,8 @@ __all__ = [
     "paper_simulation",
 ]
 
-#: Canonical scaling-method names (spec §5) and accepted aliases.
-METHODS = ("I", "II", "saturation", "none")
-_METHOD_ALIASES = {
-    "i": "I", "1": "I", "one": "I", "method-i": "I", "ii": "II", "2": "II", "two": "II",
-    "method-ii": "II", "saturation": "saturation", "sat": "saturation", "none": "none",
-}  # fmt: skip
+#: Canonical scaling-method names (spec §5); aliases are those of `velscale.scaling.canonical_method`.
+METHODS = METHOD_NAMES
 
 #: Vehicle presets by name (TOML ``vehicle.preset``).
 PRESETS: dict[str, RigidBody] = {"SIM": SIM, "AIRSHIP": AIRSHIP}
@@ -73,14 +70,6 @@ BYTES_PER_SAMPLE = 640
 
 #: Allowed scenario names: they become file names (``<name>_<method>.npz``), so no separators.
 _NAME_RE = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]*")
-
-
-def canonical_method(method: Any) -> str:
-    """The canonical method name ("I", "II", "saturation", "none") for a name or alias."""
-    key = str(method).strip().lower() if isinstance(method, str | int) else None
-    if key is None or key not in _METHOD_ALIASES:
-        raise ValidationError(f"method = {method!r} must be one of {list(METHODS)}")
-    return _METHOD_ALIASES[key]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
