@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 OUT    ?= results
 STAMP  := $(VENV)/.installed
 
-.PHONY: demo test bench lint clean venv
+.PHONY: demo test bench bench-smoke lint clean venv
 
 venv: $(STAMP)
 
@@ -32,6 +32,12 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_scaling.py
 	$(PY) benchmarks/bench_simulation.py
 	$(PY) benchmarks/bench_control_loop.py
+
+## bench-smoke: every benchmark once with --quick (CI runs this; it checks they run, never their timings)
+bench-smoke: $(STAMP)
+	$(PY) benchmarks/bench_scaling.py --quick
+	$(PY) benchmarks/bench_simulation.py --quick
+	$(PY) benchmarks/bench_control_loop.py --quick
 
 ## lint: ruff + mypy
 lint: $(STAMP)
