@@ -215,7 +215,14 @@ class Scenario:
     sigma : {1, -1}
         Motion strategy σ (forward / backward), spec §4.2.
     tau_dist : array_like, shape (6,)
-        Constant disturbance in {B} added to the plant, N and N m (robustness: [1, 0.5, 0, 0, 0, 0.2]).
+        Constant part of the disturbance in {B} added to the plant (spec §2 τ_dist), N and N m
+        (robustness: [1, 0.5, 0, 0, 0, 0.2]).
+    dist_amplitude : array_like, shape (6,)
+        Amplitude of the time-varying part, N and N m: the plant sees
+        τ_dist + dist_amplitude · sin(2π dist_frequency t), evaluated at each control sample and held
+        over the control period like τ (default 0: constant disturbance only).
+    dist_frequency : float
+        Frequency of the time-varying part, Hz (≥ 0).
     noise : MeasurementNoise
         Measurement noise on η (default off).
     jitter : SamplingJitter
@@ -245,6 +252,8 @@ class Scenario:
     t_start: float = 5.0
     sigma: int = 1
     tau_dist: FloatArray = field(default_factory=lambda: readonly(np.zeros(6)))
+    dist_amplitude: FloatArray = field(default_factory=lambda: readonly(np.zeros(6)))
+    dist_frequency: float = 0.0
     noise: MeasurementNoise = field(default_factory=MeasurementNoise)
     jitter: SamplingJitter = field(default_factory=SamplingJitter)
     seed: int = 0
@@ -273,6 +282,9 @@ class Scenario:
             )
         s(self, "nu0", _vec6("nu0", self.nu0, _NU_UNITS))
         s(self, "tau_dist", _vec6("tau_dist", self.tau_dist, _TAU_UNITS))
+        s(self, "dist_amplitude", _vec6("dist_amplitude", self.dist_amplitude, _TAU_UNITS))
+        s(self, "dist_frequency",
+          number("dist_frequency", self.dist_frequency, unit="Hz", nonnegative=True))  # fmt: skip
         dt = number("dt", self.dt, unit="s", positive=True)
         s(self, "dt", dt)
         t_end = number("t_end", self.t_end, unit="s", positive=True)
@@ -336,7 +348,11 @@ class Scenario:
             "trajectory": self.trajectory.to_dict(),
             "initial": {"eta0": self.eta0.tolist(), "nu0": self.nu0.tolist()},
             "time": {"t_end": self.t_end, "dt": self.dt, "n_sub": self.n_sub},
-            "disturbance": {"tau_dist": self.tau_dist.tolist()},
+            "disturbance": {
+                "tau_dist": self.tau_dist.tolist(),
+                "amplitude": self.dist_amplitude.tolist(),
+                "frequency": self.dist_frequency,
+            },
             "noise": self.noise.to_dict(),
             "jitter": self.jitter.to_dict(),
             **(
@@ -369,7 +385,8 @@ class Scenario:
             [trajectory]    kind = "eq24" | "eq32", then its parameters
             [initial]       eta0, nu0: 6 numbers each
             [time]          t_end, dt (s), n_sub
-            [disturbance]   tau_dist: 6 numbers (N, N m)
+            [disturbance]   tau_dist: 6 numbers (N, N m), constant; amplitude: 6 numbers (N, N m)
+                            and frequency (Hz) of a sinusoidal part
             [noise]         position_std (m), angle_std (rad) or angle_std_deg (deg)
             [jitter]        kind = "none" | "normal" | "uniform", scale (s), min_fraction
 
@@ -438,10 +455,15 @@ class Scenario:
         kw.update(_initial_time_from(data))
         if "disturbance" in data:
             d = cfg.table(data, "disturbance", where="")
-            cfg.check_keys(d, ("tau_dist",), where="disturbance")
+            cfg.check_keys(d, ("tau_dist", "amplitude", "frequency"), where="disturbance")
             if "tau_dist" in d:
                 kw["tau_dist"] = cfg.vector(d["tau_dist"], "disturbance.tau_dist", size=6,
                                             unit=_TAU_UNITS)  # fmt: skip
+            if "amplitude" in d:
+                kw["dist_amplitude"] = cfg.vector(d["amplitude"], "disturbance.amplitude", size=6,
+                                                  unit=_TAU_UNITS)  # fmt: skip
+            if "frequency" in d:
+                kw["dist_frequency"] = d["frequency"]
         if "noise" in data:
             kw["noise"] = _noise_from(cfg.table(data, "noise", where=""), base)
         if "jitter" in data:
@@ -511,6 +533,7 @@ _FIELD_KEYS = {
     "bumpless": "controller.bumpless", "nominal_mass_scale": "controller.nominal_mass_scale",
     "eta0": "initial.eta0", "nu0": "initial.nu0", "t_end": "time.t_end", "dt": "time.dt",
     "n_sub": "time.n_sub", "tau_dist": "disturbance.tau_dist",
+    "dist_amplitude": "disturbance.amplitude", "dist_frequency": "disturbance.frequency",
 }  # fmt: skip
 
 

@@ -27,7 +27,7 @@ from velscale.vehicle import THETA_GUARD
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["ProgressCallback", "controller_for", "sample_times", "simulate"]
+__all__ = ["ProgressCallback", "controller_for", "disturbance_at", "sample_times", "simulate"]
 
 #: ``progress(done_samples, total_samples)``, called between chunks of about one simulated second.
 ProgressCallback = Callable[[int, int], None]
@@ -66,6 +66,19 @@ def sample_times(scenario: Scenario, rng: np.random.Generator) -> FloatArray:
     else:
         t = np.append(t, sc.t_end)
     return t
+
+
+def disturbance_at(scenario: Scenario, t: FloatArray) -> FloatArray:
+    """τ_dist at the sample times `t` (N,), shape (N, 6), N and N m (spec §2; held per period).
+
+    The constant part plus the sinusoidal part: τ_dist + A sin(2π f t).
+    """
+    sc = scenario
+    out = np.empty((t.shape[0], 6))
+    out[:] = sc.tau_dist
+    if sc.dist_frequency > 0.0:  # (a zero frequency leaves only the constant part: sin 0 = 0)
+        out += np.sin(2.0 * np.pi * sc.dist_frequency * t)[:, None] * sc.dist_amplitude
+    return out
 
 
 def controller_for(sc: Scenario) -> CascadeController:
@@ -129,7 +142,7 @@ def simulate(scenario: Scenario, progress: ProgressCallback | None = None) -> Si
     if sc.noise.enabled:
         noise[:, :3] = sc.noise.position_std * rng.standard_normal((n, 3))
         noise[:, 3:] = sc.noise.angle_std * rng.standard_normal((n, 3))
-    tau_dist = np.ascontiguousarray(np.broadcast_to(sc.tau_dist, (n, 6)))
+    tau_dist = disturbance_at(sc, t)
     eta_od, _ = desired_angles(dp_d, ddp_d, sigma=sc.sigma, psi0=float(sc.eta0[5]))
     eta_d = np.concatenate([p_d, eta_od], axis=1)
     dt_log = np.empty(n)
