@@ -427,6 +427,9 @@ def run_loop(
 def _cmd_loop(args: argparse.Namespace) -> int:
     from dataclasses import asdict
 
+    if sys.stderr.isatty():  # no updating progress line: printing during the loop would add jitter
+        print(f"loop {args.method}: running at {args.rate:g} Hz for {args.duration:g} s of wall-clock "
+              "time ...", file=sys.stderr)  # fmt: skip
     report, tracking = run_loop(
         args.method, rate=args.rate, duration=args.duration, noise=not args.no_noise, seed=args.seed
     )
