@@ -3,13 +3,12 @@ read-only copies of the result records and the |θ| > θ_max warning."""
 
 from __future__ import annotations
 
-import math
 import warnings
 from typing import Any
 
 import numpy as np
 
-from velscale._validate import FloatArray, finite_array, positive_int
+from velscale._validate import FloatArray, finite_array, finite_scalar, positive_int
 from velscale.errors import ValidationError
 from velscale.vehicle.kinematics import _check_theta
 
@@ -70,13 +69,7 @@ def time_value(name: str, t: Any) -> float:
     """`t` as a finite float (s); a `ValidationError` for anything else (None, strings, nan)."""
     if isinstance(t, bool | np.bool_):
         raise ValidationError(f"{name} = {t!r} is not a number (s)")
-    try:
-        tf = float(t)
-    except (TypeError, ValueError) as exc:
-        raise ValidationError(f"{name} = {t!r} is not a number (s)") from exc
-    if not math.isfinite(tf):
-        raise ValidationError(f"{name} = {tf!r} must be finite (s)")
-    return tf
+    return finite_scalar(name, t, unit="s")
 
 
 def check_time(name: str, t: Any, t_last: float, *, allow_equal: bool) -> float:

@@ -57,6 +57,28 @@ def nominal_matrices(
     return B_hat, B_pinv
 
 
+def _adr_setup(
+    vehicle_nominal: RigidBody,
+    gains: Any,
+    dt: Any,
+    T_start: Any,
+    mass_scale: Any,
+    where: str,
+) -> tuple[ADRGains, float, float, float, FloatArray, FloatArray]:
+    """The constructor checks shared by `ADRController` and `StateFeedbackADR` (spec §6).
+
+    Returns (gains, dt [s], T_start [s], mass_scale, B̂, B̂⁺).
+    """
+    if not isinstance(gains, ADRGains):
+        raise ValidationError(f"gains must be an ADRGains, got {type(gains).__name__}")
+    dt_s = finite_scalar("dt", dt, unit="s", positive=True)
+    t_start = finite_scalar("T_start", T_start, unit="s")
+    scale = finite_scalar("mass_scale", mass_scale, positive=True)
+    check_eso_dt(gains.omega_o, dt_s, where=where)
+    B_hat, B_pinv = nominal_matrices(vehicle_nominal, scale)
+    return gains, dt_s, t_start, scale, B_hat, B_pinv
+
+
 def command6(nu_s: Any) -> FloatArray:
     """ν_s as a 6-vector: a reduced [u, p, q, r] is expanded to [u, 0, 0, p, q, r] (paper eq. 8).
 
@@ -162,14 +184,8 @@ class ADRController:
         T_start: float = 5.0,
         mass_scale: float = 1.0,
     ) -> None:
-        if not isinstance(gains, ADRGains):
-            raise ValidationError(f"gains must be an ADRGains, got {type(gains).__name__}")
-        self.gains = gains
-        self.dt = finite_scalar("dt", dt, unit="s", positive=True)
-        self.T_start = finite_scalar("T_start", T_start, unit="s")
-        self.mass_scale = finite_scalar("mass_scale", mass_scale, positive=True)
-        check_eso_dt(gains.omega_o, self.dt, where="ADRController")
-        self.B_hat, self.B_pinv = nominal_matrices(vehicle_nominal, self.mass_scale)
+        (self.gains, self.dt, self.T_start, self.mass_scale, self.B_hat,
+         self.B_pinv) = _adr_setup(vehicle_nominal, gains, dt, T_start, mass_scale, "ADRController")  # fmt: skip
         self._par = np.array([gains.omega_c, gains.omega_o, self.T_start, self.dt])
         self._z = np.zeros((3, 6))
         self._eta_v = np.zeros(6)
@@ -301,14 +317,8 @@ class StateFeedbackADR:
         T_start: float = 0.0,
         mass_scale: float = 1.0,
     ) -> None:
-        if not isinstance(gains, ADRGains):
-            raise ValidationError(f"gains must be an ADRGains, got {type(gains).__name__}")
-        self.gains = gains
-        self.dt = finite_scalar("dt", dt, unit="s", positive=True)
-        self.T_start = finite_scalar("T_start", T_start, unit="s")
-        self.mass_scale = finite_scalar("mass_scale", mass_scale, positive=True)
-        check_eso_dt(gains.omega_o, self.dt, where="StateFeedbackADR")
-        self.B_hat, self.B_pinv = nominal_matrices(vehicle_nominal, self.mass_scale)
+        (self.gains, self.dt, self.T_start, self.mass_scale, self.B_hat,
+         self.B_pinv) = _adr_setup(vehicle_nominal, gains, dt, T_start, mass_scale, "StateFeedbackADR")  # fmt: skip
         self._z = np.zeros((2, 6))
         self._state = np.zeros(7)
         self._work = np.zeros((2, 6))
