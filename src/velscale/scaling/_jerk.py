@@ -1,0 +1,195 @@
+"""Compiled core of the jerk-limited law "I-jerk" (issue 11; a new law, not in the paper).
+
+The row kernel `jerk_row` maps one reduced command ν̄_c = [u, p, q, r], the memory of the block — the
+previous output ν̄_s(t − τ_s) and its rate a_s(t − τ_s) = Δν̄_s/τ — the limits `JerkKernelLimits` and
+the interval dt = τ_s (eq. 13) to the new output and rate. It checks nothing (`velscale.scaling.jerk`
+validates) and writes into `out` and `out_rate`. The derivation is in the docstring of
+`velscale.scaling.jerk`; the lines below cite its steps (J1)-(J5).
+
+Conventions are those of `velscale.scaling._kernels`: reduced 4-vectors, returned
+``(s_v, s_a, amp, rate)`` with 4-bit masks (bit i of `amp`: |ν_ic| > ν_im, eq. 9; bit i of `rate`:
+axis i did not reach the prescaled command ν*_ic in this sample because a rate, jerk or braking bound
+held it), inputs validated so that dt and every j_im dt, a_im dt are normal floats. Every kernel here
+calls only kernels of this file, so Numba's per-file cache never goes stale across files.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from velscale._jit import njit
+
+_kernel = njit(inline="always", error_model="numpy")
+
+#: Below this normalised distance max_i |Δ*_i|/ν_im the step is treated as done (no progress plan):
+#: the per-axis filter (J4) alone brakes the remaining rate. Keeps 1/|Δ*_i| finite in (J2).
+_DONE = 1e-150
+
+
+class JerkKernelLimits(NamedTuple):
+    """The limits a row kernel of "I-jerk" reads, by name (float64 arrays of shape (4,)).
+
+    A registry entry lists these fields; issue 8's `nu_min` and `a_decel` would join them.
+    """
+
+    nu_max: np.ndarray  #: ν_im > 0, eq. (9), [m/s, rad/s]
+    a_max: np.ndarray  #: a_im > 0, eq. (10), [m/s², rad/s²]
+    j_max: np.ndarray  #: j_im > 0, the jerk bound |Δa_is| ≤ j_im τ_s, [m/s³, rad/s³]
+
+
+@_kernel
+def brake_rate(e, j, dt):  # type: ignore[no-untyped-def]
+    """The largest rate v ≥ 0 toward a point at distance e ≥ 0 that can still stop there (J1).
+
+    v is the largest root of v² = 2 j (e − v dt): after moving v dt the remaining distance e' = e − v dt
+    satisfies the braking condition v² ≤ 2 j e', i.e. v = 2 j e / (j dt + sqrt((j dt)² + 2 j e)) (the
+    cancellation-free form). Also v dt ≤ e, so the point is never passed.
+    """
+    q = j * dt
+    two_je = 2.0 * j * e
+    return two_je / (q + math.sqrt(q * q + two_je))
+
+
+@_kernel
+def jerk_row(c, prev, prev_rate, lim, dt, out, out_rate):  # type: ignore[no-untyped-def]
+    """One sample of "I-jerk": ``(s_v, s_a, amp, rate)``; writes ν̄_s(t) into `out`, a_s(t) into `out_rate`.
+
+    (J0) prescale as method I (eq. 14-15): ν̄*_c = s_v ν̄_c ∈ D_ν; Δ* = ν̄*_c − ν̄_s(t − τ_s) (eq. 16).
+    (J2) progress plan along Δ*: σ' = clip(brake_rate(1, J_σ, dt), β − J_σ dt, min(A_σ, β + J_σ dt)),
+         A_σ = min_i a_im/|Δ*_i|, J_σ = min_i j_im/|Δ*_i|, β the rate's component along Δ*;
+         the desired rate is σ' Δ*; s_a = σ' dt (ν̄_s = prev + s_a Δ* when the rate is along Δ*).
+    (J3)-(J4) per axis, clip the desired rate to the admissible interval: jerk, rate, the amplitude
+         walls ±ν_im as braking points, and braking at ν*_ic while that is still possible.
+    (J5) ν̄_s = ν̄_s(t − τ_s) + a_s τ_s, clamped to D_ν (round-off only).
+    """
+    nu_max = lim.nu_max
+    a_max = lim.a_max
+    j_max = lim.j_max
+    # (J0) amplitude prescale, eq. (14)-(15)
+    r_v = 1.0
+    amp = np.int64(0)
+    for i in range(4):
+        a = abs(c[i])
+        amp |= np.int64(a > nu_max[i]) << i
+        r_v = max(r_v, a / nu_max[i])
+    s_v = 1.0 / r_v if amp != 0 else 1.0
+    # (J2) the progress plan along Δ* (weights 1/ν_im² make β unit-free)
+    big = 0.0
+    for i in range(4):
+        big = max(big, abs(s_v * c[i] - prev[i]) / nu_max[i])
+    sigma = 0.0
+    if big > _DONE:
+        a_sig = np.inf
+        j_sig = np.inf
+        num = 0.0
+        den = 0.0
+        for i in range(4):
+            d = s_v * c[i] - prev[i]
+            if d != 0.0:
+                a_sig = min(a_sig, a_max[i] / abs(d))
+                j_sig = min(j_sig, j_max[i] / abs(d))
+            w = 1.0 / (nu_max[i] * nu_max[i])
+            num += w * prev_rate[i] * d
+            den += w * d * d
+        beta = num / den
+        sigma = min(brake_rate(1.0, j_sig, dt), a_sig, beta + j_sig * dt)  # (J1) on σ ∈ [0, 1]
+        sigma = max(sigma, beta - j_sig * dt)  # a rate too fast to stop: brake at the jerk limit
+    # (J3)-(J5) per axis
+    rate = np.int64(0)
+    for i in range(4):
+        target = s_v * c[i]
+        d = target - prev[i]
+        a0 = prev_rate[i]
+        jd = j_max[i] * dt
+        m = nu_max[i]
+        lo = max(a0 - jd, -a_max[i], -brake_rate(m + prev[i], j_max[i], dt))  # jerk, (10), wall −ν_m
+        hi = min(a0 + jd, a_max[i], brake_rate(m - prev[i], j_max[i], dt))  # jerk, (10), wall +ν_m
+        if d > 0.0:  # (J4) stop at the target if still possible, else brake at the jerk limit
+            hi = min(hi, max(brake_rate(d, j_max[i], dt), a0 - jd))
+        elif d < 0.0:
+            lo = max(lo, min(-brake_rate(-d, j_max[i], dt), a0 + jd))
+        x = min(max(sigma * d, lo), hi)
+        out_rate[i] = x
+        v = min(max(prev[i] + x * dt, -m), m)  # (J5)
+        out[i] = v
+        rate |= np.int64(v != target) << i
+    return s_v, sigma * dt, amp, rate
+
+
+@_kernel
+def jerk_batch(c, prev, prev_rate, lim, dt, out, out_rate, s_v, s_a, amp, rate):  # type: ignore[no-untyped-def]
+    """`jerk_row` over the rows of (n, 4) `c`, `prev`, `prev_rate` and (n,) `dt` (inputs validated)."""
+    for k in range(c.shape[0]):
+        s_v[k], s_a[k], amp[k], rate[k] = jerk_row(
+            c[k], prev[k], prev_rate[k], lim, dt[k], out[k], out_rate[k]
+        )
+
+
+@_kernel
+def jerk_run(c, dt, lim, state, out, out_rate, s_v, s_a, amp, rate):  # type: ignore[no-untyped-def]
+    """The stateful block over a validated sequence: `state` (8,) = [ν̄_s, a_s] is advanced in place."""
+    prev = state[0:4]
+    prev_rate = state[4:8]
+    for k in range(c.shape[0]):
+        s_v[k], s_a[k], amp[k], rate[k] = jerk_row(
+            c[k], prev, prev_rate, lim, dt[k], out[k], out_rate[k]
+        )
+        for i in range(4):
+            prev[i] = out[k, i]
+            prev_rate[i] = out_rate[k, i]
+
+
+# ---------------------------------------------------------------------------------------------------
+# Checked entry points (the public wrappers build the messages from the status codes).
+# ---------------------------------------------------------------------------------------------------
+
+STATUS_OK = 0
+# 1 + i : c[i] is not finite
+STATUS_BAD_DT = 13  # dt not finite and >= TINY, or some a_im dt, j_im dt < TINY
+STATUS_BAD_TIME = 14  # t not finite or not later than t_prev
+
+#: The smallest normal float (dt and every a_im dt, j_im dt must reach it).
+TINY = 2.2250738585072014e-308
+
+
+@_kernel
+def dt_ok(lim3, dt):  # type: ignore[no-untyped-def]
+    """dt finite, dt and every a_im dt, j_im dt normal floats (`lim3` = [ν_m; a_m; j_m], (3, 4))."""
+    ok = dt >= TINY and dt < np.inf
+    for i in range(4):
+        ok &= lim3[1, i] * dt >= TINY
+        ok &= lim3[2, i] * dt >= TINY
+    return ok
+
+
+@_kernel
+def kernel_limits(lim3):  # type: ignore[no-untyped-def]
+    """`JerkKernelLimits` of the rows of a (3, 4) array [ν_m; a_m; j_m] (views, no copy)."""
+    return JerkKernelLimits(lim3[0], lim3[1], lim3[2])
+
+
+@_kernel
+def jerk_step(lim3, state, c, t, out):  # type: ignore[no-untyped-def]
+    """One sample of the stateful block: ``(status, s_v, s_a, amp, rate, dt)``.
+
+    `state` (9,) = [t_prev, ν̄_s (4), a_s (4)]; `out` (8,) gets [ν̄_s(t), a_s(t)] and the state
+    advances, unless the sample is invalid (status ≠ 0: the state is untouched).
+    """
+    dt = t - state[0]
+    for i in range(4):
+        if not np.isfinite(c[i]):
+            return 1 + i, 1.0, 1.0, 0, 0, dt
+    if not (np.isfinite(t) and dt > 0.0):
+        return STATUS_BAD_TIME, 1.0, 1.0, 0, 0, dt
+    if not dt_ok(lim3, dt):
+        return STATUS_BAD_DT, 1.0, 1.0, 0, 0, dt
+    s_v, s_a, amp, rate = jerk_row(
+        c, state[1:5], state[5:9], kernel_limits(lim3), dt, out[0:4], out[4:8]
+    )
+    state[0] = t
+    for i in range(8):
+        state[1 + i] = out[i]
+    return STATUS_OK, s_v, s_a, amp, rate, dt

@@ -1,0 +1,585 @@
+r"""The jerk-limited scaling law "I-jerk": method I's direction, plus a bound on the change of the rate.
+
+A new law (issue 11), not in the paper; it builds on the paper's amplitude prescale (eq. 14-15), its
+discrete rate limit (eq. 12-13) and method I's single step along Δ* (eq. 16-19). Everything below is
+this project's derivation.
+
+Theory
+------
+*Memory and limits.* The block keeps its output ν̄_s and its rate a_s = (ν̄_s(t) − ν̄_s(t − τ_s))/τ_s
+(τ_s = dt, eq. 13). Each sample, on every reduced axis i,
+
+* |ν_is| ≤ ν_im (eq. 9),  |a_is| ≤ a_im (eq. 10, in the discrete form of eq. 12-13),
+* |a_is(t) − a_is(t − τ_s)| ≤ j_im τ_s (the jerk bound, j_im > 0).
+
+*(J1) Braking without overshoot, exact for any sampling.* Treat one axis as a double integrator: the
+distance to a point, e ≥ 0, shrinks by a τ each sample, and a may drop by at most j τ. If a² ≤ 2 j e
+holds after a sample, the axis can stop at the point without passing it, **whatever the later
+intervals are**: braking at the jerk limit gives a_n = max(0, a − j T_n) with T_n the elapsed time,
+and the distance it covers, Σ a_n τ_n, is a right Riemann sum of the decreasing a − j t, hence at most
+∫ = a²/(2j) ≤ e. The set a² ≤ 2 j e is invariant under that braking step (with a' = a − jτ ≥ 0 and
+e' = e − a'τ, 2 j e' − a'² ≥ j²τ² ≥ 0), and it is the exact set for unknown intervals: as τ → 0 the
+discrete motion tends to the continuous one, whose stopping distance is a²/(2j). The largest rate
+admissible *this* sample is therefore the root of v² = 2 j (e − v τ):
+``brake_rate(e, j, τ) = 2 j e / (j τ + sqrt((j τ)² + 2 j e))``, and then also v τ ≤ e. Close to the
+point this rule converges quadratically (e' ≈ e²/(2 j τ²)), so the approach ends in a few samples and
+does not creep.
+
+*(J2) One s-curve along the step (phase synchronisation).* Prescale as method I,
+ν̄*_c = s_v ν̄_c ∈ D_ν (eq. 14-15), and write the remaining step Δ* = ν̄*_c − ν̄_s(t − τ_s) (eq. 16)
+with a scalar progress σ ∈ [0, 1]: ν̄ = ν̄_s(t − τ_s) + σ Δ*, so a_i = σ' Δ*_i. The per-axis limits
+become scalar ones, A_σ = min_i a_im/|Δ*_i| and J_σ = min_i j_im/|Δ*_i|, and the current rate has the
+progress rate β = ⟨a_s, Δ*⟩_W / ⟨Δ*, Δ*⟩_W (W = diag(1/ν_im²), so axes of different units mix
+without a unit). The plan is the one-dimensional rule (J1) on σ, re-planned every sample:
+σ' = clip(brake_rate(1, J_σ, τ), β − J_σ τ, min(A_σ, β + J_σ τ)), the desired rate σ' Δ*, and the
+reported s_a = σ' τ (ν̄_s = ν̄_s(t − τ_s) + s_a Δ* as in eq. 19 while the rate lies along Δ*). The
+lower end brakes at the jerk limit a progress rate that can no longer stop.
+
+*(J3) The admissible interval per axis.* lo_i ≤ a_is ≤ hi_i with the jerk box a_is(t − τ_s) ± j_im τ,
+the rate box ±a_im, and the amplitude walls ±ν_im as braking points (J1):
+a_is ≤ brake_rate(ν_im − ν_is, j_im, τ), a_is ≥ −brake_rate(ν_im + ν_is, j_im, τ). So eq. (9) holds
+at every sample and the walls stay stoppable.
+
+*(J4) No overshoot.* Toward ν*_ic, a_is ≤ brake_rate(|Δ*_i|, j_im, τ) while that is reachable
+within the jerk box, else the axis brakes at the jerk limit (overshoot is then unavoidable: the
+command changed under a rate that can no longer stop). (J5) a_is = clip(σ' Δ*_i, lo_i, hi_i),
+ν_is = ν_is(t − τ_s) + a_is τ (clamped to D_ν against round-off).
+
+*Guarantees.* (a) The interval of (J3)-(J4) is never empty: braking each axis toward a zero rate
+(a → sign(a) max(|a| − jτ, 0)) satisfies every bound when the memory is stoppable at the walls (an
+invariant of (J3), checked for a given memory). So the amplitude, rate and jerk limits hold at every
+sample, for any command and any interval sequence. (b) Toward a constant target, once an axis is
+stoppable there (in particular from rest, or after it has turned toward the target), it approaches
+monotonically and never passes the target (J4 is invariant by (J1)); a target 0 is therefore
+approached without a sign change (no backing up, the ros_controllers #359 failure). More generally an
+axis never leaves the hull of its start and the targets it was stoppable toward: a noisy command keeps
+the output inside the noise band (no limit cycle, the control_toolbox #240 failure). (c) From rest
+(or with a rate along Δ*) toward a constant command, a_s stays parallel to Δ*: the plan (J2) meets
+every bound of (J3)-(J4), since J_σ |Δ*_i| ≤ j_im, A_σ |Δ*_i| ≤ a_im and the scalar braking condition
+scales to each axis, so the clip is inactive and ν̄_s stays on the segment from the start to ν̄*_c
+(method I's property, eq. 19). (d) With a rate not along the new Δ* (the command changed mid-motion)
+the clip may act; the direction is then not kept during the transient, but (a) and the per-axis (b)
+still hold. The time to reach a target from rest is the time-optimal jerk-limited s-curve of the
+binding axis, within a few samples (the discrete rule lands by quadratic convergence).
+
+API
+---
+`JerkLimits`
+    Validated, frozen ν_m, a_m, j_m.
+`scale_jerk`
+    The pure law ``scale_jerk(nubar_c, nubar_s_prev, rate_prev, limits, dt) -> JerkStep``; batches
+    (..., 4) give the same results as rows.
+`JerkScaler`
+    The stateful block: ``reset(t0, nubar_s0, rate0)``, ``step(t, nubar_c)`` with absolute time.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from velscale._validate import FloatArray, finite_array, finite_scalar, positive_vector
+from velscale.errors import ValidationError
+from velscale.scaling import _jerk as JK
+from velscale.scaling import ScalingLimits
+
+__all__ = ["JerkLimits", "JerkScaler", "JerkStep", "scale_jerk"]
+
+AXES = ("u", "p", "q", "r")
+VELOCITY_UNITS = ("m/s", "rad/s", "rad/s", "rad/s")
+RATE_UNITS = ("m/s^2", "rad/s^2", "rad/s^2", "rad/s^2")
+JERK_UNITS = ("m/s^3", "rad/s^3", "rad/s^3", "rad/s^3")
+#: Relative slack of the check that a given memory is stoppable at the walls (round-off of (J3)).
+WALL_SLACK = 1e-9
+
+_ndarray = np.ndarray
+_F64 = np.dtype(np.float64)
+_SHAPE4 = (4,)
+_empty = np.empty
+_new = tuple.__new__
+_step_kernel = JK.jerk_step
+
+
+@dataclass(frozen=True, slots=True, eq=False, init=False)
+class JerkLimits:
+    """Amplitude, rate and jerk limits of ν̄ = [u, p, q, r] for the "I-jerk" law.
+
+    Parameters
+    ----------
+    nu_max : float or array_like, shape (4,)
+        ν_im > 0 (eq. 9), [m/s, rad/s, rad/s, rad/s]; a scalar applies to all four.
+    a_max : float or array_like, shape (4,)
+        a_im > 0 (eq. 10), [m/s², rad/s²].
+    j_max : float or array_like, shape (4,)
+        j_im > 0, the bound on the change of the rate, |Δa_is| ≤ j_im τ_s, [m/s³, rad/s³].
+
+    Raises
+    ------
+    velscale.errors.ValidationError
+        An entry not finite and > 0, or below the smallest normal float, e.g.
+        ``j_max[1] = -2.0 must be finite and > 0 (rad/s^3)``.
+
+    Examples
+    --------
+    >>> lim = JerkLimits(nu_max=[1.0, 0.5, 0.5, 0.5], a_max=1.0, j_max=2.0)
+    >>> lim.j_max
+    array([2., 2., 2., 2.])
+    """
+
+    nu_max: FloatArray
+    a_max: FloatArray
+    j_max: FloatArray
+    _lim3: FloatArray = field(init=False, repr=False)
+
+    def __init__(self, nu_max: Any, a_max: Any, j_max: Any) -> None:
+        rows = []
+        for name, value, units in (
+            ("nu_max", nu_max, VELOCITY_UNITS),
+            ("a_max", a_max, RATE_UNITS),
+            ("j_max", j_max, JERK_UNITS),
+        ):
+            _reject_bool(name, value, units)
+            arr = positive_vector(name, value, size=4, unit=units)
+            for i, v in enumerate(arr.tolist()):
+                if v < JK.TINY:
+                    raise ValidationError(
+                        f"{name}[{i}] = {v!r} must be >= {JK.TINY!r}, a normal float ({units[i]})"
+                    )
+            rows.append(arr)
+        lim3 = np.ascontiguousarray(np.stack(rows))
+        lim3.setflags(write=False)
+        object.__setattr__(self, "nu_max", lim3[0])
+        object.__setattr__(self, "a_max", lim3[1])
+        object.__setattr__(self, "j_max", lim3[2])
+        object.__setattr__(self, "_lim3", lim3)
+
+    @classmethod
+    def from_scaling(cls, limits: ScalingLimits, j_max: Any) -> JerkLimits:
+        """The limits of a `velscale.scaling.ScalingLimits` plus a jerk bound `j_max` [m/s³, rad/s³]."""
+        if not isinstance(limits, ScalingLimits):
+            raise ValidationError(
+                f"limits must be a velscale.scaling.ScalingLimits, got {type(limits).__name__}"
+            )
+        return cls(limits.nu_max, limits.a_max, j_max)
+
+    @property
+    def scaling(self) -> ScalingLimits:
+        """The amplitude and rate limits alone, as a `velscale.scaling.ScalingLimits` (for method I)."""
+        return ScalingLimits(self.nu_max, self.a_max)
+
+    @property
+    def kernel(self) -> JK.JerkKernelLimits:
+        """The named record the row kernel `velscale.scaling._jerk.jerk_row` reads."""
+        return JK.JerkKernelLimits(self._lim3[0], self._lim3[1], self._lim3[2])
+
+    def __repr__(self) -> str:
+        return (
+            f"JerkLimits(nu_max={self.nu_max.tolist()}, a_max={self.a_max.tolist()}, "
+            f"j_max={self.j_max.tolist()})"
+        )
+
+
+def _reject_bool(name: str, value: Any, units: tuple[str, ...]) -> None:
+    vals = value if isinstance(value, list | tuple) else [value]
+    for i, v in enumerate(vals):
+        if isinstance(v, bool | np.bool_ | complex | np.complexfloating):
+            where = f"{name}[{i}]" if isinstance(value, list | tuple) else name
+            raise ValidationError(f"{where} = {v!r} must be a real number ({units[i % 4]})")
+    if isinstance(value, np.ndarray) and value.dtype.kind in ("b", "c"):
+        raise ValidationError(f"{name} must be a real array, got dtype {value.dtype} ({units[0]})")
+
+
+class JerkStep(NamedTuple):
+    """Result of one "I-jerk" sample (or a batch, or a sequence of them); a new, immutable record.
+
+    Attributes
+    ----------
+    nu_s : numpy.ndarray, shape (..., 4)
+        Scaled command ν̄_s = [u, p, q, r], [m/s, rad/s].
+    a_s : numpy.ndarray, shape (..., 4)
+        Its rate a_s = (ν̄_s − ν̄_s(t − τ_s))/τ_s, the memory for the next sample, [m/s², rad/s²].
+    s_v : float or numpy.ndarray, shape (...)
+        Amplitude factor of eq. (14) in (0, 1].
+    s_a : float or numpy.ndarray, shape (...)
+        Planned progress σ' τ_s along Δ* (J2): ν̄_s = ν̄_s(t − τ_s) + s_a Δ* while the rate lies along
+        Δ*; ≤ 0 while a rate pointing away is braked.
+    amp_mask : int or numpy.ndarray, shape (...)
+        Bit i set when |ν_ic| > ν_im (eq. 9) on reduced axis i.
+    rate_mask : int or numpy.ndarray, shape (...)
+        Bit i set when axis i did not reach ν*_ic this sample (a rate, jerk or braking bound held it).
+    dt : float or numpy.ndarray, shape (...)
+        Interval τ_s used, s.
+    """
+
+    nu_s: FloatArray
+    a_s: FloatArray
+    s_v: Any
+    s_a: Any
+    amp_mask: Any
+    rate_mask: Any
+    dt: Any
+
+    def __eq__(self, other: object) -> bool:
+        return self is other
+
+    def __ne__(self, other: object) -> bool:
+        return self is not other
+
+    def __hash__(self) -> int:
+        return id(self)
+
+
+# --------------------------------------------------------------------------------------------------
+# validation
+# --------------------------------------------------------------------------------------------------
+
+
+def _check_limits(limits: Any) -> JerkLimits:
+    if not isinstance(limits, JerkLimits):
+        raise ValidationError(
+            f"limits must be a velscale.scaling.jerk.JerkLimits, got {type(limits).__name__}"
+        )
+    return limits
+
+
+def _real(name: str, value: Any, unit: str) -> FloatArray:
+    raw = np.asarray(value)
+    if raw.dtype.kind in ("b", "c"):
+        raise ValidationError(f"{name} must be real numbers, got dtype {raw.dtype} ({unit})")
+    return finite_array(name, raw, unit=unit)
+
+
+def _vec4(name: str, value: Any, unit: str) -> FloatArray:
+    arr = _real(name, value, unit)
+    if arr.ndim == 0 or arr.shape[-1] != 4:
+        raise ValidationError(f"{name} must have shape (..., 4) [u, p, q, r], got {arr.shape}")
+    return arr
+
+
+def _where(name: str, idx: tuple[int, ...]) -> str:
+    return f"{name}[{', '.join(str(i) for i in idx)}]"
+
+
+def check_memory(limits: JerkLimits, nu: FloatArray, rate: FloatArray, names: tuple[str, str]) -> None:
+    """Reject a memory (ν̄_s, a_s) the law cannot continue from (arrays (..., 4), finite).
+
+    Rules: |ν_is| ≤ ν_im (eq. 9); |a_is| ≤ a_im (eq. 10); the rate can stop before the wall it points
+    to, a_is² ≤ 2 j_im (ν_im − sign(a_is) ν_is) (J3), up to a relative slack `WALL_SLACK`.
+    """
+    nu_name, rate_name = names
+    m, a, j = limits.nu_max, limits.a_max, limits.j_max
+    bad = np.abs(nu) > m
+    if bad.any():
+        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+        i = idx[-1]
+        raise ValidationError(
+            f"{_where(nu_name, idx)} = {float(nu[idx])!r} must lie in the amplitude box "
+            f"[-{float(m[i])!r}, {float(m[i])!r}] ({AXES[i]}, {VELOCITY_UNITS[i]}; eq. 9)"
+        )
+    bad = np.abs(rate) > a
+    if bad.any():
+        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+        i = idx[-1]
+        raise ValidationError(
+            f"{_where(rate_name, idx)} = {float(rate[idx])!r} must lie in [-{float(a[i])!r}, "
+            f"{float(a[i])!r}] ({AXES[i]}, {RATE_UNITS[i]}; eq. 10)"
+        )
+    room = m - np.sign(rate) * nu  # distance to the wall the rate points to
+    bad = rate * rate > 2.0 * j * room * (1.0 + WALL_SLACK) + 1e-300
+    if bad.any():
+        idx = tuple(int(i) for i in np.argwhere(bad)[0])
+        i = idx[-1]
+        raise ValidationError(
+            f"{_where(rate_name, idx)} = {float(rate[idx])!r} cannot stop before the amplitude limit: "
+            f"rate^2 must be <= 2 j_max (nu_max - |nu|) = {float(2.0 * j[i] * room[idx])!r} "
+            f"({AXES[i]}, {RATE_UNITS[i]}; with {nu_name} = {float(nu[idx])!r} {VELOCITY_UNITS[i]})"
+        )
+
+
+def _dt_message(label: str, dt: float, limits: JerkLimits) -> str | None:
+    if not (math.isfinite(dt) and dt > 0.0):
+        return f"{label} = {dt!r} must be finite and > 0 (s)"
+    if dt < JK.TINY:
+        return f"{label} = {dt!r} must be >= {JK.TINY!r} (s; a normal float)"
+    for name, arr, units in (
+        ("a_max", limits.a_max, VELOCITY_UNITS),
+        ("j_max", limits.j_max, RATE_UNITS),
+    ):
+        for i, v in enumerate(arr.tolist()):
+            if not v * dt >= JK.TINY:
+                return (
+                    f"{label} = {dt!r} s: {name}[{i}]*dt = {v * dt!r} must be >= {JK.TINY!r} "
+                    f"({units[i]}; a normal float)"
+                )
+    return None
+
+
+def _check_dt(dt: Any, limits: JerkLimits) -> FloatArray:
+    raw = np.asarray(dt)
+    if raw.dtype.kind in ("b", "c"):
+        raise ValidationError(f"dt must be real numbers, got dtype {raw.dtype} (s)")
+    d = np.asarray(raw, dtype=np.float64)
+    flat = d.reshape(-1)
+    for k in range(flat.shape[0]):
+        msg = _dt_message("dt", float(flat[k]), limits)
+        if msg is not None:
+            if d.ndim:
+                idx = tuple(int(i) for i in np.unravel_index(k, d.shape))
+                msg = msg.replace("dt =", f"{_where('dt', idx)} =", 1)
+            raise ValidationError(msg)
+    return d
+
+
+# --------------------------------------------------------------------------------------------------
+# the pure law
+# --------------------------------------------------------------------------------------------------
+
+
+def scale_jerk(
+    nubar_c: Any, nubar_s_prev: Any, rate_prev: Any, limits: JerkLimits, dt: Any
+) -> JerkStep:
+    """The "I-jerk" law: amplitude (eq. 9), rate (eq. 10) and jerk bounds, direction of method I.
+
+    Parameters
+    ----------
+    nubar_c : array_like, shape (..., 4)
+        Commanded ν̄_c = [u, p, q, r], [m/s, rad/s].
+    nubar_s_prev : array_like, shape (..., 4)
+        Previous output ν̄_s(t − τ_s), inside D_ν (eq. 9).
+    rate_prev : array_like, shape (..., 4)
+        Previous rate a_s(t − τ_s) [m/s², rad/s²]: inside the rate box and stoppable before the
+        amplitude walls (see `check_memory`); zeros from rest.
+    limits : JerkLimits
+    dt : float or array_like, shape (...)
+        Interval τ_s, s (eq. 13); finite, with dt, a_im dt and j_im dt normal floats.
+
+    Returns
+    -------
+    JerkStep
+        Batches come back with the broadcast batch shape; row k equals the law on row k.
+
+    Raises
+    ------
+    velscale.errors.ValidationError
+        Wrong shapes, non-finite entries, a memory outside the rules of `check_memory`, a bad dt.
+
+    Notes
+    -----
+    The algorithm (J0)-(J5) and its guarantees are in the module docstring.
+
+    Examples
+    --------
+    >>> lim = JerkLimits(nu_max=1.0, a_max=1.0, j_max=10.0)
+    >>> step = scale_jerk([1.0, 0.0, 0.0, 0.0], np.zeros(4), np.zeros(4), lim, 0.01)
+    >>> step.a_s  # the rate may grow by at most j_max dt = 0.1
+    array([0.1, 0. , 0. , 0. ])
+    """
+    lim = _check_limits(limits)
+    c = _vec4("nubar_c", nubar_c, "m/s, rad/s")
+    p = _vec4("nubar_s_prev", nubar_s_prev, "m/s, rad/s")
+    r = _vec4("rate_prev", rate_prev, "m/s^2, rad/s^2")
+    d = _check_dt(dt, lim)
+    try:
+        shape = np.broadcast_shapes(c.shape[:-1], p.shape[:-1], r.shape[:-1], d.shape)
+    except ValueError as exc:
+        raise ValidationError(
+            f"batch shapes do not broadcast: nubar_c {c.shape}, nubar_s_prev {p.shape}, "
+            f"rate_prev {r.shape}, dt {d.shape}"
+        ) from exc
+    check_memory(lim, p, r, ("nubar_s_prev", "rate_prev"))
+    n = int(np.prod(shape))
+    cf = np.ascontiguousarray(np.broadcast_to(c, (*shape, 4)).reshape(n, 4))
+    pf = np.ascontiguousarray(np.broadcast_to(p, (*shape, 4)).reshape(n, 4))
+    rf = np.ascontiguousarray(np.broadcast_to(r, (*shape, 4)).reshape(n, 4))
+    df = np.ascontiguousarray(np.broadcast_to(d, shape).reshape(n))
+    out = _empty((n, 4))
+    out_rate = _empty((n, 4))
+    s_v = _empty(n)
+    s_a = _empty(n)
+    amp = _empty(n, dtype=np.int64)
+    rate = _empty(n, dtype=np.int64)
+    JK.jerk_batch(cf, pf, rf, lim.kernel, df, out, out_rate, s_v, s_a, amp, rate)
+    if shape == ():
+        return JerkStep(
+            out[0], out_rate[0], float(s_v[0]), float(s_a[0]), int(amp[0]), int(rate[0]),
+            float(df[0]),
+        )  # fmt: skip
+    return JerkStep(
+        out.reshape(*shape, 4),
+        out_rate.reshape(*shape, 4),
+        s_v.reshape(shape),
+        s_a.reshape(shape),
+        amp.astype(np.uint8).reshape(shape),
+        rate.astype(np.uint8).reshape(shape),
+        df.reshape(shape),
+    )
+
+
+# --------------------------------------------------------------------------------------------------
+# the stateful block
+# --------------------------------------------------------------------------------------------------
+
+
+class JerkScaler:
+    """The stateful "I-jerk" block: absolute time in, τ_s = t − t_prev derived (eq. 13).
+
+    Parameters
+    ----------
+    limits : JerkLimits
+    t0 : float
+        Time of the initial memory, s.
+    nubar_s0 : array_like, shape (4,), optional
+        Initial output ν̄_s(t0), default zeros (rest).
+    rate0 : array_like, shape (4,), optional
+        Initial rate a_s(t0), default zeros; a bumpless start passes an estimate of the vehicle's
+        acceleration here (it must satisfy `check_memory`).
+
+    Examples
+    --------
+    >>> block = JerkScaler(JerkLimits(nu_max=1.0, a_max=1.0, j_max=10.0))
+    >>> block.step(0.01, np.array([1.0, 0.0, 0.0, 0.0])).nu_s
+    array([0.001, 0.   , 0.   , 0.   ])
+    """
+
+    __slots__ = ("_lim3", "_limits", "_state")
+
+    def __init__(
+        self, limits: JerkLimits, *, t0: float = 0.0, nubar_s0: Any = None, rate0: Any = None
+    ) -> None:
+        self._limits = _check_limits(limits)
+        self._lim3 = limits._lim3
+        self._state = np.zeros(9)  # [t_prev, ν̄_s (4), a_s (4)]
+        self.reset(t0, nubar_s0, rate0)
+
+    @property
+    def limits(self) -> JerkLimits:
+        """The limits."""
+        return self._limits
+
+    @property
+    def t(self) -> float:
+        """Time of the last sample (or of the reset), s."""
+        return float(self._state[0])
+
+    @property
+    def nubar_s(self) -> FloatArray:
+        """A copy of the last output ν̄_s, [m/s, rad/s]."""
+        return self._state[1:5].copy()
+
+    @property
+    def rate_s(self) -> FloatArray:
+        """A copy of the last rate a_s, [m/s², rad/s²]."""
+        return self._state[5:9].copy()
+
+    def __repr__(self) -> str:
+        return (
+            f"JerkScaler({self._limits!r}, t={self.t!r}, nubar_s={self.nubar_s.tolist()}, "
+            f"rate_s={self.rate_s.tolist()})"
+        )
+
+    def reset(self, t0: float, nubar_s0: Any = None, rate0: Any = None) -> None:
+        """Restart at time `t0` with memory (`nubar_s0`, `rate0`) (defaults: rest at 0).
+
+        Raises
+        ------
+        velscale.errors.ValidationError
+            Non-finite `t0`; a wrong shape or a non-finite entry; a memory outside `check_memory`.
+        """
+        t = finite_scalar("t0", t0, unit="s")
+        x = np.zeros(4) if nubar_s0 is None else _vec4("nubar_s0", nubar_s0, "m/s, rad/s")
+        r = np.zeros(4) if rate0 is None else _vec4("rate0", rate0, "m/s^2, rad/s^2")
+        if x.shape != _SHAPE4 or r.shape != _SHAPE4:
+            raise ValidationError(
+                f"nubar_s0 and rate0 must have shape (4,), got {x.shape} and {r.shape}"
+            )
+        check_memory(self._limits, x, r, ("nubar_s0", "rate0"))
+        self._state[0] = t
+        self._state[1:5] = x
+        self._state[5:9] = r
+
+    def step(self, t: float, nubar_c: Any) -> JerkStep:
+        """Scale the command of the sample at absolute time `t` (must be later than the last one).
+
+        Parameters
+        ----------
+        t : float
+            Sample time, s.
+        nubar_c : array_like, shape (4,)
+            ν̄_c(t) = [u, p, q, r], [m/s, rad/s].
+
+        Returns
+        -------
+        JerkStep
+
+        Raises
+        ------
+        velscale.errors.ValidationError
+            A non-finite command, a wrong shape, a time not later than the last sample, a bad dt;
+            the state is then unchanged.
+        """
+        if not (type(nubar_c) is _ndarray and nubar_c.shape == _SHAPE4 and nubar_c.dtype is _F64):
+            nubar_c = np.ascontiguousarray(_real("nubar_c", nubar_c, "m/s, rad/s"))
+            if nubar_c.shape != _SHAPE4:
+                raise ValidationError(f"nubar_c must have shape (4,), got {nubar_c.shape}")
+        if type(t) is not float:
+            t = finite_scalar("t", t, unit="s")
+        out = _empty(8)
+        st, s_v, s_a, amp, rate, dt = _step_kernel(self._lim3, self._state, nubar_c, t, out)
+        if st:
+            raise ValidationError(self._message(st, t, nubar_c, dt))
+        return _new(JerkStep, (out[:4], out[4:], s_v, s_a, amp, rate, dt))
+
+    def _message(self, status: int, t: float, c: FloatArray, dt: float) -> str:
+        if status == JK.STATUS_BAD_TIME:
+            if not math.isfinite(t):
+                return f"t = {t!r} must be finite (s)"
+            return (
+                f"t = {t!r} must be later than the previous sample t = {self.t!r} "
+                f"(time must increase; dt = {dt!r} s)"
+            )
+        if status == JK.STATUS_BAD_DT:
+            rule = _dt_message("dt = t - t_prev", dt, self._limits)
+            return f"t = {t!r} (previous sample t = {self.t!r}): {rule}"
+        i = status - 1
+        return f"nubar_c[{i}] = {float(c[i])!r} must be finite ({AXES[i]}, {VELOCITY_UNITS[i]})"
+
+    def run(self, t: Any, nubar_c: Any) -> JerkStep:
+        """`step` over a time-major sequence: `t` (n,), `nubar_c` (n, 4); one compiled loop.
+
+        Equal to ``[self.step(t[k], nubar_c[k]) for k in range(n)]`` stacked; continues from the
+        current state. On an invalid sample nothing is computed and the state is unchanged.
+        """
+        tt = _real("t", t, "s")
+        if tt.ndim != 1:
+            raise ValidationError(f"t must have shape (n,), got {tt.shape}")
+        c = np.ascontiguousarray(_vec4("nubar_c", nubar_c, "m/s, rad/s"))
+        n = tt.shape[0]
+        if c.shape != (n, 4):
+            raise ValidationError(f"nubar_c must have shape ({n}, 4) to match t, got {c.shape}")
+        dt = np.diff(np.concatenate(([self._state[0]], tt)))
+        for k in range(n):
+            t_prev = float(self._state[0]) if k == 0 else float(tt[k - 1])
+            if not dt[k] > 0.0:
+                raise ValidationError(
+                    f"sample {k}: t = {float(tt[k])!r} must be later than the previous sample "
+                    f"t = {t_prev!r} (time must increase; dt = {float(dt[k])!r} s)"
+                )
+            msg = _dt_message("dt = t - t_prev", float(dt[k]), self._limits)
+            if msg is not None:
+                raise ValidationError(f"sample {k}: t = {float(tt[k])!r}: {msg}")
+        out = _empty((n, 4))
+        out_rate = _empty((n, 4))
+        s_v = _empty(n)
+        s_a = _empty(n)
+        amp = _empty(n, dtype=np.int64)
+        rate = _empty(n, dtype=np.int64)
+        mem = self._state[1:9].copy()
+        JK.jerk_run(c, dt, self._limits.kernel, mem, out, out_rate, s_v, s_a, amp, rate)
+        self._state[0] = tt[-1] if n else self._state[0]
+        self._state[1:9] = mem
+        return JerkStep(
+            out, out_rate, s_v, s_a, amp.astype(np.uint8), rate.astype(np.uint8), dt
+        )
