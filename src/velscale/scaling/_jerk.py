@@ -107,13 +107,21 @@ def jerk_row(c, prev, prev_rate, lim, dt, out, out_rate):  # type: ignore[no-unt
         m = nu_max[i]
         lo = max(a0 - jd, -a_max[i], -brake_rate(m + prev[i], j_max[i], dt))  # jerk, (10), wall −ν_m
         hi = min(a0 + jd, a_max[i], brake_rate(m - prev[i], j_max[i], dt))  # jerk, (10), wall +ν_m
-        if d > 0.0:  # (J4) stop at the target if still possible, else brake at the jerk limit
-            hi = min(hi, max(brake_rate(d, j_max[i], dt), a0 - jd))
+        stop = brake_rate(abs(d), j_max[i], dt)
+        can_stop = stop >= abs(a0) - jd if d * a0 >= 0.0 else True
+        if d > 0.0:  # (J4) stop at the target if still possible, else brake at the jerk limit;
+            hi = min(hi, max(stop, a0 - jd))
+            if a0 >= 0.0:  # and an axis already moving toward it never turns back
+                lo = max(lo, 0.0)
         elif d < 0.0:
-            lo = max(lo, min(-brake_rate(-d, j_max[i], dt), a0 + jd))
+            lo = max(lo, min(-stop, a0 + jd))
+            if a0 <= 0.0:
+                hi = min(hi, 0.0)
         x = min(max(sigma * d, lo), hi)
         out_rate[i] = x
         v = min(max(prev[i] + x * dt, -m), m)  # (J5)
+        if can_stop:  # x dt <= |d| exactly by (J1): remove the round-off that would pass the target
+            v = min(v, target) if d > 0.0 else (max(v, target) if d < 0.0 else v)
         out[i] = v
         rate |= np.int64(v != target) << i
     return s_v, sigma * dt, amp, rate

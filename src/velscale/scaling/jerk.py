@@ -42,11 +42,13 @@ at every sample and the walls stay stoppable.
 
 *(J4) No overshoot.* Toward ν*_ic, a_is ≤ brake_rate(|Δ*_i|, j_im, τ) while that is reachable
 within the jerk box, else the axis brakes at the jerk limit (overshoot is then unavoidable: the
-command changed under a rate that can no longer stop). (J5) a_is = clip(σ' Δ*_i, lo_i, hi_i),
+command changed under a rate that can no longer stop); and an axis whose rate is zero or points to
+ν*_ic keeps a rate of that sign (0 ≤ sign(Δ*_i) a_is), so it never turns back. (J5) a_is = clip(σ' Δ*_i, lo_i, hi_i),
 ν_is = ν_is(t − τ_s) + a_is τ (clamped to D_ν against round-off).
 
 *Guarantees.* (a) The interval of (J3)-(J4) is never empty: braking each axis toward a zero rate
-(a → sign(a) max(|a| − jτ, 0)) satisfies every bound when the memory is stoppable at the walls (an
+(a → sign(a) max(|a| − jτ, 0)) satisfies every bound (it keeps the sign of a, and
+brake_rate ≥ 0) when the memory is stoppable at the walls (an
 invariant of (J3), checked for a given memory). So the amplitude, rate and jerk limits hold at every
 sample, for any command and any interval sequence. (b) Toward a constant target, once an axis is
 stoppable there (in particular from rest, or after it has turned toward the target), it approaches
@@ -94,6 +96,7 @@ RATE_UNITS = ("m/s^2", "rad/s^2", "rad/s^2", "rad/s^2")
 JERK_UNITS = ("m/s^3", "rad/s^3", "rad/s^3", "rad/s^3")
 #: Relative slack of the check that a given memory is stoppable at the walls (round-off of (J3)).
 WALL_SLACK = 1e-9
+_ULPS = 4.0 * float(np.finfo(np.float64).eps)
 
 _ndarray = np.ndarray
 _F64 = np.dtype(np.float64)
@@ -267,7 +270,8 @@ def check_memory(limits: JerkLimits, nu: FloatArray, rate: FloatArray, names: tu
     """Reject a memory (ν̄_s, a_s) the law cannot continue from (arrays (..., 4), finite).
 
     Rules: |ν_is| ≤ ν_im (eq. 9); |a_is| ≤ a_im (eq. 10); the rate can stop before the wall it points
-    to, a_is² ≤ 2 j_im (ν_im − sign(a_is) ν_is) (J3), up to a relative slack `WALL_SLACK`.
+    to, a_is² ≤ 2 j_im (ν_im − sign(a_is) ν_is) (J3), up to a relative slack `WALL_SLACK` and 4 ulp
+    of ν_im in the distance.
     """
     nu_name, rate_name = names
     m, a, j = limits.nu_max, limits.a_max, limits.j_max
@@ -288,7 +292,8 @@ def check_memory(limits: JerkLimits, nu: FloatArray, rate: FloatArray, names: tu
             f"{float(a[i])!r}] ({AXES[i]}, {RATE_UNITS[i]}; eq. 10)"
         )
     room = m - np.sign(rate) * nu  # distance to the wall the rate points to
-    bad = rate * rate > 2.0 * j * room * (1.0 + WALL_SLACK) + 1e-300
+    # slack: relative WALL_SLACK plus 4 ulp of ν_im (a block output at the wall is exact to an ulp)
+    bad = rate * rate > 2.0 * j * (room + _ULPS * m) * (1.0 + WALL_SLACK)
     if bad.any():
         idx = tuple(int(i) for i in np.argwhere(bad)[0])
         i = idx[-1]
