@@ -41,15 +41,18 @@ def sequences(draw, constant_from=None):  # type: ignore[no-untyped-def]
     lim = draw(limits_st)
     n = draw(st.integers(min_value=1, max_value=60))
     dts = np.array(draw(st.lists(dt_st, min_size=n, max_size=n)))
-    cmds = np.array(
-        draw(
-            st.lists(
-                st.lists(st.floats(min_value=-3.0, max_value=3.0), min_size=4, max_size=4),
-                min_size=n,
-                max_size=n,
+    cmds = (
+        np.array(
+            draw(
+                st.lists(
+                    st.lists(st.floats(min_value=-3.0, max_value=3.0), min_size=4, max_size=4),
+                    min_size=n,
+                    max_size=n,
+                )
             )
         )
-    ) * lim.nu_max
+        * lim.nu_max
+    )
     # piecewise-constant stretches as well as jumps at every sample
     hold = draw(st.lists(st.booleans(), min_size=n, max_size=n))
     for k in range(1, n):
@@ -138,7 +141,7 @@ def test_from_rest_the_output_stays_on_the_segment(lim, u_nu, u_c, dts) -> None:
     nu0 = np.asarray(u_nu) * lim.nu_max
     c = np.asarray(u_c) * lim.nu_max
     t = np.cumsum(dts)
-    r, nu, _ = _run(lim, nu0, np.zeros(4), t, np.tile(c, (len(t), 1)))
+    _r, nu, _ = _run(lim, nu0, np.zeros(4), t, np.tile(c, (len(t), 1)))
     star = c / max(1.0, float(np.max(np.abs(c) / lim.nu_max)))
     d = (star - nu0) / lim.nu_max  # unit-free
     x = (nu[1:] - nu0) / lim.nu_max
@@ -183,4 +186,5 @@ def test_batch_equals_rows_and_block_equals_law(case) -> None:  # type: ignore[n
         row = scale_jerk(c[k], nu[k], a[k], lim, float(dts[k]))
         assert np.array_equal(row.nu_s, r.nu_s[k])
         assert np.array_equal(row.a_s, r.a_s[k])
-        assert row.amp_mask == r.amp_mask[k] and row.rate_mask == r.rate_mask[k]
+        assert row.amp_mask == r.amp_mask[k]
+        assert row.rate_mask == r.rate_mask[k]

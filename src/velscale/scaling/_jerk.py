@@ -105,7 +105,9 @@ def jerk_row(c, prev, prev_rate, lim, dt, out, out_rate):  # type: ignore[no-unt
         a0 = prev_rate[i]
         jd = j_max[i] * dt
         m = nu_max[i]
-        lo = max(a0 - jd, -a_max[i], -brake_rate(m + prev[i], j_max[i], dt))  # jerk, (10), wall −ν_m
+        lo = max(
+            a0 - jd, -a_max[i], -brake_rate(m + prev[i], j_max[i], dt)
+        )  # jerk, (10), wall −ν_m
         hi = min(a0 + jd, a_max[i], brake_rate(m - prev[i], j_max[i], dt))  # jerk, (10), wall +ν_m
         stop = brake_rate(abs(d), j_max[i], dt)
         can_stop = stop >= abs(a0) - jd if d * a0 >= 0.0 else True

@@ -85,8 +85,8 @@ import numpy as np
 
 from velscale._validate import FloatArray, finite_array, finite_scalar, positive_vector
 from velscale.errors import ValidationError
-from velscale.scaling import _jerk as JK
 from velscale.scaling import ScalingLimits
+from velscale.scaling import _jerk as JK
 
 __all__ = ["JerkLimits", "JerkScaler", "JerkStep", "scale_jerk"]
 
@@ -266,7 +266,9 @@ def _where(name: str, idx: tuple[int, ...]) -> str:
     return f"{name}[{', '.join(str(i) for i in idx)}]"
 
 
-def check_memory(limits: JerkLimits, nu: FloatArray, rate: FloatArray, names: tuple[str, str]) -> None:
+def check_memory(
+    limits: JerkLimits, nu: FloatArray, rate: FloatArray, names: tuple[str, str]
+) -> None:
     """Reject a memory (ν̄_s, a_s) the law cannot continue from (arrays (..., 4), finite).
 
     Rules: |ν_is| ≤ ν_im (eq. 9); |a_is| ≤ a_im (eq. 10); the rate can stop before the wall it points
@@ -585,6 +587,4 @@ class JerkScaler:
         JK.jerk_run(c, dt, self._limits.kernel, mem, out, out_rate, s_v, s_a, amp, rate)
         self._state[0] = tt[-1] if n else self._state[0]
         self._state[1:9] = mem
-        return JerkStep(
-            out, out_rate, s_v, s_a, amp.astype(np.uint8), rate.astype(np.uint8), dt
-        )
+        return JerkStep(out, out_rate, s_v, s_a, amp.astype(np.uint8), rate.astype(np.uint8), dt)
