@@ -265,7 +265,11 @@ def test_bad_limits_name_field_index_value_and_unit(kwargs, match) -> None:  # t
         ([0, 0, 0, 0], [0, 0, 0, 0], [0.01, -1.0], r"dt\[1\] = -1.0 must be finite and > 0"),
     ],
 )
-def test_bad_law_input(prev, rate, dt, match) -> None:  # type: ignore[no-untyped-def]
+@pytest.mark.parametrize("as_array", [False, True])  # lists: general path; float64 rows: fast path
+def test_bad_law_input(prev, rate, dt, match, as_array) -> None:  # type: ignore[no-untyped-def]
+    if as_array:
+        prev, rate = np.array(prev, dtype=float), np.array(rate, dtype=float)
+        dt = dt if isinstance(dt, list) else float(dt)
     with pytest.raises(ValidationError, match=match):
         scale_jerk(U, prev, rate, LIM, dt)
 

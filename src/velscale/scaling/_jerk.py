@@ -203,3 +203,42 @@ def jerk_step(lim3, state, c, t, out):  # type: ignore[no-untyped-def]
     for i in range(8):
         state[1 + i] = out[i]
     return STATUS_OK, s_v, s_a, amp, rate, dt
+
+
+# 5 + i  : prev[i] not finite;   9 + i : prev[i] outside [-ν_im, ν_im]
+# 15 + i : prev_rate[i] not finite;  19 + i : |prev_rate[i]| > a_im;  23 + i : cannot stop at the wall
+STATUS_RATE = 15
+#: Slack of the wall check (`velscale.scaling.jerk.check_memory`): relative, and 4 ulp of ν_im.
+WALL_SLACK = 1e-9
+_ULPS = 4.0 * 2.220446049250313e-16
+
+
+@_kernel
+def law_row(lim3, c, prev, prev_rate, dt, out, out_rate):  # type: ignore[no-untyped-def]
+    """Check one row (same rules as the public validation), then apply `jerk_row`.
+
+    Returns ``(status, s_v, s_a, amp, rate)``; `out`, `out_rate` untouched when status ≠ 0.
+    """
+    for i in range(4):
+        if not np.isfinite(c[i]):
+            return 1 + i, 1.0, 1.0, 0, 0
+    for i in range(4):
+        if not np.isfinite(prev[i]):
+            return 5 + i, 1.0, 1.0, 0, 0
+    for i in range(4):
+        if not abs(prev[i]) <= lim3[0, i]:
+            return 9 + i, 1.0, 1.0, 0, 0
+    if not dt_ok(lim3, dt):
+        return STATUS_BAD_DT, 1.0, 1.0, 0, 0
+    for i in range(4):
+        r = prev_rate[i]
+        if not np.isfinite(r):
+            return STATUS_RATE + i, 1.0, 1.0, 0, 0
+        if abs(r) > lim3[1, i]:
+            return STATUS_RATE + 4 + i, 1.0, 1.0, 0, 0
+        m = lim3[0, i]
+        room = m - prev[i] if r > 0.0 else (m + prev[i] if r < 0.0 else m)
+        if r * r > 2.0 * lim3[2, i] * (room + _ULPS * m) * (1.0 + WALL_SLACK):
+            return STATUS_RATE + 8 + i, 1.0, 1.0, 0, 0
+    s_v, s_a, amp, rate = jerk_row(c, prev, prev_rate, kernel_limits(lim3), dt, out, out_rate)
+    return STATUS_OK, s_v, s_a, amp, rate

@@ -95,8 +95,8 @@ VELOCITY_UNITS = ("m/s", "rad/s", "rad/s", "rad/s")
 RATE_UNITS = ("m/s^2", "rad/s^2", "rad/s^2", "rad/s^2")
 JERK_UNITS = ("m/s^3", "rad/s^3", "rad/s^3", "rad/s^3")
 #: Relative slack of the check that a given memory is stoppable at the walls (round-off of (J3)).
-WALL_SLACK = 1e-9
-_ULPS = 4.0 * float(np.finfo(np.float64).eps)
+WALL_SLACK = JK.WALL_SLACK
+_ULPS = JK._ULPS
 
 _ndarray = np.ndarray
 _F64 = np.dtype(np.float64)
@@ -104,6 +104,11 @@ _SHAPE4 = (4,)
 _empty = np.empty
 _new = tuple.__new__
 _step_kernel = JK.jerk_step
+_law_row = JK.law_row
+
+
+def _is_row(x: Any) -> bool:
+    return type(x) is _ndarray and x.shape == _SHAPE4 and x.dtype is _F64
 
 
 @dataclass(frozen=True, slots=True, eq=False, init=False)
@@ -384,7 +389,20 @@ def scale_jerk(
     >>> step.a_s  # the rate may grow by at most j_max dt = 0.1
     array([0.1, 0. , 0. , 0. ])
     """
-    lim = _check_limits(limits)
+    if (
+        type(dt) is float
+        and type(limits) is JerkLimits
+        and _is_row(nubar_c)
+        and _is_row(nubar_s_prev)
+        and _is_row(rate_prev)
+    ):  # one row of float64: validation and law in one compiled call
+        out = _empty(8)
+        st, s_v, s_a, amp, rate = _law_row(
+            limits._lim3, nubar_c, nubar_s_prev, rate_prev, dt, out[:4], out[4:]
+        )
+        if not st:
+            return _new(JerkStep, (out[:4], out[4:], s_v, s_a, amp, rate, dt))
+    lim = _check_limits(limits)  # the general path (also builds the message of a bad row)
     c = _vec4("nubar_c", nubar_c, "m/s, rad/s")
     p = _vec4("nubar_s_prev", nubar_s_prev, "m/s, rad/s")
     r = _vec4("rate_prev", rate_prev, "m/s^2, rad/s^2")

@@ -1,0 +1,228 @@
+"""Benchmark of the jerk-limited law "I-jerk" (issue 11), side by side with method I and Ruckig.
+
+1. Per call (seeded samples, each call timed on its own, contenders interleaved in ten rounds, as in
+   `bench_scaling.py`): `JerkScaler.step` against `VelocityScaler.step` (method I), `scale_jerk`
+   against `scale_method_one`, and Ruckig's velocity-interface `update` with the same jerk limits for
+   context. Target: a step ≤ 2× method I's step.
+2. Time to reach a constant target from rest: seeded random limits and targets, the block sampled at
+   1 ms (and with ±50 % jitter) against Ruckig's phase-synchronised duration from ν = 0 (where the
+   community edition phase-synchronises), and, from ν0 ≠ 0 (where it falls back to time
+   synchronisation, ruckig #73/#245), against the closed-form phase optimum and Ruckig's bound.
+   Target: ≤ 1.1× Ruckig's time.
+
+Run: ``.venv/bin/python benchmarks/bench_jerk.py`` (``make bench``); ``--quick`` for a smoke run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_scaling import machine, timed_interleaved
+from velscale.scaling import ScalingLimits, VelocityScaler, scale_method_one
+from velscale.scaling.jerk import JerkLimits, JerkScaler, scale_jerk
+
+LIMITS = JerkLimits(nu_max=[1.0, 0.5, 0.5, 0.5], a_max=[1.0, 2.0, 2.0, 2.0], j_max=20.0)
+REACHED = 1e-6
+
+
+def _optional(name: str) -> Any:
+    try:
+        return __import__(name)
+    except ImportError:
+        return None
+
+
+def per_call(n: int) -> dict[str, dict[str, float]]:
+    rng = np.random.default_rng(0)
+    m = LIMITS.nu_max
+    dt = rng.uniform(0.008, 0.012, n)
+    t = [float(v) for v in np.cumsum(dt)]
+    # piecewise-constant commands (a new one every 50 samples): the block is mostly mid-motion
+    hold = rng.normal(scale=1.2, size=(n // 50 + 1, 4)) * m
+    c = [np.ascontiguousarray(hold[k // 50]) for k in range(n)]
+    prev = [np.ascontiguousarray(v) for v in rng.uniform(-1.0, 1.0, (n, 4)) * m]
+    zero = np.zeros(4)
+    lim1 = ScalingLimits(LIMITS.nu_max, LIMITS.a_max)
+    dts = [float(d) for d in dt]
+    b1 = VelocityScaler(lim1, "I")
+    bj = JerkScaler(LIMITS)
+    cases: dict[str, Any] = {
+        "VelocityScaler.step, method I": (lambda k: b1.step(t[k], c[k]), lambda: b1.reset(0.0)),
+        "JerkScaler.step (I-jerk)": (lambda k: bj.step(t[k], c[k]), lambda: bj.reset(0.0)),
+        "scale_method_one (pure law)": (
+            lambda k: scale_method_one(c[k], prev[k], lim1, dts[k]),
+            None,
+        ),
+        "scale_jerk (pure law, rest memory)": (
+            lambda k: scale_jerk(c[k], prev[k], zero, LIMITS, dts[k]),
+            None,
+        ),
+    }
+    ruckig = _optional("ruckig")
+    if ruckig is not None:
+        otg = ruckig.Ruckig(4, 0.01)
+        inp = ruckig.InputParameter(4)
+        inp.control_interface = ruckig.ControlInterface.Velocity
+        inp.synchronization = ruckig.Synchronization.Phase
+        inp.max_velocity = [1e9] * 4
+        inp.max_acceleration = list(LIMITS.a_max)
+        inp.max_jerk = list(LIMITS.j_max)
+        out = ruckig.OutputParameter(4)
+        star = [x / max(1.0, float(np.max(np.abs(x) / m))) for x in c]
+
+        def rk(k: int) -> None:
+            inp.target_velocity = star[k]
+            otg.update(inp, out)
+            out.pass_to_input(inp)
+
+        cases["Ruckig velocity update + pass_to_input (jerk-limited)"] = (rk, None)
+    times = timed_interleaved(cases, n)
+    return {
+        name: {
+            "mean": float(us.mean()),
+            "std": float(us.std()),
+            "median": float(np.median(us)),
+            "p99": float(np.percentile(us, 99)),
+            "max": float(us.max()),
+        }
+        for name, us in times.items()
+    }
+
+
+def ruckig_duration(ruckig: Any, nu0: Any, target: Any, lim: JerkLimits) -> tuple[float, bool]:
+    inp = ruckig.InputParameter(4)
+    inp.control_interface = ruckig.ControlInterface.Velocity
+    inp.synchronization = ruckig.Synchronization.Phase
+    inp.current_velocity = list(nu0)
+    inp.current_acceleration = [0.0] * 4
+    inp.target_velocity = list(target)
+    inp.target_acceleration = [0.0] * 4
+    inp.max_velocity = list(lim.nu_max)
+    inp.max_acceleration = list(lim.a_max)
+    inp.max_jerk = list(lim.j_max)
+    traj = ruckig.Trajectory(4)
+    ruckig.Ruckig(4).calculate(inp, traj)
+    d = (np.asarray(target) - nu0) / lim.nu_max
+    phase = True
+    for s in np.linspace(0.05, 0.95, 7) * traj.duration:
+        _, v, _ = traj.at_time(float(s))
+        x = (np.asarray(v) - nu0) / lim.nu_max
+        phase &= bool(np.max(np.abs(x - float(x @ d / (d @ d)) * d)) <= 1e-6 * np.max(np.abs(d)))
+    return float(traj.duration), phase
+
+
+def phase_optimum(nu0: Any, target: Any, lim: JerkLimits) -> float:
+    d = np.abs(np.asarray(target) - nu0)
+    a = float(np.min(lim.a_max / d))
+    j = float(np.min(lim.j_max / d))
+    return 1.0 / a + a / j if a * a / j <= 1.0 else 2.0 * float(np.sqrt(1.0 / j))
+
+
+def our_time(nu0: Any, target: Any, lim: JerkLimits, dts: Any) -> float:
+    t = np.cumsum(dts)
+    r = JerkScaler(lim, nubar_s0=nu0).run(t, np.tile(target, (len(t), 1)))
+    err = np.max(np.abs(r.nu_s - target) / lim.nu_max, axis=1)
+    hit = np.flatnonzero(err <= REACHED)
+    return float(t[hit[0]]) if hit.size else float("inf")
+
+
+def time_to_target(n_cases: int, jitter: float, from_zero: bool) -> dict[str, float]:
+    ruckig = _optional("ruckig")
+    rng = np.random.default_rng(11 if from_zero else 12)
+    jit = np.random.default_rng(7)
+    dt = 1e-3
+    r_ruckig, r_opt, phased = [], [], 0
+    for _ in range(n_cases):
+        lim = JerkLimits(
+            rng.uniform(0.3, 3.0, 4), rng.uniform(0.2, 3.0, 4), rng.uniform(0.5, 10.0, 4)
+        )
+        nu0 = np.zeros(4) if from_zero else rng.uniform(-0.9, 0.9, 4) * lim.nu_max
+        target = rng.uniform(-0.9, 0.9, 4) * lim.nu_max
+        t_opt = phase_optimum(nu0, target, lim)
+        if t_opt < 50 * dt:
+            continue
+        n = int(2 * t_opt / dt) + 200
+        t_ours = our_time(nu0, target, lim, dt * (1 + jitter * jit.uniform(-1, 1, n)))
+        r_opt.append(t_ours / t_opt)
+        if ruckig is not None:
+            t_r, phase = ruckig_duration(ruckig, nu0, target, lim)
+            if phase == from_zero:  # from 0: phase-synchronised only; else the fallback
+                phased += phase
+                r_ruckig.append(t_ours / t_r)
+    res = {"cases": float(len(r_opt)), "opt_median": float(np.median(r_opt)),
+           "opt_max": float(np.max(r_opt))}  # fmt: skip
+    if r_ruckig:
+        res.update(
+            ruckig_cases=float(len(r_ruckig)),
+            ruckig_median=float(np.median(r_ruckig)),
+            ruckig_max=float(np.max(r_ruckig)),
+        )
+    return res
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="smoke run: 1000 calls, 10 cases")
+    args = parser.parse_args(argv)
+    calls = 1000 if args.quick else 20_000
+    n_cases = 10 if args.quick else 60
+
+    stats = per_call(calls)
+    base = stats["VelocityScaler.step, method I"]["median"]
+    base_law = stats["scale_method_one (pure law)"]["median"]
+    print(f"## I-jerk benchmark ({calls} calls per contender, one process)\n")
+    print(machine() + "\n")
+    print(
+        "| contender | mean µs | std µs | median µs | p99 µs | worst µs | median / method I step |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    for name, st in stats.items():
+        print(
+            f"| {name} | {st['mean']:.2f} | {st['std']:.2f} | {st['median']:.2f} | "
+            f"{st['p99']:.2f} | {st['max']:.1f} | {st['median'] / base:.2f} |"
+        )
+    step_ratio = stats["JerkScaler.step (I-jerk)"]["median"] / base
+    law_ratio = stats["scale_jerk (pure law, rest memory)"]["median"] / base_law
+
+    print("\n### time to reach a constant target (sampled at 1 ms; jitter = ±dt fraction)\n")
+    print("| start | jitter | cases | ours / phase optimum (median, max) | "
+          "Ruckig cases | ours / Ruckig (median, max) |")  # fmt: skip
+    print("|---|---:|---:|---:|---:|---:|")
+    worst_phase = 0.0
+    for from_zero, label in ((True, "ν0 = 0 (Ruckig phase-synchronised)"),
+                             (False, "ν0 ≠ 0 (Ruckig falls back to time sync)")):  # fmt: skip
+        for jitter in (0.0, 0.5):
+            r = time_to_target(n_cases, jitter, from_zero)
+            rk = (
+                f"{int(r['ruckig_cases'])} | {r['ruckig_median']:.4f}, {r['ruckig_max']:.4f}"
+                if "ruckig_cases" in r
+                else "0 | –"
+            )
+            if from_zero and "ruckig_max" in r:
+                worst_phase = max(worst_phase, r["ruckig_max"])
+            print(
+                f"| {label} | {jitter:.1f} | {int(r['cases'])} | "
+                f"{r['opt_median']:.4f}, {r['opt_max']:.4f} | {rk} |"
+            )
+
+    print("\n### targets (issue 11)\n")
+    checks = [
+        ("JerkScaler.step ≤ 2× VelocityScaler.step (method I)", step_ratio <= 2.0,
+         f"{step_ratio:.2f}×"),
+        ("scale_jerk ≤ 2× scale_method_one (pure laws)", law_ratio <= 2.0, f"{law_ratio:.2f}×"),
+        ("time to target ≤ 1.1× Ruckig phase-synchronised (worst case)",
+         0.0 < worst_phase <= 1.1, f"{worst_phase:.4f}×"),
+    ]  # fmt: skip
+    for name, ok, val in checks:
+        print(f"- {'PASS' if ok else 'MISS'} {name}: {val}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
