@@ -116,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
     over: dict[str, Any] = {"t_end": 15.0} if args.quick else {}
     sc = paper_experiment("I", noise=not args.no_noise, seed=args.seed, **over)
     lim1 = sc.limits
-    t_js = (0.5,) if args.quick else (0.1, 0.25, 0.5, 1.0)
+    t_js = (0.5,) if args.quick else (0.1, 0.25, 0.5, 0.75, 1.0)
 
     clock = time.perf_counter()
     ref = simulate(sc)
