@@ -166,10 +166,87 @@ def time_to_target(n_cases: int, jitter: float, from_zero: bool) -> dict[str, fl
     return res
 
 
+def ruckig_samples(ruckig: Any, nu0: Any, target: Any, lim: JerkLimits, t: Any) -> Any:
+    """Velocity and acceleration of Ruckig's phase-requested profile at times `t` (held at the end)."""
+    inp = ruckig.InputParameter(4)
+    inp.control_interface = ruckig.ControlInterface.Velocity
+    inp.synchronization = ruckig.Synchronization.Phase
+    inp.current_velocity = list(nu0)
+    inp.current_acceleration = [0.0] * 4
+    inp.target_velocity = list(target)
+    inp.target_acceleration = [0.0] * 4
+    inp.max_velocity = list(lim.nu_max)
+    inp.max_acceleration = list(lim.a_max)
+    inp.max_jerk = list(lim.j_max)
+    traj = ruckig.Trajectory(4)
+    ruckig.Ruckig(4).calculate(inp, traj)
+    v = np.empty((len(t), 4))
+    a = np.empty((len(t), 4))
+    for k, tk in enumerate(t):
+        _, vk, ak = traj.at_time(float(min(tk, traj.duration)))
+        v[k], a[k] = vk, ak
+    return v, a
+
+
+def draw_figure(path: str) -> None:
+    """Step responses of method I, I-jerk and Ruckig (rates and the path in the u-r plane)."""
+    from velscale.plots._style import COMPONENT_COLORS, figure, finish, style
+
+    ruckig = _optional("ruckig")
+    lim = JerkLimits(
+        nu_max=[1.0, 0.5, 0.5, 0.5], a_max=[0.5, 1.0, 1.0, 1.0], j_max=[1.0, 4.0, 4.0, 4.0]
+    )
+    lim1 = lim.scaling
+    dt = 0.01
+    n = 350
+    t = dt * np.arange(1, n + 1)
+    cases = (
+        ("from rest at ν = 0", np.zeros(4), np.array([0.8, 0.0, 0.0, 0.3])),
+        ("from ν0 ≠ 0 (a_s = 0)", np.array([0.6, 0.0, 0.0, -0.4]), np.array([-0.2, 0.0, 0.0, 0.3])),
+    )
+    with style():
+        fig, ax = figure(3, 2, width=7.2, height=6.0)
+        for col, (title, nu0, target) in enumerate(cases):
+            vj = JerkScaler(lim, nubar_s0=nu0).run(t, np.tile(target, (n, 1)))
+            b1 = VelocityScaler(lim1, "I", nubar_s0=nu0)
+            v1 = b1.run(t, np.tile(target, (n, 1))).nu_s
+            a1 = np.diff(np.vstack([nu0, v1]), axis=0) / dt
+            curves = [("method I", v1, a1, "-."), ("I-jerk", vj.nu_s, vj.a_s, "-")]
+            if ruckig is not None:
+                vr, ar = ruckig_samples(ruckig, nu0, target, lim, t)
+                curves.append(("Ruckig (Phase requested)", vr, ar, ":"))
+            for name, v, a, ls in curves:
+                for i, axis in ((0, "u"), (3, "r")):
+                    c = COMPONENT_COLORS[0 if i == 0 else 1]
+                    ax[0, col].plot(t, v[:, i], ls, color=c, label=f"{axis}, {name}")
+                    ax[1, col].plot(t, a[:, i], ls, color=c, label=f"{axis}, {name}")
+            ax[0, col].set_title(title)
+            ax[0, col].set_ylabel("ν̄_s (m/s, rad/s)")
+            ax[1, col].set_ylabel("a_s (m/s², rad/s²)")
+            ax[1, col].set_xlabel("t (s)")
+            ax[1, col].legend(loc="center right", fontsize=6.5)
+            # the path in the u-r plane (shares no x axis with the rows above)
+            ax[2, col].remove()
+            path_ax = fig.add_subplot(3, 2, 5 + col)
+            for name, v, _a, ls in curves:
+                path_ax.plot(v[:, 0], v[:, 3], ls, label=name)
+            path_ax.plot([nu0[0], target[0]], [nu0[3], target[3]], "o", color="0.3", markersize=3)
+            path_ax.set_xlabel("u (m/s)")
+            path_ax.set_ylabel("r (rad/s)")
+            path_ax.legend(loc="best")
+        fig.tight_layout()
+        finish(fig, path)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="smoke run: 1000 calls, 10 cases")
+    parser.add_argument("--figure", metavar="PATH", help="only draw the step-response figure")
     args = parser.parse_args(argv)
+    if args.figure:
+        draw_figure(args.figure)
+        print(f"wrote {args.figure}")
+        return 0
     calls = 1000 if args.quick else 20_000
     n_cases = 10 if args.quick else 60
 
