@@ -9,7 +9,7 @@ import pytest
 
 from velscale.errors import ValidationError
 from velscale.scaling import ScalingLimits, scale_method_one
-from velscale.scaling._jerk import brake_rate
+from velscale.scaling._jerk import brake_rate, jerk_row_memory
 from velscale.scaling.jerk import JerkLimits, JerkScaler, scale_jerk
 
 LIM = JerkLimits(nu_max=[1.0, 0.5, 0.5, 0.5], a_max=[1.0, 2.0, 2.0, 2.0], j_max=10.0)
@@ -300,3 +300,16 @@ def test_block_errors_leave_the_state_untouched() -> None:
     with pytest.raises(ValidationError, match=r"rate0\[0\] = 1.5 must lie in"):
         block.reset(0.0, rate0=[1.5, 0, 0, 0])
     assert (block.t, *block.nubar_s, *block.rate_s) == (before[0], *before[1], *before[2])
+
+
+def test_flat_memory_kernel_equals_the_law() -> None:
+    """The registry form (memory (8,) = [ν̄_s, a_s]) gives the law's numbers bit for bit."""
+    nu0 = np.array([0.3, -0.1, 0.2, 0.0])
+    a0 = np.array([0.2, 0.5, -0.4, 0.0])
+    c = np.array([-0.5, 0.4, 0.1, 0.3])
+    out = np.empty(8)
+    s_v, s_a, amp, rate = jerk_row_memory(c, np.concatenate([nu0, a0]), LIM.kernel, 0.02, out)
+    want = scale_jerk(c, nu0, a0, LIM, 0.02)
+    assert np.array_equal(out[:4], want.nu_s)
+    assert np.array_equal(out[4:], want.a_s)
+    assert (s_v, s_a, amp, rate) == (want.s_v, want.s_a, want.amp_mask, want.rate_mask)

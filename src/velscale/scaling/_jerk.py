@@ -130,6 +130,13 @@ def jerk_row(c, prev, prev_rate, lim, dt, out, out_rate):  # type: ignore[no-unt
 
 
 @_kernel
+def jerk_row_memory(c, mem, lim, dt, out_mem):  # type: ignore[no-untyped-def]
+    """`jerk_row` with the memory as one (8,) array [ν̄_s, a_s] in and out (for a law registry whose
+    entries keep one flat memory per law); returns ``(s_v, s_a, amp, rate)``."""
+    return jerk_row(c, mem[0:4], mem[4:8], lim, dt, out_mem[0:4], out_mem[4:8])
+
+
+@_kernel
 def jerk_batch(c, prev, prev_rate, lim, dt, out, out_rate, s_v, s_a, amp, rate):  # type: ignore[no-untyped-def]
     """`jerk_row` over the rows of (n, 4) `c`, `prev`, `prev_rate` and (n,) `dt` (inputs validated)."""
     for k in range(c.shape[0]):
