@@ -43,26 +43,28 @@ at every sample and the walls stay stoppable.
 *(J4) No overshoot.* Toward ν*_ic, a_is ≤ brake_rate(|Δ*_i|, j_im, τ) while that is reachable
 within the jerk box, else the axis brakes at the jerk limit (overshoot is then unavoidable: the
 command changed under a rate that can no longer stop); and an axis whose rate is zero or points to
-ν*_ic keeps a rate of that sign (0 ≤ sign(Δ*_i) a_is), so it never turns back. (J5) a_is = clip(σ' Δ*_i, lo_i, hi_i),
-ν_is = ν_is(t − τ_s) + a_is τ (clamped to D_ν against round-off).
+ν*_ic keeps a rate of that sign (0 ≤ sign(Δ*_i) a_is), so it never turns back.
+
+*(J5)* a_is = clip(σ' Δ*_i, lo_i, hi_i), ν_is = ν_is(t − τ_s) + a_is τ, clamped to D_ν and, while
+the axis can stop at ν*_ic, to the near side of ν*_ic (both clamps remove round-off only).
 
 *Guarantees.* (a) The interval of (J3)-(J4) is never empty: braking each axis toward a zero rate
-(a → sign(a) max(|a| − jτ, 0)) satisfies every bound (it keeps the sign of a, and
-brake_rate ≥ 0) when the memory is stoppable at the walls (an
-invariant of (J3), checked for a given memory). So the amplitude, rate and jerk limits hold at every
+(a → sign(a) max(|a| − jτ, 0)) satisfies every bound (it keeps the sign of a, and brake_rate ≥ 0)
+when the memory is stoppable at the walls (an invariant of (J3), checked for a given memory). So the amplitude, rate and jerk limits hold at every
 sample, for any command and any interval sequence. (b) Toward a constant target, once an axis is
 stoppable there (in particular from rest, or after it has turned toward the target), it approaches
 monotonically and never passes the target (J4 is invariant by (J1)); a target 0 is therefore
 approached without a sign change (no backing up, the ros_controllers #359 failure). More generally an
 axis never leaves the hull of its start and the targets it was stoppable toward: a noisy command keeps
-the output inside the noise band (no limit cycle, the control_toolbox #240 failure). (c) From rest
-(or with a rate along Δ*) toward a constant command, a_s stays parallel to Δ*: the plan (J2) meets
+the output inside the band of its samples and the start (no limit cycle, the control_toolbox #240
+failure). (c) From rest (a_s = 0, any ν̄_s in D_ν) toward a constant command, a_s stays parallel to Δ*: the plan (J2) meets
 every bound of (J3)-(J4), since J_σ |Δ*_i| ≤ j_im, A_σ |Δ*_i| ≤ a_im and the scalar braking condition
 scales to each axis, so the clip is inactive and ν̄_s stays on the segment from the start to ν̄*_c
 (method I's property, eq. 19). (d) With a rate not along the new Δ* (the command changed mid-motion)
 the clip may act; the direction is then not kept during the transient, but (a) and the per-axis (b)
-still hold. The time to reach a target from rest is the time-optimal jerk-limited s-curve of the
-binding axis, within a few samples (the discrete rule lands by quadratic convergence).
+still hold. The time to reach a target from rest is that of the time-optimal phase-synchronised
+s-curve (the scalar problem with A_σ, J_σ; the two may bind on different axes), plus a few samples
+(the discrete rule lands by quadratic convergence).
 
 API
 ---
