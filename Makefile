@@ -18,9 +18,9 @@ $(STAMP): pyproject.toml
 ## demo: the paper's Table 1 (three scaling methods), its Fig. 3 and the airship experiment (Fig. 6),
 ## with figures and JSON summaries written to $(OUT)/
 demo: $(STAMP)
-	MPLBACKEND=Agg $(VENV)/bin/velscale table1 --out $(OUT)
+	MPLBACKEND=Agg $(VENV)/bin/velscale table1 --out $(OUT) --overwrite
 	MPLBACKEND=Agg $(VENV)/bin/velscale figure3 -o $(OUT)/fig3.png
-	MPLBACKEND=Agg $(VENV)/bin/velscale experiment --compare --out $(OUT)/experiment
+	MPLBACKEND=Agg $(VENV)/bin/velscale experiment --compare --out $(OUT)/experiment --overwrite
 
 ## test: the whole test suite (unit, property, reference, integration)
 test: $(STAMP)

@@ -143,6 +143,9 @@ class LoopReport:
     step_max_s: float
     overruns: int
     skipped_ticks: int
+    #: True when SIGINT/SIGTERM (KeyboardInterrupt) stopped the loop early: the figures cover the
+    #: steps completed until then.
+    interrupted: bool = False
 
     @property
     def ok(self) -> bool:
@@ -159,6 +162,7 @@ def run_fixed_rate(
     sleep: Callable[[float], object] | None = None,
     spin: float = 1e-3,
     pause_gc: bool = True,
+    on_start: Callable[[], object] | None = None,
 ) -> LoopReport:
     """Call ``step(t)`` at `rate` Hz for `duration` s of wall-clock time, `t` the measured time since start.
 
@@ -178,11 +182,15 @@ def run_fixed_rate(
     pause_gc : bool
         Collect garbage before the loop and pause the cyclic collector during it (its pauses would
         show up as jitter); it is restored afterwards.
+    on_start : callable, optional
+        Called once just before the first release (e.g. to say on stderr that the loop runs).
 
     Returns
     -------
     LoopReport
         Achieved rate, jitter (std of release periods), step times, overruns and skipped ticks.
+        A `KeyboardInterrupt` (Ctrl-C, or SIGTERM in the CLI) ends the loop early: the report of
+        the steps completed so far is returned with ``interrupted=True`` (NaN figures when none).
     """
     clock = time.perf_counter if clock is None else clock
     sleep = time.sleep if sleep is None else sleep
@@ -198,17 +206,23 @@ def run_fixed_rate(
         gc.disable()
     try:
         start = clock()
-        overruns, skipped = _ticks(step, clock, sleep, spin, start, period, n_ticks, releases,
-                                   step_times)  # fmt: skip
+        overruns, skipped, interrupted = _ticks(step, clock, sleep, spin, start, period, n_ticks,
+                                                releases, step_times, on_start)  # fmt: skip
     finally:
         if pause_gc and gc_was_enabled:
             gc.enable()
 
-    rel = np.asarray(releases)
+    rel = np.asarray(releases[: len(step_times)])  # an interrupted step does not count
+    if rel.size == 0:  # interrupted before the first step ended
+        nan = float("nan")
+        return LoopReport(rate_hz=f, duration_s=T, steps=0, achieved_hz=nan, period_mean_s=nan,
+                          jitter_s=nan, max_release_delay_s=nan, step_mean_s=nan, step_max_s=nan,
+                          overruns=overruns, skipped_ticks=skipped, interrupted=True)  # fmt: skip
     periods = np.diff(rel) if rel.size > 1 else np.array([period])
     delays = rel - (start + period * np.round((rel - start) / period))
     st = np.asarray(step_times)
     return LoopReport(
+        interrupted=interrupted,
         rate_hz=f,
         duration_s=T,
         steps=int(rel.size),
@@ -233,29 +247,35 @@ def _ticks(
     n_ticks: int,
     releases: list[float],
     step_times: list[float],
-) -> tuple[int, int]:
-    """The release loop of `run_fixed_rate`; returns (overruns, skipped ticks)."""
+    on_start: Callable[[], object] | None = None,
+) -> tuple[int, int, bool]:
+    """The release loop of `run_fixed_rate`; returns (overruns, skipped ticks, interrupted)."""
     overruns = 0
     skipped = 0
     k = 0
-    while k < n_ticks:
-        deadline = start + k * period
-        remaining = deadline - clock()
-        if remaining > spin:
-            sleep(remaining - spin)
-        while clock() < deadline:
-            pass
-        released = clock()
-        releases.append(released)
-        step(released - start)
-        done = clock()
-        step_times.append(done - released)
-        if done > start + (k + 1) * period:
-            overruns += 1
-            # skip the ticks whose release time has already passed: never bunch steps up
-            k_next = int((done - start) / period) + 1
-            skipped += k_next - (k + 1)
-            k = k_next
-        else:
-            k += 1
-    return overruns, skipped
+    try:
+        if on_start is not None:
+            on_start()
+        while k < n_ticks:
+            deadline = start + k * period
+            remaining = deadline - clock()
+            if remaining > spin:
+                sleep(remaining - spin)
+            while clock() < deadline:
+                pass
+            released = clock()
+            releases.append(released)
+            step(released - start)
+            done = clock()
+            step_times.append(done - released)
+            if done > start + (k + 1) * period:
+                overruns += 1
+                # skip the ticks whose release time has already passed: never bunch steps up
+                k_next = int((done - start) / period) + 1
+                skipped += k_next - (k + 1)
+                k = k_next
+            else:
+                k += 1
+    except KeyboardInterrupt:  # Ctrl-C / SIGTERM: keep what was measured
+        return overruns, skipped, True
+    return overruns, skipped, False

@@ -427,12 +427,14 @@ def run_loop(
 def _cmd_loop(args: argparse.Namespace) -> int:
     from dataclasses import asdict
 
-    if sys.stderr.isatty():  # no updating progress line: printing during the loop would add jitter
+    def started() -> None:  # one line before the first tick; nothing during the loop (jitter)
         print(f"loop {args.method}: running at {args.rate:g} Hz for {args.duration:g} s of wall-clock "
-              "time ...", file=sys.stderr)  # fmt: skip
+              "time (Ctrl-C stops it and reports) ...", file=sys.stderr, flush=True)  # fmt: skip
+
     report, tracking = run_loop(
-        args.method, rate=args.rate, duration=args.duration, noise=not args.no_noise, seed=args.seed
-    )
+        args.method, rate=args.rate, duration=args.duration, noise=not args.no_noise, seed=args.seed,
+        on_start=started,
+    )  # fmt: skip
     data = {"method": args.method, **asdict(report), "ok": report.ok, "tracking": tracking}
     if args.json:
         print(json.dumps(data, indent=2))

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from velscale._validate import finite_scalar
+from velscale.cli._args import in_file, out_file
 from velscale.errors import ValidationError
 from velscale.io import atomic_write_text
 from velscale.scaling import ScalingLimits, VelocityScaler
@@ -43,8 +44,9 @@ def register(subparsers: Any) -> None:
             "--initial one interval before the first row."
         ),
     )
-    p.add_argument("input", type=Path, metavar="IN.csv", help="input CSV with a header line")
-    p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.csv", help="output CSV")
+    p.add_argument("input", type=in_file, metavar="IN.csv", help="input CSV with a header line")
+    p.add_argument("-o", "--output", type=out_file, required=True, metavar="OUT.csv",
+                   help="output CSV (- for stdout)")  # fmt: skip
     p.add_argument("--method", default="I", help="I, II, saturation or none (default: I)")
     p.add_argument("--nu-max", required=True, metavar="V",
                    help="amplitude limits: one value or u,p,q,r [m/s, rad/s]")  # fmt: skip
@@ -67,7 +69,7 @@ def register(subparsers: Any) -> None:
             "of methods I and II, computed with the library's own laws."
         ),
     )
-    f.add_argument("-o", "--output", type=Path, required=True, metavar="FIG.png",
+    f.add_argument("-o", "--output", type=out_file, required=True, metavar="FIG.png",
                    help="image file; the format follows the suffix (png, pdf, svg)")  # fmt: skip
     f.add_argument("--nu-c", default=None, metavar="U,P", help="command (u, p)")
     f.add_argument("--prev", default=None, metavar="U,P", help="previous output (u, p)")

@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from velscale.cli._args import out_dir
+from velscale.cli._args import in_file, out_dir
 from velscale.cli._progress import Progress
 from velscale.errors import ValidationError
 
@@ -51,7 +51,7 @@ def register(subparsers: Any) -> None:
     src = p.add_mutually_exclusive_group()
     src.add_argument("--scenario", choices=_SCENARIOS, default=None,
                      help="built-in scenario (default: paper-simulation)")  # fmt: skip
-    src.add_argument("--config", type=Path, metavar="FILE.toml",
+    src.add_argument("--config", type=in_file, metavar="FILE.toml",
                      help="scenario file (see examples/*.toml)")  # fmt: skip
     p.add_argument("--method", default=None,
                    help="scaling method: I, II, saturation, none (default: the scenario's)")  # fmt: skip

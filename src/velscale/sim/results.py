@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 
 from velscale import __version__
 from velscale.errors import ValidationError
-from velscale.io import atomic_path
+from velscale.io import atomic_path, warn_if_incomplete
 from velscale.sim.metrics import Metrics, performance_indices, tracking_errors
 from velscale.sim.scenario import Scenario
 
@@ -178,6 +178,7 @@ class SimResult:
         where = os.fspath(path)
         with open(path, "rb") as fh:  # a missing or unreadable file is an OSError, as for open()
             magic = fh.read(4)
+        warn_if_incomplete(path)  # a results folder whose run did not complete
         if magic not in (b"PK\x03\x04", b"PK\x05\x06"):
             raise ValidationError(f"{where}: not a velscale result (not an NPZ archive)")
         try:

@@ -17,11 +17,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from velscale._memory import check_fits
 from velscale.control import CascadeController
 from velscale.errors import DivergenceError
 from velscale.sim import _loop
 from velscale.sim.results import SimResult
-from velscale.sim.scenario import Scenario
+from velscale.sim.scenario import BYTES_PER_SAMPLE, Scenario
 from velscale.sim.trajectories import desired_angles
 from velscale.vehicle import THETA_GUARD
 
@@ -131,6 +132,11 @@ def simulate(scenario: Scenario, progress: ProgressCallback | None = None) -> Si
 
         raise ValidationError(f"scenario must be a Scenario, got {type(scenario).__name__}")
     sc = scenario
+    check_fits(  # the logs below are preallocated: refuse before allocating them
+        sc.n_samples_nominal * BYTES_PER_SAMPLE,
+        f"simulation '{sc.name}' ({sc.n_samples_nominal} control samples)",
+        hint="shorten t_end or lengthen dt",
+    )
     rng = np.random.default_rng(sc.seed)
     t = sample_times(sc, rng)
     n = t.size
