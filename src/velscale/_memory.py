@@ -100,8 +100,18 @@ def check_fits(nbytes: float, what: str, *, hint: str = "") -> None:
     ``VELSCALE_MEMORY_AVAILABLE`` (bytes) overrides the figure read from the OS, e.g. to leave room
     for other work or to test the refusal.
     """
-    override = os.environ.get("VELSCALE_MEMORY_AVAILABLE")
-    avail = int(float(override)) if override else available_bytes()
+    override = os.environ.get("VELSCALE_MEMORY_AVAILABLE", "").strip()
+    if override:
+        try:
+            avail: int | None = int(float(override))
+        except (ValueError, OverflowError):
+            from velscale.errors import ValidationError
+
+            raise ValidationError(
+                f"VELSCALE_MEMORY_AVAILABLE = {override!r} must be a number of bytes"
+            ) from None
+    else:
+        avail = available_bytes()
     if avail is None or nbytes <= avail:
         return
     source = "VELSCALE_MEMORY_AVAILABLE" if override else "memory available on this machine"

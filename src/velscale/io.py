@@ -138,9 +138,11 @@ def _identity(path: str | os.PathLike[str]) -> tuple[int, int] | None:
 
 def same_file(a: str | os.PathLike[str], b: str | os.PathLike[str]) -> bool:
     """True when `a` and `b` are one file (same device and inode, through symlinks and hard links)."""
-    ia = _fd_identity(a) if _fd_of(a) is not None else _identity(a)
-    ib = _fd_identity(b) if _fd_of(b) is not None else _identity(b)
-    return ia is not None and ia == ib
+    ids = []
+    for p in (a, b):
+        fd = _destination(os.fspath(p))[1]
+        ids.append(_fd_identity(fd) if fd is not None else _identity(p))
+    return ids[0] is not None and ids[0] == ids[1]
 
 
 @dataclass(frozen=True, slots=True)
@@ -150,7 +152,8 @@ class _Inputs:
     files: tuple[tuple[str, tuple[int, int]], ...]
 
     def before_write(self, dest: Path, display: str) -> None:
-        ident = _fd_identity(display) if _fd_of(display) is not None else _identity(dest)
+        fd = _destination(display)[1]
+        ident = _fd_identity(fd) if fd is not None else _identity(dest)
         if ident is None:
             return
         for name, ident_in in self.files:
@@ -187,7 +190,7 @@ def check_not_input(
 ) -> None:
     """Raise `SameFileError` (naming both paths) when `output` is the same file as one of `inputs`."""
     shown = os.fspath(output)
-    dest = Path(shown) if _fd_of(shown) is not None else _resolve(shown)
+    dest, _ = _destination(shown)
     with reading(inputs):
         for guard in _GUARDS.get():
             if isinstance(guard, _Inputs):
@@ -210,10 +213,7 @@ def _fd_of(path: str | os.PathLike[str]) -> int | None:
     return int(m["fd"] or m["pfd"])
 
 
-def _fd_identity(path: str | os.PathLike[str]) -> tuple[int, int] | None:
-    fd = _fd_of(path)
-    if fd is None:
-        return None
+def _fd_identity(fd: int) -> tuple[int, int] | None:
     try:
         st = os.fstat(fd)
     except OSError:
@@ -222,8 +222,8 @@ def _fd_identity(path: str | os.PathLike[str]) -> tuple[int, int] | None:
 
 
 def is_stdout(path: str | os.PathLike[str] | None) -> bool:
-    """True when `path` names standard output (``-``, ``/dev/stdout``, ``/dev/fd/1`` …)."""
-    return path is not None and _fd_of(path) == 1
+    """True when `path` names standard output (``-``, ``/dev/stdout``, ``/dev/fd/1``, a link to one)."""
+    return path is not None and _destination(os.fspath(path))[1] == 1
 
 
 def _resolve(shown: str) -> Path:
@@ -232,6 +232,27 @@ def _resolve(shown: str) -> Path:
         return Path(os.path.realpath(shown, strict=False))
     except OSError as exc:  # e.g. a symlink loop
         raise OSError(exc.errno, exc.strerror, shown) from None
+
+
+def _destination(shown: str) -> tuple[Path, int | None]:
+    """Where a write to `shown` goes: (resolved path, None), or (path, fd) for a process stream.
+
+    Symlinks are followed one at a time, so that a link to ``/dev/stdout`` (itself a link to
+    ``/proc/self/fd/1``) is recognised as the stream rather than resolved to a pipe's pseudo-name.
+    """
+    if shown == STDOUT:
+        return Path(shown), 1
+    p = os.path.abspath(shown)
+    for _ in range(40):  # the kernel's own limit on symlink hops
+        fd = _fd_of(p)
+        if fd is not None:
+            return Path(p), fd
+        if not os.path.islink(p):
+            break
+        target = os.readlink(p)
+        p = os.path.join(os.path.realpath(os.path.dirname(p)), target)
+        p = os.path.normpath(p) if os.path.isabs(target) else p
+    return _resolve(shown), None
 
 
 def _user_error(exc: OSError, shown: str, hidden: Iterable[str | os.PathLike[str]]) -> OSError:
@@ -309,12 +330,8 @@ def atomic_path(path: str | os.PathLike[str], *, suffix: str | None = None) -> I
         names `path` as given, never the temporary file.
     """
     shown = os.fspath(path)
-    fd = _fd_of(shown)
-    if fd is not None:
-        dest, kind = Path(shown), "stream"
-    else:
-        dest = _resolve(shown)
-        kind = _kind(dest, shown)
+    dest, fd = _destination(shown)
+    kind = "stream" if fd is not None else _kind(dest, shown)
     guards = _GUARDS.get()
     for guard in guards:
         guard.before_write(dest, shown)

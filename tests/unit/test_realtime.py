@@ -97,3 +97,37 @@ def test_time_interleaved_takes_turns_and_keeps_indices() -> None:
     assert res["b"].f_hz == pytest.approx(1 / 3e-5)
     with pytest.raises(ValidationError, match="block = 0 must be >= 1"):
         time_interleaved({"a": make("a", 0.0)}, 4, block=0, clock=clock)
+
+
+@pytest.mark.parametrize("stop_after", [0, 1, 50])
+def test_fixed_rate_interrupted_returns_the_statistics_so_far(stop_after: int) -> None:
+    """Ctrl-C on ``loop`` kept nothing (issue 12): the partial report comes back, marked."""
+    clock = FakeClock()
+    calls = 0
+    started: list[bool] = []
+
+    def step(t: float) -> None:
+        nonlocal calls
+        if calls == stop_after:
+            raise KeyboardInterrupt  # the signal arrives while step `stop_after` runs
+        calls += 1
+        clock.now += 1e-3
+
+    rep = run_fixed_rate(step, rate=165.0, duration=2.0, clock=clock, sleep=clock.sleep,
+                         on_start=lambda: started.append(True))  # fmt: skip
+    assert started == [True]
+    assert rep.interrupted
+    assert rep.steps == stop_after  # the interrupted step does not count
+    if stop_after >= 2:
+        assert rep.achieved_hz == pytest.approx(165.0, rel=1e-3)
+        assert rep.step_mean_s == pytest.approx(1e-3, rel=0.05)
+        assert rep.overruns == 0
+    elif stop_after == 0:
+        assert rep.achieved_hz != rep.achieved_hz  # NaN: nothing was measured
+
+
+def test_fixed_rate_not_interrupted_says_so() -> None:
+    clock = FakeClock()
+    rep = run_fixed_rate(lambda t: None, rate=100.0, duration=0.1, clock=clock, sleep=clock.sleep)
+    assert not rep.interrupted
+    assert rep.steps == 10

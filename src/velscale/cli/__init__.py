@@ -229,7 +229,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         journal = _Journal()
         try:
             parser = build_parser()
-            args = parser.parse_args(argv)
+            try:
+                args = parser.parse_args(argv)
+            except SystemExit:  # --help, --version, usage errors: flush here, so that a closed
+                sys.stdout.flush()  # stdout is handled below rather than at the interpreter's exit
+                raise
             if getattr(args, "func", None) is None:
                 parser.print_help(sys.stderr)
                 return EXIT_INPUT
