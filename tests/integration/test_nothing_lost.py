@@ -26,7 +26,9 @@ from velscale.cli import main
 
 LIMITS = ["--nu-max", "0.5", "--a-max", "1"]
 LOG = "t,u,p,q,r\n0,0.1,0,0,0\n0.1,0.5,0,0,0\n0.2,0.9,0.1,0,0\n"
-TIMEOUT = 120  # s, an upper bound for any subprocess here (a cold numba cache is slow)
+#: s, an upper bound for any wait here (a cold numba cache is slow)
+TIMEOUT = float(os.environ.get("VELSCALE_TEST_TIMEOUT", "120"))
+_SPAWNED: list[subprocess.Popen[str]] = []
 
 _HOOK = """
 import os, sys, time
@@ -40,7 +42,7 @@ def _block(what):
     _done.append(what)
     sys.stderr.write("velscale-test: blocked at " + what + "\\n")
     sys.stderr.flush()
-    time.sleep(TIMEOUT)  # the test sends its signal now
+    time.sleep(600)  # the test sends its signal now
 
 
 class _Finder:
@@ -60,7 +62,18 @@ if _import:
     sys.meta_path.insert(0, _Finder())
 if _open:
     sys.addaudithook(_audit)
-""".replace("TIMEOUT", str(TIMEOUT))
+"""
+
+
+@pytest.fixture(autouse=True)
+def _no_process_left() -> Any:
+    """Kill what a failed test left running (e.g. a ``loop`` of 600 s that never showed its marker)."""
+    yield
+    while _SPAWNED:
+        proc = _SPAWNED.pop()
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=TIMEOUT)
 
 
 @pytest.fixture(scope="module")
@@ -85,7 +98,7 @@ def _env(tmp_path: Path, mpl_cache: Path, **extra: str) -> dict[str, str]:
 
 
 def _spawn(tmp_path: Path, env: dict[str, str], *args: str, **kw: Any) -> subprocess.Popen[str]:
-    return subprocess.Popen(
+    proc = subprocess.Popen(
         [sys.executable, "-m", "velscale", *args],
         cwd=tmp_path,
         env=env,
@@ -94,6 +107,8 @@ def _spawn(tmp_path: Path, env: dict[str, str], *args: str, **kw: Any) -> subpro
         text=True,
         **kw,
     )
+    _SPAWNED.append(proc)
+    return proc
 
 
 class _Lines:
