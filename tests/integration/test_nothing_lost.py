@@ -558,3 +558,19 @@ def test_memory_guard_uses_the_memory_the_os_reports(
     err = capsys.readouterr().err
     assert "GB of memory but only" in err
     assert "memory available on this machine" in err
+
+
+def test_table3_memory_is_checked_before_allocating(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("VELSCALE_MEMORY_AVAILABLE", "1e6")
+    assert main(["table3", "--iterations", "1000000"]) == 1
+    assert "needs about 300 MB of memory but only 1 MB is available" in capsys.readouterr().err
+
+
+def test_cli_entry_imports_nothing_heavy_before_the_signal_handlers(tmp_path: Path) -> None:
+    """The window before `main` installs its handlers holds only light imports (no numpy, numba)."""
+    code = "import sys, velscale.cli; print(sorted({'numpy', 'numba', 'matplotlib'} & set(sys.modules)))"
+    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True,
+                         timeout=TIMEOUT, check=True).stdout  # fmt: skip
+    assert out.strip() == "[]"

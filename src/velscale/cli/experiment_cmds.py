@@ -320,6 +320,10 @@ def measure_table3(
     """Time `iterations` controller steps per variant, the variants taken in turn in blocks."""
     if iterations < 100:
         raise ValidationError(f"iterations = {iterations} must be >= 100")
+    from velscale._memory import check_fits  # time grid, references, timings: ~100 B per step
+
+    check_fits(100.0 * iterations * len(variants), f"table3 ({iterations} iterations per method)",
+               hint="lower --iterations")  # fmt: skip
     contenders = {v: prepare_variant(v, iterations) for v in variants}
     return time_interleaved(contenders, iterations, block=block)
 
