@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from velscale.cli import main
+from velscale.io import IncompleteRunWarning
 from velscale.sim import SimResult
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
@@ -57,7 +58,8 @@ def test_simulate_divergence_keeps_partial(tmp_path, capsys):
     assert code == 1  # a runtime failure, not bad input
     err = capsys.readouterr().err
     assert "diverged at t =" in err
-    part = SimResult.load(tmp_path / "paper-simulation_I_partial.npz")
+    with pytest.warns(IncompleteRunWarning, match="'failed'"):  # the folder's manifest says so
+        part = SimResult.load(tmp_path / "paper-simulation_I_partial.npz")
     assert part.status == "diverged"
 
 
