@@ -57,6 +57,7 @@ __all__ = [
     "check_not_input",
     "guarded",
     "is_stdout",
+    "note_written",
     "read_manifest",
     "reading",
     "same_file",
@@ -171,16 +172,20 @@ class _Inputs:
 def reading(paths: Iterable[str | os.PathLike[str]]) -> Iterator[None]:
     """Declare the input files of the work done inside the block: no output may replace them.
 
-    Paths that do not exist (yet) are ignored; the check is by device and inode, so a symlink or a
-    hard link to an input is the input.
+    Only regular files are protected (a terminal, FIFO or device read as input cannot be destroyed
+    by writing to it); paths that do not exist (yet) are ignored. The check is by device and inode,
+    so a symlink or a hard link to an input is the input.
     """
     files = []
     for p in paths:
         if os.fspath(p) == STDOUT:
             continue
-        ident = _identity(p)
-        if ident is not None:
-            files.append((os.fspath(p), ident))
+        try:
+            st = os.stat(p)
+        except (OSError, ValueError):
+            continue
+        if stat.S_ISREG(st.st_mode):
+            files.append((os.fspath(p), (st.st_dev, st.st_ino)))
     with guarded(_Inputs(tuple(files))):
         yield
 
@@ -401,6 +406,17 @@ def _copy_in_place(tmp: Path, shown: str, dest: Path, fd: int | None) -> None:
         else:
             with open(dest, "wb") as sink:  # a FIFO blocks here until a reader opens it
                 shutil.copyfileobj(src, sink)
+
+
+def note_written(path: str | os.PathLike[str]) -> None:
+    """Tell the installed write guards that `path` was written by other means (e.g. a worker process).
+
+    The results-folder manifest then lists it like a file written through `atomic_path`.
+    """
+    shown = os.fspath(path)
+    dest, _ = _destination(shown)
+    for guard in _GUARDS.get():
+        guard.after_write(dest, shown)
 
 
 def atomic_write_text(path: str | os.PathLike[str], text: str) -> Path:

@@ -218,3 +218,18 @@ def test_write_guards_see_each_destination(tmp_path) -> None:  # type: ignore[no
         atomic_write_text(tmp_path / "a.txt", "x")
     atomic_write_text(tmp_path / "b.txt", "x")  # outside the block: not seen
     assert seen == [("before", str(tmp_path / "a.txt")), ("after", str(tmp_path / "a.txt"))]
+
+
+def test_reading_a_stream_does_not_forbid_writing_to_it(tmp_path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    monkeypatch.setattr("tempfile.tempdir", str(tmp_path))
+    from velscale.io import reading
+
+    fifo = tmp_path / "in.fifo"
+    os.mkfifo(fifo)
+    reader = os.open(fifo, os.O_RDONLY | os.O_NONBLOCK)
+    try:
+        with reading([fifo]):  # a FIFO (or a terminal) given as input holds nothing to destroy
+            atomic_write_text(fifo, "x")
+        assert os.read(reader, 10) == b"x"
+    finally:
+        os.close(reader)

@@ -68,3 +68,12 @@ def test_unreadable_manifest_is_refused(tmp_path: Path) -> None:
     (tmp_path / MANIFEST).write_text("not json", encoding="utf-8")
     with pytest.raises(FolderInUseError, match="not a readable velscale manifest"):
         RunDir(tmp_path, ["velscale", "x"], overwrite=False).__enter__()
+
+
+def test_a_file_written_by_other_means_can_be_listed(tmp_path: Path) -> None:
+    from velscale.io import note_written
+
+    with RunDir(tmp_path, ["velscale", "sweep"], overwrite=False) as rd, guarded(rd):
+        (tmp_path / "worker_0.npz").write_bytes(b"PK")  # e.g. written by a worker process
+        note_written(tmp_path / "worker_0.npz")
+    assert _manifest(tmp_path)["files"] == ["worker_0.npz"]

@@ -80,6 +80,7 @@ class RunDir:
         self._real: Path | None = None
         self._manifest: dict[str, Any] = {}
         self._forced: str | None = None
+        self._started = False
 
     # ------------------------------------------------------------------ lifecycle
     def __enter__(self) -> RunDir:
@@ -123,7 +124,13 @@ class RunDir:
                 "files": [],
             }
             self._write_manifest()
-        except BaseException:
+            self._started = True
+        except BaseException:  # e.g. interrupted right here: leave the folder as it was
+            if self._started:
+                self._restore()
+            elif self._created:
+                with contextlib.suppress(OSError):
+                    self.path.rmdir()
             self._release()
             raise
         return self
