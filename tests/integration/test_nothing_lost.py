@@ -574,3 +574,26 @@ def test_cli_entry_imports_nothing_heavy_before_the_signal_handlers(tmp_path: Pa
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True,
                          timeout=TIMEOUT, check=True).stdout  # fmt: skip
     assert out.strip() == "[]"
+
+
+def test_cli_simulation_runs_in_chunks_so_that_signals_act_between_them(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Without a terminal the whole horizon ran in one compiled call: a signal waited for its end."""
+    import velscale.sim
+    from velscale.cli import simulation_cmds
+    from velscale.sim import paper_simulation
+
+    seen: list[object] = []
+    real = velscale.sim.simulate
+
+    def spy(scenario: Any, progress: Any = None) -> Any:
+        seen.append(progress)
+        return real(scenario, progress=progress)
+
+    monkeypatch.setattr(velscale.sim, "simulate", spy)
+    result, _ = simulation_cmds._run(paper_simulation().replace(t_end=6.0), "test")
+    assert seen and seen[0] is not None  # chunked: the loop returns to Python about every 1 s
+    np = pytest.importorskip("numpy")
+    one_call = real(paper_simulation().replace(t_end=6.0))
+    assert np.array_equal(result.eta, one_call.eta)  # the same result bit for bit

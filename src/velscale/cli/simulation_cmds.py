@@ -85,8 +85,8 @@ def _run(scenario: Any, label: str) -> tuple[Any, float]:
 
     prog = Progress(label, scenario.n_samples_nominal)
     t0 = time.perf_counter()
-    if not prog.enabled:
-        return simulate(scenario), time.perf_counter() - t0
+    if not prog.enabled:  # chunks of ≈1 s simulated time all the same: a signal acts between them
+        return simulate(scenario, progress=lambda done, n: None), time.perf_counter() - t0
 
     state = {"open": False}
 
