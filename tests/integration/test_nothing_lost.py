@@ -593,7 +593,9 @@ def test_cli_simulation_runs_in_chunks_so_that_signals_act_between_them(
 
     monkeypatch.setattr(velscale.sim, "simulate", spy)
     result, _ = simulation_cmds._run(paper_simulation().replace(t_end=6.0), "test")
-    assert seen and seen[0] is not None  # chunked: the loop returns to Python about every 1 s
-    np = pytest.importorskip("numpy")
+    assert len(seen) == 1
+    assert seen[0] is not None  # chunked: the loop returns to Python about every 1 s
+    import numpy as np
+
     one_call = real(paper_simulation().replace(t_end=6.0))
     assert np.array_equal(result.eta, one_call.eta)  # the same result bit for bit
