@@ -1,7 +1,8 @@
 """A results folder (``--out DIR``) as one unit: an exclusive lock and a manifest for each run.
 
 For the whole run, `RunDir` holds an exclusive ``fcntl.flock`` on the folder itself (no lock file);
-a second run into the same folder is refused at once with `FolderBusyError`. It keeps the manifest
+a second run into the same folder is refused at once with `FolderBusyError` (on a file system
+without ``flock`` the run goes on unlocked). It keeps the manifest
 `velscale.io.MANIFEST` (``velscale-run.json``) up to date::
 
     {"format": "velscale-run", "format_version": 1, "command": ["velscale", "simulate", ...],
@@ -107,6 +108,8 @@ class RunDir:
                 "choose another --out",
                 self.shown,
             ) from None
+        except OSError:  # a file system without flock (some network mounts): run unlocked
+            pass
         try:
             self._real = Path(os.path.realpath(self.path))
             self._check_previous()
