@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from velscale.cli._args import out_dir
+from velscale.cli._args import in_file, out_dir
 from velscale.cli._progress import Progress
 from velscale.errors import ValidationError
 
@@ -51,7 +51,7 @@ def register(subparsers: Any) -> None:
     src = p.add_mutually_exclusive_group()
     src.add_argument("--scenario", choices=_SCENARIOS, default=None,
                      help="built-in scenario (default: paper-simulation)")  # fmt: skip
-    src.add_argument("--config", type=Path, metavar="FILE.toml",
+    src.add_argument("--config", type=in_file, metavar="FILE.toml",
                      help="scenario file (see examples/*.toml)")  # fmt: skip
     p.add_argument("--method", default=None,
                    help="scaling method: I, II, saturation, none (default: the scenario's)")  # fmt: skip
@@ -85,8 +85,8 @@ def _run(scenario: Any, label: str) -> tuple[Any, float]:
 
     prog = Progress(label, scenario.n_samples_nominal)
     t0 = time.perf_counter()
-    if not prog.enabled:
-        return simulate(scenario), time.perf_counter() - t0
+    if not prog.enabled:  # chunks of ≈1 s simulated time all the same: a signal acts between them
+        return simulate(scenario, progress=lambda done, n: None), time.perf_counter() - t0
 
     state = {"open": False}
 
