@@ -80,14 +80,14 @@ def test_scale_with_dt_and_json_summary(tmp_path: Path, capsys: pytest.CaptureFi
         ("t,u,p,q\n0,1,1,1\n", [], "missing column(s) r"),
         ("u,p,q,r\n0,1,1,1\n0,1,1,1\n", [], "no 't' column; add one or give --dt S"),
         (
-            "t,u,p,q,r\n0,1,1,1,1\n0.1,1,nan,1,1\n",
+            "t,u,p,q,r\n0,1,1,1,1\n0.1,1,inf,1,1\n",
             [],
-            "line 3, column 'p' = nan must be finite (rad/s)",
+            "line 3, column 'p' = inf must be finite (rad/s)",
         ),
         (
-            "t,u,p,q,r\n0,1,1,1,1\n0,1,1,1,1\n",
+            "t,u,p,q,r\n0.1,1,1,1,1\n0,1,1,1,1\n",
             [],
-            "line 3, t = 0.0 must be later than the previous",
+            "line 3, t = 0.0 must not be earlier than the previous row's t = 0.1",
         ),
         ("t,u,p,q,r\n0,1,1,1,1\n", [], "one row only; give --dt S"),
         ("t,u,p,q,r\n", [], "no data rows"),
@@ -98,7 +98,7 @@ def test_scale_with_dt_and_json_summary(tmp_path: Path, capsys: pytest.CaptureFi
             [],
             "line 3 has 4 field(s) but the header (line 1) has 5",
         ),
-        ("t,u,p,q,r\n\n# note\n0,1,0,0,0\n0.1,1,,0,0\n", [], "line 5, column 'p' = '' is not a"),
+        ("t,u,p,q,r\n\n# note\n0,1,0,0,0\n0.1,1,x,0,0\n", [], "line 5, column 'p' = 'x' is not a"),
         (
             "t,u,p,q,r\n0,1,0,0,0\n0,1,0,0,0\n",
             ["--dt", "1e308"],

@@ -1,19 +1,23 @@
 """CLI commands of the scaling block: ``velscale scale`` (a logged stream) and ``velscale figure3``.
 
-``scale`` reads a CSV with a header and the columns u, p, q, r (the reduced commanded velocity
-[m/s, rad/s], any order, other columns ignored — they may hold text) and t (s) unless ``--dt`` is
-given, and writes the scaled stream with the diagnostics. The file is UTF-8 (a byte-order mark is
+``scale`` reads a flight log — CSV, Parquet, PX4 ULog, ArduPilot DataFlash ``.bin`` or MAVLink
+``.tlog`` (`velscale.logs.files`; the format follows the suffix or ``--format``) — runs the block over
+it with the logged, measured intervals (eq. 13; repeated timestamps, gaps and missing values handled
+as in `velscale.logs.whatif`), writes the scaled stream (CSV or Parquet by the output's suffix) and
+prints a summary table per axis; ``--report DIR`` also writes ``report.json`` and ``report.png``.
+
+The CSV of the first version still works unchanged: a header with u, p, q, r (any order, other
+columns ignored — they may hold text) and t (s) unless ``--dt`` is given; UTF-8 (a byte-order mark is
 allowed), comma-separated; header names may be quoted; blank lines and lines starting with ``#`` are
-skipped; every data line must have as many fields as the header. Errors name the file line (the
-header is line 1). The block starts from ``--initial`` (default zeros) one interval
-before the first row (``--dt``, or t[1] − t[0]), so every row is scaled; row k of the output is
-ν̄_s(t_k). The output is written atomically.
+skipped, also above the header; every data line must have as many fields as the header. Errors name
+the file line. The block starts from ``--initial`` (default zeros) one interval before the first row
+(``--dt``, or the first logged interval), so every row is scaled; row k of the output is ν̄_s(t_k).
+The output is written atomically.
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 from pathlib import Path
 from typing import Any
@@ -22,9 +26,7 @@ import numpy as np
 
 from velscale._validate import finite_scalar
 from velscale.errors import ValidationError
-from velscale.io import atomic_write_text
-from velscale.scaling import ScalingLimits, VelocityScaler
-from velscale.scaling.limits import AXES, TINY, VELOCITY_UNITS, dt_message
+from velscale.scaling.limits import AXES, VELOCITY_UNITS, dt_message
 
 OUTPUT_COLUMNS = ("t", "u", "p", "q", "r", "s_v", "s_a", "amp_mask", "rate_mask")
 
@@ -33,28 +35,57 @@ def register(subparsers: Any) -> None:
     """Add the ``scale`` and ``figure3`` subcommands."""
     p = subparsers.add_parser(
         "scale",
-        help="scale a logged stream of commanded velocities (CSV in, CSV out)",
+        help="what would these limits have done to my flight? scale a logged command stream",
         description=(
-            "Apply the velocity-scaling block (method I, II, saturation or none) to a CSV of "
-            "commanded velocities with columns u,p,q,r [m/s, rad/s] and t [s] (or give --dt). "
-            "Writes the columns " + ",".join(OUTPUT_COLUMNS) + ": the scaled u,p,q,r; s_v and s_a "
-            "(eq. 14, 17); amp_mask and rate_mask, bit i set when the amplitude (9) or rate (12) "
-            "limit acted on axis i (bit 0 = u, 1 = p, 2 = q, 3 = r). The block starts from "
-            "--initial one interval before the first row."
+            "Apply the velocity-scaling block (method I, II, saturation or none) to a logged stream "
+            "of commanded velocities: CSV (columns u,p,q,r [m/s, rad/s] and t [s], or --fields), "
+            "Parquet, PX4 ULog (--topic, --fields), ArduPilot DataFlash .bin or MAVLink .tlog "
+            "(--message, --fields). Writes the columns t, the fields, s_v and s_a (eq. 14, 17), "
+            "amp_mask and rate_mask (bit i set when the amplitude (9) or rate (12) limit acted on "
+            "field i) as CSV or Parquet (by suffix), and prints a summary per field. The block uses "
+            "the logged intervals (eq. 13) and starts from --initial one interval before the first "
+            "row; repeated timestamps, gaps longer than --max-gap and missing values are handled "
+            "and reported."
         ),
     )
-    p.add_argument("input", type=Path, metavar="IN.csv", help="input CSV with a header line")
-    p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.csv", help="output CSV")
-    p.add_argument("--method", default="I", help="I, II, saturation or none (default: I)")
-    p.add_argument("--nu-max", required=True, metavar="V",
-                   help="amplitude limits: one value or u,p,q,r [m/s, rad/s]")  # fmt: skip
-    p.add_argument("--a-max", required=True, metavar="A",
-                   help="rate limits: one value or u,p,q,r [m/s^2, rad/s^2]")  # fmt: skip
+    p.add_argument(
+        "input", type=Path, metavar="LOG", help="input log (.csv, .parquet, .ulg, .bin, .tlog)"
+    )
+    p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.csv",
+                   help="output stream (.csv or .parquet)")  # fmt: skip
+    p.add_argument(
+        "--format", default=None, help="csv, parquet, ulog, dataflash or tlog (default: suffix)"
+    )
+    p.add_argument("--fields", default=None, metavar="F1,F2,...",
+                   help="commanded fields (default: u,p,q,r for CSV/Parquet; "
+                        "velocity[0],velocity[1],velocity[2],yawspeed for trajectory_setpoint; "
+                        "roll,pitch,yaw for vehicle_rates_setpoint; vx,vy,vz,yaw_rate for "
+                        "SET_POSITION_TARGET_LOCAL_NED)")  # fmt: skip
+    p.add_argument("--topic", default=None, help="ULog topic (default trajectory_setpoint)")
+    p.add_argument("--instance", type=int, default=0, help="ULog multi-instance (default 0)")
+    p.add_argument("--message", default=None,
+                   help="DataFlash/MAVLink message (tlog default SET_POSITION_TARGET_LOCAL_NED)")  # fmt: skip
+    p.add_argument("--time-field", default=None, metavar="NAME",
+                   help="time column (CSV/Parquet, s; default t), DataFlash µs field (default "
+                        "TimeUS) or tlog ms field (default: the tlog's record time)")  # fmt: skip
+    p.add_argument("--limits", type=Path, default=None, metavar="FILE.toml",
+                   help="limits file (method, [limits] axes, units, nu_max, a_max); "
+                        "instead of --nu-max/--a-max")  # fmt: skip
+    p.add_argument("--method", default=None, help="I, II, saturation or none (default: I)")
+    p.add_argument("--nu-max", default=None, metavar="V",
+                   help="amplitude limits: one value or one per field [m/s, rad/s]")  # fmt: skip
+    p.add_argument("--a-max", default=None, metavar="A",
+                   help="rate limits: one value or one per field [m/s^2, rad/s^2]")  # fmt: skip
     p.add_argument("--dt", type=float, default=None, metavar="S",
                    help="constant sampling interval, s (instead of the t column; a t column "
                         "is then copied through unchanged)")  # fmt: skip
-    p.add_argument("--initial", default=None, metavar="U,P,Q,R",
-                   help="output before the first row, inside the limits (default 0,0,0,0)")  # fmt: skip
+    p.add_argument("--max-gap", type=float, default=0.5, metavar="S",
+                   help="a longer interval restarts the block from the logged value (default 0.5 s; "
+                        "PX4 leaves offboard below 2 Hz); 0 = never")  # fmt: skip
+    p.add_argument("--initial", default=None, metavar="V1,V2,...",
+                   help="output before the first row, inside the limits (default zeros)")  # fmt: skip
+    p.add_argument("--report", type=Path, default=None, metavar="DIR",
+                   help="write DIR/report.json and DIR/report.png")  # fmt: skip
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     p.set_defaults(func=_cmd_scale)
 
@@ -78,11 +109,18 @@ def register(subparsers: Any) -> None:
 
 
 def _floats(option: str, text: str, sizes: tuple[int, ...]) -> list[float]:
+    parts = text.replace(";", ",").split(",")
+    if len(parts) > 1:  # an empty field between commas is a mistake, never silently dropped
+        for j, part in enumerate(parts):
+            if not part.strip():
+                raise ValidationError(
+                    f"{option} = {text!r}: value {j + 1} of {len(parts)} is empty (give a number)"
+                )
     try:
-        values = [float(v) for v in text.replace(";", ",").split(",") if v.strip()]
+        values = [float(v) for v in parts if v.strip()]
     except ValueError:
         raise ValidationError(f"{option} = {text!r} must be comma-separated numbers") from None
-    if len(values) not in sizes:
+    if sizes and len(values) not in sizes:
         want = " or ".join(str(s) for s in sizes)
         raise ValidationError(f"{option} = {text!r} must have {want} value(s), got {len(values)}")
     if not all(np.isfinite(values)):
@@ -90,185 +128,168 @@ def _floats(option: str, text: str, sizes: tuple[int, ...]) -> list[float]:
     return values
 
 
-def _limit(option: str, text: str) -> float | list[float]:
-    values = _floats(option, text, (1, 4))
-    return values[0] if len(values) == 1 else values
-
-
-class _Table:
-    """The needed columns of a CSV as text, with the file line of every data row."""
-
-    def __init__(self, path: Path, names: list[str], cells: dict[str, list[str]], lines: list[int]):
-        self.path = path
-        self.names = names
-        self.cells = cells
-        self.lines = lines
-
-    def column(self, name: str, unit: str) -> np.ndarray:
-        """Column `name` as float64; a cell that is not a finite number is an error naming its line."""
-        cells = self.cells[name]
-        try:
-            col = np.array(cells, dtype=np.float64)
-        except ValueError:
-            for k, cell in enumerate(cells):
-                try:
-                    float(cell)
-                except ValueError:
-                    raise ValidationError(
-                        f"{self.path}: line {self.lines[k]}, column '{name}' = {cell!r} is not a "
-                        f"number ({unit})"
-                    ) from None
-            raise
-        bad = ~np.isfinite(col)
-        if bad.any():
-            k = int(np.argmax(bad))
-            raise ValidationError(
-                f"{self.path}: line {self.lines[k]}, column '{name}' = {float(col[k])!r} must be "
-                f"finite ({unit})"
-            )
-        return col
-
-
-def _read_csv(path: Path, wanted: tuple[str, ...]) -> _Table:
-    """Parse the header (line 1) and keep the text of the `wanted` columns present in it."""
-    try:
-        text = path.read_bytes().decode("utf-8-sig")  # a BOM in front of the header is dropped
-    except UnicodeDecodeError:
-        raise ValidationError(f"{path}: not a text CSV file (not UTF-8)") from None
-    if "\x00" in text:
-        raise ValidationError(f"{path}: not a text CSV file (binary data)")
-    reader = csv.reader(text.splitlines(), skipinitialspace=True)
-    header = next(reader, None)
-    if not header or not "".join(header).strip():
-        raise ValidationError(f"{path}: empty file; expected a header line with u,p,q,r (and t)")
-    names = [h.strip().strip("'\"").strip().lower() for h in header]
-    for k, name in enumerate(names):
-        if name and names.index(name) != k:
-            raise ValidationError(f"{path}: line 1, column '{name}' appears twice in the header")
-    index = {n: names.index(n) for n in wanted if n in names}
-    cells: dict[str, list[str]] = {n: [] for n in index}
-    lines: list[int] = []
-    for row in reader:
-        if not row or (len(row) == 1 and not row[0].strip()) or row[0].lstrip().startswith("#"):
-            continue  # blank line or comment
-        if len(row) != len(names):
-            raise ValidationError(
-                f"{path}: line {reader.line_num} has {len(row)} field(s) but the header (line 1) "
-                f"has {len(names)}: {', '.join(names)}"
-            )
-        lines.append(reader.line_num)
-        for n, j in index.items():
-            cells[n].append(row[j].strip())
-    if not lines:
-        raise ValidationError(f"{path}: no data rows below the header")
-    return _Table(path, names, cells, lines)
-
-
-def _interval_error(
-    table: _Table, k: int, label: str, dt: float, a_max: np.ndarray
-) -> ValidationError:
-    rule = dt_message(label, dt, a_max) or f"{label} = {dt!r} is not a valid interval"
-    return ValidationError(f"{table.path}: line {table.lines[k]}: {rule}")
-
-
 def _cmd_scale(args: argparse.Namespace) -> int:
-    limits = ScalingLimits(_limit("--nu-max", args.nu_max), _limit("--a-max", args.a_max))
-    initial = None if args.initial is None else _floats("--initial", args.initial, (4,))
-    block = VelocityScaler(limits, args.method)  # validates the method name early
-    table = _read_csv(args.input, ("t", *AXES))
-    names = table.names
-    missing = [a for a in AXES if a not in names]
-    if missing:
-        hint = ""
-        if len(names) == 1 and any(d in names[0] for d in ";\t"):
-            hint = " (velscale reads comma-separated files)"
-        raise ValidationError(
-            f"{args.input}: line 1: missing column(s) {', '.join(missing)}; the header has "
-            f"{', '.join(names)}{hint}"
-        )
-    cmd = np.column_stack([table.column(a, u) for a, u in zip(AXES, VELOCITY_UNITS, strict=True)])
-    n = cmd.shape[0]
-    if args.dt is not None:
-        dt = finite_scalar("--dt", args.dt, unit="s", positive=True)
-        rule = dt_message("--dt", dt, limits.a_max)
+    from velscale.cli._progress import Progress
+    from velscale.logs import whatif
+    from velscale.logs.block import load_block_toml, spec_from_options
+    from velscale.logs.files import detect_format, read_log, write_stream
+
+    fmt = detect_format(args.input, args.format)
+    fields = None
+    if args.fields is not None:
+        fields = tuple(f.strip() for f in args.fields.split(","))
+        if not all(fields):
+            raise ValidationError(f"--fields = {args.fields!r}: a field name is empty")
+    if args.limits is None and (args.nu_max is None or args.a_max is None):
+        raise ValidationError("give --nu-max and --a-max, or --limits FILE.toml")
+    if args.limits is not None and (args.nu_max is not None or args.a_max is not None):
+        raise ValidationError("give either --limits FILE.toml or --nu-max/--a-max, not both")
+    nu_opt = None if args.nu_max is None else _floats("--nu-max", args.nu_max, ())
+    a_opt = None if args.a_max is None else _floats("--a-max", args.a_max, ())
+    dt = finite_scalar("--dt", args.dt, unit="s", positive=True) if args.dt is not None else None
+    max_gap = finite_scalar("--max-gap", args.max_gap, unit="s")
+    if max_gap < 0:
+        raise ValidationError(f"--max-gap = {max_gap!r} must be >= 0 (s; 0 = never restart)")
+    # limits before reading the log: bad options fail fast
+    if args.limits is None:
+        from velscale.scaling import canonical_method
+
+        canonical_method(args.method or "I")
+    stream = read_log(args.input, format=fmt, fields=fields, time_field=args.time_field,
+                      topic=args.topic, instance=args.instance, message=args.message,
+                      need_time=dt is None)  # fmt: skip
+    axes = stream.fields
+    if args.limits is not None:
+        spec = load_block_toml(args.limits, default_axes=axes)
+        if len(spec.axes) != len(axes):
+            raise ValidationError(
+                f"{args.limits}: limits.axes has {len(spec.axes)} names but the log has "
+                f"{len(axes)} fields ({', '.join(axes)})"
+            )
+        if args.method is not None:
+            from dataclasses import replace
+
+            from velscale.scaling import canonical_method
+
+            spec = replace(spec, method=canonical_method(args.method))
+    else:
+        assert nu_opt is not None
+        assert a_opt is not None
+        spec = spec_from_options(axes, nu_opt, a_opt, args.method or "I")
+    initial = None
+    if args.initial is not None:
+        initial = np.asarray(_floats("--initial", args.initial, (len(axes),)))
+    if dt is not None:
+        rule = dt_message("--dt", dt, spec.limits.a_max)
         if rule:
             raise ValidationError(rule)
-        with np.errstate(over="ignore"):
-            t_run = dt * np.arange(1, n + 1)
-        if not np.isfinite(t_run[-1]):
-            raise ValidationError(
-                f"--dt = {dt!r} s is too large for {n} rows: the time grid {n} * dt overflows (s)"
-            )
-        t0 = 0.0
-        t_out = table.column("t", "s") if "t" in names else t_run - dt
-    else:
-        if "t" not in names:
-            raise ValidationError(f"{args.input}: no 't' column; add one or give --dt S")
-        t_out = table.column("t", "s")
-        with np.errstate(over="ignore", invalid="ignore"):
-            steps = np.diff(t_out)
-        if (steps <= 0).any():
-            k = int(np.argmax(steps <= 0)) + 1
-            raise ValidationError(
-                f"{args.input}: line {table.lines[k]}, t = {float(t_out[k])!r} must be later than "
-                f"the previous row's t = {float(t_out[k - 1])!r} (s)"
-            )
-        if n < 2:
-            raise ValidationError(f"{args.input}: one row only; give --dt S for its interval")
-        with np.errstate(over="ignore", invalid="ignore"):
-            t0 = float(t_out[0] - steps[0])
-        t_run = t_out
-    # the intervals the block will see (t_k - t_(k-1), from t0): each must satisfy the dt rule
-    with np.errstate(over="ignore", invalid="ignore"):
-        intervals = np.diff(np.concatenate([[t0], t_run]))
-        ok = np.isfinite(intervals) & (intervals >= TINY)
-        ok &= np.all(intervals[:, None] * limits.a_max >= TINY, axis=1)
-    if not ok.all():
-        k = int(np.argmax(~ok))
-        if args.dt is not None:
-            raise _interval_error(
-                table, k, "the --dt grid interval", float(intervals[k]), limits.a_max
-            )
-        # row 0 starts one interval t[1] - t[0] before the first row: report that interval's line
-        raise _interval_error(table, max(k, 1), "t - previous t", float(intervals[k]), limits.a_max)
-    block.reset(t0, initial)
-    res = block.run(t_run, cmd)
-    out_rows = np.column_stack([t_out, res.nu_s, res.s_v, res.s_a])
-    # shortest round-trip repr of every float (exact on re-read); the masks as integers
-    lines = [",".join(OUTPUT_COLUMNS)]
-    for row, amp, rt in zip(out_rows[:, :7].tolist(), res.amp_mask.tolist(), res.rate_mask.tolist(),
-                            strict=True):  # fmt: skip
-        lines.append(",".join(map(repr, row)) + f",{amp},{rt}")
-    text = "\n".join(lines) + "\n"
-    atomic_write_text(args.output, text)
+    progress = Progress(f"velscale scale {args.input.name}", stream.n)
+    w = whatif.run_whatif(spec, stream.t, stream.command, where=_where(stream), dt=dt,
+                          initial=initial, max_gap=max_gap or None,
+                          progress=progress.update if progress.enabled else None)  # fmt: skip
+    if progress.enabled:
+        progress.update(stream.n)
+    t_out = w.t - dt if dt is not None else w.t
+    if dt is not None and stream.t is not None:
+        t_out = stream.t
+    columns: dict[str, Any] = {"t": t_out}
+    for i, name in enumerate(axes):
+        columns[name] = w.nu_s[:, i]
+    columns.update(s_v=w.s_v, s_a=w.s_a, amp_mask=w.amp_mask, rate_mask=w.rate_mask)
+    write_stream(args.output, columns)
+    report_axes = whatif.axis_report(spec, w)
+    summary = _summary(args, stream, spec, w, report_axes)
+    if args.report is not None:
+        from velscale.io import atomic_write_text
+        from velscale.plots.whatif import save_whatif_figure
 
-    prev = np.vstack([block_initial(initial), res.nu_s[:-1]])
-    rate = np.abs(res.nu_s - prev) / intervals[:, None]
-    summary = {
-        "input": str(args.input),
-        "output": str(args.output),
-        "method": block.method,
-        "rows": n,
-        "dt_min": float(intervals.min()),
-        "dt_max": float(intervals.max()),
-        "nu_max": limits.nu_max.tolist(),
-        "a_max": limits.a_max.tolist(),
-        "amplitude_limited_rows": int(np.count_nonzero(res.amp_mask)),
-        "rate_limited_rows": int(np.count_nonzero(res.rate_mask)),
-        "max_abs_nu_s": dict(zip(AXES, np.abs(res.nu_s).max(axis=0).tolist(), strict=True)),
-        "max_rate": dict(zip(AXES, rate.max(axis=0).tolist(), strict=True)),
-        "limits_hold": bool(
-            np.all(np.abs(res.nu_s) <= limits.nu_max) and np.all(rate <= limits.a_max * (1 + 1e-9))
-        ),
-    }
+        args.report.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(args.report / "report.json", json.dumps(summary, indent=2) + "\n")
+        save_whatif_figure(args.report / "report.png", spec, w,
+                           title=f"{args.input.name}: {stream.source}, method {spec.method}")  # fmt: skip
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
         print(
-            f"wrote {args.output}: {n} rows, method {block.method}, amplitude limited in "
+            f"wrote {args.output}: {stream.n} rows, method {spec.method}, amplitude limited in "
             f"{summary['amplitude_limited_rows']}, rate limited in {summary['rate_limited_rows']}"
         )
+        print(_irregularities(summary))
+        print(whatif.summary_table(report_axes))
+        if args.report is not None:
+            print(f"wrote {args.report / 'report.json'} and {args.report / 'report.png'}")
     return 0
+
+
+def _where(stream: Any) -> Any:
+    path = stream.path
+
+    def where(k: int) -> str:
+        return f"{path}: {stream.where(k)}"
+
+    return where
+
+
+def _summary(
+    args: argparse.Namespace, stream: Any, spec: Any, w: Any, axes: list[Any]
+) -> dict[str, Any]:
+    finite_dt = w.dt[np.isfinite(w.dt)]
+    nu_s = w.nu_s
+    prev = np.vstack([w.initial[None, :], nu_s[:-1]])
+    with np.errstate(invalid="ignore"):
+        rate = np.abs(nu_s - prev) / w.dt[:, None]
+    stepped = np.isfinite(w.dt)
+    names = list(spec.axes)
+    return {
+        "input": str(args.input),
+        "format": stream.format,
+        "source": stream.source,
+        "fields": list(stream.fields),
+        "output": str(args.output),
+        "method": spec.method,
+        "rows": stream.n,
+        "t_start": float(w.t[0]),
+        "t_end": float(w.t[-1]),
+        "dt_min": float(finite_dt.min()) if finite_dt.size else None,
+        "dt_median": float(np.median(finite_dt)) if finite_dt.size else None,
+        "dt_max": float(finite_dt.max()) if finite_dt.size else None,
+        "nu_max": spec.nu_max.tolist(),
+        "a_max": spec.a_max.tolist(),
+        "units": list(spec.units),
+        "max_gap": args.max_gap or None,
+        "missing_values_held": dict(zip(names, w.missing.astype(int).tolist(), strict=True)),
+        "repeated_timestamps": int(w.repeated.size),
+        "repeated_rows": [int(r) for r in w.repeated[:20]],
+        "restarts": w.restarts,
+        "amplitude_limited_rows": int(np.count_nonzero(w.amp_mask)),
+        "rate_limited_rows": int(np.count_nonzero(w.rate_mask)),
+        "max_abs_nu_s": dict(zip(names, np.abs(nu_s).max(axis=0).tolist(), strict=True)),
+        "max_rate": dict(
+            zip(
+                names,
+                (rate[stepped].max(axis=0) if stepped.any() else np.zeros(len(names))).tolist(),
+                strict=True,
+            )
+        ),
+        "limits_hold": bool(
+            np.all(np.abs(nu_s) <= spec.nu_max) and np.all(rate[stepped] <= spec.a_max * (1 + 1e-9))
+        ),
+        "axes": axes,
+    }
+
+
+def _irregularities(summary: dict[str, Any]) -> str:
+    missing = {k: v for k, v in summary["missing_values_held"].items() if v}
+    parts = [
+        f"{summary['rows']} rows over {summary['t_end'] - summary['t_start']:.6g} s "
+        f"({summary['source']}); dt median {summary['dt_median']:.4g} s, max {summary['dt_max']:.4g} s",
+        "missing values held: " + (", ".join(f"{k} {v}" for k, v in missing.items()) or "none"),
+        f"repeated timestamps: {summary['repeated_timestamps']}",
+        f"restarts after gaps > {summary['max_gap']} s: {len(summary['restarts'])}"
+        + "".join(f"\n  row {r['row']}: t {r['t_before']:.6g} -> {r['t_after']:.6g} s "
+                  f"(gap {r['gap']:.3g} s)" for r in summary["restarts"][:10]),
+    ]  # fmt: skip
+    return "\n".join(parts)
 
 
 def block_initial(initial: list[float] | None) -> np.ndarray:

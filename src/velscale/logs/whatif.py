@@ -1,0 +1,326 @@
+r"""What would these limits have done to my flight? The block run over a logged, irregular stream.
+
+A real log is not the paper's uniform grid. Each row k is a sample at t_k; the block receives the
+measured interval τ_s = t_k − t_(k−1) (eq. 13), so the rate bound a_m τ_s follows the log's own
+timing. Three irregularities are handled, counted and reported, never dropped silently:
+
+- **missing values** (NaN, an empty cell): the field holds its last logged value (before the first
+  valid value, the block's initial output);
+- **repeated timestamps** (τ_s = 0): no time passes, so the block cannot move; the row repeats the
+  previous output (the rate is undefined there and such rows are left out of the rate statistics);
+- **gaps** longer than ``max_gap``: the block restarts at the row after the gap from the logged value
+  clipped into the amplitude box D_ν (eq. 9); the rate across the gap is not checked.
+
+Timestamps that go backwards are an error naming the row. The report (`axis_report`) is computed
+from the arrays alone: per axis the samples over each limit before and after, the largest |ν| and
+|Δν/τ_s| before and after, the fraction of logged time each limit acted, the longest stretch limited.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from velscale._validate import FloatArray
+from velscale.errors import ValidationError
+from velscale.logs.block import BLOCK_AXES, BlockSpec, make_block
+from velscale.scaling.limits import TINY, dt_message
+
+__all__ = ["WhatIf", "run_whatif", "summary_table"]
+
+#: Rows per compiled call (between two progress updates).
+CHUNK = 1 << 17
+#: Relative tolerance of the "over the limit" counts after scaling (float round-off reaches 1e-11).
+RTOL = 1e-9
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class WhatIf:
+    """The scaled stream and what happened on the way.
+
+    Attributes
+    ----------
+    t : numpy.ndarray, shape (n,)
+        Sample times, s (the block's; a ``--dt`` grid when one was given).
+    command : numpy.ndarray, shape (n, k)
+        The command the block saw (missing values held).
+    nu_s : numpy.ndarray, shape (n, k)
+        The scaled output.
+    s_v, s_a : numpy.ndarray, shape (n,)
+        Factors of eq. 14 and 17 (1 on held, repeated and restart rows).
+    amp_mask, rate_mask : numpy.ndarray of uint8, shape (n,)
+        Bit i set when the amplitude (9) or rate (12) limit acted on axis i.
+    dt : numpy.ndarray, shape (n,)
+        Interval the block used at each row, s; NaN on repeated and restart rows.
+    t0 : float
+        Time of the initial output (one interval before the first row), s.
+    initial : numpy.ndarray, shape (k,)
+        Output at t0.
+    missing : numpy.ndarray of int, shape (k,)
+        Missing values held, per field.
+    repeated : numpy.ndarray of int
+        Rows whose timestamp repeats the previous row's.
+    restarts : list of dict
+        One per gap: ``row``, ``t_before``, ``t_after``, ``gap`` (s).
+    """
+
+    t: FloatArray
+    command: FloatArray
+    nu_s: FloatArray
+    s_v: FloatArray
+    s_a: FloatArray
+    amp_mask: Any
+    rate_mask: Any
+    dt: FloatArray
+    t0: float
+    initial: FloatArray
+    missing: Any
+    repeated: Any
+    restarts: list[dict[str, float]] = field(default_factory=list)
+
+
+def _hold_missing(command: FloatArray, initial: FloatArray) -> tuple[FloatArray, Any]:
+    """Forward-fill NaN per column (the last logged value; `initial` before the first)."""
+    bad = np.isnan(command)
+    counts = bad.sum(axis=0)
+    if not counts.any():
+        return command, counts
+    n = command.shape[0]
+    filled = np.vstack([initial[None, :], command])
+    ok = ~np.vstack([np.zeros((1, command.shape[1]), bool), bad])
+    idx = np.where(ok, np.arange(n + 1)[:, None], 0)
+    np.maximum.accumulate(idx, axis=0, out=idx)
+    return np.take_along_axis(filled, idx, axis=0)[1:], counts
+
+
+def run_whatif(
+    spec: BlockSpec,
+    t: FloatArray | None,
+    command: FloatArray,
+    *,
+    where: Callable[[int], str],
+    dt: float | None = None,
+    initial: FloatArray | None = None,
+    max_gap: float | None = 0.5,
+    progress: Callable[[int], None] | None = None,
+) -> WhatIf:
+    """Run the block of `spec` over a logged stream, handling its irregularities (module docstring).
+
+    Parameters
+    ----------
+    spec : BlockSpec
+        Method and limits per field.
+    t : numpy.ndarray, shape (n,), or None
+        Sample times, s; None with `dt`.
+    command : numpy.ndarray, shape (n, k)
+        Commanded values (NaN = missing).
+    where : callable
+        Names row k in messages.
+    dt : float, optional
+        A constant interval, s: the block then runs on the grid dt, 2 dt, ... and `t` is ignored.
+    initial : numpy.ndarray, shape (k,), optional
+        Output before the first row (default zeros), inside the limits.
+    max_gap : float or None
+        Longest interval, s, that is still one step; longer ones restart the block. None: never.
+    progress : callable, optional
+        Called with the number of rows done.
+
+    Raises
+    ------
+    velscale.errors.ValidationError
+        Non-finite times or commands (other than NaN), timestamps going backwards, an interval that
+        breaks the dt rule of eq. 13, an initial output outside D_ν.
+    """
+    n, k = command.shape
+    x0 = np.zeros(k) if initial is None else np.asarray(initial, dtype=np.float64)
+    block = make_block(spec, initial=x0)  # validates the initial output against D_ν
+    bad = np.isinf(command)
+    if bad.any():
+        r, c = (int(v) for v in np.argwhere(bad)[0])
+        raise ValidationError(
+            f"{where(r)}, column '{spec.axes[c]}' = {float(command[r, c])!r} must be finite "
+            f"({spec.units[c]})"
+        )
+    cmd, missing = _hold_missing(command, x0)
+    if dt is not None:
+        with np.errstate(over="ignore"):
+            t_run = dt * np.arange(1, n + 1)
+        if not np.isfinite(t_run[-1]):
+            raise ValidationError(
+                f"--dt = {dt!r} s is too large for {n} rows: the time grid {n} * dt overflows (s)"
+            )
+        t0 = 0.0
+    else:
+        if t is None:
+            raise ValidationError("no time column; give --dt S")
+        t_run = np.asarray(t, dtype=np.float64)
+        finite = np.isfinite(t_run)
+        if not finite.all():
+            r = int(np.argmax(~finite))
+            raise ValidationError(f"{where(r)}, t = {float(t_run[r])!r} must be finite (s)")
+        with np.errstate(over="ignore", invalid="ignore"):
+            steps = np.diff(t_run)
+        if (steps < 0).any():
+            r = int(np.argmax(steps < 0)) + 1
+            raise ValidationError(
+                f"{where(r)}, t = {float(t_run[r])!r} must not be earlier than the previous row's "
+                f"t = {float(t_run[r - 1])!r} (s; timestamps go backwards)"
+            )
+        positive = steps[steps > 0]
+        if positive.size == 0:
+            raise ValidationError(
+                f"{where(0)}: one row only; give --dt S for its interval"
+                if n == 1
+                else f"{where(0)}: one timestamp only; give --dt S for its interval"
+            )
+        first = float(positive[0])
+        if max_gap is not None:
+            first = min(first, max_gap)
+        with np.errstate(over="ignore", invalid="ignore"):
+            t0 = float(t_run[0] - first)
+    with np.errstate(over="ignore", invalid="ignore"):
+        intervals = np.diff(np.concatenate([[t0], t_run]))
+    repeated = intervals == 0.0
+    gap = intervals > max_gap if (max_gap is not None and dt is None) else np.zeros(n, bool)
+    gap[0] = False
+    stepped = ~repeated & ~gap
+    a4 = spec.limits.a_max
+    with np.errstate(over="ignore", invalid="ignore"):
+        ok = np.isfinite(intervals) & (intervals >= TINY)
+        ok &= np.all(intervals[:, None] * a4 >= TINY, axis=1)
+    ok |= ~stepped
+    if not ok.all():
+        r = int(np.argmax(~ok))
+        label = "the --dt grid interval" if dt is not None else "t - previous t"
+        rule = dt_message(label, float(intervals[r]), a4) or f"{label} is not a valid interval"
+        raise ValidationError(f"{where(max(r, 1) if dt is None else r)}: {rule}")
+
+    c4 = spec.pad(cmd)
+    out = np.empty((n, BLOCK_AXES))
+    s_v = np.ones(n)
+    s_a = np.ones(n)
+    amp = np.zeros(n, np.uint8)
+    rate = np.zeros(n, np.uint8)
+    restarts: list[dict[str, float]] = []
+    starts = [0, *np.flatnonzero(gap).tolist(), n]
+    done = 0
+    nu_max4 = spec.limits.nu_max
+    for a, b in itertools.pairwise(starts):
+        if a == 0:
+            block.reset(t0, spec.pad(x0))
+            first_row = 0
+        else:  # restart after a gap from the logged value, clipped into D_ν (eq. 9)
+            x = np.clip(c4[a], -nu_max4, nu_max4)
+            block.reset(float(t_run[a]), x)
+            out[a] = x
+            amp[a] = int(np.dot((np.abs(c4[a]) > nu_max4), 1 << np.arange(BLOCK_AXES)))
+            restarts.append({
+                "row": a, "t_before": float(t_run[a - 1]), "t_after": float(t_run[a]),
+                "gap": float(intervals[a]),
+            })  # fmt: skip
+            first_row = a + 1
+        rows = np.flatnonzero(stepped[first_row:b]) + first_row
+        contiguous = rows.size == b - first_row
+        for lo in range(0, rows.size, CHUNK):
+            hi = min(lo + CHUNK, rows.size)
+            sl: Any = slice(first_row + lo, first_row + hi) if contiguous else rows[lo:hi]
+            res = block.run(t_run[sl], c4[sl])
+            out[sl] = res.nu_s
+            s_v[sl] = res.s_v
+            s_a[sl] = res.s_a
+            amp[sl] = res.amp_mask
+            rate[sl] = res.rate_mask
+            done += hi - lo
+            if progress is not None:
+                progress(done)
+    if repeated.any():  # a repeated timestamp repeats the previous output
+        src = np.where(repeated, 0, np.arange(n))
+        np.maximum.accumulate(src, out=src)
+        out = out[src]
+    dts = np.where(stepped, intervals, np.nan)
+    return WhatIf(
+        t=t_run, command=cmd, nu_s=out[:, :k].copy(), s_v=s_v, s_a=s_a, amp_mask=amp,
+        rate_mask=rate, dt=dts, t0=t0, initial=x0, missing=missing,
+        repeated=np.flatnonzero(repeated), restarts=restarts,
+    )  # fmt: skip
+
+
+def _longest_run(flags: Any, weights: FloatArray) -> tuple[float, int]:
+    """Largest sum of `weights` over a run of consecutive True `flags`, and the run's first row."""
+    if not flags.any():
+        return 0.0, -1
+    w = np.where(flags, weights, 0.0)
+    c = np.concatenate([[0.0], np.cumsum(w)])
+    edges = np.diff(np.concatenate([[0], flags.astype(np.int8), [0]]))
+    begin = np.flatnonzero(edges == 1)
+    end = np.flatnonzero(edges == -1)
+    lengths = c[end] - c[begin]
+    j = int(np.argmax(lengths))
+    return float(lengths[j]), int(begin[j])
+
+
+def axis_report(spec: BlockSpec, w: WhatIf) -> list[dict[str, Any]]:
+    """Per-axis statistics of a `WhatIf` (see the module docstring), as JSON-ready dicts.
+
+    Rates are |ν_k − ν_(k−1)| / τ_s over the rows the block stepped (row 0 against the initial
+    output); repeated and restart rows carry no interval and are left out.
+    """
+    stepped = np.isfinite(w.dt)
+    weights = np.where(stepped, w.dt, 0.0)
+    total = float(weights.sum())
+    prev_c = np.vstack([w.initial[None, :], w.command[:-1]])
+    prev_s = np.vstack([w.initial[None, :], w.nu_s[:-1]])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rate_c = np.abs(w.command - prev_c) / w.dt[:, None]
+        rate_s = np.abs(w.nu_s - prev_s) / w.dt[:, None]
+    rows = []
+    for i, (name, unit) in enumerate(zip(spec.axes, spec.units, strict=True)):
+        vmax, amax = float(spec.nu_max[i]), float(spec.a_max[i])
+        rc, rs = rate_c[stepped, i], rate_s[stepped, i]
+        amp_i = (w.amp_mask >> i) & 1 == 1
+        rate_i = (w.rate_mask >> i) & 1 == 1
+        longest, start = _longest_run((amp_i | rate_i) & stepped, weights)
+        rows.append({
+            "axis": name, "unit": unit, "nu_max": vmax, "a_max": amax,
+            "over_nu_max_before": int(np.count_nonzero(np.abs(w.command[:, i]) > vmax)),
+            "over_nu_max_after": int(np.count_nonzero(np.abs(w.nu_s[:, i]) > vmax * (1 + RTOL))),
+            "over_a_max_before": int(np.count_nonzero(rc > amax)),
+            "over_a_max_after": int(np.count_nonzero(rs > amax * (1 + RTOL))),
+            "max_abs_before": float(np.abs(w.command[:, i]).max()),
+            "max_abs_after": float(np.abs(w.nu_s[:, i]).max()),
+            "max_rate_before": float(rc.max()) if rc.size else 0.0,
+            "max_rate_after": float(rs.max()) if rs.size else 0.0,
+            "time_amplitude_limited": float(weights[amp_i].sum() / total) if total else 0.0,
+            "time_rate_limited": float(weights[rate_i].sum() / total) if total else 0.0,
+            "longest_limited_s": longest,
+            "longest_limited_from_t": float(w.t[start]) if start >= 0 else None,
+        })  # fmt: skip
+    return rows
+
+
+def summary_table(axes: list[dict[str, Any]]) -> str:
+    """The console table of `axis_report` rows (one line per axis)."""
+    head = (
+        f"{'axis':<12} {'limit':>15} {'over before':>12} {'over after':>11} {'max |v| before':>15} "
+        f"{'after':>9} {'max rate before':>16} {'after':>9} {'amp time':>9} {'rate time':>9} "
+        f"{'longest':>9}"
+    )
+    lines = [head, "-" * len(head)]
+    for r in axes:
+        lim = f"{r['nu_max']:g} / {r['a_max']:g}"
+        over_b = f"{r['over_nu_max_before']}+{r['over_a_max_before']}"
+        over_a = f"{r['over_nu_max_after']}+{r['over_a_max_after']}"
+        lines.append(
+            f"{r['axis']:<12} {lim:>15} {over_b:>12} {over_a:>11} {r['max_abs_before']:>15.4g} "
+            f"{r['max_abs_after']:>9.4g} {r['max_rate_before']:>16.4g} {r['max_rate_after']:>9.4g} "
+            f"{100 * r['time_amplitude_limited']:>8.1f}% {100 * r['time_rate_limited']:>8.1f}% "
+            f"{r['longest_limited_s']:>8.3g}s"
+        )
+    lines.append(
+        "limit = nu_max / a_max; over = samples over nu_max + over a_max (before/after scaling)"
+    )
+    return "\n".join(lines)
