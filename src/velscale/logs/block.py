@@ -11,8 +11,9 @@ functions here and nothing else:
 - `make_block` builds today's 4-axis `velscale.scaling.VelocityScaler`; a stream with fewer axes is
   padded with zero commands (a zero command never constrains s_v (eq. 14) nor the step (eq. 16-19),
   so the padding is exact);
-- `brake_step` advances the block toward zero velocity without a fresh command (the guard's stale-
-  command braking, and the rule for the rate limits a_max of eq. 10 while braking).
+- `hold_until` holds the output over a silence and `brake_step` advances the block toward zero
+  velocity without a fresh command (the guard's stale-command braking, at the rate limits a_max of
+  eq. 10 today, at ``a_decel`` with issue 8).
 
 The axis names and units live here, not in the block: today's block calls its axes u, p, q, r.
 """
@@ -37,6 +38,7 @@ __all__ = [
     "BlockSpec",
     "block_spec",
     "brake_step",
+    "hold_until",
     "load_block_toml",
     "make_block",
 ]
@@ -307,6 +309,16 @@ def make_block(
     return VelocityScaler(
         spec.limits, spec.method, on_invalid="hold" if hold else "raise", t0=t0, nubar_s0=x0
     )
+
+
+def hold_until(block: VelocityScaler, t: float) -> None:
+    """Advance the block's clock to `t` with its output held (no command arrived meanwhile).
+
+    Today a `VelocityScaler.reset` at the held output; with the issue-8 block, ``block.tick(t)``
+    before the timeout (the target is still the last command).
+    """
+    if t > block.t:
+        block.reset(float(t), block.nubar_s)
 
 
 def brake_step(block: VelocityScaler, t: float) -> ScalingStep:
