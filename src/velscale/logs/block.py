@@ -200,7 +200,7 @@ def block_spec(
         nu_min = _signed(f"{source}: limits.nu_min", lim["nu_min"], k)
         if not np.array_equal(nu_min, -nu_max):
             raise ConfigError(
-                f"{source}: limits.nu_min = {lim['nu_min']!r}: asymmetric amplitude limits need the "
+                f"{source}: limits.nu_min = {lim['nu_min']!r}: an asymmetric amplitude box needs the "
                 "issue-8 block (nu_min); today only nu_min = -nu_max is possible"
             )
     if "a_decel" in lim:
@@ -219,7 +219,7 @@ def block_spec(
             )
     if lim.get("groups"):
         raise ConfigError(
-            f"{source}: limits.groups: norm groups (e.g. a horizontal-speed limit) need the "
+            f"{source}: limits.groups: a norm group (e.g. a horizontal-speed limit) needs the "
             "issue-8 block (groups)"
         )
     for a, v in zip(a_max.tolist(), nu_max.tolist(), strict=True):
