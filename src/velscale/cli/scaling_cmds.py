@@ -234,11 +234,6 @@ def _summary(
     args: argparse.Namespace, stream: Any, spec: Any, w: Any, axes: list[Any]
 ) -> dict[str, Any]:
     finite_dt = w.dt[np.isfinite(w.dt)]
-    nu_s = w.nu_s
-    prev = np.vstack([w.initial[None, :], nu_s[:-1]])
-    with np.errstate(invalid="ignore"):
-        rate = np.abs(nu_s - prev) / w.dt[:, None]
-    stepped = np.isfinite(w.dt)
     names = list(spec.axes)
     return {
         "input": str(args.input),
@@ -263,17 +258,9 @@ def _summary(
         "restarts": w.restarts,
         "amplitude_limited_rows": int(np.count_nonzero(w.amp_mask)),
         "rate_limited_rows": int(np.count_nonzero(w.rate_mask)),
-        "max_abs_nu_s": dict(zip(names, np.abs(nu_s).max(axis=0).tolist(), strict=True)),
-        "max_rate": dict(
-            zip(
-                names,
-                (rate[stepped].max(axis=0) if stepped.any() else np.zeros(len(names))).tolist(),
-                strict=True,
-            )
-        ),
-        "limits_hold": bool(
-            np.all(np.abs(nu_s) <= spec.nu_max) and np.all(rate[stepped] <= spec.a_max * (1 + 1e-9))
-        ),
+        "max_abs_nu_s": {a["axis"]: a["max_abs_after"] for a in axes},
+        "max_rate": {a["axis"]: a["max_rate_after"] for a in axes},
+        "limits_hold": all(a["over_nu_max_after"] == a["over_a_max_after"] == 0 for a in axes),
         "axes": axes,
     }
 

@@ -169,20 +169,21 @@ def _normalise(header: list[str]) -> list[str]:
 
 
 class _CsvLines:
-    """Lazy map from data-row index to file line (only computed when a message needs it)."""
+    """Lazy map from data-row index to file line: the file is read again only when a message needs it."""
 
-    def __init__(self, text_of: Callable[[], str], header_line: int):
-        self._text_of = text_of
+    def __init__(self, path: Path, header_line: int):
+        self._path = path
         self._header_line = header_line
         self._lines: list[int] | None = None
 
     def __call__(self, k: int) -> str:
         if self._lines is None:
-            lines = []
-            for no, line in enumerate(self._text_of().splitlines(), start=1):
-                if no > self._header_line and not _is_skipped(line):
-                    lines.append(no)
-            self._lines = lines
+            text = self._path.read_bytes().decode("utf-8-sig", errors="replace")
+            self._lines = [
+                no
+                for no, line in enumerate(text.splitlines(), start=1)
+                if no > self._header_line and not _is_skipped(line)
+            ]
         return f"line {self._lines[k]}" if 0 <= k < len(self._lines) else f"row {k}"
 
 
@@ -196,58 +197,61 @@ def _missing_message(path: Path, line: int, missing: list[str], names: list[str]
     )
 
 
+def _skip_row(row: Any) -> str:
+    """pyarrow's invalid-row handler: skip blank and comment lines, stop on anything else."""
+    return "skip" if _is_skipped(row.text) else "error"
+
+
 def _read_csv(path: Path, fields: tuple[str, ...], time_col: str, need_time: bool) -> LogStream:
     pa = require("pyarrow", "logs", "reading a CSV log")
     pcsv = require("pyarrow.csv", "logs", "reading a CSV log")
-    data = path.read_bytes()
-    start = 3 if data.startswith(b"\xef\xbb\xbf") else 0
-    if b"\x00" in data[:65536]:
-        raise ValidationError(f"{path}: not a text CSV file (binary data)")
-    # the header: the first line that is neither blank nor a comment
-    pos, line_no, header_text = start, 0, None
-    while pos < len(data):
-        end = data.find(b"\n", pos)
-        end = len(data) if end < 0 else end
-        line_no += 1
-        raw = data[pos:end]
-        pos = end + 1
-        try:
-            text = raw.decode("utf-8")
-        except UnicodeDecodeError:
-            raise ValidationError(f"{path}: not a text CSV file (not UTF-8)") from None
-        if not _is_skipped(text):
-            header_text = text
-            break
-    if header_text is None:
-        raise ValidationError(
-            f"{path}: empty file; expected a header line with {','.join(fields)} (and {time_col})"
-        )
-    header_line = line_no
-    names = _normalise(next(csv.reader([header_text], skipinitialspace=True)))
-    for k, name in enumerate(names):
-        if name and names.index(name) != k:
+    with open(path, "rb") as fh:
+        head = fh.read(65536)
+        if b"\x00" in head:
+            raise ValidationError(f"{path}: not a text CSV file (binary data)")
+        fh.seek(3 if head.startswith(b"\xef\xbb\xbf") else 0)
+        # the header: the first line that is neither blank nor a comment
+        line_no, header_text = 0, None
+        for raw in iter(fh.readline, b""):
+            line_no += 1
+            try:
+                text = raw.decode("utf-8")
+            except UnicodeDecodeError:
+                raise ValidationError(f"{path}: not a text CSV file (not UTF-8)") from None
+            if not _is_skipped(text):
+                header_text = text.rstrip("\r\n")
+                break
+        if header_text is None:
             raise ValidationError(
-                f"{path}: line {header_line}, column '{name}' appears twice in the header"
+                f"{path}: empty file; expected a header line with {','.join(fields)} (and {time_col})"
             )
-    wanted = [f.lower() for f in fields]
-    missing = [f for f in wanted if f not in names]
-    if missing:
-        raise ValidationError(_missing_message(path, header_line, missing, names))
-    has_t = time_col.lower() in names
-    if need_time and not has_t:
-        raise ValidationError(f"{path}: no '{time_col}' column; add one or give --dt S")
-    cols = ([time_col.lower()] if has_t else []) + wanted
-    body = memoryview(data)[pos:]
-    where = _CsvLines(lambda: data[start:].decode("utf-8", errors="replace"), header_line)
-    table = None
-    if b"#" in body:  # comment lines anywhere below the header: drop them before pyarrow
-        body = memoryview(re.sub(rb"(?m)^[ \t]*#[^\n]*(\n|\Z)", b"", bytes(body)))
-    if len(body) and bytes(body).strip():
+        header_line = line_no
+        names = _normalise(next(csv.reader([header_text], skipinitialspace=True)))
+        for k, name in enumerate(names):
+            if name and names.index(name) != k:
+                raise ValidationError(
+                    f"{path}: line {header_line}, column '{name}' appears twice in the header"
+                )
+        wanted = [f.lower() for f in fields]
+        missing = [f for f in wanted if f not in names]
+        if missing:
+            raise ValidationError(_missing_message(path, header_line, missing, names))
+        has_t = time_col.lower() in names
+        if need_time and not has_t:
+            raise ValidationError(f"{path}: no '{time_col}' column; add one or give --dt S")
+        cols = ([time_col.lower()] if has_t else []) + wanted
         col_names = [n if n else f"_unnamed{j}" for j, n in enumerate(names)]
+        # the data: streamed through pyarrow in blocks into arrays sized from the file (no copy of
+        # the whole file in memory, no concatenation)
+        data_start = fh.tell()
+        size = path.stat().st_size - data_start
+        line_bytes = max(1, len(head)) / max(1, head.count(b"\n"))
+        store = _Columns(has_t, len(wanted), int(size / line_bytes * 1.05) + 1024)
         try:
-            table = pcsv.read_csv(
-                pa.py_buffer(body),
+            reader = pcsv.open_csv(
+                fh,
                 read_options=pcsv.ReadOptions(column_names=col_names),
+                parse_options=pcsv.ParseOptions(invalid_row_handler=_skip_row),
                 convert_options=pcsv.ConvertOptions(
                     include_columns=cols,
                     column_types=dict.fromkeys(cols, pa.float64()),
@@ -255,26 +259,57 @@ def _read_csv(path: Path, fields: tuple[str, ...], time_col: str, need_time: boo
                     strings_can_be_null=True,
                 ),
             )
+            for batch in reader:
+                store.append([_column_numpy(pa, batch.column(j)) for j in range(len(cols))])
+            del reader
         except (pa.ArrowInvalid, pa.ArrowTypeError):
-            table = None
-            arrays = _csv_fallback(path, data[start:].decode("utf-8", errors="strict"), names,
-                                   cols, header_line)  # fmt: skip
-        else:
-            arrays = [_column_numpy(pa, table.column(c)) for c in cols]
-    else:
-        arrays = [np.empty(0) for _ in cols]
-    if arrays[0].shape[0] == 0:
+            fh.seek(0)
+            text = fh.read().decode("utf-8-sig", errors="strict")
+            arrays = _csv_fallback(path, text, names, cols, header_line)
+            del text
+            store = _Columns(has_t, len(wanted), len(arrays[0]))
+            store.append(arrays)
+            del arrays
+    pa.default_memory_pool().release_unused()
+    if store.n == 0:
         raise ValidationError(f"{path}: no data rows below the header")
-    t = arrays[0] if has_t else None
-    command = np.column_stack(arrays[1:] if has_t else arrays)
+    t = None if store.t is None else store.t[: store.n]
+    command = store.cmd[: store.n]
     return LogStream(path=path, format="csv", source="CSV columns", fields=tuple(wanted), t=t,
-                     command=command, where=where)  # fmt: skip
+                     command=command, where=_CsvLines(path, header_line))  # fmt: skip
+
+
+class _Columns:
+    """The time column (n,) and the commanded columns (n, k), C-contiguous, filled block by block;
+    grown only when the size estimate was low."""
+
+    def __init__(self, has_t: bool, k: int, capacity: int):
+        capacity = max(capacity, 1)
+        self.t = np.empty(capacity) if has_t else None
+        self.cmd = np.empty((capacity, k))
+        self.n = 0
+
+    def append(self, columns: list[FloatArray]) -> None:
+        m = len(columns[0])
+        if self.n + m > self.cmd.shape[0]:
+            cap = max(int(self.cmd.shape[0] * 1.5), self.n + m)
+            if self.t is not None:
+                self.t = np.concatenate([self.t[: self.n], np.empty(cap - self.n)])
+            grown = np.empty((cap, self.cmd.shape[1]))
+            grown[: self.n] = self.cmd[: self.n]
+            self.cmd = grown
+        if self.t is not None:
+            self.t[self.n : self.n + m] = columns[0]
+            columns = columns[1:]
+        for j, col in enumerate(columns):
+            self.cmd[self.n : self.n + m, j] = col
+        self.n += m
 
 
 def _column_numpy(pa: Any, col: Any) -> FloatArray:
     if col.null_count:
         col = col.fill_null(float("nan"))
-    return np.ascontiguousarray(col.to_numpy(), dtype=np.float64)
+    return np.asarray(col.to_numpy(), dtype=np.float64)
 
 
 def _csv_fallback(

@@ -138,14 +138,15 @@ def run_whatif(
     n, k = command.shape
     x0 = np.zeros(k) if initial is None else np.asarray(initial, dtype=np.float64)
     block = make_block(spec, initial=x0)  # validates the initial output against D_ν
-    bad = np.isinf(command)
-    if bad.any():
+    finite = bool(np.isfinite(command).all())
+    bad = np.isinf(command) if not finite else None
+    if bad is not None and bad.any():
         r, c = (int(v) for v in np.argwhere(bad)[0])
         raise ValidationError(
             f"{where(r)}, column '{spec.axes[c]}' = {float(command[r, c])!r} must be finite "
             f"({spec.units[c]})"
         )
-    cmd, missing = _hold_missing(command, x0)
+    cmd, missing = (command, np.zeros(k, np.int64)) if finite else _hold_missing(command, x0)
     if dt is not None:
         with np.errstate(over="ignore"):
             t_run = dt * np.arange(1, n + 1)
@@ -170,20 +171,24 @@ def run_whatif(
                 f"{where(r)}, t = {float(t_run[r])!r} must not be earlier than the previous row's "
                 f"t = {float(t_run[r - 1])!r} (s; timestamps go backwards)"
             )
-        positive = steps[steps > 0]
-        if positive.size == 0:
+        j = int(np.argmax(steps > 0)) if n > 1 else 0
+        has_step = n > 1 and bool(steps[j] > 0)
+        del steps
+        if not has_step:
             raise ValidationError(
                 f"{where(0)}: one row only; give --dt S for its interval"
                 if n == 1
                 else f"{where(0)}: one timestamp only; give --dt S for its interval"
             )
-        first = float(positive[0])
+        first = float(t_run[j + 1] - t_run[j])
         if max_gap is not None:
             first = min(first, max_gap)
         with np.errstate(over="ignore", invalid="ignore"):
             t0 = float(t_run[0] - first)
+    intervals = np.empty(n)
     with np.errstate(over="ignore", invalid="ignore"):
-        intervals = np.diff(np.concatenate([[t0], t_run]))
+        intervals[0] = t_run[0] - t0
+        np.subtract(t_run[1:], t_run[:-1], out=intervals[1:])
     repeated = intervals == 0.0
     gap = intervals > max_gap if (max_gap is not None and dt is None) else np.zeros(n, bool)
     gap[0] = False
@@ -191,7 +196,7 @@ def run_whatif(
     a4 = spec.limits.a_max
     with np.errstate(over="ignore", invalid="ignore"):
         ok = np.isfinite(intervals) & (intervals >= TINY)
-        ok &= np.all(intervals[:, None] * a4 >= TINY, axis=1)
+        ok &= intervals * float(a4.min()) >= TINY  # every a_i dt normal iff the smallest is
     ok |= ~stepped
     if not ok.all():
         r = int(np.argmax(~ok))
@@ -223,11 +228,12 @@ def run_whatif(
                 "gap": float(intervals[a]),
             })  # fmt: skip
             first_row = a + 1
-        rows = np.flatnonzero(stepped[first_row:b]) + first_row
-        contiguous = rows.size == b - first_row
-        for lo in range(0, rows.size, CHUNK):
-            hi = min(lo + CHUNK, rows.size)
-            sl: Any = slice(first_row + lo, first_row + hi) if contiguous else rows[lo:hi]
+        count = int(np.count_nonzero(stepped[first_row:b]))
+        contiguous = count == b - first_row
+        rows = None if contiguous else np.flatnonzero(stepped[first_row:b]) + first_row
+        for lo in range(0, count, CHUNK):
+            hi = min(lo + CHUNK, count)
+            sl: Any = slice(first_row + lo, first_row + hi) if rows is None else rows[lo:hi]
             res = block.run(t_run[sl], c4[sl])
             out[sl] = res.nu_s
             s_v[sl] = res.s_v
@@ -243,7 +249,7 @@ def run_whatif(
         out = out[src]
     dts = np.where(stepped, intervals, np.nan)
     return WhatIf(
-        t=t_run, command=cmd, nu_s=out[:, :k].copy(), s_v=s_v, s_a=s_a, amp_mask=amp,
+        t=t_run, command=cmd, nu_s=out if k == BLOCK_AXES else out[:, :k].copy(), s_v=s_v, s_a=s_a, amp_mask=amp,
         rate_mask=rate, dt=dts, t0=t0, initial=x0, missing=missing,
         repeated=np.flatnonzero(repeated), restarts=restarts,
     )  # fmt: skip
@@ -263,39 +269,56 @@ def _longest_run(flags: Any, weights: FloatArray) -> tuple[float, int]:
     return float(lengths[j]), int(begin[j])
 
 
+def _rates(x: FloatArray, x0: float, dt: FloatArray, out: FloatArray) -> FloatArray:
+    """|x_k − x_(k−1)| / τ_k for one axis (x_(−1) = x0) into `out`; NaN where τ is NaN."""
+    out[0] = x[0] - x0
+    np.subtract(x[1:], x[:-1], out=out[1:])
+    np.abs(out, out=out)
+    out /= dt
+    return out
+
+
+def _stats(values: FloatArray, limit: float, mask: Any) -> tuple[int, float]:
+    """(entries over `limit`, largest entry) of `values` where `mask` (None: everywhere)."""
+    v = values if mask is None else values[mask]
+    return int(np.count_nonzero(v > limit)), float(v.max()) if v.size else 0.0
+
+
 def axis_report(spec: BlockSpec, w: WhatIf) -> list[dict[str, Any]]:
     """Per-axis statistics of a `WhatIf` (see the module docstring), as JSON-ready dicts.
 
     Rates are |ν_k − ν_(k−1)| / τ_s over the rows the block stepped (row 0 against the initial
-    output); repeated and restart rows carry no interval and are left out.
+    output); repeated and restart rows carry no interval and are left out. The fractions of time
+    weight each stepped row with its interval.
     """
     stepped = np.isfinite(w.dt)
+    sel = None if stepped.all() else stepped
     weights = np.where(stepped, w.dt, 0.0)
     total = float(weights.sum())
-    prev_c = np.vstack([w.initial[None, :], w.command[:-1]])
-    prev_s = np.vstack([w.initial[None, :], w.nu_s[:-1]])
-    with np.errstate(invalid="ignore", divide="ignore"):
-        rate_c = np.abs(w.command - prev_c) / w.dt[:, None]
-        rate_s = np.abs(w.nu_s - prev_s) / w.dt[:, None]
+    buf = np.empty(w.t.shape[0])
     rows = []
     for i, (name, unit) in enumerate(zip(spec.axes, spec.units, strict=True)):
         vmax, amax = float(spec.nu_max[i]), float(spec.a_max[i])
-        rc, rs = rate_c[stepped, i], rate_s[stepped, i]
-        amp_i = (w.amp_mask >> i) & 1 == 1
-        rate_i = (w.rate_mask >> i) & 1 == 1
-        longest, start = _longest_run((amp_i | rate_i) & stepped, weights)
+        c, x, x0 = w.command[:, i], w.nu_s[:, i], float(w.initial[i])
+        over_v_b, max_v_b = _stats(np.abs(c, out=buf), vmax, None)
+        over_v_a, max_v_a = _stats(np.abs(x, out=buf), vmax * (1 + RTOL), None)
+        over_a_b, max_a_b = _stats(_rates(c, x0, w.dt, buf), amax, sel)
+        over_a_a, max_a_a = _stats(_rates(x, x0, w.dt, buf), amax * (1 + RTOL), sel)
+        amp_i = ((w.amp_mask >> i) & 1).astype(bool)
+        rate_i = ((w.rate_mask >> i) & 1).astype(bool)
+        t_amp = float(weights[amp_i].sum())
+        t_rate = float(weights[rate_i].sum())
+        amp_i |= rate_i
+        amp_i &= stepped
+        longest, start = _longest_run(amp_i, weights)
         rows.append({
             "axis": name, "unit": unit, "nu_max": vmax, "a_max": amax,
-            "over_nu_max_before": int(np.count_nonzero(np.abs(w.command[:, i]) > vmax)),
-            "over_nu_max_after": int(np.count_nonzero(np.abs(w.nu_s[:, i]) > vmax * (1 + RTOL))),
-            "over_a_max_before": int(np.count_nonzero(rc > amax)),
-            "over_a_max_after": int(np.count_nonzero(rs > amax * (1 + RTOL))),
-            "max_abs_before": float(np.abs(w.command[:, i]).max()),
-            "max_abs_after": float(np.abs(w.nu_s[:, i]).max()),
-            "max_rate_before": float(rc.max()) if rc.size else 0.0,
-            "max_rate_after": float(rs.max()) if rs.size else 0.0,
-            "time_amplitude_limited": float(weights[amp_i].sum() / total) if total else 0.0,
-            "time_rate_limited": float(weights[rate_i].sum() / total) if total else 0.0,
+            "over_nu_max_before": over_v_b, "over_nu_max_after": over_v_a,
+            "over_a_max_before": over_a_b, "over_a_max_after": over_a_a,
+            "max_abs_before": max_v_b, "max_abs_after": max_v_a,
+            "max_rate_before": max_a_b, "max_rate_after": max_a_a,
+            "time_amplitude_limited": t_amp / total if total else 0.0,
+            "time_rate_limited": t_rate / total if total else 0.0,
             "longest_limited_s": longest,
             "longest_limited_from_t": float(w.t[start]) if start >= 0 else None,
         })  # fmt: skip
