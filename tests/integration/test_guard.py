@@ -255,7 +255,8 @@ def test_guard_core_brakes_on_schedule_and_resumes_from_the_output() -> None:
     vx = np.array([b for _, b in outs])
     np.testing.assert_allclose(np.diff(ts), 1.0 / RATE)
     np.testing.assert_allclose(vx[:5], 3.0 - A_MAX[0] / RATE * np.arange(1, 6))  # at a_max
-    assert vx.min() == 0.0 and np.all(np.diff(vx) <= 0)
+    assert vx.min() == 0.0
+    assert np.all(np.diff(vx) <= 0)
     assert core.episodes == 1
     resumed = core.setpoint(ts[-1] + 0.02, np.array([3.0, 0, 0, 0])).nu_s[0]
     assert resumed == pytest.approx(A_MAX[0] * 0.02)  # from the braked output, no jump

@@ -13,14 +13,14 @@ import pytest
 
 pytest.importorskip("pyarrow")
 pytest.importorskip("pyulog")
-import pyarrow.parquet as pq  # noqa: E402
+import pyarrow.parquet as pq
 
-from velscale.cli import main  # noqa: E402
-from velscale.errors import ConfigError, MissingExtraError  # noqa: E402
-from velscale.logs import whatif  # noqa: E402
-from velscale.logs.block import block_spec  # noqa: E402
-from velscale.logs.synthetic import write_dataflash, write_tlog, write_ulog  # noqa: E402
-from velscale.scaling import ScalingLimits, VelocityScaler  # noqa: E402
+from velscale.cli import main
+from velscale.errors import ConfigError, MissingExtraError
+from velscale.logs import whatif
+from velscale.logs.block import block_spec
+from velscale.logs.synthetic import write_dataflash, write_tlog, write_ulog
+from velscale.scaling import ScalingLimits, VelocityScaler
 
 REPO = Path(__file__).resolve().parents[2]
 SHARED_ULOG = REPO.parent / "shared" / "data" / "px4" / "sample_log_small.ulg"
@@ -61,7 +61,8 @@ def test_shared_px4_ulog_rates_setpoint_round_trip_and_report(
                  "0.5,0.5,0.3", "--a-max", "2,2,1", "-o", str(out), "--report", str(rep)])  # fmt: skip
     assert code == 0
     text = capsys.readouterr().out
-    assert "pitch" in text and "longest" in text
+    assert "pitch" in text
+    assert "longest" in text
     d = (
         ULog(str(SHARED_ULOG), message_name_filter_list=["vehicle_rates_setpoint"])
         .data_list[0]
@@ -114,11 +115,13 @@ def test_synthetic_ulog_trajectory_setpoint_with_repeats_gaps_and_nans(
     printed = capsys.readouterr().out
     assert "restarts after gaps > 0.5 s: 1" in printed
     report = json.loads((rep / "report.json").read_text(encoding="utf-8"))
-    assert report["repeated_timestamps"] == 1 and report["repeated_rows"] == [100]
+    assert report["repeated_timestamps"] == 1
+    assert report["repeated_rows"] == [100]
     assert report["missing_values_held"] == {"velocity[0]": 0, "velocity[1]": 0, "velocity[2]": 0,
                                              "yawspeed": 5}  # fmt: skip
     (restart,) = report["restarts"]
-    assert restart["row"] == 300 and restart["gap"] == pytest.approx(1.2)
+    assert restart["row"] == 300
+    assert restart["gap"] == pytest.approx(1.2)
     table = pq.read_table(out)
     assert table.column_names == ["t", "velocity[0]", "velocity[1]", "velocity[2]", "yawspeed",
                                   "s_v", "s_a", "amp_mask", "rate_mask"]  # fmt: skip
@@ -268,7 +271,8 @@ def test_limits_file_keys_that_need_issue_8_are_refused_by_name() -> None:
     base = {"axes": ["vx", "vy", "vz", "yaw_rate"], "nu_max": [3, 3, 2, 1], "a_max": [2, 2, 1, 2]}
     ok = block_spec({"timeout": 0.5, "limits": {**base, "nu_min": [-3, -3, -2, -1],
                                                 "a_decel": [2, 2, 1, 2], "deadband": 0}})  # fmt: skip
-    assert ok.timeout == 0.5 and ok.axes == ("vx", "vy", "vz", "yaw_rate")
+    assert ok.timeout == 0.5
+    assert ok.axes == ("vx", "vy", "vz", "yaw_rate")
     for extra, key in (({"nu_min": [-3, -3, -1, -1]}, "nu_min"), ({"a_decel": 3.0}, "a_decel"),
                        ({"deadband": 0.1}, "deadband"),
                        ({"groups": [{"axes": ["vx", "vy"], "nu_max": 2.0, "a_max": 2.5}]}, "groups")):  # fmt: skip
@@ -288,7 +292,8 @@ def test_scale_takes_a_limits_file(tmp_path: Path, capsys: pytest.CaptureFixture
     assert main(["scale", str(src), "--limits", str(limits), "-o", str(tmp_path / "o.csv"),
                  "--json"]) == 0  # fmt: skip
     summary = json.loads(capsys.readouterr().out)
-    assert summary["method"] == "II" and summary["limits_hold"]
+    assert summary["method"] == "II"
+    assert summary["limits_hold"]
     limits.write_text("[limits]\nnu_max = 1\na_max = 1\ngroups = [{axes = ['u', 'p']}]\n")
     assert main(["scale", str(src), "--limits", str(limits), "-o", str(tmp_path / "o.csv")]) == 2
     assert "limits.groups" in capsys.readouterr().err

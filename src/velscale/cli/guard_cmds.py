@@ -9,6 +9,7 @@ the normal end of a guard and exits 0.
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import signal
 import sys
@@ -79,6 +80,9 @@ def _cmd_guard(args: argparse.Namespace) -> int:
         offboard.close()
         raise
     guard = Guard(core, offboard, autopilot)
+    guard.warm_up()
+    gc.collect()
+    gc.freeze()  # the long-lived heap (numba, pymavlink) is never scanned again: no GC pauses
     old = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     old_fd = signal.set_wakeup_fd(guard.wakeup_fd(), warn_on_full_buffer=False)
 

@@ -21,6 +21,7 @@ to the return of ``sendto`` (``time.perf_counter_ns``).
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import select
 import socket
@@ -96,7 +97,8 @@ class Endpoint:
     @property
     def address(self) -> tuple[str, int]:
         """The local (host, port) of the socket."""
-        return self.sock.getsockname()  # type: ignore[no-any-return]
+        host, port = self.sock.getsockname()
+        return str(host), int(port)
 
     def fileno(self) -> int:
         """For select."""
@@ -189,6 +191,22 @@ class Guard:
         self.stopping = False
 
     # -------------------------------------------------------------------------------------------
+    def warm_up(self) -> None:
+        """Run the setpoint path once off the wire (loads the compiled kernel, pymavlink's codecs),
+        so the first real setpoint does not pay for it. Leaves no state behind."""
+        from velscale.logs.block import make_block
+
+        make_block(self.core.spec).step(1.0, np.zeros(4))
+        msg = self._setpoint_cls(0, 1, 1, 1, 0, 0, 0, 0, 1.0, 0, 0, 0, 0, 0, 0, 0)
+        parser = self._mavlink.MAVLink(None)
+        buf = bytes(msg.pack(self._mavlink.MAVLink(None)))
+        for m in parser.parse_buffer(buf) or []:
+            m.get_header()
+            self._setpoint_cls(m.time_boot_ms, 1, 1, 1, 0, 0, 0, 0, 0.0, 0, 0, 0, 0, 0, 0, 0).pack(
+                self._mavlink.MAVLink(None)
+            )
+        np.percentile(np.zeros(3), 50)
+
     def wakeup_fd(self) -> int:
         """A file descriptor for `signal.set_wakeup_fd`: a signal then interrupts `poll` at once."""
         return self._wake_w.fileno()
@@ -196,10 +214,8 @@ class Guard:
     def stop(self) -> None:
         """Ask `serve` to return (safe from a signal handler)."""
         self.stopping = True
-        try:
+        with contextlib.suppress(OSError):
             self._wake_w.send(b"\0")
-        except OSError:
-            pass
 
     def poll(self, timeout: float) -> int:
         """Wait up to `timeout` s for datagrams or the next braking sample; handle them.
@@ -213,7 +229,8 @@ class Guard:
         wait = timeout
         if due is not None:
             wait = max(0.0, min(timeout, due - self.clock()))
-        r, _, _ = select.select([self.offboard, self.autopilot, self._wake_r], [], [], wait)
+        ends: list[Any] = [self.offboard, self.autopilot, self._wake_r]
+        r, _, _ = select.select(ends, [], [], wait)
         handled = 0
         if self._wake_r in r:
             try:
@@ -362,7 +379,7 @@ class Guard:
         if tmpl is None:
             return
         v = res.nu_s
-        elapsed_ms = int(round((now - self._template_t) * 1000.0))
+        elapsed_ms = round((now - self._template_t) * 1000.0)
         msg = self._setpoint_cls(
             (int(tmpl.time_boot_ms) + elapsed_ms) & 0xFFFFFFFF, tmpl.target_system,
             tmpl.target_component, tmpl.coordinate_frame, BRAKE_TYPE_MASK, 0.0, 0.0, 0.0,

@@ -15,7 +15,6 @@ through a plain parser that finds and names the offending line.
 from __future__ import annotations
 
 import csv
-import re
 import struct
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -399,8 +398,8 @@ def _read_ulog(path: Path, topic: str, instance: int, fields: tuple[str, ...] | 
         raise ValidationError(f"{path}: not a readable ULog ({exc})") from None
     sets = [d for d in ulog.data_list if d.name == topic]
     if not sets:
-        names = sorted(pyulog.ULog(str(path), parse_header_only=True).message_formats)
-        close = [n for n in names if "setpoint" in n] or names[:12]
+        topics = sorted(pyulog.ULog(str(path), parse_header_only=True).message_formats)
+        close = [n for n in topics if "setpoint" in n] or topics[:12]
         raise ValidationError(
             f"{path}: no data for topic '{topic}'; give --topic, e.g. {', '.join(close)}"
         )

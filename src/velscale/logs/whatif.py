@@ -159,9 +159,9 @@ def run_whatif(
         if t is None:
             raise ValidationError("no time column; give --dt S")
         t_run = np.asarray(t, dtype=np.float64)
-        finite = np.isfinite(t_run)
-        if not finite.all():
-            r = int(np.argmax(~finite))
+        t_ok = np.isfinite(t_run)
+        if not t_ok.all():
+            r = int(np.argmax(~t_ok))
             raise ValidationError(f"{where(r)}, t = {float(t_run[r])!r} must be finite (s)")
         with np.errstate(over="ignore", invalid="ignore"):
             steps = np.diff(t_run)
@@ -205,7 +205,7 @@ def run_whatif(
         raise ValidationError(f"{where(max(r, 1) if dt is None else r)}: {rule}")
 
     c4 = spec.pad(cmd)
-    out = np.empty((n, BLOCK_AXES))
+    out = np.empty((n, BLOCK_AXES), order="F")  # columns contiguous: written without copies
     s_v = np.ones(n)
     s_a = np.ones(n)
     amp = np.zeros(n, np.uint8)

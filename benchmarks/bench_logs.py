@@ -1,0 +1,163 @@
+"""Benchmark of ``velscale scale`` on flight logs (issue 9 targets), side by side in one process.
+
+Measures, on this machine, with seeded, pre-generated inputs:
+
+* a 10⁶-row CSV (t, u, p, q, r; jittery 100 Hz): pyarrow's CSV reader alone (the floor), and
+  ``velscale scale`` in-process (``cli.main``, warm: imports and the compiled kernel loaded) — medians
+  and the ratio to the pyarrow read; ``velscale scale`` end to end in a fresh process (wall time and
+  peak RSS of the child, ``getrusage``); with ``--base-src DIR`` the same command from another
+  checkout's ``src`` (e.g. the commit before issue 9) in a fresh process, for the speed-up;
+* a 10-minute synthetic PX4 ULog (trajectory_setpoint at 50 Hz, vehicle_local_position at 100 Hz,
+  sensor_combined at 200 Hz; written with pyulog's writer): pyulog's parse of the topic alone, and
+  ``velscale scale`` in-process.
+
+Targets: 10⁶-row CSV end to end ≤ 1.5 s and peak memory ≤ 400 MB (stated for a machine where the
+pyarrow read takes ≈ 0.23 s, i.e. ≤ 6.5× the pyarrow read); the 10-minute ULog ≤ 1 s.
+
+Usage: ``python benchmarks/bench_logs.py [--quick] [--base-src DIR]`` (``--quick``: CI smoke with
+10⁵ rows, a 1-minute ULog, one repeat, no fresh processes). Timings only; nothing here gates CI.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import os
+import platform
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.csv as pcsv
+import pyulog
+
+import velscale
+from velscale.cli import main as cli_main
+from velscale.logs.synthetic import write_ulog
+
+LIMITS = ["--nu-max", "1,0.5,0.5,0.5", "--a-max", "2,4,4,4"]
+
+
+def _make_csv(path: Path, n: int) -> None:
+    rng = np.random.default_rng(0)
+    t = np.cumsum(rng.uniform(0.005, 0.015, n))
+    c = np.cumsum(rng.normal(scale=0.3, size=(n, 4)), axis=0)
+    table = pa.table({"t": t, "u": c[:, 0], "p": c[:, 1], "q": c[:, 2], "r": c[:, 3]})
+    with open(path, "wb") as fh:
+        fh.write(b"t,u,p,q,r\n")
+        pcsv.write_csv(table, fh, pcsv.WriteOptions(include_header=False, quoting_style="needed"))
+
+
+def _make_ulog(path: Path, minutes: float) -> None:
+    rng = np.random.default_rng(1)
+
+    def topic(hz: float, fields: dict[str, Any]) -> dict[str, Any]:
+        n = int(minutes * 60 * hz)
+        ts = (1_000_000 + np.cumsum(rng.integers(int(0.9e6 / hz), int(1.1e6 / hz), n))).astype(
+            np.uint64
+        )
+        out: dict[str, Any] = {"timestamp": ts}
+        for name, width in fields.items():
+            shape = (n, width) if width > 1 else (n,)
+            out[name] = np.cumsum(rng.normal(scale=0.2, size=shape), axis=0).astype(np.float32)
+        return out
+
+    write_ulog(path, {
+        "trajectory_setpoint": topic(50, {"position": 3, "velocity": 3, "acceleration": 3,
+                                          "yaw": 1, "yawspeed": 1}),
+        "vehicle_local_position": topic(100, {"x": 1, "y": 1, "z": 1, "vx": 1, "vy": 1, "vz": 1}),
+        "sensor_combined": topic(200, {"gyro_rad": 3, "accelerometer_m_s2": 3}),
+    })  # fmt: skip
+
+
+def _median(fn: Any, repeats: int) -> tuple[float, list[float]]:
+    xs = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        xs.append(time.perf_counter() - t0)
+    return statistics.median(xs), xs
+
+
+def _quiet(argv: list[str]) -> None:
+    with contextlib.redirect_stdout(io.StringIO()):
+        code = cli_main(argv)
+    if code != 0:
+        raise SystemExit(f"velscale {' '.join(argv)} failed with {code}")
+
+
+def _fresh(argv: list[str], src: str | None = None) -> tuple[float, float]:
+    env = dict(os.environ)
+    if src is not None:
+        env["PYTHONPATH"] = src
+    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "velscale", *argv], check=True, env=env,
+                   stdout=subprocess.DEVNULL)  # fmt: skip
+    wall = time.perf_counter() - t0
+    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    return wall, max(peak, before) / 1024.0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="CI smoke: small inputs, one repeat")
+    parser.add_argument("--base-src", default=None, help="src folder of a checkout to compare with")
+    args = parser.parse_args(argv)
+    n = 100_000 if args.quick else 1_000_000
+    minutes = 1.0 if args.quick else 10.0
+    repeats = 1 if args.quick else 5
+    print(f"velscale {velscale.__version__}, Python {platform.python_version()}, numpy "
+          f"{np.__version__}, pyarrow {pa.__version__}, pyulog {pyulog.__version__ if hasattr(pyulog, '__version__') else '?'}, "
+          f"{platform.machine()} {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}")  # fmt: skip
+    with tempfile.TemporaryDirectory() as tmp:
+        d = Path(tmp)
+        csv, out = d / "log.csv", d / "scaled.csv"
+        _make_csv(csv, n)
+        small = d / "small.csv"
+        small.write_text("t,u,p,q,r\n0,0,0,0,0\n0.01,1,1,1,1\n", encoding="utf-8")
+        _quiet(["scale", str(small), *LIMITS, "-o", str(d / "s.csv")])  # load the kernel once
+        print(f"\n{n}-row CSV ({csv.stat().st_size / 1e6:.0f} MB), {repeats} repeats, medians:")
+        read, _ = _median(lambda: pcsv.read_csv(csv), repeats)
+        scale, xs = _median(lambda: _quiet(["scale", str(csv), *LIMITS, "-o", str(out)]), repeats)
+        print(f"  pyarrow read_csv alone               {read:8.3f} s")
+        print(f"  velscale scale in-process (warm)     {scale:8.3f} s   "
+              f"ratio {scale / read:5.2f} x the pyarrow read (target <= 6.5 x, i.e. 1.5 s at 0.23 s)")  # fmt: skip
+        print(f"    (all repeats: {', '.join(f'{x:.3f}' for x in xs)})")
+        if not args.quick:
+            wall, rss = _fresh(["scale", str(csv), *LIMITS, "-o", str(out)])
+            print(f"  velscale scale, fresh process        {wall:8.3f} s   peak RSS {rss:6.0f} MB "
+                  f"(target <= 400 MB); ratio {wall / read:5.2f} x the pyarrow read")  # fmt: skip
+            if args.base_src:
+                bwall, brss = _fresh(["scale", str(csv), *LIMITS, "-o", str(d / "base.csv")],
+                                     args.base_src)  # fmt: skip
+                print(f"  base ({args.base_src}), fresh process {bwall:8.3f} s   peak RSS {brss:6.0f} MB"
+                      f"   -> speed-up {bwall / wall:5.1f} x, memory {brss / rss:4.1f} x")  # fmt: skip
+        ulog = d / "flight.ulg"
+        _make_ulog(ulog, minutes)
+        print(
+            f"\n{minutes:g}-minute ULog ({ulog.stat().st_size / 1e6:.1f} MB), {repeats} repeats, medians:"
+        )
+        parse, _ = _median(
+            lambda: pyulog.ULog(str(ulog), message_name_filter_list=["trajectory_setpoint"]),
+            repeats,
+        )
+        u_out = d / "ulog.parquet"
+        uscale, _ = _median(lambda: _quiet(["scale", str(ulog), "--nu-max", "3,3,2,1", "--a-max",
+                                            "2,2,1,2", "-o", str(u_out)]), repeats)  # fmt: skip
+        print(f"  pyulog parse of the topic alone      {parse:8.3f} s")
+        print(f"  velscale scale in-process (warm)     {uscale:8.3f} s   ratio {uscale / parse:5.2f} x "
+              f"(target <= 1 s)")  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
