@@ -28,8 +28,6 @@ from velscale._validate import finite_scalar
 from velscale.errors import ValidationError
 from velscale.scaling.limits import AXES, VELOCITY_UNITS, dt_message
 
-OUTPUT_COLUMNS = ("t", "u", "p", "q", "r", "s_v", "s_a", "amp_mask", "rate_mask")
-
 
 def register(subparsers: Any) -> None:
     """Add the ``scale`` and ``figure3`` subcommands."""
@@ -277,11 +275,6 @@ def _irregularities(summary: dict[str, Any]) -> str:
                   f"(gap {r['gap']:.3g} s)" for r in summary["restarts"][:10]),
     ]  # fmt: skip
     return "\n".join(parts)
-
-
-def block_initial(initial: list[float] | None) -> np.ndarray:
-    """The output before the first row as a (1, 4) array."""
-    return np.zeros((1, 4)) if initial is None else np.asarray(initial, dtype=np.float64)[None, :]
 
 
 def _cmd_figure3(args: argparse.Namespace) -> int:

@@ -147,7 +147,10 @@ def block_spec(
         raise ConfigError(
             f"{source}: unknown key(s) {', '.join(unknown)} (known: method, timeout, [limits])"
         )
-    method = canonical_method(data.get("method", "I"))
+    try:
+        method = canonical_method(data.get("method", "I"))
+    except ValidationError as exc:
+        raise ConfigError(f"{source}: {exc}") from None
     timeout = data.get("timeout")
     if timeout is not None:
         if isinstance(timeout, bool) or not isinstance(timeout, int | float):
