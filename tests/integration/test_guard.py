@@ -262,7 +262,8 @@ def test_guard_core_brakes_on_schedule_and_resumes_from_the_output() -> None:
     assert resumed == pytest.approx(A_MAX[0] * 0.02)  # from the braked output, no jump
 
 
-def test_guard_cli_stops_cleanly_on_sigterm(tmp_path: Path) -> None:
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT], ids=["SIGTERM", "SIGINT"])
+def test_guard_cli_stops_cleanly_on_a_signal(tmp_path: Path, sig: int) -> None:
     limits = tmp_path / "limits.toml"
     limits.write_text(LIMITS_TOML, encoding="utf-8")
     ap = _udp()
@@ -290,7 +291,7 @@ def test_guard_cli_stops_cleanly_on_sigterm(tmp_path: Path) -> None:
             if len(got) >= 20:
                 break
         assert len(got) >= 20
-        proc.send_signal(signal.SIGTERM)
+        proc.send_signal(sig)
         out, err = proc.communicate(timeout=30)
     finally:
         if proc.poll() is None:

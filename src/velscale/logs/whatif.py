@@ -247,7 +247,8 @@ def run_whatif(
         src = np.where(repeated, 0, np.arange(n))
         np.maximum.accumulate(src, out=src)
         out = out[src]
-    dts = np.where(stepped, intervals, np.nan)
+    intervals[~stepped] = np.nan  # no interval on repeated and restart rows
+    dts = intervals
     return WhatIf(
         t=t_run, command=cmd, nu_s=out if k == BLOCK_AXES else out[:, :k].copy(), s_v=s_v, s_a=s_a, amp_mask=amp,
         rate_mask=rate, dt=dts, t0=t0, initial=x0, missing=missing,
