@@ -334,9 +334,11 @@ class Guard:
             else:
                 out += m.get_msgbuf()
             self.sent_to_autopilot[m.get_type()] += 1
+        if not scaled:  # nothing rewritten: the datagram as received (also any stray bytes)
+            self.autopilot.send(data)
+            return
         self.autopilot.send(bytes(out))
-        if scaled:
-            self._record_latency(time.perf_counter_ns() - t_recv_ns)
+        self._record_latency(time.perf_counter_ns() - t_recv_ns)
 
     def _scale(self, m: Any, t: float) -> bytes | None:
         if m.coordinate_frame not in SCALED_FRAMES:
