@@ -249,7 +249,9 @@ def _read_csv(path: Path, fields: tuple[str, ...], time_col: str, need_time: boo
         try:
             reader = pcsv.open_csv(
                 fh,
-                read_options=pcsv.ReadOptions(column_names=col_names),
+                # one parsing thread: memory stays bounded whatever the machine's load (measured: no
+                # slower than the threaded reader here, the float conversion is not the bottleneck)
+                read_options=pcsv.ReadOptions(column_names=col_names, use_threads=False),
                 parse_options=pcsv.ParseOptions(invalid_row_handler=_skip_row),
                 convert_options=pcsv.ConvertOptions(
                     include_columns=cols,
@@ -458,7 +460,7 @@ def _read_mavlink(
             try:
                 rows.append([float(getattr(m, f)) for f in names])
             except AttributeError:
-                have = [f for f in m.get_fieldnames()]
+                have = list(m.get_fieldnames())
                 missing = [f for f in names if not hasattr(m, f)]
                 raise ValidationError(
                     f"{path}: message {msg_type} has no field(s) {', '.join(missing)}; it has "
