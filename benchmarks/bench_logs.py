@@ -5,7 +5,7 @@ Measures, on this machine, with seeded, pre-generated inputs:
 * a 10⁶-row CSV (t, u, p, q, r; jittery 100 Hz): pyarrow's CSV reader alone (the floor), and
   ``velscale scale`` in-process (``cli.main``, warm: imports and the compiled kernel loaded) — medians
   and the ratio to the pyarrow read; ``velscale scale`` end to end in a fresh process (wall time and
-  peak RSS of the child, ``getrusage``); with ``--base-src DIR`` the same command from another
+  the child's own peak RSS, ``VmHWM``); with ``--base-src DIR`` the same command from another
   checkout's ``src`` (e.g. the commit before issue 9) in a fresh process, for the speed-up;
 * a 10-minute synthetic PX4 ULog (trajectory_setpoint at 50 Hz, vehicle_local_position at 100 Hz,
   sensor_combined at 200 Hz; written with pyulog's writer): pyulog's parse of the topic alone, and
@@ -25,7 +25,6 @@ import contextlib
 import io
 import os
 import platform
-import resource
 import statistics
 import subprocess
 import sys
@@ -94,17 +93,37 @@ def _quiet(argv: list[str]) -> None:
         raise SystemExit(f"velscale {' '.join(argv)} failed with {code}")
 
 
+_CHILD = """
+import sys
+from velscale.cli import main
+code = main(sys.argv[1:])
+peak = 0.0
+try:  # the high-water mark of this process image (after exec), kB
+    for line in open("/proc/self/status"):
+        if line.startswith("VmHWM:"):
+            peak = float(line.split()[1]) / 1024.0
+except OSError:
+    pass
+print(f"VMHWM {peak}", file=sys.stderr)
+sys.exit(code)
+"""
+
+
 def _fresh(argv: list[str], src: str | None = None) -> tuple[float, float]:
+    """Wall time and peak RSS (MB) of ``velscale ARGV`` in a fresh interpreter.
+
+    The peak is the child's own ``VmHWM`` after exec: ``getrusage(RUSAGE_CHILDREN)`` would count the
+    pages the child shared with this (large) process between fork and exec.
+    """
     env = dict(os.environ)
     if src is not None:
         env["PYTHONPATH"] = src
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "velscale", *argv], check=True, env=env,
-                   stdout=subprocess.DEVNULL)  # fmt: skip
+    proc = subprocess.run([sys.executable, "-c", _CHILD, *argv], check=True, env=env,
+                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)  # fmt: skip
     wall = time.perf_counter() - t0
-    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    return wall, max(peak, before) / 1024.0
+    peak = [float(x.split()[1]) for x in proc.stderr.splitlines() if x.startswith("VMHWM ")]
+    return wall, peak[-1] if peak else float("nan")
 
 
 def main(argv: list[str] | None = None) -> int:
