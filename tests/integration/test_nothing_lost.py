@@ -266,7 +266,7 @@ def test_fifo_output_is_written_in_place(
     finally:
         os.close(reader)
     assert stat.S_ISFIFO(os.lstat("out.fifo").st_mode)
-    assert data.startswith(b"t,u,p,q,r,s_v,s_a,amp_mask,rate_mask\n0.0,0.1,")
+    assert data.startswith(b"t,u,p,q,r,s_v,s_a,amp_mask,rate_mask\n0,0.1,")
     assert _hidden(tmp_path) == []
 
 
@@ -277,7 +277,7 @@ def test_dash_output_writes_stdout_and_messages_go_to_stderr(
     _log(tmp_path)
     assert main(["scale", "in.csv", "-o", "-", *LIMITS, "--json"]) == 0
     cap = capsys.readouterr()
-    assert cap.out.startswith("t,u,p,q,r,s_v,s_a,amp_mask,rate_mask\n0.0,0.1,")
+    assert cap.out.startswith("t,u,p,q,r,s_v,s_a,amp_mask,rate_mask\n0,0.1,")
     assert json.loads(cap.err)["rows"] == 3
     assert not (tmp_path / "-").exists()
 

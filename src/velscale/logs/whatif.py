@@ -1,0 +1,350 @@
+r"""What would these limits have done to my flight? The block run over a logged, irregular stream.
+
+A real log is not the paper's uniform grid. Each row k is a sample at t_k; the block receives the
+measured interval τ_s = t_k − t_(k−1) (eq. 13), so the rate bound a_m τ_s follows the log's own
+timing. Three irregularities are handled, counted and reported, never dropped silently:
+
+- **missing values** (NaN, an empty cell): the field holds its last logged value (before the first
+  valid value, the block's initial output);
+- **repeated timestamps** (τ_s = 0): no time passes, so the block cannot move; the row repeats the
+  previous output (the rate is undefined there and such rows are left out of the rate statistics);
+- **gaps** longer than ``max_gap``: the block restarts at the row after the gap from the logged value
+  clipped into the amplitude box D_ν (eq. 9); the rate across the gap is not checked.
+
+Timestamps that go backwards are an error naming the row. The report (`axis_report`) is computed
+from the arrays alone: per axis the samples over each limit before and after, the largest |ν| and
+|Δν/τ_s| before and after, the fraction of logged time each limit acted, the longest stretch limited.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from velscale._validate import FloatArray
+from velscale.errors import ValidationError
+from velscale.logs.block import BLOCK_AXES, BlockSpec, make_block
+from velscale.scaling.limits import TINY, dt_message
+
+__all__ = ["WhatIf", "run_whatif", "summary_table"]
+
+#: Rows per compiled call (between two progress updates).
+CHUNK = 1 << 17
+#: Relative tolerance of the "over the limit" counts after scaling (float round-off reaches 1e-11).
+RTOL = 1e-9
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class WhatIf:
+    """The scaled stream and what happened on the way.
+
+    Attributes
+    ----------
+    t : numpy.ndarray, shape (n,)
+        Sample times, s (the block's; a ``--dt`` grid when one was given).
+    command : numpy.ndarray, shape (n, k)
+        The command the block saw (missing values held).
+    nu_s : numpy.ndarray, shape (n, k)
+        The scaled output.
+    s_v, s_a : numpy.ndarray, shape (n,)
+        Factors of eq. 14 and 17 (1 on held, repeated and restart rows).
+    amp_mask, rate_mask : numpy.ndarray of uint8, shape (n,)
+        Bit i set when the amplitude (9) or rate (12) limit acted on axis i.
+    dt : numpy.ndarray, shape (n,)
+        Interval the block used at each row, s; NaN on repeated and restart rows.
+    t0 : float
+        Time of the initial output (one interval before the first row), s.
+    initial : numpy.ndarray, shape (k,)
+        Output at t0.
+    missing : numpy.ndarray of int, shape (k,)
+        Missing values held, per field.
+    repeated : numpy.ndarray of int
+        Rows whose timestamp repeats the previous row's.
+    restarts : list of dict
+        One per gap: ``row``, ``t_before``, ``t_after``, ``gap`` (s).
+    """
+
+    t: FloatArray
+    command: FloatArray
+    nu_s: FloatArray
+    s_v: FloatArray
+    s_a: FloatArray
+    amp_mask: Any
+    rate_mask: Any
+    dt: FloatArray
+    t0: float
+    initial: FloatArray
+    missing: Any
+    repeated: Any
+    restarts: list[dict[str, float]] = field(default_factory=list)
+
+
+def _hold_missing(command: FloatArray, initial: FloatArray) -> tuple[FloatArray, Any]:
+    """Forward-fill NaN per column (the last logged value; `initial` before the first)."""
+    bad = np.isnan(command)
+    counts = bad.sum(axis=0)
+    if not counts.any():
+        return command, counts
+    n = command.shape[0]
+    filled = np.vstack([initial[None, :], command])
+    ok = ~np.vstack([np.zeros((1, command.shape[1]), bool), bad])
+    idx = np.where(ok, np.arange(n + 1)[:, None], 0)
+    np.maximum.accumulate(idx, axis=0, out=idx)
+    return np.take_along_axis(filled, idx, axis=0)[1:], counts
+
+
+def run_whatif(
+    spec: BlockSpec,
+    t: FloatArray | None,
+    command: FloatArray,
+    *,
+    where: Callable[[int], str],
+    dt: float | None = None,
+    initial: FloatArray | None = None,
+    max_gap: float | None = 0.5,
+    progress: Callable[[int], None] | None = None,
+) -> WhatIf:
+    """Run the block of `spec` over a logged stream, handling its irregularities (module docstring).
+
+    Parameters
+    ----------
+    spec : BlockSpec
+        Method and limits per field.
+    t : numpy.ndarray, shape (n,), or None
+        Sample times, s; None with `dt`.
+    command : numpy.ndarray, shape (n, k)
+        Commanded values (NaN = missing).
+    where : callable
+        Names row k in messages.
+    dt : float, optional
+        A constant interval, s: the block then runs on the grid dt, 2 dt, ... and `t` is ignored.
+    initial : numpy.ndarray, shape (k,), optional
+        Output before the first row (default zeros), inside the limits.
+    max_gap : float or None
+        Longest interval, s, that is still one step; longer ones restart the block. None: never.
+    progress : callable, optional
+        Called with the number of rows done.
+
+    Raises
+    ------
+    velscale.errors.ValidationError
+        Non-finite times or commands (other than NaN), timestamps going backwards, an interval that
+        breaks the dt rule of eq. 13, an initial output outside D_ν.
+    """
+    n, k = command.shape
+    x0 = np.zeros(k) if initial is None else np.asarray(initial, dtype=np.float64)
+    block = make_block(spec, initial=x0)  # validates the initial output against D_ν
+    finite = bool(np.isfinite(command).all())
+    bad = np.isinf(command) if not finite else None
+    if bad is not None and bad.any():
+        r, c = (int(v) for v in np.argwhere(bad)[0])
+        raise ValidationError(
+            f"{where(r)}, column '{spec.axes[c]}' = {float(command[r, c])!r} must be finite "
+            f"({spec.units[c]})"
+        )
+    cmd, missing = (command, np.zeros(k, np.int64)) if finite else _hold_missing(command, x0)
+    if dt is not None:
+        with np.errstate(over="ignore"):
+            t_run = dt * np.arange(1, n + 1)
+        if not np.isfinite(t_run[-1]):
+            raise ValidationError(
+                f"--dt = {dt!r} s is too large for {n} rows: the time grid {n} * dt overflows (s)"
+            )
+        t0 = 0.0
+    else:
+        if t is None:
+            raise ValidationError("no time column; give --dt S")
+        t_run = np.asarray(t, dtype=np.float64)
+        t_ok = np.isfinite(t_run)
+        if not t_ok.all():
+            r = int(np.argmax(~t_ok))
+            raise ValidationError(f"{where(r)}, t = {float(t_run[r])!r} must be finite (s)")
+        with np.errstate(over="ignore", invalid="ignore"):
+            steps = np.diff(t_run)
+        if (steps < 0).any():
+            r = int(np.argmax(steps < 0)) + 1
+            raise ValidationError(
+                f"{where(r)}, t = {float(t_run[r])!r} must not be earlier than the previous row's "
+                f"t = {float(t_run[r - 1])!r} (s; timestamps go backwards)"
+            )
+        j = int(np.argmax(steps > 0)) if n > 1 else 0
+        has_step = n > 1 and bool(steps[j] > 0)
+        del steps
+        if not has_step:
+            raise ValidationError(
+                f"{where(0)}: one row only; give --dt S for its interval"
+                if n == 1
+                else f"{where(0)}: one timestamp only; give --dt S for its interval"
+            )
+        first = float(t_run[j + 1] - t_run[j])
+        if max_gap is not None:
+            first = min(first, max_gap)
+        with np.errstate(over="ignore", invalid="ignore"):
+            t0 = float(t_run[0] - first)
+    intervals = np.empty(n)
+    with np.errstate(over="ignore", invalid="ignore"):
+        intervals[0] = t_run[0] - t0
+        np.subtract(t_run[1:], t_run[:-1], out=intervals[1:])
+    repeated = intervals == 0.0
+    gap = intervals > max_gap if (max_gap is not None and dt is None) else np.zeros(n, bool)
+    gap[0] = False
+    stepped = ~repeated & ~gap
+    a4 = spec.limits.a_max
+    with np.errstate(over="ignore", invalid="ignore"):
+        ok = np.isfinite(intervals) & (intervals >= TINY)
+        ok &= intervals * float(a4.min()) >= TINY  # every a_i dt normal iff the smallest is
+    ok |= ~stepped
+    if not ok.all():
+        r = int(np.argmax(~ok))
+        label = "the --dt grid interval" if dt is not None else "t - previous t"
+        rule = dt_message(label, float(intervals[r]), a4) or f"{label} is not a valid interval"
+        raise ValidationError(f"{where(max(r, 1) if dt is None else r)}: {rule}")
+
+    c4 = spec.pad(cmd)
+    out = np.empty((n, BLOCK_AXES), order="F")  # columns contiguous: written without copies
+    s_v = np.ones(n)
+    s_a = np.ones(n)
+    amp = np.zeros(n, np.uint8)
+    rate = np.zeros(n, np.uint8)
+    restarts: list[dict[str, float]] = []
+    starts = [0, *np.flatnonzero(gap).tolist(), n]
+    done = 0
+    nu_max4 = spec.limits.nu_max
+    for a, b in itertools.pairwise(starts):
+        if a == 0:
+            block.reset(t0, spec.pad(x0))
+            first_row = 0
+        else:  # restart after a gap from the logged value, clipped into D_ν (eq. 9)
+            x = np.clip(c4[a], -nu_max4, nu_max4)
+            block.reset(float(t_run[a]), x)
+            out[a] = x
+            amp[a] = int(np.dot((np.abs(c4[a]) > nu_max4), 1 << np.arange(BLOCK_AXES)))
+            restarts.append({
+                "row": a, "t_before": float(t_run[a - 1]), "t_after": float(t_run[a]),
+                "gap": float(intervals[a]),
+            })  # fmt: skip
+            first_row = a + 1
+        count = int(np.count_nonzero(stepped[first_row:b]))
+        contiguous = count == b - first_row
+        rows = None if contiguous else np.flatnonzero(stepped[first_row:b]) + first_row
+        for lo in range(0, count, CHUNK):
+            hi = min(lo + CHUNK, count)
+            sl: Any = slice(first_row + lo, first_row + hi) if rows is None else rows[lo:hi]
+            res = block.run(t_run[sl], c4[sl])
+            out[sl] = res.nu_s
+            s_v[sl] = res.s_v
+            s_a[sl] = res.s_a
+            amp[sl] = res.amp_mask
+            rate[sl] = res.rate_mask
+            done += hi - lo
+            if progress is not None:
+                progress(done)
+    if repeated.any():  # a repeated timestamp repeats the previous output
+        src = np.where(repeated, 0, np.arange(n))
+        np.maximum.accumulate(src, out=src)
+        out = out[src]
+    intervals[~stepped] = np.nan  # no interval on repeated and restart rows
+    dts = intervals
+    return WhatIf(
+        t=t_run, command=cmd, nu_s=out if k == BLOCK_AXES else out[:, :k].copy(), s_v=s_v, s_a=s_a, amp_mask=amp,
+        rate_mask=rate, dt=dts, t0=t0, initial=x0, missing=missing,
+        repeated=np.flatnonzero(repeated), restarts=restarts,
+    )  # fmt: skip
+
+
+def _longest_run(flags: Any, weights: FloatArray) -> tuple[float, int]:
+    """Largest sum of `weights` over a run of consecutive True `flags`, and the run's first row."""
+    if not flags.any():
+        return 0.0, -1
+    w = np.where(flags, weights, 0.0)
+    c = np.concatenate([[0.0], np.cumsum(w)])
+    edges = np.diff(np.concatenate([[0], flags.astype(np.int8), [0]]))
+    begin = np.flatnonzero(edges == 1)
+    end = np.flatnonzero(edges == -1)
+    lengths = c[end] - c[begin]
+    j = int(np.argmax(lengths))
+    return float(lengths[j]), int(begin[j])
+
+
+def _rates(x: FloatArray, x0: float, dt: FloatArray, out: FloatArray) -> FloatArray:
+    """|x_k − x_(k−1)| / τ_k for one axis (x_(−1) = x0) into `out`; NaN where τ is NaN."""
+    out[0] = x[0] - x0
+    np.subtract(x[1:], x[:-1], out=out[1:])
+    np.abs(out, out=out)
+    out /= dt
+    return out
+
+
+def _stats(values: FloatArray, limit: float, mask: Any) -> tuple[int, float]:
+    """(entries over `limit`, largest entry) of `values` where `mask` (None: everywhere)."""
+    v = values if mask is None else values[mask]
+    return int(np.count_nonzero(v > limit)), float(v.max()) if v.size else 0.0
+
+
+def axis_report(spec: BlockSpec, w: WhatIf) -> list[dict[str, Any]]:
+    """Per-axis statistics of a `WhatIf` (see the module docstring), as JSON-ready dicts.
+
+    Rates are |ν_k − ν_(k−1)| / τ_s over the rows the block stepped (row 0 against the initial
+    output); repeated and restart rows carry no interval and are left out. The fractions of time
+    weight each stepped row with its interval.
+    """
+    stepped = np.isfinite(w.dt)
+    sel = None if stepped.all() else stepped
+    weights = np.where(stepped, w.dt, 0.0)
+    total = float(weights.sum())
+    buf = np.empty(w.t.shape[0])
+    rows = []
+    for i, (name, unit) in enumerate(zip(spec.axes, spec.units, strict=True)):
+        vmax, amax = float(spec.nu_max[i]), float(spec.a_max[i])
+        c, x, x0 = w.command[:, i], w.nu_s[:, i], float(w.initial[i])
+        over_v_b, max_v_b = _stats(np.abs(c, out=buf), vmax, None)
+        over_v_a, max_v_a = _stats(np.abs(x, out=buf), vmax * (1 + RTOL), None)
+        over_a_b, max_a_b = _stats(_rates(c, x0, w.dt, buf), amax, sel)
+        over_a_a, max_a_a = _stats(_rates(x, x0, w.dt, buf), amax * (1 + RTOL), sel)
+        amp_i = ((w.amp_mask >> i) & 1).astype(bool)
+        rate_i = ((w.rate_mask >> i) & 1).astype(bool)
+        t_amp = float(weights[amp_i].sum())
+        t_rate = float(weights[rate_i].sum())
+        amp_i |= rate_i
+        amp_i &= stepped
+        longest, start = _longest_run(amp_i, weights)
+        rows.append({
+            "axis": name, "unit": unit, "nu_max": vmax, "a_max": amax,
+            "over_nu_max_before": over_v_b, "over_nu_max_after": over_v_a,
+            "over_a_max_before": over_a_b, "over_a_max_after": over_a_a,
+            "max_abs_before": max_v_b, "max_abs_after": max_v_a,
+            "max_rate_before": max_a_b, "max_rate_after": max_a_a,
+            "time_amplitude_limited": t_amp / total if total else 0.0,
+            "time_rate_limited": t_rate / total if total else 0.0,
+            "longest_limited_s": longest,
+            "longest_limited_from_t": float(w.t[start]) if start >= 0 else None,
+        })  # fmt: skip
+    return rows
+
+
+def summary_table(axes: list[dict[str, Any]]) -> str:
+    """The console table of `axis_report` rows (one line per axis)."""
+    head = (
+        f"{'axis':<12} {'limit':>15} {'over before':>12} {'over after':>11} {'max |v| before':>15} "
+        f"{'after':>9} {'max rate before':>16} {'after':>9} {'amp time':>9} {'rate time':>9} "
+        f"{'longest':>9}"
+    )
+    lines = [head, "-" * len(head)]
+    for r in axes:
+        lim = f"{r['nu_max']:g} / {r['a_max']:g}"
+        over_b = f"{r['over_nu_max_before']}+{r['over_a_max_before']}"
+        over_a = f"{r['over_nu_max_after']}+{r['over_a_max_after']}"
+        lines.append(
+            f"{r['axis']:<12} {lim:>15} {over_b:>12} {over_a:>11} {r['max_abs_before']:>15.4g} "
+            f"{r['max_abs_after']:>9.4g} {r['max_rate_before']:>16.4g} {r['max_rate_after']:>9.4g} "
+            f"{100 * r['time_amplitude_limited']:>8.1f}% {100 * r['time_rate_limited']:>8.1f}% "
+            f"{r['longest_limited_s']:>8.3g}s"
+        )
+    lines.append(
+        "limit = nu_max / a_max; over = samples over nu_max + over a_max (before/after scaling)"
+    )
+    return "\n".join(lines)
