@@ -13,10 +13,10 @@ import gc
 import json
 import signal
 import sys
-from pathlib import Path
 from typing import Any
 
 from velscale._validate import finite_scalar
+from velscale.cli._args import in_file, out_file
 from velscale.errors import ValidationError
 
 
@@ -39,14 +39,16 @@ def register(subparsers: Any) -> None:
                    help="where the offboard program sends (pymavlink syntax)")  # fmt: skip
     p.add_argument("--autopilot", required=True, metavar="udpout:HOST:PORT",
                    help="where the autopilot listens (pymavlink syntax)")  # fmt: skip
-    p.add_argument("--limits", required=True, type=Path, metavar="FILE.toml",
+    p.add_argument("--limits", required=True, type=in_file, metavar="FILE.toml",
                    help="limits file: method, timeout, [limits] axes = vx,vy,vz,yaw_rate, nu_max, a_max")  # fmt: skip
     p.add_argument(
         "--rate", type=float, default=20.0, help="braking setpoint rate, Hz (default 20)"
     )
     p.add_argument("--timeout", type=float, default=None, metavar="S",
                    help="override the limits file's timeout, s (default there, else 0.5)")  # fmt: skip
-    p.add_argument("--stats-json", type=Path, default=None, metavar="FILE", help="write statistics")
+    p.add_argument(
+        "--stats-json", type=out_file, default=None, metavar="FILE", help="write statistics"
+    )
     p.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S seconds")
     p.add_argument("--max-datagrams", type=int, default=None, metavar="N",
                    help="stop after N datagrams (tests)")  # fmt: skip
