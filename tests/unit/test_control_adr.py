@@ -88,7 +88,7 @@ def _loop(kind: str, body: RigidBody, cmd, nu0, T: float, T_start: float, **kw):
         ctrl = ADRController(body, ADR_SIM, dt=DT, T_start=T_start, **kw)
         ctrl.reset(0.0, np.zeros(6))
     eta, nu = np.zeros(6), np.array(nu0, dtype=float)
-    args, dist = body.kernel_args(), np.zeros(6)
+    args, dist = body.kernel_record(), np.zeros(6)
     ts, nus, steps = [], [], []
     for k in range(round(T / DT) + 1):
         t = k * DT
@@ -96,7 +96,7 @@ def _loop(kind: str, body: RigidBody, cmd, nu0, T: float, T_start: float, **kw):
         ts.append(t)
         nus.append(nu.copy())
         steps.append(out)
-        VK.plant_step_rk4(eta, nu, np.array(out.tau), dist, DT, 5, *args)
+        VK.plant_step_rk4(eta, nu, np.array(out.tau), dist, DT, 5, args)
     return np.array(ts), np.array(nus), steps
 
 
@@ -165,12 +165,12 @@ def test_output_feedback_on_the_airship_never_commands_sway_or_roll() -> None:
     ctrl = ADRController(AIRSHIP, ADRGains(omega_c=2.0, omega_o=10.0), dt=0.006, T_start=0.0)
     ctrl.reset(0.0, np.zeros(6))
     eta, nu = np.zeros(6), np.zeros(6)
-    args = AIRSHIP.kernel_args()
+    args = AIRSHIP.kernel_record()
     for k in range(300):
         out = ctrl.step(k * 0.006, eta, [0.2, 0, 0, 0.1, 0.05, 0.1])
         assert out.tau[1] == 0.0
         assert out.tau[3] == 0.0
-        VK.plant_step_rk4(eta, nu, np.array(out.tau), np.zeros(6), 0.006, 5, *args)
+        VK.plant_step_rk4(eta, nu, np.array(out.tau), np.zeros(6), 0.006, 5, args)
     assert nu[0] == pytest.approx(0.2, abs=0.02)
 
 
@@ -209,7 +209,7 @@ def test_state_feedback_reacts_at_the_first_active_sample() -> None:
     # velocity error present at the first sample) reaches τ at once; ν̂ is the measured ν
     c = StateFeedbackADR(SIM, T_start=0.5)
     c.reset(0.0)
-    eta, nu, args = np.zeros(6), np.zeros(6), SIM.kernel_args()
+    eta, nu, args = np.zeros(6), np.zeros(6), SIM.kernel_record()
     cmd = np.array([0.5, 0, 0, 0.0, 0.0, 0.3])
     first = None
     for k in range(80):
@@ -221,7 +221,7 @@ def test_state_feedback_reacts_at_the_first_active_sample() -> None:
             # at rest and undisturbed the ESO has ẑ = 0: τ = diag(M) ω_c (ν_s − ν) by hand
             np.testing.assert_allclose(s.z, 0.0, atol=1e-15)
             np.testing.assert_allclose(s.tau, np.diag(SIM.M) * W_C * cmd, rtol=1e-14)
-        VK.plant_step_rk4(eta, nu, np.array(s.tau), np.zeros(6), DT, 5, *args)
+        VK.plant_step_rk4(eta, nu, np.array(s.tau), np.zeros(6), DT, 5, args)
     assert first is not None
     assert first.t == pytest.approx(0.5)
     # an error at the very first sample (coasting vehicle, T_start = 0) gives τ ≠ 0 at once
@@ -238,11 +238,11 @@ def test_dormant_virtual_configuration_stays_at_eta0() -> None:
     eta0 = np.array([0.5, -0.2, 1.0, 0.0, 0.0, 0.4])
     ctrl = ADRController(heavy, T_start=1.0)
     ctrl.reset(0.0, eta0)
-    eta, nu, args = eta0.copy(), np.zeros(6), heavy.kernel_args()
+    eta, nu, args = eta0.copy(), np.zeros(6), heavy.kernel_record()
     for k in range(60):
         s = ctrl.step(k * DT, eta, [0.5, 0.1, 0.1, 0.1])
         np.testing.assert_array_equal(s.xi, eta0 - eta)
-        VK.plant_step_rk4(eta, nu, np.array(s.tau), np.zeros(6), DT, 5, *args)
+        VK.plant_step_rk4(eta, nu, np.array(s.tau), np.zeros(6), DT, 5, args)
     assert eta[2] - eta0[2] > 0.01  # it really sank
 
 

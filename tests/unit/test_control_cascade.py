@@ -16,7 +16,7 @@ from velscale.control import (
     method_code,
 )
 from velscale.control import _kernels as K
-from velscale.control import cascade as C
+from velscale.control._records import Reference
 from velscale.errors import ValidationError
 from velscale.scaling import _kernels as SK
 from velscale.vehicle import SIM
@@ -41,39 +41,36 @@ def _closed_loop(ctrl: CascadeController, eta0, T: float, body=SIM, nu0=None, **
     eta = np.array(eta0, dtype=float)
     nu = np.zeros(6) if nu0 is None else np.array(nu0, dtype=float)
     ctrl.reset(0.0, eta)
-    args, dist = body.kernel_args(), np.zeros(6)
+    args, dist = body.kernel_record(), np.zeros(6)
     out = []
     for k in range(round(T / DT) + 1):
         t = k * DT
         st = ctrl.step(t, eta, *_ref(t), **step_kw)
         out.append((st, eta.copy(), nu.copy()))
-        VK.plant_step_rk4(eta, nu, np.array(st.tau), dist, DT, 5, *args)
+        VK.plant_step_rk4(eta, nu, np.array(st.tau), dist, DT, 5, args)
     return out
 
 
 ETA0 = [-1.0, -1.0, -0.5, 0.0, 0.0, 0.3]
 
 
-def test_kernel_args_layout_and_live_outputs() -> None:
+def test_kernel_record_layout_and_live_outputs() -> None:
     ctrl = CascadeController(SIM)
-    args = ctrl.kernel_args()
-    assert len(args) == 22
-    assert args[C.ARG_METHOD] == SK.METHOD_ONE
-    assert args[C.ARG_BUMPLESS] is False
+    rec = ctrl.kernel_record()
+    assert rec.scaler.code == SK.METHOD_ONE
+    assert rec.scaler.bumpless is False
+    assert rec.t_start == 5.0
+    assert rec.dt_nominal == 0.01
+    assert rec.out is ctrl.outputs
     o = ctrl.outputs
-    assert args[C.ARG_NUBAR_C] is o.nubar_c
-    assert args[C.ARG_NUBAR_S] is o.nubar_s
-    assert args[C.ARG_NU_C] is o.nu_c
-    assert args[C.ARG_NU_S] is o.nu_s
-    assert args[C.ARG_TAU] is o.tau
-    assert args[C.ARG_NU_HAT] is o.nu_hat
-    assert args[C.ARG_VFO_AUX] is o.vfo_aux
-    for a in args[2:]:
+    assert [f for f in o._fields] == ["nubar_c", "nubar_s", "nu_c", "nu_s", "tau", "nu_hat"]
+    arrays = [*o, rec.work, rec.observer.z, rec.observer.eta_v, rec.scaler.memory, rec.vfo.psi_a]
+    for a in arrays:
         assert a.dtype == np.float64
         assert a.flags.c_contiguous
         assert a.flags.writeable
-    assert args[C.ARG_Z].shape == (3, 6)
-    assert args[C.ARG_WORK].shape == (6, 6)
+    assert rec.observer.z.shape == (3, 6)
+    assert rec.work.shape == (6, 6)
 
 
 def test_step_equals_the_compiled_kernel() -> None:
@@ -82,17 +79,20 @@ def test_step_equals_the_compiled_kernel() -> None:
     eta, nu = np.array(ETA0), np.zeros(6)
     a.reset(0.0, eta)
     b.reset(0.0, eta)
-    args, dist = SIM.kernel_args(), np.zeros(6)
+    args, dist = SIM.kernel_record(), np.zeros(6)
     for k in range(301):
         t = k * DT
         st = a.step(t, eta, *_ref(t))
-        r = K.cascade_step(t, eta, *_ref(t), *b.kernel_args())
+        r = K.cascade_step(t, eta, Reference(*_ref(t)), b.kernel_record())
         ob = b.outputs
         np.testing.assert_array_equal(st.tau, ob.tau)
         np.testing.assert_array_equal(st.nubar_s, ob.nubar_s)
         np.testing.assert_array_equal(st.nu_hat, ob.nu_hat)
-        assert (st.s_v, st.s_a, st.amp_mask, st.rate_mask) == r
-        VK.plant_step_rk4(eta, nu, np.array(st.tau), dist, DT, 5, *args)
+        assert (st.s_v, st.s_a, st.amp_mask, st.rate_mask) == (r.s_v, r.s_a, r.amp_mask, r.rate_mask)
+        assert (st.dt, st.active, st.theta_a, st.psi_a, st.vfo_flags) == (
+            r.dt, r.active, r.theta_a, r.psi_a, r.vfo_flags
+        )
+        VK.plant_step_rk4(eta, nu, np.array(st.tau), dist, DT, 5, args)
 
 
 @pytest.mark.parametrize("bumpless", [False, True])
@@ -110,7 +110,7 @@ def test_cascade_equals_calling_the_stages(bumpless: bool) -> None:
     nu_max, a_max = np.ones(4), np.ones(4)
     memory = np.zeros(4)
     started = False
-    args, dist = heavy.kernel_args(), np.zeros(6)
+    args, dist = heavy.kernel_record(), np.zeros(6)
     for k in range(251):
         t = k * DT
         ref = _ref(t)
@@ -138,7 +138,7 @@ def test_cascade_equals_calling_the_stages(bumpless: bool) -> None:
         assert st.active == s.active == (t >= T_start)
         assert st.theta_a == v.theta_a
         assert st.psi_a == v.psi_a
-        VK.plant_step_rk4(eta, nu, np.array(st.tau), dist, DT, 5, *args)
+        VK.plant_step_rk4(eta, nu, np.array(st.tau), dist, DT, 5, args)
 
 
 def test_custom_scaler_equals_the_built_in_law() -> None:

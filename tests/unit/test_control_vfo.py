@@ -9,6 +9,7 @@ import pytest
 
 from velscale.control import VFO_SIM, VFOController, VFOGains
 from velscale.control import _kernels as K
+from velscale.control._records import Reference, VFOState
 from velscale.errors import ValidationError
 from velscale.vehicle import jacobian
 
@@ -185,10 +186,12 @@ def test_vfo_aligns_and_position_error_decays_like_exp_minus_kp_t(sigma: int) ->
 
 def _vfo_raw(eta, nu_hat, pd, dpd, ddpd, sigma: int, prev=None):  # type: ignore[no-untyped-def]
     """One `vfo_core` call with k_p = 1.3 (not 1, so that k_p errors show) and optional (ψ_a, θ_a)."""
-    par = np.array([1.3, 2.0, 2.0, float(sigma), 1.3, 1e-6])
-    state = np.zeros(3) if prev is None else np.array([prev[0], prev[1], 1.0])
-    nu_c, aux = np.zeros(6), np.zeros(8)
-    K.vfo_core(eta, nu_hat, pd, dpd, ddpd, par, state, nu_c, aux)
+    mem = (0.0, 0.0, 0.0) if prev is None else (prev[0], prev[1], 1.0)
+    vfo = VFOState(1.3, 2.0, 2.0, float(sigma), 1.3, 1e-6, *(np.array([m]) for m in mem))
+    nu_c = np.zeros(6)
+    g = K.vfo_core(eta, nu_hat, Reference(pd, dpd, ddpd), vfo, nu_c)
+    # aux = [θ_a, ψ_a, θ̇_a, ψ̇_a, ‖h‖, ρ, u_c, flags]
+    aux = np.array([g.theta_a, g.psi_a, g.dtheta_a, g.dpsi_a, g.h_norm, g.rho, g.u_c, g.flags])
     return nu_c, aux
 
 

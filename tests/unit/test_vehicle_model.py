@@ -18,14 +18,14 @@ def _run(body: RigidBody, eta0, nu0, T: float, dt: float = 0.01, n_sub: int = 5,
     eta = np.array(eta0, dtype=float)
     nu = np.array(nu0, dtype=float)
     tau = np.zeros(6) if tau is None else np.asarray(tau, dtype=float)
-    args = body.kernel_args()
+    args = body.kernel_record()
     n = round(T / dt)
     out_eta = np.empty((n + 1, 6))
     out_nu = np.empty((n + 1, 6))
     out_eta[0], out_nu[0] = eta, nu
     d = np.zeros(6)
     for k in range(n):
-        VK.plant_step_rk4(eta, nu, tau, d, dt, n_sub, *args)
+        VK.plant_step_rk4(eta, nu, tau, d, dt, n_sub, args)
         out_eta[k + 1], out_nu[k + 1] = eta, nu
     return out_eta, out_nu
 
@@ -96,17 +96,20 @@ def test_validation_names_field_index_and_unit() -> None:
     assert heavy.m == SIM.m
 
 
-def test_kernel_args_layout() -> None:
-    args = SIM.kernel_args()
-    assert len(args) == 9
-    M, _Minv, _S, _dl, _dq, W, Bf, BG, work = args
-    np.testing.assert_array_equal(M, SIM.M)
-    assert W == SIM.W
-    assert Bf == SIM.B_f
-    assert BG == SIM.BG
-    assert work.shape == (8, 6)
-    assert work.flags.writeable
-    assert M is not SIM.M  # fresh copies
+def test_kernel_record_layout() -> None:
+    rec = SIM.kernel_record()
+    assert len(rec) == 9
+    np.testing.assert_array_equal(rec.M, SIM.M)
+    np.testing.assert_array_equal(rec.M_inv, SIM.M_inv)
+    np.testing.assert_array_equal(rec.S_act, SIM.S_act)
+    np.testing.assert_array_equal(rec.d_l, SIM.d_l)
+    np.testing.assert_array_equal(rec.d_q, SIM.d_q)
+    assert rec.W == SIM.W
+    assert rec.B_f == SIM.B_f
+    assert rec.BG == SIM.BG
+    assert rec.work.shape == (8, 6)
+    assert rec.work.flags.writeable
+    assert rec.M is not SIM.M  # fresh copies
 
 
 # ----------------------------------------------------------------------------- dynamics
@@ -304,12 +307,12 @@ def test_bg_must_be_nonnegative_and_symmetry_error_names_the_entry() -> None:
         SIM.replace(I_b=I_b)
 
 
-def test_checked_wrappers_match_the_kernel_called_with_kernel_args() -> None:
-    # the wrappers use a parameter tuple cached at construction; kernel_args hands out fresh copies
+def test_checked_wrappers_match_the_kernel_called_with_kernel_record() -> None:
+    # the wrappers use parameters cached at construction; kernel_record hands out fresh copies
     body = _full_body()
-    a, b = body.kernel_args(), body.kernel_args()
-    assert a[0] is not b[0]
-    assert a[8] is not b[8]
+    a, b = body.kernel_record(), body.kernel_record()
+    assert a.M is not b.M
+    assert a.work is not b.work
     e1 = body.dynamics(np.zeros(6), np.ones(6), np.zeros(6))
     e2 = body.dynamics(np.zeros(6), np.ones(6), np.zeros(6))
     np.testing.assert_array_equal(e1[1], e2[1])
@@ -319,5 +322,5 @@ def test_checked_wrappers_match_the_kernel_called_with_kernel_args() -> None:
 
 def _kernel_rhs(body: RigidBody, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     deta, dnu = np.empty(6), np.empty(6)
-    VK.plant_rhs(np.zeros(6), nu, np.zeros(6), np.zeros(6), deta, dnu, *body.kernel_args())
+    VK.plant_rhs(np.zeros(6), nu, np.zeros(6), np.zeros(6), deta, dnu, body.kernel_record())
     return deta, dnu

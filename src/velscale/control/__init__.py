@@ -2,8 +2,10 @@
 cascade with the velocity-scaling block between them (paper Fig. 2, spec §3).
 
 Every block has ``reset(t0, ...)`` and ``step(t, ...)`` with absolute time and returns a new frozen
-record. The laws are compiled kernels in `velscale.control._kernels`; `CascadeController.kernel_args`
-hands the simulator everything it needs to call ``cascade_step`` from its own compiled loop::
+record. The laws are compiled kernels in `velscale.control._kernels` reading named records
+(`velscale.control._records`); `CascadeController.kernel_record` hands the simulator the record that
+``cascade_step`` advances from its own compiled loop. `cascade_sample` composes the public blocks the
+same way (the readable reference path)::
 
     from velscale.control import CascadeController
     from velscale.vehicle import SIM
@@ -20,6 +22,13 @@ from velscale.control.cascade import (
     CascadeStep,
     Scaler,
     method_code,
+)
+from velscale.control.composition import (
+    CascadeBlocks,
+    FunctionScaler,
+    ScalingBlock,
+    cascade_sample,
+    start_memory,
 )
 from velscale.control.eso import ESOStep, ExtendedStateObserver
 from velscale.control.gains import (
@@ -41,15 +50,20 @@ __all__ = [
     "ADRController",
     "ADRGains",
     "ADRStep",
+    "CascadeBlocks",
     "CascadeBuffers",
     "CascadeController",
     "CascadeStep",
     "ESOStep",
     "ExtendedStateObserver",
+    "FunctionScaler",
     "Scaler",
+    "ScalingBlock",
     "StateFeedbackADR",
     "VFOController",
     "VFOGains",
     "VFOStep",
+    "cascade_sample",
     "method_code",
+    "start_memory",
 ]

@@ -1,22 +1,9 @@
 """Compiled cores of the cascade: VFO (spec §4), ESO and error-based ADR (spec §6), one cascade sample (§3).
 
 One implementation of each law; the Python blocks in `velscale.control` call these kernels on their own
-state arrays, and `cascade_step` composes the same kernels (plus `velscale.scaling._kernels.scale_row`)
-so that the simulator can run the whole controller from a compiled loop. Nothing here checks its inputs
-or allocates memory.
-
-Array layouts (float64 unless stated; indices are fixed, see the ``*_`` constants below)
------------------------------------------------------------------------------------------
-vfo_par (6,)    [k_p (1/s), k_a (1/s), k_φ (1/s), σ (±1), θ_max (rad), ε_h (m/s)]
-vfo_state (3,)  [ψ_a (rad), θ_a (rad), initialised (0/1)]
-vfo_aux (8,)    [θ_a, ψ_a (rad), θ̇_a, ψ̇_a (rad/s), ‖h‖ (m/s), ρ (m/s), u_c (m/s), flags]
-                flags bits: 1 = ψ_a held (ρ < ε_ρ), 2 = both angles held (‖h‖ < ε_h),
-                4 = θ_a clamped to ±θ_max, 8 = |θ| > θ_max (spec §4.6)
-adr_par (4,)    [ω_c (rad/s), ω_o (rad/s), T_start (s), dt_nominal (s)]
-adr_state (2,)  [t_prev (s), dt of the last observer update (s)]
-casc_state (2,) [scaling started (0/1), active (0/1)]
-z (3, 6)        ESO state ẑ₁ ≈ ξ, ẑ₂ ≈ ξ̇, ẑ₃ ≈ F (spec §6), one column per component of ξ
-work (6, 6)     scratch rows
+records (`velscale.control._records`), and `cascade_step` composes the same kernels — observe → VFO →
+scale → ADR, one call each, as in the paper's Fig. 2 — so that the simulator can run the whole
+controller from a compiled loop. Nothing here checks its inputs or allocates memory.
 """
 
 from __future__ import annotations
@@ -24,31 +11,28 @@ from __future__ import annotations
 import math
 
 from velscale._jit import njit, refresh_stale_cache
-from velscale.scaling._kernels import saturation_row, scale_row
+from velscale.control._records import (
+    FLAG_BOTH_HELD,
+    FLAG_PSI_HELD,
+    FLAG_THETA_CLAMPED,
+    FLAG_THETA_LARGE,
+    ADRLaw,
+    CascadeBuffers,
+    CascadeSample,
+    CascadeState,
+    ObserverState,
+    Reference,
+    ScalerState,
+    VFOGuide,
+    VFOState,
+)
+from velscale.scaling._kernels import scale_row
 from velscale.vehicle._kernels import (
     body_to_global,
     euler_rates_to_body,
     global_to_body,
     rotate_body_to_global3,
 )
-
-# vfo_par
-VFO_KP = 0
-VFO_KA = 1
-VFO_KPHI = 2
-VFO_SIGMA = 3
-VFO_THETA_MAX = 4
-VFO_EPS_H = 5
-# vfo_aux flags
-FLAG_PSI_HELD = 1
-FLAG_BOTH_HELD = 2
-FLAG_THETA_CLAMPED = 4
-FLAG_THETA_LARGE = 8
-# adr_par
-ADR_OMEGA_C = 0
-ADR_OMEGA_O = 1
-ADR_T_START = 2
-ADR_DT_NOMINAL = 3
 
 _TWO_PI = 2.0 * math.pi
 
@@ -69,8 +53,10 @@ def atan2c(y, x, prev):  # type: ignore[no-untyped-def]
 
 
 @njit
-def vfo_core(eta, nu_hat, p_d, dp_d, ddp_d, par, state, nu_c, aux):  # type: ignore[no-untyped-def]
-    """One sample of the 3D VFO tracking law [reconstructed, spec §4]; writes ν_c (6,) and aux (8,).
+def vfo_core(eta, nu_hat, ref, vfo, nu_c):  # type: ignore[no-untyped-def]
+    """One sample of the 3D VFO tracking law [reconstructed, spec §4]; writes ν_c (6,), returns a `VFOGuide`.
+
+    `ref` is a `Reference` (p_d, ṗ_d, p̈_d), `vfo` a `VFOState` (gains, and ψ_a, θ_a updated here).
 
     h = k_p e_p + ṗ_d, ḣ = k_p(ṗ_d − ṗ) + p̈_d with ṗ = R(η)ν̂₁          (spec §4.1)
     ψ_a = Atan2c(σh_y, σh_x; ψ_a,prev), θ_a = atan(−σh_z/ρ), ρ = ‖h_xy‖  (spec §4.2, eq. 26-27 on h)
@@ -84,12 +70,9 @@ def vfo_core(eta, nu_hat, p_d, dp_d, ddp_d, par, state, nu_c, aux):  # type: ign
     |θ_a| > atan(1000) ≈ 1.5698 rad, which the clamp (θ_max < π/2) usually hides; for a small ‖h‖
     (the 1e-6 term dominates ε_ρ) it can happen below θ_max.
     """
-    k_p = par[0]
-    k_a = par[1]
-    k_phi = par[2]
-    sigma = par[3]
-    theta_max = par[4]
-    eps_h = par[5]
+    k_p, k_a, k_phi, sigma = vfo.k_p, vfo.k_a, vfo.k_phi, vfo.sigma
+    theta_max, eps_h = vfo.theta_max, vfo.eps_h
+    p_d, dp_d, ddp_d = ref.p, ref.dp, ref.ddp
     phi, theta, psi = eta[3], eta[4], eta[5]
     sf, cf = math.sin(phi), math.cos(phi)
     st, ct = math.sin(theta), math.cos(theta)
@@ -106,13 +89,13 @@ def vfo_core(eta, nu_hat, p_d, dp_d, ddp_d, par, state, nu_c, aux):  # type: ign
     rho2 = hx * hx + hy * hy
     rho = math.sqrt(rho2)
     hn = math.sqrt(rho2 + hz * hz)
-    if state[2] == 0.0:
+    if vfo.initialised[0] == 0.0:
         psi_prev = psi
         theta_prev = theta
-        state[2] = 1.0
+        vfo.initialised[0] = 1.0
     else:
-        psi_prev = state[0]
-        theta_prev = state[1]
+        psi_prev = vfo.psi_a[0]
+        theta_prev = vfo.theta_a[0]
     flags = 0
     if hn < eps_h:
         # conditional orientation (src:S1): hold both auxiliary angles
@@ -145,8 +128,8 @@ def vfo_core(eta, nu_hat, p_d, dp_d, ddp_d, par, state, nu_c, aux):  # type: ign
             flags |= FLAG_THETA_CLAMPED
     if abs(theta) > theta_max:
         flags |= FLAG_THETA_LARGE
-    state[0] = psi_a
-    state[1] = theta_a
+    vfo.psi_a[0] = psi_a
+    vfo.theta_a[0] = theta_a
     # pushing control: projection of h on the current body axis x^B = [cψcθ, sψcθ, −sθ]
     u_c = hx * cp * ct + hy * sp * ct - hz * st
     # orienting control: desired Euler rates mapped by T⁻¹ (spec §1, §4.4)
@@ -157,14 +140,7 @@ def vfo_core(eta, nu_hat, p_d, dp_d, ddp_d, par, state, nu_c, aux):  # type: ign
     nu_c[1] = 0.0
     nu_c[2] = 0.0
     nu_c[3], nu_c[4], nu_c[5] = euler_rates_to_body(sf, cf, st, ct, d_phi, d_theta, d_psi)
-    aux[0] = theta_a
-    aux[1] = psi_a
-    aux[2] = dtheta_a
-    aux[3] = dpsi_a
-    aux[4] = hn
-    aux[5] = rho
-    aux[6] = u_c
-    aux[7] = float(flags)
+    return VFOGuide(theta_a, psi_a, dtheta_a, dpsi_a, hn, rho, u_c, flags)
 
 
 @njit
@@ -204,14 +180,16 @@ def eso2_update(y, b, omega_o, dt, z):  # type: ignore[no-untyped-def]
 
 
 @njit
-def adr_observe(t, eta_m, omega_o, B_hat, z, eta_v, eta_prev, nu_s, tau, adr_state, nu_hat, work):  # type: ignore[no-untyped-def]
+def adr_observe(t, eta_m, obs, nu_s, tau, nu_hat, work):  # type: ignore[no-untyped-def]
     """Advance the ESO and η_ν from the previous sample to `t`, then ν̂ (spec §3 steps 2 and 7, §6).
 
     Over dt = t − t_prev (skipped when dt ≤ 0), with the previous sample's η_k, ν_s,k and τ_k:
     ξ_k = η_ν,k − η_k; b_k = J(η_k)B̂τ_k; ESO update (`eso_update`); η_ν += dt J(η_k)ν_s,k.
-    Then η_prev ← η_m, t_prev ← t and ν̂ = ν_s,k − J⁻¹(η_m) ẑ₂. Returns dt. Uses work rows 0-2.
+    Then η_prev ← η_m, t_prev ← t and ν̂ = ν_s,k − J⁻¹(η_m) ẑ₂. `obs` is an `ObserverState`.
+    Returns dt. Uses work rows 0-2.
     """
-    dt = t - adr_state[0]
+    z, eta_v, eta_prev, B_hat = obs.z, obs.eta_v, obs.eta_prev, obs.B_hat
+    dt = t - obs.t_prev[0]
     if dt > 0.0:
         xi = work[0]
         b = work[1]
@@ -223,12 +201,12 @@ def adr_observe(t, eta_m, omega_o, B_hat, z, eta_v, eta_prev, nu_s, tau, adr_sta
                 acc += B_hat[i, j] * tau[j]
             tmp[i] = acc
         body_to_global(eta_prev, tmp, b)
-        eso_update(xi, b, omega_o, dt, z)
+        eso_update(xi, b, obs.omega_o, dt, z)
         body_to_global(eta_prev, nu_s, tmp)
         for i in range(6):
             eta_v[i] += dt * tmp[i]
-        adr_state[1] = dt
-    adr_state[0] = t
+        obs.dt_last[0] = dt
+    obs.t_prev[0] = t
     for i in range(6):
         eta_prev[i] = eta_m[i]
     tmp = work[2]
@@ -239,10 +217,11 @@ def adr_observe(t, eta_m, omega_o, B_hat, z, eta_v, eta_prev, nu_s, tau, adr_sta
 
 
 @njit
-def adr_control(active, eta_m, nu_s_cmd, omega_c, B_pinv, z, nu_s, tau, work):  # type: ignore[no-untyped-def]
+def adr_control(active, eta_m, nu_cmd, law, z, nu_s, tau, work):  # type: ignore[no-untyped-def]
     """Error-based ADR law τ = B̂⁺ J⁻¹(η)(ω_c ẑ₂ + ẑ₃) [reconstructed, spec §6]; dormant: ν_s = τ = 0.
 
-    Stores the applied ν_s and τ (they feed the next observer update). Uses work rows 3-4.
+    `nu_cmd` (6,) is the command, `law` an `ADRLaw`, `z` the ESO state. Stores the applied ν_s and τ
+    (they feed the next observer update). Uses work rows 3-4.
     """
     if not active:
         for i in range(6):
@@ -252,9 +231,10 @@ def adr_control(active, eta_m, nu_s_cmd, omega_c, B_pinv, z, nu_s, tau, work):  
     v = work[3]
     wb = work[4]
     for i in range(6):
-        nu_s[i] = nu_s_cmd[i]
-        v[i] = omega_c * z[1, i] + z[2, i]
+        nu_s[i] = nu_cmd[i]
+        v[i] = law.omega_c * z[1, i] + z[2, i]
     global_to_body(eta_m, v, wb)
+    B_pinv = law.B_pinv
     for i in range(6):
         acc = 0.0
         for j in range(6):
@@ -263,30 +243,28 @@ def adr_control(active, eta_m, nu_s_cmd, omega_c, B_pinv, z, nu_s, tau, work):  
 
 
 @njit
-def sf_adr_step(  # type: ignore[no-untyped-def]
-    t, nu_m, nu_s_cmd, active, omega_c, omega_o, B_hat, B_pinv, z, state, nu_s, tau, work
-):
+def sf_adr_step(t, nu_m, nu_s_cmd, active, sf, nu_s, tau, work):  # type: ignore[no-untyped-def]
     """State-feedback ADR sample [reconstructed, spec §6 end]: e = ν_s − ν, ė = −B̂τ + F_ν.
 
-    First advances the 2nd-order ESO (`eso2_update`) over dt = t − t_prev with the previous e_{k−1}
-    and b_{k−1} = B̂τ_{k−1} (state = [t_prev, e (6 entries)], i.e. shape (7,)); then stores the
-    measured e_k = ν_s,k − ν_k and applies τ_k = B̂⁺(ω_c e_k + F̂) with F̂ = ẑ₂. The error is
-    measured, so the law uses e_k itself, not the observer's one-step prediction ẑ₁ ≈ e_k from
-    e_{k−1}: a new command ν_s,k reaches τ at sample k. Dormant: ν_s = τ = 0. Uses work rows 0-1.
-    Returns dt.
+    `sf` is an `SFADRState`. First advances the 2nd-order ESO (`eso2_update`)
+    over dt = t − t_prev with the previous e_{k−1} and b_{k−1} = B̂τ_{k−1}; then stores the measured
+    e_k = ν_s,k − ν_k and applies τ_k = B̂⁺(ω_c e_k + F̂) with F̂ = ẑ₂. The error is measured, so the
+    law uses e_k itself, not the observer's one-step prediction ẑ₁ ≈ e_k from e_{k−1}: a new command
+    ν_s,k reaches τ at sample k. Dormant: ν_s = τ = 0. Uses work rows 0-1. Returns dt.
     """
-    dt = t - state[0]
+    e, z, B_hat, B_pinv = sf.e, sf.z, sf.B_hat, sf.B_pinv
+    dt = t - sf.t_prev[0]
     if dt > 0.0:
         e_prev = work[0]
         b = work[1]
         for i in range(6):
-            e_prev[i] = state[1 + i]
+            e_prev[i] = e[i]
             acc = 0.0
             for j in range(6):
                 acc += B_hat[i, j] * tau[j]
             b[i] = acc
-        eso2_update(e_prev, b, omega_o, dt, z)
-    state[0] = t
+        eso2_update(e_prev, b, sf.omega_o, dt, z)
+    sf.t_prev[0] = t
     if active:
         for i in range(6):
             nu_s[i] = nu_s_cmd[i]
@@ -294,12 +272,12 @@ def sf_adr_step(  # type: ignore[no-untyped-def]
         for i in range(6):
             nu_s[i] = 0.0
     for i in range(6):
-        state[1 + i] = nu_s[i] - nu_m[i]
+        e[i] = nu_s[i] - nu_m[i]
     if active:
         for i in range(6):
             acc = 0.0
             for j in range(6):
-                acc += B_pinv[i, j] * (omega_c * state[1 + j] + z[1, j])
+                acc += B_pinv[i, j] * (sf.omega_c * e[j] + z[1, j])
             tau[i] = acc
     else:
         for i in range(6):
@@ -307,153 +285,120 @@ def sf_adr_step(  # type: ignore[no-untyped-def]
     return dt
 
 
+# ------------------------------------------------------------------ the scaling block (spec §3, §5)
 @njit
-def scaling_memory(active, bumpless, nu_hat, nu_max, casc_state, nubar_s, prev):  # type: ignore[no-untyped-def]
-    """The scaling memory ν̄_s(t − τ_s) under the start-up rules of spec §3; writes `prev` (4,).
-
-    Dormant (`active` False): ν̄_s = 0 and the memory stays 0 (spec §3 start-up); returns False.
-    At the first active sample the memory is 0, or clip(ν̂[[0, 3, 4, 5]], ±ν_max) when `bumpless`
-    (spec §3); afterwards it is the last output `nubar_s`. Returns True when active.
-    """
-    if not active:
+def start_scaler(scaler, nu_hat):  # type: ignore[no-untyped-def]
+    """Reset the scaling memory at T_start (spec §3 start-up): ν̄_s(T_start − τ_s) = 0, or with
+    ``scaler.bumpless`` clip(ν̂[[0, 3, 4, 5]], ±ν_max) (the vehicle's estimated velocity in D_ν)."""
+    mem = scaler.memory
+    scaler.started[0] = 1.0
+    if scaler.bumpless:
+        mem[0] = nu_hat[0]
+        for i in range(1, 4):
+            mem[i] = nu_hat[2 + i]
         for i in range(4):
-            nubar_s[i] = 0.0
-            prev[i] = 0.0
-        casc_state[0] = 0.0
-        return False
-    if casc_state[0] == 0.0:
-        casc_state[0] = 1.0
-        if bumpless:
-            prev[0] = nu_hat[0]
-            for i in range(1, 4):
-                prev[i] = nu_hat[2 + i]
-            # clip to D_ν in place (saturation_row reads c[i] before writing out[i]; it ignores
-            # prev, a_max and dt)
-            saturation_row(prev, prev, nu_max, nu_max, 1.0, prev)
-        else:
-            for i in range(4):
-                prev[i] = 0.0
+            m = scaler.nu_max[i]
+            mem[i] = min(max(mem[i], -m), m)
     else:
         for i in range(4):
-            prev[i] = nubar_s[i]
-    return True
+            mem[i] = 0.0
 
 
 @njit
-def scaling_stage(  # type: ignore[no-untyped-def]
-    method, active, bumpless, nubar_c, nu_hat, nu_max, a_max, dt, casc_state, nubar_s, prev
-):
-    """Scaling of ν̄_c with the dormant/start-up rules of spec §3 step 5; `nubar_s` is also the memory.
+def stop_scaler(scaler, nubar_s):  # type: ignore[no-untyped-def]
+    """Dormant (t < T_start): ν̄_s = 0 and the memory is 0 until the next `start_scaler` (spec §3)."""
+    scaler.started[0] = 0.0
+    for i in range(4):
+        nubar_s[i] = 0.0
+        scaler.memory[i] = 0.0
 
-    `scaling_memory`, then ν̄_s = scale_row(method, ν̄_c, memory, ν_max, a_max, dt) (spec §5,
-    eq. 13-19). Dormant: ν̄_s = 0. `prev` (4,) is scratch. Returns (s_v, s_a, amp, rate).
+
+@njit
+def scale(scaler, nubar_c, dt, nubar_s):  # type: ignore[no-untyped-def]
+    """ν̄_s = Scale(ν̄_c, ν̄_s(t − τ_s), dt) with the scaler's law and limits (spec §5, eq. 13-22);
+    the memory becomes ν̄_s. Returns (s_v, s_a, amp_mask, rate_mask).
+
+    The only call of the scaling kernels in the compiled cascade.
     """
-    if not scaling_memory(active, bumpless, nu_hat, nu_max, casc_state, nubar_s, prev):
-        return 1.0, 1.0, 0, 0
-    return scale_row(method, nubar_c, prev, nu_max, a_max, dt, nubar_s)
+    res = scale_row(scaler.code, nubar_c, scaler.memory, scaler.nu_max, scaler.a_max, dt, nubar_s)
+    for i in range(4):
+        scaler.memory[i] = nubar_s[i]
+    return res
+
+
+# ------------------------------------------------------------------ one sample of Fig. 2
+@njit
+def observe(t, eta_m, c):  # type: ignore[no-untyped-def]
+    """ESO and η_ν up to `t`, then ν̂ (spec §3 steps 7 (deferred) and 2, §6); returns the interval
+    dt = t − t_prev used by the observer and the scaling (`dt_nominal` at the very first sample)."""
+    o = c.out
+    dt = adr_observe(t, eta_m, c.observer, o.nu_s, o.tau, o.nu_hat, c.work)
+    return dt if dt > 0.0 else c.dt_nominal
 
 
 @njit
-def cascade_pre(  # type: ignore[no-untyped-def]
-    t,
-    eta_m,
-    p_d,
-    dp_d,
-    ddp_d,
-    vfo_par,
-    vfo_state,
-    adr_par,
-    B_hat,
-    z,
-    eta_v,
-    eta_prev,
-    adr_state,
-    casc_state,
-    work,
-    nubar_c,
-    nu_s,
-    tau,
-    nu_hat,
-    nu_c,
-    vfo_aux,
-):
-    """Stages before the scaling (spec §3 steps 7 (deferred), 2, 4): ESO/η_ν, ν̂, VFO → ν̄_c.
-
-    Returns the interval dt used by the scaling (t − t_prev; `dt_nominal` at the very first sample).
-    """
-    dt = adr_observe(
-        t, eta_m, adr_par[1], B_hat, z, eta_v, eta_prev, nu_s, tau, adr_state, nu_hat, work
-    )
-    if not dt > 0.0:
-        dt = adr_par[3]
-    vfo_core(eta_m, nu_hat, p_d, dp_d, ddp_d, vfo_par, vfo_state, nu_c, vfo_aux)
-    nubar_c[0] = nu_c[0]
-    nubar_c[1] = nu_c[3]
-    nubar_c[2] = nu_c[4]
-    nubar_c[3] = nu_c[5]
-    casc_state[1] = 1.0 if t >= adr_par[2] else 0.0
-    return dt
+def vfo_stage(eta_m, ref, c):  # type: ignore[no-untyped-def]
+    """VFO (spec §4) → ν_c and ν̄_c = ν_c[[0, 3, 4, 5]] (spec §3 step 4); returns the `VFOGuide`."""
+    o = c.out
+    guide = vfo_core(eta_m, o.nu_hat, ref, c.vfo, o.nu_c)
+    o.nubar_c[0] = o.nu_c[0]
+    o.nubar_c[1] = o.nu_c[3]
+    o.nubar_c[2] = o.nu_c[4]
+    o.nubar_c[3] = o.nu_c[5]
+    return guide
 
 
 @njit
-def cascade_post(eta_m, adr_par, B_pinv, z, casc_state, work, nubar_s, nu_s, tau):  # type: ignore[no-untyped-def]
-    """Stage after the scaling (spec §3 step 5, §6): ν_s = [ū_s, 0, 0, p̄_s, q̄_s, r̄_s] and τ (ADR)."""
-    cmd = work[5]
-    cmd[0] = nubar_s[0]
+def adr_stage(active, eta_m, c):  # type: ignore[no-untyped-def]
+    """ADR (spec §6) on ν_s = [ū_s, 0, 0, p̄_s, q̄_s, r̄_s] (paper eq. 8; spec §3 step 5) → τ."""
+    o = c.out
+    cmd = c.work[5]
+    cmd[0] = o.nubar_s[0]
     cmd[1] = 0.0
     cmd[2] = 0.0
-    cmd[3] = nubar_s[1]
-    cmd[4] = nubar_s[2]
-    cmd[5] = nubar_s[3]
-    adr_control(casc_state[1] != 0.0, eta_m, cmd, adr_par[0], B_pinv, z, nu_s, tau, work)
+    cmd[3] = o.nubar_s[1]
+    cmd[4] = o.nubar_s[2]
+    cmd[5] = o.nubar_s[3]
+    adr_control(active, eta_m, cmd, c.adr, c.observer.z, o.nu_s, o.tau, c.work)
 
 
 @njit
-def cascade_step(  # type: ignore[no-untyped-def]
-    t,
-    eta_m,
-    p_d,
-    dp_d,
-    ddp_d,
-    method,
-    bumpless,
-    nu_max,
-    a_max,
-    vfo_par,
-    vfo_state,
-    adr_par,
-    B_hat,
-    B_pinv,
-    z,
-    eta_v,
-    eta_prev,
-    adr_state,
-    casc_state,
-    work,
-    nubar_c,
-    nubar_s,
-    nu_c,
-    nu_s,
-    tau,
-    nu_hat,
-    vfo_aux,
-):
-    """One control sample of spec §3 at time `t` (see docs/architecture.md); returns (s_v, s_a, amp, rate).
+def cascade_step(t, eta_m, ref, c):  # type: ignore[no-untyped-def]
+    """One control sample of spec §3 at time `t`: observe → VFO → scale → ADR (paper Fig. 2).
 
-    ``*cascade_args`` = `velscale.control.CascadeController.kernel_args()`; the outputs ν̄_c, ν̄_s, ν_c,
-    ν_s, τ, ν̂ and the VFO auxiliaries are written to the arrays in that tuple.
+    Parameters: the sample time (s), the measured configuration `eta_m` (6,), the `Reference` at `t`
+    and the `CascadeState` `c` (advanced in place; its ``out`` buffers hold the sample's ν̄_c, ν̄_s,
+    ν_c, ν_s, τ, ν̂). Dormant for t < T_start (ν_s = 0, τ = 0, observer running); the scaling memory
+    is reset at the first active sample (`start_scaler`). Returns a `CascadeSample`.
     """
-    dt = cascade_pre(
-        t, eta_m, p_d, dp_d, ddp_d, vfo_par, vfo_state, adr_par, B_hat, z, eta_v, eta_prev,
-        adr_state, casc_state, work, nubar_c, nu_s, tau, nu_hat, nu_c, vfo_aux,
+    o = c.out
+    dt = observe(t, eta_m, c)
+    guide = vfo_stage(eta_m, ref, c)
+    active = t >= c.t_start
+    if not active:
+        stop_scaler(c.scaler, o.nubar_s)
+        s_v, s_a, amp, rate = 1.0, 1.0, 0, 0
+    else:
+        if c.scaler.started[0] == 0.0:
+            start_scaler(c.scaler, o.nu_hat)
+        s_v, s_a, amp, rate = scale(c.scaler, o.nubar_c, dt, o.nubar_s)
+    adr_stage(active, eta_m, c)
+    return CascadeSample(
+        dt, active, s_v, s_a, amp, rate, guide.theta_a, guide.psi_a, guide.flags
+    )
+
+
+@njit
+def cascade_step_plain(t, eta_m, p_d, dp_d, ddp_d, c):  # type: ignore[no-untyped-def]
+    """`cascade_step` with the reference as three arrays and `c` as the plain nested tuple of a
+    `CascadeState` (`velscale.control._records.plain`): the per-sample entry of `CascadeController.step`,
+    where Numba types a plain tuple faster than a NamedTuple (see `plain`)."""
+    v, ob, sc, ad, o = c[2], c[3], c[4], c[5], c[6]
+    state = CascadeState(
+        c[0], c[1], VFOState(*v), ObserverState(*ob), ScalerState(*sc), ADRLaw(*ad),
+        CascadeBuffers(*o), c[7],
     )  # fmt: skip
-    prev = work[5]
-    res = scaling_stage(
-        method, casc_state[1] != 0.0, bumpless, nubar_c, nu_hat, nu_max, a_max, dt, casc_state,
-        nubar_s, prev[:4],
-    )  # fmt: skip
-    cascade_post(eta_m, adr_par, B_pinv, z, casc_state, work, nubar_s, nu_s, tau)
-    return res
+    return cascade_step(t, eta_m, Reference(p_d, dp_d, ddp_d), state)
 
 
 # These kernels call the scaling and vehicle kernels of other files: keep their on-disk cache in

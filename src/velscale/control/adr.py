@@ -39,6 +39,7 @@ import numpy as np
 from velscale._validate import FloatArray, finite_scalar
 from velscale.control import _kernels as K
 from velscale.control._common import check_eso_dt, check_time, eta_vec, ro, time_value, vec
+from velscale.control._records import ADRLaw, ObserverState, SFADRState
 from velscale.control.gains import ADR_SIM, ADRGains
 from velscale.errors import ValidationError
 from velscale.vehicle.model import RigidBody
@@ -158,18 +159,15 @@ class ADRController:
         "B_hat",
         "B_pinv",
         "T_start",
-        "_eta_prev",
-        "_eta_v",
+        "_law",
         "_nu_hat",
         "_nu_s",
-        "_par",
-        "_state",
+        "_obs",
         "_t0",
         "_t_done",
         "_t_est",
         "_tau",
         "_work",
-        "_z",
         "dt",
         "gains",
         "mass_scale",
@@ -186,11 +184,11 @@ class ADRController:
     ) -> None:
         (self.gains, self.dt, self.T_start, self.mass_scale, self.B_hat,
          self.B_pinv) = _adr_setup(vehicle_nominal, gains, dt, T_start, mass_scale, "ADRController")  # fmt: skip
-        self._par = np.array([gains.omega_c, gains.omega_o, self.T_start, self.dt])
-        self._z = np.zeros((3, 6))
-        self._eta_v = np.zeros(6)
-        self._eta_prev = np.zeros(6)
-        self._state = np.zeros(2)
+        self._obs = ObserverState(
+            float(gains.omega_o), self.B_hat, np.zeros((3, 6)), np.zeros(6), np.zeros(6),
+            np.zeros(1), np.zeros(1),
+        )  # fmt: skip
+        self._law = ADRLaw(float(gains.omega_c), self.B_pinv)
         self._work = np.zeros((6, 6))
         self._nu_s = np.zeros(6)
         self._tau = np.zeros(6)
@@ -201,16 +199,22 @@ class ADRController:
         """Restart at `t0` s from the configuration `eta0` (6,): ẑ = 0, η_ν = η_prev = eta0, ν_s = τ = 0."""
         self._t0 = check_time("t0", t0, -math.inf, allow_equal=True)
         e = eta_vec("eta0", eta0)
-        self._z[:] = 0.0
-        self._eta_v[:] = e
-        self._eta_prev[:] = e
-        self._state[0] = self._t0
-        self._state[1] = 0.0
+        o = self._obs
+        o.z[:] = 0.0
+        o.eta_v[:] = e
+        o.eta_prev[:] = e
+        o.t_prev[0] = self._t0
+        o.dt_last[0] = 0.0
         self._nu_s[:] = 0.0
         self._tau[:] = 0.0
         self._nu_hat[:] = 0.0
         self._t_done = -math.inf
         self._t_est = -math.inf
+
+    @property
+    def t_prev(self) -> float:
+        """Time of the last observer update (the previous sample; t0 after `reset`), s."""
+        return float(self._obs.t_prev[0])
 
     def estimate(self, t: float, eta_meas: Any) -> FloatArray:
         """Advance the ESO and η_ν to `t` and return ν̂ = ν_s,prev − J⁻¹(η)ẑ₂ (spec §6), shape (6,).
@@ -228,13 +232,10 @@ class ADRController:
         first = self._t_done == -math.inf and not pending
         t_last = max(self._t_done, self._t_est) if not first else self._t0
         tf = check_time("t", tf, t_last, allow_equal=first)
-        dt = tf - self._state[0]
+        dt = tf - self._obs.t_prev[0]
         if dt > 0.0 and self.gains.omega_o * dt >= 2.0:
             check_eso_dt(self.gains.omega_o, dt, where="ADRController.estimate")
-        K.adr_observe(
-            tf, e, self.gains.omega_o, self.B_hat, self._z, self._eta_v, self._eta_prev,
-            self._nu_s, self._tau, self._state, self._nu_hat, self._work,
-        )  # fmt: skip
+        K.adr_observe(tf, e, self._obs, self._nu_s, self._tau, self._nu_hat, self._work)
         self._t_est = tf
         return self._nu_hat.copy()
 
@@ -262,15 +263,11 @@ class ADRController:
             self.estimate(tf, e)
         tf = self._t_est
         active = tf >= self.T_start
-        K.adr_control(
-            active, e, cmd, self.gains.omega_c, self.B_pinv, self._z, self._nu_s, self._tau,
-            self._work,
-        )  # fmt: skip
+        K.adr_control(active, e, cmd, self._law, self._obs.z, self._nu_s, self._tau, self._work)
         self._t_done = tf
-        z = ro(self._z)
         return ADRStep(
-            tf, bool(active), ro(self._tau), ro(self._nu_s), ro(self._nu_hat), z,
-            ro(self._eta_v - e),
+            tf, bool(active), ro(self._tau), ro(self._nu_s), ro(self._nu_hat), ro(self._obs.z),
+            ro(self._obs.eta_v - e),
         )  # fmt: skip
 
 
@@ -297,12 +294,11 @@ class StateFeedbackADR:
         "B_pinv",
         "T_start",
         "_nu_s",
-        "_state",
+        "_sf",
         "_t0",
         "_t_done",
         "_tau",
         "_work",
-        "_z",
         "dt",
         "gains",
         "mass_scale",
@@ -319,8 +315,10 @@ class StateFeedbackADR:
     ) -> None:
         (self.gains, self.dt, self.T_start, self.mass_scale, self.B_hat,
          self.B_pinv) = _adr_setup(vehicle_nominal, gains, dt, T_start, mass_scale, "StateFeedbackADR")  # fmt: skip
-        self._z = np.zeros((2, 6))
-        self._state = np.zeros(7)
+        self._sf = SFADRState(
+            float(gains.omega_c), float(gains.omega_o), self.B_hat, self.B_pinv, np.zeros((2, 6)),
+            np.zeros(1), np.zeros(6),
+        )  # fmt: skip
         self._work = np.zeros((2, 6))
         self._nu_s = np.zeros(6)
         self._tau = np.zeros(6)
@@ -329,13 +327,14 @@ class StateFeedbackADR:
     def reset(self, t0: float = 0.0, nu0: Any = None) -> None:
         """Restart at `t0` s: ẑ = 0 (ẑ₁ = −ν0 when `nu0` is given), ν_s = τ = 0."""
         self._t0 = check_time("t0", t0, -math.inf, allow_equal=True)
-        self._z[:] = 0.0
-        self._state[:] = 0.0
-        self._state[0] = self._t0
+        sf = self._sf
+        sf.z[:] = 0.0
+        sf.e[:] = 0.0
+        sf.t_prev[0] = self._t0
         if nu0 is not None:
             n = vec("nu0", nu0, 6, "m/s, rad/s")
-            self._z[0] = -n
-            self._state[1:] = -n
+            sf.z[0] = -n
+            sf.e[:] = -n
         self._nu_s[:] = 0.0
         self._tau[:] = 0.0
         self._t_done = -math.inf
@@ -346,16 +345,12 @@ class StateFeedbackADR:
         tf = check_time("t", t, t_last, allow_equal=self._t_done == -math.inf)
         n = vec("nu_meas", nu_meas, 6, "m/s, rad/s")
         cmd = command6(nu_s)
-        dt = tf - self._state[0]
+        dt = tf - self._sf.t_prev[0]
         if dt > 0.0 and self.gains.omega_o * dt >= 2.0:
             check_eso_dt(self.gains.omega_o, dt, where="StateFeedbackADR.step")
         active = tf >= self.T_start
-        K.sf_adr_step(
-            tf, n, cmd, active, self.gains.omega_c, self.gains.omega_o, self.B_hat, self.B_pinv,
-            self._z, self._state, self._nu_s, self._tau, self._work,
-        )  # fmt: skip
+        K.sf_adr_step(tf, n, cmd, active, self._sf, self._nu_s, self._tau, self._work)
         self._t_done = tf
         return ADRStep(
-            tf, bool(active), ro(self._tau), ro(self._nu_s), ro(n), ro(self._z),
-            ro(self._state[1:]),
-        )  # fmt: skip
+            tf, bool(active), ro(self._tau), ro(self._nu_s), ro(n), ro(self._sf.z), ro(self._sf.e)
+        )

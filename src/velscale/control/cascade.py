@@ -11,69 +11,57 @@ One sample at time t_k (spec §3; `velscale.control._kernels.cascade_step`):
    the memory is 0, or clip(ν̂ reduced, D_ν) with ``bumpless=True`` (spec §3) — and
    τ_k = B̂⁺J⁻¹(η_k)(ω_c ẑ₂ + ẑ₃) (ADR, spec §6).
 
-The scaling is `velscale.scaling._kernels.scale_row` (one implementation of each law). To insert a
-different scaler (e.g. the DAQP QP for Table 3), pass ``scaler=`` to `CascadeController.step`: the same
-compiled stages run before and after it (`cascade_pre`, `cascade_post`), and the start-up rules stay here.
+The scaling stage has one call site, `velscale.control._kernels.scale`, reading the scaler's law and
+limits from one record (`ScalerState`, built by `scaler_state`, the one place that turns a method name
+into a kernel code). To insert a different scaler (e.g. the DAQP QP for Table 3), pass ``scaler=`` to
+`CascadeController.step`: the sample then runs through `velscale.control.composition.cascade_sample`,
+the composition of the public blocks, on this controller's own state.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Any, NamedTuple
+import warnings
+from typing import Any
 
 import numpy as np
 
 from velscale._validate import FloatArray, finite_scalar, positive_vector
 from velscale.control import _kernels as K
-from velscale.control._common import (
-    check_eso_dt,
-    check_time,
-    eta_vec,
-    ro,
-    vec,
-    warn_theta_large,
+from velscale.control._common import check_eso_dt, check_time, eta_vec, ro, vec, warn_theta_large
+from velscale.control._records import (
+    FLAG_THETA_LARGE,
+    CascadeBuffers,
+    CascadeState,
+    ScalerState,
+    plain,
 )
-from velscale.control.adr import nominal_matrices
+from velscale.control.adr import ADRController
+from velscale.control.composition import (
+    CascadeBlocks,
+    CascadeStep,
+    FunctionScaler,
+    Scaler,
+    cascade_sample,
+)
 from velscale.control.gains import ADR_SIM, VFO_SIM, ADRGains, VFOGains
-from velscale.control.vfo import check_sigma, vfo_par
+from velscale.control.vfo import VFOController, check_sigma
 from velscale.errors import ValidationError
 from velscale.scaling.methods import METHOD_CODES, canonical_method
 from velscale.vehicle.model import RigidBody
 
-#: Scaling method names accepted by `CascadeController` and their kernel codes (METHOD_*).
+__all__ = [
+    "METHODS",
+    "CascadeBuffers",
+    "CascadeController",
+    "CascadeStep",
+    "Scaler",
+    "method_code",
+    "scaler_state",
+]
+
 #: Kernel code of each canonical method name (the one table lives in `velscale.scaling.methods`).
 METHODS: dict[str, int] = METHOD_CODES
-
-# Positions of the elements of CascadeController.kernel_args() (the `*cascade_args` of cascade_step).
-ARG_METHOD = 0
-ARG_BUMPLESS = 1
-ARG_NU_MAX = 2
-ARG_A_MAX = 3
-ARG_VFO_PAR = 4
-ARG_VFO_STATE = 5
-ARG_ADR_PAR = 6
-ARG_B_HAT = 7
-ARG_B_PINV = 8
-ARG_Z = 9
-ARG_ETA_V = 10
-ARG_ETA_PREV = 11
-ARG_ADR_STATE = 12
-ARG_CASC_STATE = 13
-ARG_WORK = 14
-ARG_NUBAR_C = 15
-ARG_NUBAR_S = 16
-ARG_NU_C = 17
-ARG_NU_S = 18
-ARG_TAU = 19
-ARG_NU_HAT = 20
-ARG_VFO_AUX = 21
-
-#: A scaler for `CascadeController.step(..., scaler=...)`: ``scaler(nubar_c, nubar_prev, dt)`` with
-#: ν̄_c (4,), the memory ν̄_s(t − τ_s) (4,) and the interval dt (s); returns ν̄_s (4,) as an array, or
-#: an object with an attribute ``nu_s`` (e.g. `velscale.scaling.ScalingStep`) or ``nubar_s``.
-Scaler = Callable[[FloatArray, FloatArray, float], Any]
 
 
 def method_code(method: Any) -> int:
@@ -81,66 +69,12 @@ def method_code(method: Any) -> int:
     return METHOD_CODES[canonical_method(method)]
 
 
-class CascadeBuffers(NamedTuple):
-    """The live output arrays of a `CascadeController` (the same objects as in `kernel_args`).
-
-    After every `cascade_step(..., *ctrl.kernel_args())` they hold that sample's values; a compiled
-    loop copies them into its logs. Do not keep references across samples expecting old values.
-    """
-
-    nubar_c: FloatArray  #: (4,) ν̄_c = [u_c, p_c, q_c, r_c], m/s, rad/s
-    nubar_s: FloatArray  #: (4,) ν̄_s (0 while dormant), also the scaling memory
-    nu_c: FloatArray  #: (6,) ν_c = [u_c, 0, 0, p_c, q_c, r_c]
-    nu_s: FloatArray  #: (6,) ν_s = [u_s, 0, 0, p_s, q_s, r_s] applied to the ADR (0 while dormant)
-    tau: FloatArray  #: (6,) τ, N and N m (0 while dormant)
-    nu_hat: FloatArray  #: (6,) ν̂ from the ESO, m/s and rad/s
-    vfo_aux: FloatArray  #: (8,) [θ_a, ψ_a, θ̇_a, ψ̇_a, ‖h‖, ρ, u_c, flags] (see `_kernels`)
-
-
-@dataclass(frozen=True, slots=True, eq=False)
-class CascadeStep:
-    """One sample of the cascade (a new record; arrays are read-only copies).
-
-    Attributes
-    ----------
-    t, dt : float
-        Sample time and the interval used by the scaling and the observer, s.
-    active : bool
-        False while dormant (t < T_start).
-    nubar_c, nubar_s : numpy.ndarray, shape (4,)
-        Commanded and scaled reduced velocities [u, p, q, r], m/s and rad/s.
-    nu_c, nu_s : numpy.ndarray, shape (6,)
-        The same as 6-vectors with v = w = 0.
-    tau : numpy.ndarray, shape (6,)
-        Generalised forces, N and N m.
-    nu_hat : numpy.ndarray, shape (6,)
-        ESO velocity estimate ν̂.
-    s_v, s_a : float
-        Scaling factors of eq. 14 and 17 (1.0 for laws without them and while dormant).
-    amp_mask, rate_mask : int
-        Bits of the reduced axes whose amplitude / rate limit was active (see `velscale.scaling`).
-    theta_a, psi_a : float
-        VFO auxiliary angles, rad.
-    vfo_flags : int
-        VFO guard bits (1 ψ_a held, 2 both held, 4 θ_a clamped, 8 |θ| > θ_max).
-    """
-
-    t: float
-    dt: float
-    active: bool
-    nubar_c: FloatArray
-    nubar_s: FloatArray
-    nu_c: FloatArray
-    nu_s: FloatArray
-    tau: FloatArray
-    nu_hat: FloatArray
-    s_v: float
-    s_a: float
-    amp_mask: int
-    rate_mask: int
-    theta_a: float
-    psi_a: float
-    vfo_flags: int
+def scaler_state(method: Any, nu_max: FloatArray, a_max: FloatArray, bumpless: bool) -> ScalerState:
+    """The compiled cascade's scaling record: law code, limits (4,) and a zero memory (spec §5)."""
+    return ScalerState(
+        method_code(method), bool(bumpless), np.array(nu_max, dtype=np.float64),
+        np.array(a_max, dtype=np.float64), np.zeros(4), np.zeros(1),
+    )  # fmt: skip
 
 
 class CascadeController:
@@ -190,31 +124,24 @@ class CascadeController:
     -----
     ``reset(t0, eta0)`` must be called before the first step. Time must increase strictly between
     steps; the first step may be at t0. The compiled equivalent of `step` is
-    ``velscale.control._kernels.cascade_step(t, eta_m, p_d, dp_d, ddp_d, *ctrl.kernel_args())``; it
-    mutates the same state, so Python and compiled calls can be mixed.
+    ``velscale.control._kernels.cascade_step(t, eta_m, Reference(p_d, dp_d, ddp_d),
+    ctrl.kernel_record())``; it mutates the same state, so Python and compiled calls (with or
+    without ``scaler=``) can be mixed.
     """
 
     __slots__ = (
         "B_hat",
         "B_pinv",
         "T_start",
-        "_a_max",
-        "_adr_par",
-        "_adr_state",
-        "_args",
+        "_adr",
         "_bufs",
-        "_casc_state",
-        "_eta_prev",
-        "_eta_v",
-        "_nu_max",
-        "_prev",
+        "_plain",
+        "_scaler",
+        "_state",
         "_t0",
         "_t_done",
-        "_vfo_par",
-        "_vfo_state",
+        "_vfo",
         "_warned",
-        "_work",
-        "_z",
         "adr_gains",
         "bumpless",
         "dt",
@@ -255,32 +182,25 @@ class CascadeController:
         self.mass_scale = finite_scalar("mass_scale", mass_scale, positive=True)
         check_eso_dt(adr_gains.omega_o, self.dt, where="CascadeController")
         units4 = ("m/s", "rad/s", "rad/s", "rad/s")
-        self._nu_max = np.array(positive_vector("nu_max", nu_max, size=4, unit=units4))
-        self._a_max = np.array(
-            positive_vector("a_max", a_max, size=4, unit=("m/s^2", "rad/s^2", "rad/s^2", "rad/s^2"))
+        nu_m = positive_vector("nu_max", nu_max, size=4, unit=units4)
+        a_m = positive_vector("a_max", a_max, size=4, unit=("m/s^2", "rad/s^2", "rad/s^2", "rad/s^2"))
+        # the blocks of Fig. 2; the compiled record below shares their arrays
+        self._vfo = VFOController(vfo_gains, sigma=self.sigma)
+        self._vfo._warned = True  # this controller warns about |θ| > θ_max itself, once
+        with warnings.catch_warnings():  # the ESO step size was checked (and warned about) above
+            warnings.simplefilter("ignore")
+            self._adr = ADRController(
+                vehicle_nominal, adr_gains, dt=self.dt, T_start=self.T_start,
+                mass_scale=self.mass_scale,
+            )  # fmt: skip
+        self.B_hat, self.B_pinv = self._adr.B_hat, self._adr.B_pinv
+        self._scaler = scaler_state(method, nu_m, a_m, self.bumpless)
+        v, d = self._vfo, self._adr
+        self._bufs = CascadeBuffers(np.zeros(4), np.zeros(4), v._nu_c, d._nu_s, d._tau, d._nu_hat)
+        self._state = CascadeState(
+            self.T_start, self.dt, v._rec, d._obs, self._scaler, d._law, self._bufs, d._work
         )
-        self.B_hat, self.B_pinv = nominal_matrices(vehicle_nominal, self.mass_scale)
-        self._vfo_par = vfo_par(vfo_gains, self.sigma)
-        self._vfo_state = np.zeros(3)
-        self._adr_par = np.array([adr_gains.omega_c, adr_gains.omega_o, self.T_start, self.dt])
-        self._z = np.zeros((3, 6))
-        self._eta_v = np.zeros(6)
-        self._eta_prev = np.zeros(6)
-        self._adr_state = np.zeros(2)
-        self._casc_state = np.zeros(2)
-        self._work = np.zeros((6, 6))
-        self._prev = np.zeros(4)
-        self._bufs = CascadeBuffers(
-            np.zeros(4), np.zeros(4), np.zeros(6), np.zeros(6), np.zeros(6), np.zeros(6),
-            np.zeros(8),
-        )  # fmt: skip
-        b = self._bufs
-        self._args: tuple[Any, ...] = (
-            self.method, self.bumpless, self._nu_max, self._a_max, self._vfo_par,
-            self._vfo_state, self._adr_par, self.B_hat, self.B_pinv, self._z, self._eta_v,
-            self._eta_prev, self._adr_state, self._casc_state, self._work, b.nubar_c, b.nubar_s,
-            b.nu_c, b.nu_s, b.tau, b.nu_hat, b.vfo_aux,
-        )  # fmt: skip
+        self._plain = plain(self._state)
         self._t0 = 0.0
         self._t_done = -math.inf
         self._warned = False
@@ -290,16 +210,16 @@ class CascadeController:
     @property
     def nu_max(self) -> FloatArray:
         """ν_im, shape (4,) (copy)."""
-        return self._nu_max.copy()
+        return self._scaler.nu_max.copy()
 
     @property
     def a_max(self) -> FloatArray:
         """a_im, shape (4,) (copy)."""
-        return self._a_max.copy()
+        return self._scaler.a_max.copy()
 
     @property
     def outputs(self) -> CascadeBuffers:
-        """The live output arrays (the same objects as in `kernel_args`), for logging from a loop."""
+        """The live output arrays (the same objects as in `kernel_record`), for logging from a loop."""
         return self._bufs
 
     def reset(self, t0: float, eta0: Any) -> None:
@@ -309,43 +229,25 @@ class CascadeController:
         """
         self._t0 = check_time("t0", t0, -math.inf, allow_equal=True)
         e = eta_vec("eta0", eta0)
-        self._vfo_state[:] = (e[5], e[4], 1.0)
-        self._z[:] = 0.0
-        self._eta_v[:] = e
-        self._eta_prev[:] = e
-        self._adr_state[:] = (self._t0, 0.0)
-        self._casc_state[:] = 0.0
-        self._work[:] = 0.0
+        self._vfo.reset(self._t0, e)
+        self._adr.reset(self._t0, e)
+        self._scaler.memory[:] = 0.0
+        self._scaler.started[0] = 0.0
+        self._state.work[:] = 0.0
         for buf in self._bufs:
             buf[:] = 0.0
         self._t_done = -math.inf
         self._warned = False
 
-    def kernel_args(self) -> tuple[Any, ...]:
-        """The ``*cascade_args`` of `velscale.control._kernels.cascade_step` (live state, not copies).
+    def kernel_record(self) -> CascadeState:
+        """The `CascadeState` that `velscale.control._kernels.cascade_step` advances (live state).
 
-        Returns
-        -------
-        tuple
-            22 elements (positions `ARG_*` in this module); arrays are float64, C-contiguous:
-
-            0. ``method`` int — scaling code (`velscale.scaling._kernels.METHOD_*`).
-            1. ``bumpless`` bool — memory from clip(ν̂, D_ν) at the first active sample.
-            2. ``nu_max`` (4,) — ν_im. 3. ``a_max`` (4,) — a_im.
-            4. ``vfo_par`` (6,) — [k_p, k_a, k_φ, σ, θ_max, ε_h].
-            5. ``vfo_state`` (3,) — [ψ_a, θ_a, initialised].
-            6. ``adr_par`` (4,) — [ω_c, ω_o, T_start, dt_nominal].
-            7. ``B_hat`` (6, 6) — B̂. 8. ``B_pinv`` (6, 6) — B̂⁺.
-            9. ``z`` (3, 6) — ESO state. 10. ``eta_v`` (6,) — η_ν. 11. ``eta_prev`` (6,) — η_{k−1}.
-            12. ``adr_state`` (2,) — [t_prev, last dt]. 13. ``casc_state`` (2,) — [scaling started,
-            active]. 14. ``work`` (6, 6) — scratch.
-            15. ``nubar_c`` (4,), 16. ``nubar_s`` (4,), 17. ``nu_c`` (6,), 18. ``nu_s`` (6,),
-            19. ``tau`` (6,), 20. ``nu_hat`` (6,), 21. ``vfo_aux`` (8,) — outputs, see `outputs`.
-
-            The tuple refers to this controller's state: a compiled loop that calls ``cascade_step``
-            with it advances this controller. One loop at a time per controller.
+        Its fields are the records of the blocks (`VFOState`, `ObserverState`, `ScalerState`,
+        `ADRLaw`; see `velscale.control._records`), the output buffers (the same objects as
+        `outputs`) and scratch. A compiled loop that calls ``cascade_step`` with it advances this
+        controller. One loop at a time per controller.
         """
-        return self._args
+        return self._state
 
     # ------------------------------------------------------------------ one sample
     def step(
@@ -386,60 +288,33 @@ class CascadeController:
         a = vec("p_d", p_d, 3, "m")
         b = vec("dp_d", dp_d, 3, "m/s")
         c = vec("ddp_d", ddp_d, 3, "m/s^2")
-        dt_obs = tf - self._adr_state[0]
+        dt_obs = tf - self._adr.t_prev
         if dt_obs > 0.0 and self.adr_gains.omega_o * dt_obs >= 2.0:
             check_eso_dt(self.adr_gains.omega_o, dt_obs, where="CascadeController.step")
         if scaler is None:
-            s_v, s_a, amp, rate = K.cascade_step(tf, e, a, b, c, *self._args)
-            dt = dt_obs if dt_obs > 0.0 else self.dt
-        else:
-            s_v, s_a, amp, rate, dt = self._step_with(tf, e, a, b, c, scaler)
-        self._t_done = tf
-        return self._record(tf, dt, s_v, s_a, amp, rate)
-
-    def _step_with(
-        self, t: float, e: FloatArray, a: FloatArray, b: FloatArray, c: FloatArray, scaler: Scaler
-    ) -> tuple[float, float, int, int, float]:
-        (_method, bumpless, nu_max, _a_max, vfo_par_, vfo_state, adr_par, B_hat, B_pinv, z, eta_v,
-         eta_prev, adr_state, casc_state, work, nubar_c, nubar_s, nu_c, nu_s, tau, nu_hat,
-         vfo_aux) = self._args  # fmt: skip
-        dt = K.cascade_pre(
-            t, e, a, b, c, vfo_par_, vfo_state, adr_par, B_hat, z, eta_v, eta_prev, adr_state,
-            casc_state, work, nubar_c, nu_s, tau, nu_hat, nu_c, vfo_aux,
+            r = K.cascade_step_plain(tf, e, a, b, c, self._plain)
+            self._t_done = tf
+            self._warn(tf, r.vfo_flags)
+            bf = self._bufs
+            return CascadeStep(
+                tf, float(r.dt), bool(r.active), ro(bf.nubar_c), ro(bf.nubar_s), ro(bf.nu_c),
+                ro(bf.nu_s), ro(bf.tau), ro(bf.nu_hat), float(r.s_v), float(r.s_a),
+                int(r.amp_mask), int(r.rate_mask), float(r.theta_a), float(r.psi_a),
+                int(r.vfo_flags),
+            )  # fmt: skip
+        sc = self._scaler
+        blocks = CascadeBlocks(
+            self._vfo, FunctionScaler(scaler, sc.memory, self._adr.t_prev), self._adr,
+            sc.nu_max, self.bumpless, sc.started,
         )  # fmt: skip
-        s_v, s_a, amp, rate = 1.0, 1.0, 0, 0
-        active = casc_state[1] != 0.0
-        if K.scaling_memory(active, bumpless, nu_hat, nu_max, casc_state, nubar_s, self._prev):
-            out = scaler(nubar_c.copy(), self._prev.copy(), float(dt))
-            val = getattr(out, "nu_s", None)
-            if val is None:
-                val = getattr(out, "nubar_s", out)
-            arr = np.asarray(val, dtype=np.float64)
-            if arr.shape == (6,):
-                arr = arr[[0, 3, 4, 5]]
-            if arr.shape != (4,) or not np.isfinite(arr).all():
-                raise ValidationError(
-                    f"scaler returned {arr!r}: must be a finite (4,) array [u, p, q, r] (m/s, rad/s)"
-                )
-            nubar_s[:] = arr
-            s_v = float(getattr(out, "s_v", 1.0))
-            s_a = float(getattr(out, "s_a", 1.0))
-            amp = int(getattr(out, "amp_mask", 0))
-            rate = int(getattr(out, "rate_mask", 0))
-        K.cascade_post(e, adr_par, B_pinv, z, casc_state, work, nubar_s, nu_s, tau)
-        return s_v, s_a, amp, rate, float(dt)
+        out = cascade_sample(tf, e, a, b, c, blocks)
+        self._bufs.nubar_c[:] = out.nubar_c
+        self._bufs.nubar_s[:] = out.nubar_s
+        self._t_done = tf
+        self._warn(tf, out.vfo_flags)
+        return out
 
-    def _record(
-        self, t: float, dt: float, s_v: float, s_a: float, amp: int, rate: int
-    ) -> CascadeStep:
-        bf = self._bufs
-        aux = bf.vfo_aux
-        flags = int(aux[7])
-        if flags & K.FLAG_THETA_LARGE and not self._warned:
+    def _warn(self, t: float, flags: int) -> None:
+        if flags & FLAG_THETA_LARGE and not self._warned:
             self._warned = True
             warn_theta_large("CascadeController", self.vfo_gains.theta_max, t)
-        return CascadeStep(
-            t, float(dt), bool(self._casc_state[1] != 0.0), ro(bf.nubar_c), ro(bf.nubar_s),
-            ro(bf.nu_c), ro(bf.nu_s), ro(bf.tau), ro(bf.nu_hat), float(s_v), float(s_a),
-            int(amp), int(rate), float(aux[0]), float(aux[1]), flags,
-        )  # fmt: skip

@@ -40,16 +40,17 @@ import numpy as np
 from velscale._validate import FloatArray
 from velscale.control import _kernels as K
 from velscale.control._common import check_time, eta_vec, ro, vec, warn_theta_large
+from velscale.control._records import FLAG_THETA_LARGE, Reference, VFOGuide, VFOState
 from velscale.control.gains import VFO_SIM, VFOGains
 from velscale.errors import ValidationError
 
 
-def vfo_par(gains: VFOGains, sigma: int) -> FloatArray:
-    """The kernel's parameter vector [k_p, k_a, k_φ, σ, θ_max, ε_h] (see `_kernels`)."""
-    return np.array(
-        [gains.k_p, gains.k_a, gains.k_phi, float(sigma), gains.theta_max, gains.eps_h],
-        dtype=np.float64,
-    )
+def vfo_state(gains: VFOGains, sigma: int) -> VFOState:
+    """The kernel's record of the VFO: the gains, σ and a zero memory (not yet initialised)."""
+    return VFOState(
+        float(gains.k_p), float(gains.k_a), float(gains.k_phi), float(sigma),
+        float(gains.theta_max), float(gains.eps_h), np.zeros(1), np.zeros(1), np.zeros(1),
+    )  # fmt: skip
 
 
 def check_sigma(sigma: Any) -> int:
@@ -116,17 +117,16 @@ class VFOController:
     1.0
     """
 
-    __slots__ = ("_aux", "_nu_c", "_par", "_state", "_t0", "_t_done", "_warned", "gains", "sigma")
+    __slots__ = ("_guide", "_nu_c", "_rec", "_t0", "_t_done", "_warned", "gains", "sigma")
 
     def __init__(self, gains: VFOGains = VFO_SIM, *, sigma: int = 1) -> None:
         if not isinstance(gains, VFOGains):
             raise ValidationError(f"gains must be a VFOGains, got {type(gains).__name__}")
         self.gains = gains
         self.sigma = check_sigma(sigma)
-        self._par = vfo_par(gains, self.sigma)
-        self._state = np.zeros(3)
+        self._rec = vfo_state(gains, self.sigma)
         self._nu_c = np.zeros(6)
-        self._aux = np.zeros(8)
+        self._guide = VFOGuide(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0)
         self._t0 = 0.0
         self._t_done = -math.inf
         self._warned = False
@@ -140,12 +140,13 @@ class VFOController:
         self._t0 = check_time("t0", t0, -math.inf, allow_equal=True)
         self._t_done = -math.inf
         self._warned = False
-        self._state[:] = 0.0
+        r = self._rec
+        r.psi_a[0] = r.theta_a[0] = r.initialised[0] = 0.0
         if eta0 is not None:
             e = eta_vec("eta0", eta0)
-            self._state[0] = e[5]
-            self._state[1] = e[4]
-            self._state[2] = 1.0
+            r.psi_a[0] = e[5]
+            r.theta_a[0] = e[4]
+            r.initialised[0] = 1.0
 
     def step(self, t: float, eta: Any, nu_hat: Any, p_d: Any, dp_d: Any, ddp_d: Any) -> VFOStep:
         """One VFO sample at absolute time `t`.
@@ -172,20 +173,20 @@ class VFOController:
         a = vec("p_d", p_d, 3, "m")
         b = vec("dp_d", dp_d, 3, "m/s")
         c = vec("ddp_d", ddp_d, 3, "m/s^2")
-        K.vfo_core(e, n, a, b, c, self._par, self._state, self._nu_c, self._aux)
+        self._guide = K.vfo_core(e, n, Reference(a, b, c), self._rec, self._nu_c)
         self._t_done = t
         return self._record(t)
 
     def _record(self, t: float) -> VFOStep:
-        aux = self._aux
-        flags = int(aux[7])
-        if flags & K.FLAG_THETA_LARGE and not self._warned:
+        g = self._guide
+        flags = int(g.flags)
+        if flags & FLAG_THETA_LARGE and not self._warned:
             self._warned = True
             warn_theta_large("VFO", self.gains.theta_max, t)
         nu_c = ro(self._nu_c)
         nubar = nu_c[[0, 3, 4, 5]]
         nubar.setflags(write=False)
         return VFOStep(
-            t, nu_c, nubar, float(aux[0]), float(aux[1]), float(aux[2]), float(aux[3]),
-            float(aux[4]), flags,
+            t, nu_c, nubar, float(g.theta_a), float(g.psi_a), float(g.dtheta_a), float(g.dpsi_a),
+            float(g.h_norm), flags,
         )  # fmt: skip

@@ -1,84 +1,126 @@
 """The compiled closed loop: per control sample, `cascade_step` then `plant_step_rk4` (spec §3).
 
 Everything random or time-dependent (sample times, references, measurement noise, disturbance) is
-generated before the loop; the loop only reads those arrays and writes into preallocated logs, so a
-run allocates nothing per step. It can be run in chunks ``[k0, k1)`` so that the caller may report
-progress between them; the controller and plant state live in the arrays passed in and carry over.
+generated before the loop into a `LoopInputs` record; the loop only reads it and writes into the
+preallocated `Logs`, so a run allocates nothing per step. It can be run in chunks ``[k0, k1)`` so that
+the caller may report progress between them; the controller and plant state live in the records passed
+in and carry over. `run_chunk` is a function of records only, so a batch driver can call it for many
+scenarios from one compiled loop.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
 
 from velscale._jit import njit, refresh_stale_cache
 from velscale.control._kernels import cascade_step
+from velscale.control._records import Reference
 from velscale.vehicle._kernels import plant_step_rk4
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
 
 #: Return value of `run_chunk` when the chunk finished without a problem.
 OK = -1
 
 
+class LoopInputs(NamedTuple):
+    """What the loop reads per sample k (all time-major, N samples)."""
+
+    t: FloatArray  #: (N,) sample times, s
+    p_d: FloatArray  #: (N, 3) reference position, m
+    dp_d: FloatArray  #: (N, 3) reference velocity, m/s
+    ddp_d: FloatArray  #: (N, 3) reference acceleration, m/s²
+    noise: FloatArray  #: (N, 6) measurement noise added to η, m and rad
+    tau_dist: FloatArray  #: (N, 6) disturbance held over [t_k, t_k+1), N and N m
+    n_sub: int  #: RK4 substeps per control period
+    theta_guard: float  #: |θ| at which the run counts as diverged, rad (paper Remark 1)
+
+
+class PlantState(NamedTuple):
+    """The simulated vehicle's state, advanced in place."""
+
+    eta: FloatArray  #: (6,) configuration, m and rad
+    nu: FloatArray  #: (6,) body velocities, m/s and rad/s
+    eta_m: FloatArray  #: (6,) scratch: the measured configuration of the current sample
+
+
+class Logs(NamedTuple):
+    """Preallocated logs, one row per sample (the fields of `velscale.sim.SimResult`)."""
+
+    eta: FloatArray
+    nu: FloatArray
+    eta_meas: FloatArray
+    nubar_c: FloatArray
+    nubar_s: FloatArray
+    tau: FloatArray
+    nu_hat: FloatArray
+    s_v: FloatArray
+    s_a: FloatArray
+    amp_mask: IntArray
+    rate_mask: IntArray
+
+
 @njit
-def run_chunk(  # type: ignore[no-untyped-def]
-    k0, k1, t, p_d, dp_d, ddp_d, noise, tau_dist, n_sub, theta_guard, eta, nu, eta_m,
-    log_eta, log_nu, log_eta_m, log_nubar_c, log_nubar_s, log_tau, log_nu_hat, log_sv,
-    log_sa, log_amp, log_rate, out_nubar_c, out_nubar_s, out_tau, out_nu_hat,
-    plant_args, cascade_args,
-):  # fmt: skip
+def run_chunk(k0, k1, inp, plant, state, ctrl, logs):  # type: ignore[no-untyped-def]
     """Run samples k0 … k1−1 of the cascade of spec §3 and log them; returns `OK` or a failure index.
 
-    Per sample k: η_m = η_k + noise_k (spec §3 step 1); `cascade_step(t_k, η_m, p_d,k, ṗ_d,k, p̈_d,k,
-    *cascade_args)` (ESO/η_ν update over the measured interval, ν̂, VFO, scaling, ADR; spec §3 steps
-    2-5, 7); log; then the plant is advanced over [t_k, t_{k+1}) by RK4 with τ_k held (step 6).
-    `out_*` are the controller's own output arrays inside `cascade_args` (read after each step).
+    Per sample k: η_m = η_k + noise_k (spec §3 step 1); `cascade_step` (observe, VFO, scale, ADR;
+    spec §3 steps 2-5, 7) on the `CascadeState` `ctrl`; log; then the plant (`PlantModel` `plant`) is
+    advanced over [t_k, t_{k+1}) by RK4 with τ_k held (step 6). `inp` is a `LoopInputs`, `state` a
+    `PlantState`, `logs` the `Logs`.
 
     Returns
     -------
     int
         `OK` (−1) if all samples ran; otherwise k ≥ 1, the first sample whose state (after the plant
-        step from k−1) is non-finite or has |θ| ≥ `theta_guard`. Samples 0 … k−1 are logged.
+        step from k−1) is non-finite or has |θ| ≥ ``inp.theta_guard``. Samples 0 … k−1 are logged.
     """
+    t = inp.t
     n = t.shape[0]
+    eta, nu, eta_m = state.eta, state.nu, state.eta_m
+    out = ctrl.out
     for k in range(k0, k1):
         for i in range(6):
-            eta_m[i] = eta[i] + noise[k, i]
-        s_v, s_a, amp, rate = cascade_step(t[k], eta_m, p_d[k], dp_d[k], ddp_d[k], *cascade_args)
+            eta_m[i] = eta[i] + inp.noise[k, i]
+        r = cascade_step(t[k], eta_m, Reference(inp.p_d[k], inp.dp_d[k], inp.ddp_d[k]), ctrl)
         for i in range(6):
-            log_eta[k, i] = eta[i]
-            log_nu[k, i] = nu[i]
-            log_eta_m[k, i] = eta_m[i]
-            log_tau[k, i] = out_tau[i]
-            log_nu_hat[k, i] = out_nu_hat[i]
+            logs.eta[k, i] = eta[i]
+            logs.nu[k, i] = nu[i]
+            logs.eta_meas[k, i] = eta_m[i]
+            logs.tau[k, i] = out.tau[i]
+            logs.nu_hat[k, i] = out.nu_hat[i]
         for i in range(4):
-            log_nubar_c[k, i] = out_nubar_c[i]
-            log_nubar_s[k, i] = out_nubar_s[i]
-        log_sv[k] = s_v
-        log_sa[k] = s_a
-        log_amp[k] = amp
-        log_rate[k] = rate
+            logs.nubar_c[k, i] = out.nubar_c[i]
+            logs.nubar_s[k, i] = out.nubar_s[i]
+        logs.s_v[k] = r.s_v
+        logs.s_a[k] = r.s_a
+        logs.amp_mask[k] = r.amp_mask
+        logs.rate_mask[k] = r.rate_mask
         if k + 1 < n:
-            plant_step_rk4(eta, nu, out_tau, tau_dist[k], t[k + 1] - t[k], n_sub, *plant_args)
-            bad = not (abs(eta[4]) < theta_guard)
+            plant_step_rk4(eta, nu, out.tau, inp.tau_dist[k], t[k + 1] - t[k], inp.n_sub, plant)
+            bad = not (abs(eta[4]) < inp.theta_guard)
             for i in range(6):
                 if not (math.isfinite(eta[i]) and math.isfinite(nu[i])):
                     bad = True
             for i in range(6):
-                if not math.isfinite(out_tau[i]):
+                if not math.isfinite(out.tau[i]):
                     bad = True
             if bad:
                 return k + 1
     return OK
 
 
-# ------------------------------------------------------------------------------------------------
 # Numba's on-disk cache of a function is keyed on its own source file only, but the cached machine
-# code also contains the kernels it calls from other files. `run_chunk` calls the control kernels,
-# which call the scaling and vehicle kernels. When any of those files changes, the cached entries of
-# `run_chunk` are dropped so that it is recompiled against the current code (the control kernels
-# register themselves the same way). See `velscale._jit.refresh_stale_cache`.
-# ------------------------------------------------------------------------------------------------
+# code also contains the kernels it calls from other files: when any of those changes, the cached
+# entries of `run_chunk` are dropped (see `velscale._jit.refresh_stale_cache`).
 _DEPENDENCIES = (
     "velscale.control._kernels",
+    "velscale.control._records",
     "velscale.vehicle._kernels",
     "velscale.scaling._kernels",
     "velscale._jit",

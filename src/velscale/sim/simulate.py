@@ -3,9 +3,9 @@
 Before the loop, vectorised: the sample times t_k (nominal k·τ_s, or jittered intervals drawn from a
 seeded `numpy.random.Generator`), the reference p_d, ṗ_d, p̈_d at t_k (eq. 24 / 32), the measurement
 noise, the disturbance and the desired angles used only for e_o (eq. 25-27 corrected, spec §7). Then
-the compiled loop (`velscale.sim._loop.run_chunk`) runs, per sample, the controller kernel
-`velscale.control._kernels.cascade_step` and the plant kernel `velscale.vehicle._kernels.plant_step_rk4`
-(RK4, `n_sub` substeps, τ held), writing preallocated logs. A non-finite state or |θ| at the guard
+the compiled loop (`velscale.sim._loop.run_chunk`, a function of records) runs, per sample, the
+controller kernel `velscale.control._kernels.cascade_step` and the plant kernel
+`velscale.vehicle._kernels.plant_step_rk4` (RK4, `n_sub` substeps, τ held), writing preallocated logs. A non-finite state or |θ| at the guard
 (paper Remark 1) raises `velscale.errors.DivergenceError` with the partial result.
 """
 
@@ -149,44 +149,38 @@ def simulate(scenario: Scenario, progress: ProgressCallback | None = None) -> Si
     dt_log[0] = sc.dt
     dt_log[1:] = np.diff(t)
 
-    logs: dict[str, Any] = {
-        "eta": np.full((n, 6), np.nan),
-        "nu": np.full((n, 6), np.nan),
-        "eta_meas": np.full((n, 6), np.nan),
-        "nubar_c": np.full((n, 4), np.nan),
-        "nubar_s": np.full((n, 4), np.nan),
-        "tau": np.full((n, 6), np.nan),
-        "nu_hat": np.full((n, 6), np.nan),
-        "s_v": np.full(n, np.nan),
-        "s_a": np.full(n, np.nan),
-        "amp_mask": np.zeros(n, dtype=np.int64),
-        "rate_mask": np.zeros(n, dtype=np.int64),
-    }
-    eta = np.array(sc.eta0, dtype=np.float64)
-    nu = np.array(sc.nu0, dtype=np.float64)
-    eta_m = np.empty(6)
-    plant_args = sc.vehicle.kernel_args()
-    ctrl = controller_for(sc)
-    cascade_args = ctrl.kernel_args()
-    buf = ctrl.outputs
-    outs = (buf.nubar_c, buf.nubar_s, buf.tau, buf.nu_hat)
+    logs = _loop.Logs(
+        eta=np.full((n, 6), np.nan),
+        nu=np.full((n, 6), np.nan),
+        eta_meas=np.full((n, 6), np.nan),
+        nubar_c=np.full((n, 4), np.nan),
+        nubar_s=np.full((n, 4), np.nan),
+        tau=np.full((n, 6), np.nan),
+        nu_hat=np.full((n, 6), np.nan),
+        s_v=np.full(n, np.nan),
+        s_a=np.full(n, np.nan),
+        amp_mask=np.zeros(n, dtype=np.int64),
+        rate_mask=np.zeros(n, dtype=np.int64),
+    )
+    inputs = _loop.LoopInputs(t, p_d, dp_d, ddp_d, noise, tau_dist, int(sc.n_sub), THETA_GUARD)
+    state = _loop.PlantState(
+        np.array(sc.eta0, dtype=np.float64), np.array(sc.nu0, dtype=np.float64), np.empty(6)
+    )
+    eta, nu = state.eta, state.nu
+    plant = sc.vehicle.kernel_record()
+    ctrl = controller_for(sc).kernel_record()
 
     chunk = n if progress is None else max(1, round(1.0 / sc.dt))
     status = _loop.OK
     for k0 in range(0, n, chunk):
         k1 = min(n, k0 + chunk)
-        status = _loop.run_chunk(
-            k0, k1, t, p_d, dp_d, ddp_d, noise, tau_dist, sc.n_sub, THETA_GUARD, eta, nu, eta_m,
-            logs["eta"], logs["nu"], logs["eta_meas"], logs["nubar_c"], logs["nubar_s"],
-            logs["tau"], logs["nu_hat"], logs["s_v"], logs["s_a"], logs["amp_mask"],
-            logs["rate_mask"], *outs, plant_args, cascade_args,
-        )  # fmt: skip
+        status = _loop.run_chunk(k0, k1, inputs, plant, state, ctrl, logs)
         if progress is not None:
             progress(k1 if status == _loop.OK else status, n)
         if status != _loop.OK:
             break
 
-    result = SimResult(t=t, dt=dt_log, eta_d=eta_d, scenario=sc, **logs)
+    result = SimResult(t=t, dt=dt_log, eta_d=eta_d, scenario=sc, **logs._asdict())
     if status != _loop.OK:
         k = int(status)
         state = ", ".join(f"{v:.4g}" for v in eta)

@@ -13,19 +13,33 @@ with C from a₁ = M₁₁ν₁ + M₁₂ν₂, a₂ = M₂₁ν₁ + M₂₂ν�
 g(η) = [(W−B)sθ, −(W−B)cθsφ, −(W−B)cθcφ, BG·B·cθsφ, BG·B·sθ, 0] (centre of buoyancy BG above the CG).
 
 These kernels check nothing and never allocate on the hot path: `plant_rhs` and `plant_step_rk4`
-use the scratch array ``work`` carried in ``plant_args`` (see `velscale.vehicle.RigidBody.kernel_args`).
-
-``plant_args`` order (all float64): ``(M (6,6), M_inv (6,6), S_act (6,6), d_l (6,), d_q (6,), W, B_f,
-BG, work (8,6))`` with W = m g (N), B_f the buoyancy (N), BG the metacentric height (m).
+read the vehicle from one `PlantModel` record (`velscale.vehicle.RigidBody.kernel_record`), which also
+carries their scratch array ``work``.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import NDArray
 
 from velscale._jit import njit
+
+
+class PlantModel(NamedTuple):
+    """The plant of spec §2 as the compiled kernels read it (`RigidBody.kernel_record`)."""
+
+    M: NDArray[np.float64]  #: (6, 6) M_RB + M_A, kg and kg m²
+    M_inv: NDArray[np.float64]  #: (6, 6) M⁻¹
+    S_act: NDArray[np.float64]  #: (6, 6) actuation matrix
+    d_l: NDArray[np.float64]  #: (6,) linear damping, N s/m and N m s/rad
+    d_q: NDArray[np.float64]  #: (6,) quadratic damping, N s²/m² and N m s²/rad²
+    W: float  #: weight m g, N
+    B_f: float  #: buoyancy, N
+    BG: float  #: centre of buoyancy above the CG, m
+    work: NDArray[np.float64]  #: (8, 6) scratch of `plant_rhs` / `plant_step_rk4` (one loop at a time)
 
 
 @njit
@@ -129,11 +143,14 @@ def global_to_body(eta, v, out):  # type: ignore[no-untyped-def]
 
 
 @njit
-def plant_rhs(eta, nu, tau, tau_dist, deta, dnu, M, M_inv, S_act, d_l, d_q, W, B_f, BG, work):  # type: ignore[no-untyped-def]
+def plant_rhs(eta, nu, tau, tau_dist, deta, dnu, plant):  # type: ignore[no-untyped-def]
     """deta = J(η)ν (eq. 2), dnu = M⁻¹(S_act τ + τ_dist − C(ν)ν − D(ν)ν − g(η)) (spec §2, eq. 5).
 
-    Uses row 7 of `work` as the generalised-force accumulator; `deta`/`dnu` must not alias inputs.
+    `plant` is a `PlantModel`; row 7 of ``plant.work`` is the generalised-force accumulator.
+    `deta`/`dnu` must not alias inputs.
     """
+    M, M_inv, S_act, d_l, d_q = plant.M, plant.M_inv, plant.S_act, plant.d_l, plant.d_q
+    W, B_f, BG, work = plant.W, plant.B_f, plant.BG, plant.work
     body_to_global(eta, nu, deta)
     # a = M ν, split as a₁ (linear) and a₂ (angular) momentum.
     a1x = 0.0
@@ -183,11 +200,12 @@ def plant_rhs(eta, nu, tau, tau_dist, deta, dnu, M, M_inv, S_act, d_l, d_q, W, B
 
 
 @njit
-def plant_step_rk4(eta, nu, tau, tau_dist, dt, n_sub, M, M_inv, S_act, d_l, d_q, W, B_f, BG, work):  # type: ignore[no-untyped-def]
+def plant_step_rk4(eta, nu, tau, tau_dist, dt, n_sub, plant):  # type: ignore[no-untyped-def]
     """Advance `eta`, `nu` in place over `dt` with classic RK4, `n_sub` equal substeps, τ held (spec §2, §9).
 
-    Rows 0-6 of `work` hold the stage state and derivatives; row 7 is used by `plant_rhs`.
+    Rows 0-5 of ``plant.work`` hold the stage state and derivatives; row 7 is used by `plant_rhs`.
     """
+    work = plant.work
     h = dt / n_sub
     e_t = work[0]
     n_t = work[1]
@@ -197,28 +215,28 @@ def plant_step_rk4(eta, nu, tau, tau_dist, dt, n_sub, M, M_inv, S_act, d_l, d_q,
     acc_n = work[5]
     for _ in range(n_sub):
         # stage 1
-        plant_rhs(eta, nu, tau, tau_dist, de, dn, M, M_inv, S_act, d_l, d_q, W, B_f, BG, work)
+        plant_rhs(eta, nu, tau, tau_dist, de, dn, plant)
         for i in range(6):
             acc_e[i] = de[i]
             acc_n[i] = dn[i]
             e_t[i] = eta[i] + 0.5 * h * de[i]
             n_t[i] = nu[i] + 0.5 * h * dn[i]
         # stage 2
-        plant_rhs(e_t, n_t, tau, tau_dist, de, dn, M, M_inv, S_act, d_l, d_q, W, B_f, BG, work)
+        plant_rhs(e_t, n_t, tau, tau_dist, de, dn, plant)
         for i in range(6):
             acc_e[i] += 2.0 * de[i]
             acc_n[i] += 2.0 * dn[i]
             e_t[i] = eta[i] + 0.5 * h * de[i]
             n_t[i] = nu[i] + 0.5 * h * dn[i]
         # stage 3
-        plant_rhs(e_t, n_t, tau, tau_dist, de, dn, M, M_inv, S_act, d_l, d_q, W, B_f, BG, work)
+        plant_rhs(e_t, n_t, tau, tau_dist, de, dn, plant)
         for i in range(6):
             acc_e[i] += 2.0 * de[i]
             acc_n[i] += 2.0 * dn[i]
             e_t[i] = eta[i] + h * de[i]
             n_t[i] = nu[i] + h * dn[i]
         # stage 4
-        plant_rhs(e_t, n_t, tau, tau_dist, de, dn, M, M_inv, S_act, d_l, d_q, W, B_f, BG, work)
+        plant_rhs(e_t, n_t, tau, tau_dist, de, dn, plant)
         for i in range(6):
             eta[i] += h / 6.0 * (acc_e[i] + de[i])
             nu[i] += h / 6.0 * (acc_n[i] + dn[i])

@@ -30,6 +30,7 @@ import numpy as np
 from velscale._validate import FloatArray, finite_array, finite_scalar, positive_int, readonly
 from velscale.errors import ValidationError
 from velscale.vehicle import _kernels as _k
+from velscale.vehicle._kernels import PlantModel
 from velscale.vehicle.kinematics import _check_theta, _vec6
 
 _DOF_UNITS = ("kg", "kg", "kg", "kg m^2", "kg m^2", "kg m^2")
@@ -108,7 +109,7 @@ class RigidBody:
     -----
     Derived (read-only) attributes: `M` = M_RB + M_A (6, 6), `M_inv`, `W` = m g (N). The plant itself
     is `dynamics` / `step_rk4` (checked) or the compiled `velscale.vehicle._kernels.plant_rhs` /
-    `plant_step_rk4` with ``*body.kernel_args()``. The checked wrappers share one cached copy of the
+    `plant_step_rk4` with ``body.kernel_record()``. The checked wrappers share one cached copy of the
     parameters and allocate only their (8, 6) scratch per call, so they may be called from several
     threads at once.
     """
@@ -156,8 +157,8 @@ class RigidBody:
         s(self, "M", readonly(M))
         s(self, "M_inv", readonly(np.asarray(np.linalg.inv(M), dtype=np.float64)))
         s(self, "W", m * g)
-        # The parameter part of `kernel_args` for the checked wrappers `dynamics` / `step_rk4`:
-        # private writable copies (the same array types as `kernel_args`, so one compiled
+        # The parameter part of `kernel_record` for the checked wrappers `dynamics` / `step_rk4`:
+        # private writable copies (the same array types as `kernel_record`, so one compiled
         # specialisation serves both), built once; each call adds its own fresh `work` scratch.
         s(self, "_plant", self._plant_params())
 
@@ -204,6 +205,7 @@ class RigidBody:
         )
 
     def _plant_params(self) -> tuple[Any, ...]:
+        """Writable copies of the parameter fields of `PlantModel` (all but ``work``)."""
         return (
             np.array(self.M),
             np.array(self.M_inv),
@@ -215,28 +217,18 @@ class RigidBody:
             float(self.BG),
         )
 
-    def kernel_args(self) -> tuple[Any, ...]:
-        """Arguments `*plant_args` of `velscale.vehicle._kernels.plant_rhs` / `plant_step_rk4`.
+    def kernel_record(self) -> PlantModel:
+        """The `velscale.vehicle._kernels.PlantModel` read by `plant_rhs` / `plant_step_rk4`.
 
         Returns
         -------
-        tuple
-            ``(M, M_inv, S_act, d_l, d_q, W, B_f, BG, work)``:
-
-            0. ``M`` (6, 6) float64, kg / kg m² — M_RB + M_A.
-            1. ``M_inv`` (6, 6) float64 — its inverse.
-            2. ``S_act`` (6, 6) float64 — actuation matrix.
-            3. ``d_l`` (6,) float64 — linear damping.
-            4. ``d_q`` (6,) float64 — quadratic damping.
-            5. ``W`` float — weight m g, N.
-            6. ``B_f`` float — buoyancy, N.
-            7. ``BG`` float — centre of buoyancy above the CG, m.
-            8. ``work`` (8, 6) float64 — scratch space of the kernels (fresh, writable, per call).
-
-            The arrays are fresh writable copies, so each tuple can be used by one loop at a time
-            (``work`` is not shareable between concurrently running loops).
+        PlantModel
+            ``M``, ``M_inv``, ``S_act`` (6, 6), ``d_l``, ``d_q`` (6,), ``W`` (N), ``B_f`` (N), ``BG``
+            (m) and ``work`` (8, 6) scratch. The arrays are fresh writable float64 copies, so each
+            record can be used by one loop at a time (``work`` is not shareable between concurrently
+            running loops).
         """
-        return (*self._plant_params(), np.zeros((8, 6)))
+        return PlantModel(*self._plant_params(), np.zeros((8, 6)))
 
     def replace(self, **changes: Any) -> RigidBody:
         """A copy with some parameters changed (validated again); derived fields are recomputed."""
@@ -278,7 +270,7 @@ class RigidBody:
         e, n, t, d = self._inputs(eta, nu, tau, tau_dist)
         deta = np.empty(6)
         dnu = np.empty(6)
-        _k.plant_rhs(e, n, t, d, deta, dnu, *self._args_with_work())
+        _k.plant_rhs(e, n, t, d, deta, dnu, self._record_with_work())
         return deta, dnu
 
     def step_rk4(
@@ -314,12 +306,12 @@ class RigidBody:
         ns = positive_int("n_sub", n_sub)
         e = e.copy()
         n = n.copy()
-        _k.plant_step_rk4(e, n, t, d, h, ns, *self._args_with_work())
+        _k.plant_step_rk4(e, n, t, d, h, ns, self._record_with_work())
         return e, n
 
-    def _args_with_work(self) -> tuple[Any, ...]:
+    def _record_with_work(self) -> PlantModel:
         """The cached parameters plus a fresh (8, 6) scratch (so concurrent calls never share it)."""
-        return (*self._plant, np.zeros((8, 6)))
+        return PlantModel(*self._plant, np.zeros((8, 6)))
 
     def _inputs(
         self, eta: Any, nu: Any, tau: Any, tau_dist: Any
