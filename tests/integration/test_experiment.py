@@ -7,8 +7,9 @@ import json
 import numpy as np
 import pytest
 
+from velscale import realtime as _realtime
 from velscale.analysis import experiment_summary
-from velscale.cli import _realtime, main
+from velscale.cli import main
 from velscale.cli.experiment_cmds import run_loop, start_memory
 from velscale.sim import paper_experiment, simulate
 

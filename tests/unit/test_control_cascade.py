@@ -88,9 +88,18 @@ def test_step_equals_the_compiled_kernel() -> None:
         np.testing.assert_array_equal(st.tau, ob.tau)
         np.testing.assert_array_equal(st.nubar_s, ob.nubar_s)
         np.testing.assert_array_equal(st.nu_hat, ob.nu_hat)
-        assert (st.s_v, st.s_a, st.amp_mask, st.rate_mask) == (r.s_v, r.s_a, r.amp_mask, r.rate_mask)
+        assert (st.s_v, st.s_a, st.amp_mask, st.rate_mask) == (
+            r.s_v,
+            r.s_a,
+            r.amp_mask,
+            r.rate_mask,
+        )
         assert (st.dt, st.active, st.theta_a, st.psi_a, st.vfo_flags) == (
-            r.dt, r.active, r.theta_a, r.psi_a, r.vfo_flags
+            r.dt,
+            r.active,
+            r.theta_a,
+            r.psi_a,
+            r.vfo_flags,
         )
         VK.plant_step_rk4(eta, nu, np.array(st.tau), dist, DT, 5, args)
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from velscale.cli._realtime import run_fixed_rate, time_interleaved, time_steps
 from velscale.errors import ValidationError
+from velscale.realtime import run_fixed_rate, time_interleaved, time_steps
 
 
 class FakeClock:

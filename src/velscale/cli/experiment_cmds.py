@@ -30,9 +30,9 @@ from typing import Any
 import numpy as np
 
 from velscale.cli._args import out_dir
-from velscale.cli._realtime import LoopReport, StepTiming, run_fixed_rate, time_interleaved
 from velscale.cli.simulation_cmds import _run, _write_json
 from velscale.errors import DivergenceError, ValidationError
+from velscale.realtime import LoopReport, StepTiming, run_fixed_rate, time_interleaved
 from velscale.scaling.methods import canonical_method
 
 #: The paper's Table 3: loop frequency f (Hz) and std of the sampling time σ_s (s).
@@ -216,12 +216,14 @@ def format_experiment(summary: dict[str, Any]) -> str:
 class _Bench:
     """One airship controller and plant: ``control(t)`` is the timed part, ``advance(dt)`` is not.
 
-    The plant is the scenario's vehicle advanced with `velscale.vehicle._kernels.plant_step_rk4`
-    over each interval with τ held (spec §3 step 6); the controller sees η plus motion-capture noise.
+    The plant is the scenario's vehicle, `velscale.sim.stepping.Plant` (the simulator's RK4 kernel,
+    τ held over each interval, spec §3 step 6); the controller (`CascadeController.step`, with the
+    QP through the composition of the blocks) sees η plus motion-capture noise.
     """
 
     def __init__(self, variant: str, *, noise: bool = True, seed: int = 0) -> None:
         from velscale.sim import controller_for, paper_experiment
+        from velscale.sim.stepping import Plant
 
         use_qp = isinstance(variant, str) and variant.strip().lower() in ("ii-qp", "qp")
         try:
@@ -248,11 +250,9 @@ class _Bench:
             self.scaler = qp
         self.rng = np.random.default_rng(seed)
         self.noise_std = np.r_[np.full(3, sc.noise.position_std), np.full(3, sc.noise.angle_std)]
-        self.eta = np.array(sc.eta0, dtype=np.float64)
-        self.nu = np.array(sc.nu0, dtype=np.float64)
+        self.plant = Plant(sc.vehicle, sc.eta0, sc.nu0, sc.n_sub)
         self.tau = np.zeros(6)
         self.tau_dist = np.ascontiguousarray(np.broadcast_to(sc.tau_dist, (6,)), dtype=np.float64)
-        self.plant_args = sc.vehicle.kernel_args()
         self.t = 0.0
         self.t_prev = 0.0
         self._traj = sc.trajectory
@@ -264,22 +264,20 @@ class _Bench:
         return ref.p[0], ref.dp[0], ref.ddp[0]
 
     def measure(self) -> Any:
-        return self.eta + self.noise_std * self.rng.standard_normal(6)
+        return self.plant.eta + self.noise_std * self.rng.standard_normal(6)
 
     def control(self, t: float, eta_m: Any, ref: tuple[Any, Any, Any]) -> None:
         step = self.ctrl.step(t, eta_m, *ref, scaler=self.scaler)
         self.tau[:] = step.tau
 
     def advance(self, dt: float) -> None:
-        from velscale.vehicle._kernels import plant_step_rk4
-
-        plant_step_rk4(self.eta, self.nu, self.tau, self.tau_dist, dt, self.scenario.n_sub,
-                       *self.plant_args)  # fmt: skip
+        p = self.plant
+        p.advance(self.tau, self.tau_dist, dt)  # |θ| at the guard: the controller raises
         self.t += dt
-        if not (np.isfinite(self.eta).all() and np.isfinite(self.nu).all()):
+        if not (np.isfinite(p.eta).all() and np.isfinite(p.nu).all()):
             raise DivergenceError(
-                f"the simulated plant diverged at t = {self.t:.4f} s: eta = {self.eta.tolist()}, "
-                f"nu = {self.nu.tolist()}",
+                f"the simulated plant diverged at t = {self.t:.4f} s: eta = {p.eta.tolist()}, "
+                f"nu = {p.nu.tolist()}",
                 t=self.t,
             )
 
@@ -409,7 +407,7 @@ def run_loop(
         c0 = clock()
         b.control(t, eta_m, ref)
         ctrl_s.append(clock() - c0)
-        e_p.append(float(np.linalg.norm(ref[0] - b.eta[:3])))
+        e_p.append(float(np.linalg.norm(ref[0] - b.plant.eta[:3])))
         t_log.append(t)
 
     report = run_fixed_rate(step, rate=rate, duration=duration, **kw)

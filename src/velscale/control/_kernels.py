@@ -383,9 +383,7 @@ def cascade_step(t, eta_m, ref, c):  # type: ignore[no-untyped-def]
             start_scaler(c.scaler, o.nu_hat)
         s_v, s_a, amp, rate = scale(c.scaler, o.nubar_c, dt, o.nubar_s)
     adr_stage(active, eta_m, c)
-    return CascadeSample(
-        dt, active, s_v, s_a, amp, rate, guide.theta_a, guide.psi_a, guide.flags
-    )
+    return CascadeSample(dt, active, s_v, s_a, amp, rate, guide.theta_a, guide.psi_a, guide.flags)
 
 
 @njit

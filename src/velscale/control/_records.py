@@ -10,7 +10,7 @@ records; a compiled loop that is handed a record advances that block.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -147,7 +147,7 @@ class CascadeSample(NamedTuple):
     vfo_flags: int  #: `VFOGuide.flags`
 
 
-def plain(record: tuple) -> tuple:  # type: ignore[type-arg]
+def plain(record: tuple[Any, ...]) -> tuple[Any, ...]:
     """`record` with every nested NamedTuple turned into a plain tuple (the same arrays).
 
     Numba types a plain tuple from C (a fingerprint) but a NamedTuple in Python, ≈ 2.5 µs for a

@@ -183,7 +183,9 @@ class CascadeController:
         check_eso_dt(adr_gains.omega_o, self.dt, where="CascadeController")
         units4 = ("m/s", "rad/s", "rad/s", "rad/s")
         nu_m = positive_vector("nu_max", nu_max, size=4, unit=units4)
-        a_m = positive_vector("a_max", a_max, size=4, unit=("m/s^2", "rad/s^2", "rad/s^2", "rad/s^2"))
+        a_m = positive_vector(
+            "a_max", a_max, size=4, unit=("m/s^2", "rad/s^2", "rad/s^2", "rad/s^2")
+        )
         # the blocks of Fig. 2; the compiled record below shares their arrays
         self._vfo = VFOController(vfo_gains, sigma=self.sigma)
         self._vfo._warned = True  # this controller warns about |θ| > θ_max itself, once

@@ -216,7 +216,10 @@ def cascade_sample(
     else:
         if blocks.started[0] == 0.0:  # the start-up rule: a memory reset at T_start (spec §3)
             blocks.started[0] = 1.0
-            scaler.reset(t_prev if t > t_prev else t - adr.dt, start_memory(nu_hat, blocks.nu_max, blocks.bumpless))
+            scaler.reset(
+                t_prev if t > t_prev else t - adr.dt,
+                start_memory(nu_hat, blocks.nu_max, blocks.bumpless),
+            )
         out = scaler.step(t, v.nubar_c)  # 3. scale (spec §5)
         nubar_s = scaled_command(out)
         s_v = float(getattr(out, "s_v", 1.0))

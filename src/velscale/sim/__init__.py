@@ -14,6 +14,7 @@ loads from TOML (`load_scenario`, see ``examples/*.toml``).
 """
 
 from velscale.sim.metrics import Metrics, mean_over_window, performance_indices, tracking_errors
+from velscale.sim.paper import paper_experiment, paper_simulation
 from velscale.sim.results import SimResult
 from velscale.sim.scenario import (
     METHODS,
@@ -21,8 +22,6 @@ from velscale.sim.scenario import (
     SamplingJitter,
     Scenario,
     load_scenario,
-    paper_experiment,
-    paper_simulation,
 )
 from velscale.sim.simulate import controller_for, sample_times, simulate
 from velscale.sim.trajectories import (

@@ -8,7 +8,8 @@ Table 3) as far as the spec reconstructs them (spec §2, §9). Change anything w
 ``dataclasses.replace(scenario, ...)`` (or `Scenario.replace`); every change is validated again.
 
 Scenarios also load from TOML (`load_scenario`, `Scenario.from_toml`); see `examples/*.toml` and
-`Scenario.from_dict` for the schema. Errors name the key: ``limits.a_max[2] = -1 must be > 0 (rad/s^2)``.
+`Scenario.from_dict` for the schema, which lives in `velscale.sim._schema`. Errors name the key:
+``limits.a_max[2] = -1 must be > 0 (rad/s^2)``. The paper's two scenarios are in `velscale.sim.paper`.
 """
 
 from __future__ import annotations
@@ -17,7 +18,6 @@ import dataclasses
 import math
 import os
 import re
-import tomllib
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -25,17 +25,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from velscale._validate import finite_array, positive_int, readonly
-from velscale.control.gains import ADR_AIRSHIP, ADR_SIM, VFO_AIRSHIP, VFO_SIM, ADRGains, VFOGains
-from velscale.errors import ConfigError, ValidationError
-from velscale.scaling.limits import RATE_UNITS, VELOCITY_UNITS, ScalingLimits
+from velscale.control.gains import ADR_SIM, VFO_SIM, ADRGains, VFOGains
+from velscale.errors import ValidationError
+from velscale.scaling.limits import ScalingLimits
 from velscale.scaling.methods import METHOD_NAMES, canonical_method
-from velscale.sim import _config as cfg
 from velscale.sim._config import number
 from velscale.sim.trajectories import (
-    ExperimentTrajectory,
-    SimulationTrajectory,
     Trajectory,
-    trajectory_from_dict,
 )
 from velscale.vehicle import AIRSHIP, SIM, THETA_GUARD, RigidBody
 
@@ -48,8 +44,6 @@ __all__ = [
     "SamplingJitter",
     "Scenario",
     "load_scenario",
-    "paper_experiment",
-    "paper_simulation",
 ]
 
 #: Canonical scaling-method names (spec §5); aliases are those of `velscale.scaling.canonical_method`.
@@ -396,113 +390,21 @@ class Scenario:
             Unknown key (with a close-match hint), wrong type or shape, or a value breaking a rule;
             the message names the dotted key.
         """
-        if not isinstance(data, dict):
-            raise ConfigError(f"a scenario must be a table, got {type(data).__name__}")
-        top = ("base", "name", "method", "seed", "vehicle", "nominal_vehicle", "controller", "gains",
-               "limits",
-               "trajectory", "initial", "time", "disturbance", "noise", "jitter")  # fmt: skip
-        cfg.check_keys(data, top, where="")
-        base_name = data.get("base")
-        if base_name is None:
-            base: Scenario | None = None
-        elif base_name in _BASES:
-            base = _BASES[base_name]()
-        else:
-            raise ConfigError(f"base = {base_name!r} must be one of {sorted(_BASES)}")
-        kw: dict[str, Any] = {}
-        if "name" in data:
-            if not isinstance(data["name"], str):
-                raise ConfigError(f"name = {data['name']!r} must be a string")
-            kw["name"] = data["name"]
-        elif base is None:
-            kw["name"] = "custom"
-        if "method" in data:
-            try:
-                kw["method"] = canonical_method(data["method"])
-            except ValidationError as exc:
-                raise ConfigError(str(exc)) from exc
-        if "seed" in data:
-            seed = data["seed"]
-            if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-                raise ConfigError(f"seed = {seed!r} must be an integer >= 0")
-            kw["seed"] = seed
-        kw.update(_vehicle_from(data, base))
-        if "nominal_vehicle" in data:
-            default = kw.get("vehicle", base.vehicle if base is not None else None)
-            kw["nominal_vehicle"] = _body_from(data, "nominal_vehicle", default)
-        kw.update(_controller_from(data))
-        if "gains" in data:
-            g = cfg.table(data, "gains", where="")
-            cur = (
-                _gains_dict(base.vfo_gains, base.adr_gains)
-                if base is not None
-                else _gains_dict(VFOGains(), ADRGains())
-            )
-            cfg.check_keys(g, cur, where="gains")
-            for key, val in g.items():
-                cur[key] = cfg.scalar(val, f"gains.{key}", unit=_GAIN_UNITS[key], positive=True)
-            vfo = {k: cur[k] for k in _VFO_KEYS}
-            adr = {k: cur[k] for k in _ADR_KEYS}
-            kw["vfo_gains"] = _wrap(lambda: VFOGains(**vfo), "gains")
-            kw["adr_gains"] = _wrap(lambda: ADRGains(**adr), "gains")
-        kw.update(_limits_from(data, base))
-        if "trajectory" in data:
-            kw["trajectory"] = trajectory_from_dict(cfg.table(data, "trajectory", where=""))
-        elif base is None:
-            raise ConfigError(
-                "trajectory is missing (add [trajectory] with kind = 'eq24' or 'eq32')"
-            )
-        kw.update(_initial_time_from(data))
-        if "disturbance" in data:
-            d = cfg.table(data, "disturbance", where="")
-            cfg.check_keys(d, ("tau_dist", "amplitude", "frequency"), where="disturbance")
-            if "tau_dist" in d:
-                kw["tau_dist"] = cfg.vector(d["tau_dist"], "disturbance.tau_dist", size=6,
-                                            unit=_TAU_UNITS)  # fmt: skip
-            if "amplitude" in d:
-                kw["dist_amplitude"] = cfg.vector(d["amplitude"], "disturbance.amplitude", size=6,
-                                                  unit=_TAU_UNITS)  # fmt: skip
-            if "frequency" in d:
-                kw["dist_frequency"] = d["frequency"]
-        if "noise" in data:
-            kw["noise"] = _noise_from(cfg.table(data, "noise", where=""), base)
-        if "jitter" in data:
-            j = cfg.table(data, "jitter", where="")
-            cur_j = (base.jitter if base is not None else SamplingJitter()).to_dict()
-            cfg.check_keys(j, cur_j, where="jitter")
-            if "kind" in j:
-                if j["kind"] not in _JITTER_KINDS:
-                    raise ConfigError(
-                        f"jitter.kind = {j['kind']!r} must be one of {list(_JITTER_KINDS)}"
-                    )
-                cur_j["kind"] = j["kind"]
-            if "scale" in j:
-                cur_j["scale"] = cfg.scalar(j["scale"], "jitter.scale", unit="s", nonnegative=True)
-            if "min_fraction" in j:
-                cur_j["min_fraction"] = cfg.scalar(
-                    j["min_fraction"], "jitter.min_fraction", positive=True
-                )
-            kw["jitter"] = _wrap(lambda: SamplingJitter(**cur_j), "jitter")
-        if base is not None:
-            return _wrap_scenario(lambda: base.replace(**kw))
-        return _wrap_scenario(lambda: cls(**kw))
+        from velscale.sim._schema import scenario_from_dict
+
+        return scenario_from_dict(data)
 
     @classmethod
     def from_toml(cls, path: str | os.PathLike[str]) -> Scenario:
-        """Load a scenario from a TOML file (schema: `from_dict`); errors name the file and the key."""
-        try:
-            with open(path, "rb") as fh:
-                data = tomllib.load(fh)
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-            raise ConfigError(f"{os.fspath(path)}: invalid TOML: {exc}") from exc
-        try:
-            return cls.from_dict(data)
-        except ValidationError as exc:  # ConfigError included: every message gets the file name
-            raise ConfigError(f"{os.fspath(path)}: {exc}") from exc
+        """Load a scenario from a TOML file (schema: `from_dict`); errors name the file and the key.
+
+        A UTF-8 byte-order mark at the start of the file is accepted (as for CSV logs).
+        """
+        from velscale.sim._schema import load_scenario
+
+        return load_scenario(path)
 
 
-_GAIN_UNITS = {"k_p": "1/s", "k_a": "1/s", "k_phi": "1/s", "theta_max": "rad", "eps_h": "m/s",
-               "omega_c": "rad/s", "omega_o": "rad/s"}  # fmt: skip
 _VFO_KEYS = ("k_p", "k_a", "k_phi", "theta_max", "eps_h")
 _ADR_KEYS = ("omega_c", "omega_o")
 
@@ -510,90 +412,6 @@ _ADR_KEYS = ("omega_c", "omega_o")
 def _gains_dict(vfo: VFOGains, adr: ADRGains) -> dict[str, float]:
     out = {k: float(getattr(vfo, k)) for k in _VFO_KEYS}
     out.update({k: float(getattr(adr, k)) for k in _ADR_KEYS})
-    return out
-
-
-_VEHICLE_UNITS = {"m": "kg", "B_f": "N", "BG": "m", "g": "m/s^2"}
-
-
-def _wrap(fn: Any, where: str) -> Any:
-    """Run `fn`, turning a ValidationError into a ConfigError prefixed by `where`."""
-    try:
-        return fn()
-    except ConfigError:
-        raise
-    except ValidationError as exc:
-        prefix = f"{where}." if where else ""
-        raise ConfigError(f"{prefix}{exc}") from exc
-
-
-#: TOML key of each `Scenario` field whose key is not the field name itself.
-_FIELD_KEYS = {
-    "t_start": "controller.t_start", "sigma": "controller.sigma",
-    "bumpless": "controller.bumpless", "nominal_mass_scale": "controller.nominal_mass_scale",
-    "eta0": "initial.eta0", "nu0": "initial.nu0", "t_end": "time.t_end", "dt": "time.dt",
-    "n_sub": "time.n_sub", "tau_dist": "disturbance.tau_dist",
-    "dist_amplitude": "disturbance.amplitude", "dist_frequency": "disturbance.frequency",
-}  # fmt: skip
-
-
-def _wrap_scenario(fn: Any) -> Any:
-    """Run `fn` (building the Scenario), naming the TOML key in a ValidationError of a field."""
-    try:
-        return fn()
-    except ConfigError:
-        raise
-    except ValidationError as exc:
-        msg = str(exc)
-        for name, key in _FIELD_KEYS.items():
-            if msg.startswith((name + " ", name + "[")):
-                msg = key + msg[len(name) :]
-                break
-        raise ConfigError(msg) from exc
-
-
-def _vehicle_from(data: dict[str, Any], base: Scenario | None) -> dict[str, Any]:
-    if "vehicle" not in data:
-        if base is None:
-            raise ConfigError("vehicle is missing (add [vehicle] with preset = 'SIM' or 'AIRSHIP')")
-        return {}
-    return {"vehicle": _body_from(data, "vehicle", base.vehicle if base is not None else None)}
-
-
-def _body_from(data: dict[str, Any], key: str, default: RigidBody | None) -> RigidBody:
-    """A RigidBody from table `key`: ``preset`` plus parameter overrides, or every parameter."""
-    v = cfg.table(data, key, where="")
-    params = [f.name for f in dataclasses.fields(RigidBody) if f.init]
-    cfg.check_keys(v, ["preset", *params], where=key)
-    preset = v.pop("preset", None)
-    if preset is not None:
-        if preset not in PRESETS:
-            raise ConfigError(f"{key}.preset = {preset!r} must be one of {sorted(PRESETS)}")
-        body = PRESETS[preset]
-    elif default is not None and not set(params) - {"g"} <= set(v):
-        body = default
-    else:
-        missing = [p for p in params if p not in v and p != "g"]
-        if missing:
-            raise ConfigError(f"{key}: give preset = 'SIM' | 'AIRSHIP' or all of {missing}")
-        vals = _vehicle_values(v, key)
-        return _wrap(lambda: RigidBody(**vals), key)
-    if not v:
-        return body
-    vals = _vehicle_values(v, key)
-    return _wrap(lambda: body.replace(**vals), key)
-
-
-def _vehicle_values(v: dict[str, Any], key: str = "vehicle") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for name, val in v.items():
-        if name in _VEHICLE_UNITS:
-            out[name] = cfg.scalar(val, f"{key}.{name}", unit=_VEHICLE_UNITS[name])
-        else:
-            try:
-                out[name] = np.asarray(val, dtype=np.float64)
-            except (TypeError, ValueError) as exc:
-                raise ConfigError(f"{key}.{name} = {val!r} must be numbers") from exc
     return out
 
 
@@ -610,189 +428,6 @@ def _body_dict(body: RigidBody) -> dict[str, Any]:
     return out
 
 
-def _controller_from(data: dict[str, Any]) -> dict[str, Any]:
-    if "controller" not in data:
-        return {}
-    c = cfg.table(data, "controller", where="")
-    cfg.check_keys(c, ("t_start", "sigma", "bumpless", "nominal_mass_scale"), where="controller")
-    kw: dict[str, Any] = {}
-    if "t_start" in c:
-        kw["t_start"] = cfg.scalar(c["t_start"], "controller.t_start", unit="s", nonnegative=True)
-    if "sigma" in c:
-        if c["sigma"] not in (1, -1) or isinstance(c["sigma"], bool):
-            raise ConfigError(f"controller.sigma = {c['sigma']!r} must be 1 or -1")
-        kw["sigma"] = int(c["sigma"])
-    if "bumpless" in c:
-        if not isinstance(c["bumpless"], bool):
-            raise ConfigError(f"controller.bumpless = {c['bumpless']!r} must be true or false")
-        kw["bumpless"] = c["bumpless"]
-    if "nominal_mass_scale" in c:
-        kw["nominal_mass_scale"] = cfg.scalar(
-            c["nominal_mass_scale"], "controller.nominal_mass_scale", positive=True
-        )
-    return kw
-
-
-def _limits_from(data: dict[str, Any], base: Scenario | None) -> dict[str, Any]:
-    if "limits" not in data:
-        if base is None:
-            raise ConfigError("limits is missing (add [limits] with nu_max and a_max)")
-        return {}
-    lim = cfg.table(data, "limits", where="")
-    cfg.check_keys(lim, ("nu_max", "a_max"), where="limits")
-    cur: dict[str, Any] = {"nu_max": None, "a_max": None}
-    if base is not None:
-        cur = {"nu_max": base.limits.nu_max, "a_max": base.limits.a_max}
-    for key, units in (("nu_max", VELOCITY_UNITS), ("a_max", RATE_UNITS)):
-        if key in lim:
-            cur[key] = cfg.vector(lim[key], f"limits.{key}", size=4, unit=units, positive=True,
-                                  broadcast=True)  # fmt: skip
-        elif cur[key] is None:
-            raise ConfigError(f"limits.{key} is missing")
-    return {"limits": _wrap(lambda: ScalingLimits(nu_max=cur["nu_max"], a_max=cur["a_max"]),
-                            "limits")}  # fmt: skip
-
-
-def _initial_time_from(data: dict[str, Any]) -> dict[str, Any]:
-    kw: dict[str, Any] = {}
-    if "initial" in data:
-        ini = cfg.table(data, "initial", where="")
-        cfg.check_keys(ini, ("eta0", "nu0"), where="initial")
-        if "eta0" in ini:
-            kw["eta0"] = cfg.vector(ini["eta0"], "initial.eta0", size=6, unit=_ETA_UNITS)
-        if "nu0" in ini:
-            kw["nu0"] = cfg.vector(ini["nu0"], "initial.nu0", size=6, unit=_NU_UNITS)
-    if "time" in data:
-        tm = cfg.table(data, "time", where="")
-        cfg.check_keys(tm, ("t_end", "dt", "n_sub"), where="time")
-        if "t_end" in tm:
-            kw["t_end"] = cfg.scalar(tm["t_end"], "time.t_end", unit="s", positive=True)
-        if "dt" in tm:
-            kw["dt"] = cfg.scalar(tm["dt"], "time.dt", unit="s", positive=True)
-        if "n_sub" in tm:
-            n = tm["n_sub"]
-            if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-                raise ConfigError(f"time.n_sub = {n!r} must be an integer >= 1")
-            kw["n_sub"] = n
-    return kw
-
-
-def _noise_from(n: dict[str, Any], base: Scenario | None) -> MeasurementNoise:
-    cfg.check_keys(n, ("position_std", "angle_std", "angle_std_deg"), where="noise")
-    cur = (base.noise if base is not None else MeasurementNoise()).to_dict()
-    if "angle_std" in n and "angle_std_deg" in n:
-        raise ConfigError("noise: give angle_std (rad) or angle_std_deg (deg), not both")
-    if "position_std" in n:
-        cur["position_std"] = cfg.scalar(n["position_std"], "noise.position_std", unit="m",
-                                         nonnegative=True)  # fmt: skip
-    if "angle_std" in n:
-        cur["angle_std"] = cfg.scalar(
-            n["angle_std"], "noise.angle_std", unit="rad", nonnegative=True
-        )
-    if "angle_std_deg" in n:
-        deg = cfg.scalar(n["angle_std_deg"], "noise.angle_std_deg", unit="deg", nonnegative=True)
-        cur["angle_std"] = math.radians(deg)
-    return _wrap(lambda: MeasurementNoise(**cur), "noise")
-
-
 def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     """Load a `Scenario` from a TOML file (same as `Scenario.from_toml`)."""
     return Scenario.from_toml(path)
-
-
-# ---------------------------------------------------------------------------- the paper's scenarios
-def paper_simulation(method: str = "I", **overrides: Any) -> Scenario:
-    """The paper's simulation study (§4, Table 1, Fig. 4) with the settings of spec §9.
-
-    SIM vehicle (spec §2, S_act = I₆), reference eq. 24, ν_im = a_im = 1 (i = 1..4), gains k_p = 1,
-    k_a = k_φ = 2, ω_c = 7, ω_o = 35, τ_s = 0.01 s with RK4 in 5 substeps, T_start = 5 s, 50 s,
-    σ = +1, η₀ = [−6, −6, −2, 0, 0, 0] (a guess calibrated to J_p^{5,50} ≈ 2, spec §9), ν₀ = 0.
-
-    Parameters
-    ----------
-    method : {"I", "II", "saturation", "none"}
-        Scaling method.
-    **overrides
-        Any `Scenario` field, e.g. ``nominal_mass_scale=0.7`` or ``tau_dist=[1, 0.5, 0, 0, 0, 0.2]``.
-
-    Notes
-    -----
-    Reconstructed, not from the paper: the vehicle parameters (spec §2 SIM), the gains (spec §4.5, §6)
-    and η₀ (spec §9); the paper states the trajectory, the limits, T_start and the horizon.
-    """
-    sc = Scenario(
-        name="paper-simulation",
-        vehicle=SIM,
-        limits=ScalingLimits(nu_max=np.full(4, 1.0), a_max=np.full(4, 1.0)),
-        trajectory=SimulationTrajectory(),
-        method=method,
-        vfo_gains=VFO_SIM,
-        adr_gains=ADR_SIM,
-        eta0=np.array([-6.0, -6.0, -2.0, 0.0, 0.0, 0.0]),
-        nu0=np.zeros(6),
-        t_end=50.0,
-        dt=0.01,
-        n_sub=5,
-        t_start=5.0,
-        sigma=1,
-    )
-    return sc.replace(**overrides) if overrides else sc
-
-
-def paper_experiment(
-    method: str = "I", noise: bool = True, seed: int = 0, **overrides: Any
-) -> Scenario:
-    """The paper's airship experiment (§5, Fig. 6, Table 3) in simulation, spec §2 AIR and §9.
-
-    AIRSHIP vehicle (S_act = diag(1, 0, 1, 0, 1, 1): no sway force, roll passive), reference eq. 32,
-    limits ν_1m = 0.25 m/s, a_1m = 0.1 m/s², ν_im = 0.2 rad/s, a_im = 0.4 rad/s² (i = 2..4), gains
-    k_p = 0.5, k_a = k_φ = 1, ω_c = 2, ω_o = 10, τ_s = 0.006 s (≈165 Hz, Table 3), 60 s (a guess),
-    T_start = 5 s, η₀ = [0, −0.6, 0.8, 0, 0, 0], bumpless start. With `noise`, motion-capture noise
-    σ = 1 mm and 0.2° (spec §9) and Gaussian sampling jitter with σ = 0.3 ms (Table 3, method I); the
-    measured interval is what the controller uses.
-
-    Parameters
-    ----------
-    method : {"I", "II", "saturation", "none"}
-        Scaling method.
-    noise : bool
-        Measurement noise and sampling jitter on (True) or both off.
-    seed : int
-        Seed of the noise and jitter generator.
-    **overrides
-        Any `Scenario` field (e.g. ``jitter=SamplingJitter()`` to keep noise but drop jitter).
-
-    Notes
-    -----
-    Reconstructed, not from the paper: the airship parameters (spec §2 AIR), the gains, η₀, the 60-s
-    horizon (spec §9 guesses), the noise levels (spec §9) and the jitter model — the paper gives only
-    the mean rate and σ_s of the sampling interval (Table 3), so δ_k is taken Gaussian and independent.
-    """
-    sc = Scenario(
-        name="paper-experiment",
-        vehicle=AIRSHIP,
-        limits=ScalingLimits(
-            nu_max=np.array([0.25, 0.2, 0.2, 0.2]), a_max=np.array([0.1, 0.4, 0.4, 0.4])
-        ),
-        trajectory=ExperimentTrajectory(),
-        method=method,
-        vfo_gains=VFO_AIRSHIP,
-        adr_gains=ADR_AIRSHIP,
-        eta0=np.array([0.0, -0.6, 0.8, 0.0, 0.0, 0.0]),
-        nu0=np.zeros(6),
-        t_end=60.0,
-        dt=0.006,
-        n_sub=5,
-        t_start=5.0,
-        sigma=1,
-        noise=MeasurementNoise(position_std=1e-3, angle_std=math.radians(0.2))
-        if noise
-        else MeasurementNoise(),
-        jitter=SamplingJitter(kind="normal", scale=3e-4) if noise else SamplingJitter(),
-        seed=seed,
-        bumpless=True,
-    )
-    return sc.replace(**overrides) if overrides else sc
-
-
-_BASES = {"paper-simulation": paper_simulation, "paper-experiment": paper_experiment}

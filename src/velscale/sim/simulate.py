@@ -12,7 +12,6 @@ controller kernel `velscale.control._kernels.cascade_step` and the plant kernel
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -131,6 +130,33 @@ def simulate(scenario: Scenario, progress: ProgressCallback | None = None) -> Si
 
         raise ValidationError(f"scenario must be a Scenario, got {type(scenario).__name__}")
     sc = scenario
+    inputs, eta_d, dt_log = loop_inputs(sc)
+    n = inputs.t.size
+    logs = empty_logs(n)
+    state = _loop.PlantState(
+        np.array(sc.eta0, dtype=np.float64), np.array(sc.nu0, dtype=np.float64), np.empty(6)
+    )
+    plant = sc.vehicle.kernel_record()
+    ctrl = controller_for(sc).kernel_record()
+
+    chunk = n if progress is None else max(1, round(1.0 / sc.dt))
+    status = _loop.OK
+    for k0 in range(0, n, chunk):
+        k1 = min(n, k0 + chunk)
+        status = _loop.run_chunk(k0, k1, inputs, plant, state, ctrl, logs)
+        if progress is not None:
+            progress(k1 if status == _loop.OK else status, n)
+        if status != _loop.OK:
+            break
+    return finish(sc, inputs.t, dt_log, eta_d, logs, state, status)
+
+
+def loop_inputs(sc: Scenario) -> tuple[_loop.LoopInputs, FloatArray, FloatArray]:
+    """Everything the loop reads, generated before it: (`LoopInputs`, η_d (N, 6), dt log (N,)).
+
+    Sample times, then (from the same seeded generator) the measurement noise; the reference at
+    t_k (spec §7), the disturbance and the desired angles used only for e_o (eq. 25-27 corrected).
+    """
     rng = np.random.default_rng(sc.seed)
     t = sample_times(sc, rng)
     n = t.size
@@ -148,8 +174,13 @@ def simulate(scenario: Scenario, progress: ProgressCallback | None = None) -> Si
     dt_log = np.empty(n)
     dt_log[0] = sc.dt
     dt_log[1:] = np.diff(t)
+    inputs = _loop.LoopInputs(t, p_d, dp_d, ddp_d, noise, tau_dist, int(sc.n_sub), THETA_GUARD)
+    return inputs, eta_d, dt_log
 
-    logs = _loop.Logs(
+
+def empty_logs(n: int) -> _loop.Logs:
+    """Logs for `n` samples: NaN (zeros for the integer masks) until written."""
+    return _loop.Logs(
         eta=np.full((n, 6), np.nan),
         nu=np.full((n, 6), np.nan),
         eta_meas=np.full((n, 6), np.nan),
@@ -162,28 +193,24 @@ def simulate(scenario: Scenario, progress: ProgressCallback | None = None) -> Si
         amp_mask=np.zeros(n, dtype=np.int64),
         rate_mask=np.zeros(n, dtype=np.int64),
     )
-    inputs = _loop.LoopInputs(t, p_d, dp_d, ddp_d, noise, tau_dist, int(sc.n_sub), THETA_GUARD)
-    state = _loop.PlantState(
-        np.array(sc.eta0, dtype=np.float64), np.array(sc.nu0, dtype=np.float64), np.empty(6)
-    )
-    eta, nu = state.eta, state.nu
-    plant = sc.vehicle.kernel_record()
-    ctrl = controller_for(sc).kernel_record()
 
-    chunk = n if progress is None else max(1, round(1.0 / sc.dt))
-    status = _loop.OK
-    for k0 in range(0, n, chunk):
-        k1 = min(n, k0 + chunk)
-        status = _loop.run_chunk(k0, k1, inputs, plant, state, ctrl, logs)
-        if progress is not None:
-            progress(k1 if status == _loop.OK else status, n)
-        if status != _loop.OK:
-            break
 
+def finish(
+    sc: Scenario,
+    t: FloatArray,
+    dt_log: FloatArray,
+    eta_d: FloatArray,
+    logs: _loop.Logs,
+    state: _loop.PlantState,
+    status: int,
+) -> SimResult:
+    """The `SimResult` of a run, or `DivergenceError` with the partial result when `status` is a
+    failure index (see `velscale.sim._loop.run_chunk`)."""
     result = SimResult(t=t, dt=dt_log, eta_d=eta_d, scenario=sc, **logs._asdict())
     if status != _loop.OK:
+        eta, nu = state.eta, state.nu
         k = int(status)
-        state = ", ".join(f"{v:.4g}" for v in eta)
+        state_s = ", ".join(f"{v:.4g}" for v in eta)
         vel = ", ".join(f"{v:.4g}" for v in nu)
         why = (
             "non-finite state"
@@ -194,7 +221,7 @@ def simulate(scenario: Scenario, progress: ProgressCallback | None = None) -> Si
         )
         msg = (
             f"simulation '{sc.name}' (method {sc.method}) diverged at t = {t[k]:.4f} s: {why}; "
-            f"eta = [{state}], nu = [{vel}]; last good sample t = {t[k - 1]:.4f} s"
+            f"eta = [{state_s}], nu = [{vel}]; last good sample t = {t[k - 1]:.4f} s"
         )
         partial = result.truncated(k, status="diverged", message=msg)
         raise DivergenceError(msg, t=float(t[k]), partial=partial)

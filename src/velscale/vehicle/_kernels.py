@@ -39,7 +39,9 @@ class PlantModel(NamedTuple):
     W: float  #: weight m g, N
     B_f: float  #: buoyancy, N
     BG: float  #: centre of buoyancy above the CG, m
-    work: NDArray[np.float64]  #: (8, 6) scratch of `plant_rhs` / `plant_step_rk4` (one loop at a time)
+    work: NDArray[
+        np.float64
+    ]  #: (8, 6) scratch of `plant_rhs` / `plant_step_rk4` (one loop at a time)
 
 
 @njit

@@ -126,7 +126,7 @@ class RigidBody:
     M: FloatArray = field(init=False, repr=False)
     M_inv: FloatArray = field(init=False, repr=False)
     W: float = field(init=False, repr=False)
-    _plant: tuple[Any, ...] = field(init=False, repr=False)
+    _plant: PlantModel = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         s = object.__setattr__
@@ -204,9 +204,9 @@ class RigidBody:
             + self.BG * self.B_f * (1.0 - math.cos(e[3]) * math.cos(e[4]))
         )
 
-    def _plant_params(self) -> tuple[Any, ...]:
-        """Writable copies of the parameter fields of `PlantModel` (all but ``work``)."""
-        return (
+    def _plant_params(self) -> PlantModel:
+        """A `PlantModel` of writable copies of the parameters, with an empty ``work``."""
+        return PlantModel(
             np.array(self.M),
             np.array(self.M_inv),
             np.array(self.S_act),
@@ -215,6 +215,7 @@ class RigidBody:
             float(self.W),
             float(self.B_f),
             float(self.BG),
+            np.zeros((0, 6)),
         )
 
     def kernel_record(self) -> PlantModel:
@@ -228,7 +229,7 @@ class RigidBody:
             record can be used by one loop at a time (``work`` is not shareable between concurrently
             running loops).
         """
-        return PlantModel(*self._plant_params(), np.zeros((8, 6)))
+        return self._plant_params()._replace(work=np.zeros((8, 6)))
 
     def replace(self, **changes: Any) -> RigidBody:
         """A copy with some parameters changed (validated again); derived fields are recomputed."""
@@ -311,7 +312,7 @@ class RigidBody:
 
     def _record_with_work(self) -> PlantModel:
         """The cached parameters plus a fresh (8, 6) scratch (so concurrent calls never share it)."""
-        return PlantModel(*self._plant, np.zeros((8, 6)))
+        return self._plant._replace(work=np.zeros((8, 6)))
 
     def _inputs(
         self, eta: Any, nu: Any, tau: Any, tau_dist: Any

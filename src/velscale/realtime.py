@@ -1,4 +1,5 @@
-"""Wall-clock harnesses for the control-loop studies (paper §5, Table 3): the CLI's only clock readers.
+"""Wall-clock harnesses for the control-loop studies (paper §5, Table 3): the only clock readers besides
+the benchmarks (the CLI commands `table3` and `loop` call them).
 
 - `time_steps` runs a controller step as fast as it can and records how long each call takes (the
   plant is advanced between calls, outside the timed region): the achievable loop frequency
