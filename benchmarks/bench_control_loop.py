@@ -22,25 +22,30 @@ import time
 import numpy as np
 
 from velscale.cli.experiment_cmds import _Bench, measure_table3, run_loop
-from velscale.control._kernels import cascade_step
+from velscale.control._kernels import cascade_step_plain
+from velscale.control._records import plain
 
 VARIANTS = ("I", "II", "II-qp", "saturation")
 
 
 def kernel_timing(n: int) -> np.ndarray:
-    """Per-call times (s) of the compiled cascade_step for method I, plant advanced untimed."""
+    """Per-call times (s) of the compiled cascade step for method I, plant advanced untimed.
+
+    Called the way `CascadeController.step` calls it (`cascade_step_plain` on the plain nested tuple
+    of the controller's `CascadeState`), without the input checks and the result record.
+    """
     b = _Bench("I")
     dt = b.scenario.dt
     warm = int(np.ceil(b.scenario.t_start / dt)) + 10
     t = np.arange(1, warm + n + 1) * dt
     ref = b.scenario.trajectory(t)
-    args = b.ctrl.kernel_args()
+    rec = plain(b.ctrl.kernel_record())
     tau = b.ctrl.outputs.tau
     out = np.empty(n)
     for k in range(warm + n):
         eta_m = b.measure()
         t0 = time.perf_counter()
-        cascade_step(t[k], eta_m, ref.p[k], ref.dp[k], ref.ddp[k], *args)
+        cascade_step_plain(t[k], eta_m, ref.p[k], ref.dp[k], ref.ddp[k], rec)
         t1 = time.perf_counter()
         if k >= warm:
             out[k - warm] = t1 - t0

@@ -199,8 +199,9 @@ def run_fixed_rate(
         gc.disable()
     try:
         start = clock()
-        overruns, skipped = _ticks(step, clock, sleep, spin, start, period, n_ticks, releases,
-                                   step_times)  # fmt: skip
+        overruns, skipped = _ticks(
+            step, clock, sleep, spin, start, period, n_ticks, releases, step_times
+        )
     finally:
         if pause_gc and gc_was_enabled:
             gc.enable()

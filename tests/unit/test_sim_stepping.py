@@ -9,8 +9,19 @@ from velscale.scaling import ScalingLimits, scale_method_two
 from velscale.sim import paper_experiment, paper_simulation, simulate
 from velscale.sim.stepping import simulate_stepwise
 
-FIELDS = ("eta", "nu", "eta_meas", "nubar_c", "nubar_s", "tau", "nu_hat", "s_v", "s_a",
-          "amp_mask", "rate_mask")  # fmt: skip
+FIELDS = (
+    "eta",
+    "nu",
+    "eta_meas",
+    "nubar_c",
+    "nubar_s",
+    "tau",
+    "nu_hat",
+    "s_v",
+    "s_a",
+    "amp_mask",
+    "rate_mask",
+)
 
 
 def _same(a, b) -> None:  # type: ignore[no-untyped-def]

@@ -56,11 +56,15 @@ def register(subparsers: Any) -> None:
         ),
     )
     p.add_argument("--method", default="I", help="scaling method: I, II, saturation, none")
-    p.add_argument("--compare", action="store_true",
-                   help="run I, II and saturation and write one comparison figure")  # fmt: skip
+    p.add_argument(
+        "--compare",
+        action="store_true",
+        help="run I, II and saturation and write one comparison figure",
+    )
     p.add_argument("--out", type=out_dir, required=True, metavar="DIR", help="output folder")
-    p.add_argument("--no-noise", action="store_true",
-                   help="switch measurement noise and sampling jitter off")  # fmt: skip
+    p.add_argument(
+        "--no-noise", action="store_true", help="switch measurement noise and sampling jitter off"
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of the noise and jitter (default 0)")
     p.add_argument("--t-end", type=float, default=None, metavar="S", help="horizon override, s")
     p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
@@ -76,8 +80,13 @@ def register(subparsers: Any) -> None:
             "paper's Table 3."
         ),
     )
-    q.add_argument("--iterations", type=int, default=20000, metavar="N",
-                   help="timed steps per method (default 20000)")  # fmt: skip
+    q.add_argument(
+        "--iterations",
+        type=int,
+        default=20000,
+        metavar="N",
+        help="timed steps per method (default 20000)",
+    )
     q.add_argument("--json", action="store_true", help="print the results as JSON on stdout")
     q.add_argument(
         "--out", type=out_dir, default=None, metavar="DIR", help="also write table3.json"
@@ -176,12 +185,18 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         result, wall = _run(sc, f"experiment ({sc.method})")
         results[sc.method] = result
         result.save(out / f"experiment_{sc.method}.npz")
-        plot_run(result, out / f"experiment_{sc.method}.png",
-                 title=f"airship experiment (simulated), method {sc.method}")  # fmt: skip
+        plot_run(
+            result,
+            out / f"experiment_{sc.method}.png",
+            title=f"airship experiment (simulated), method {sc.method}",
+        )
         summary["methods"][sc.method] = experiment_record(result, wall)
     if args.compare:
-        plot_comparison(results, out / "experiment_comparison.png",
-                        title="Airship experiment (simulated): scaling methods compared")  # fmt: skip
+        plot_comparison(
+            results,
+            out / "experiment_comparison.png",
+            title="Airship experiment (simulated): scaling methods compared",
+        )
     _write_json(out / "experiment.json", summary)
     if args.json:
         print(json.dumps(summary, indent=2))
@@ -426,8 +441,11 @@ def _cmd_loop(args: argparse.Namespace) -> int:
     from dataclasses import asdict
 
     if sys.stderr.isatty():  # no updating progress line: printing during the loop would add jitter
-        print(f"loop {args.method}: running at {args.rate:g} Hz for {args.duration:g} s of wall-clock "
-              "time ...", file=sys.stderr)  # fmt: skip
+        print(
+            f"loop {args.method}: running at {args.rate:g} Hz for {args.duration:g} s of wall-clock "
+            "time ...",
+            file=sys.stderr,
+        )
     report, tracking = run_loop(
         args.method, rate=args.rate, duration=args.duration, noise=not args.no_noise, seed=args.seed
     )

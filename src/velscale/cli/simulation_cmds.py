@@ -26,13 +26,28 @@ from velscale.errors import ValidationError
 
 #: The paper's Table 1 (J_p^{5,50}, J_o^{5,50}, J_p^{30,50}, J_o^{30,50}, J_τ^{5,50}).
 PAPER_TABLE1: dict[str, dict[str, float]] = {
-    "I": {"J_p_5_50": 2.1585, "J_o_5_50": 0.2221, "J_p_30_50": 0.0002, "J_o_30_50": 0.0002,
-          "J_tau_5_50": 112.2583},
-    "II": {"J_p_5_50": 2.1201, "J_o_5_50": 0.2192, "J_p_30_50": 0.0002, "J_o_30_50": 0.0002,
-           "J_tau_5_50": 116.6499},
-    "saturation": {"J_p_5_50": 1.6702, "J_o_5_50": 0.1043, "J_p_30_50": 0.0002,
-                   "J_o_30_50": 0.0002, "J_tau_5_50": 171.7289},
-}  # fmt: skip
+    "I": {
+        "J_p_5_50": 2.1585,
+        "J_o_5_50": 0.2221,
+        "J_p_30_50": 0.0002,
+        "J_o_30_50": 0.0002,
+        "J_tau_5_50": 112.2583,
+    },
+    "II": {
+        "J_p_5_50": 2.1201,
+        "J_o_5_50": 0.2192,
+        "J_p_30_50": 0.0002,
+        "J_o_30_50": 0.0002,
+        "J_tau_5_50": 116.6499,
+    },
+    "saturation": {
+        "J_p_5_50": 1.6702,
+        "J_o_5_50": 0.1043,
+        "J_p_30_50": 0.0002,
+        "J_o_30_50": 0.0002,
+        "J_tau_5_50": 171.7289,
+    },
+}
 TABLE1_METHODS = ("I", "II", "saturation")
 TABLE1_KEYS = ("J_p_5_50", "J_o_5_50", "J_p_30_50", "J_o_30_50", "J_tau_5_50")
 _SCENARIOS = ("paper-simulation", "paper-experiment")
@@ -49,12 +64,20 @@ def register(subparsers: Any) -> None:
         ),
     )
     src = p.add_mutually_exclusive_group()
-    src.add_argument("--scenario", choices=_SCENARIOS, default=None,
-                     help="built-in scenario (default: paper-simulation)")  # fmt: skip
-    src.add_argument("--config", type=Path, metavar="FILE.toml",
-                     help="scenario file (see examples/*.toml)")  # fmt: skip
-    p.add_argument("--method", default=None,
-                   help="scaling method: I, II, saturation, none (default: the scenario's)")  # fmt: skip
+    src.add_argument(
+        "--scenario",
+        choices=_SCENARIOS,
+        default=None,
+        help="built-in scenario (default: paper-simulation)",
+    )
+    src.add_argument(
+        "--config", type=Path, metavar="FILE.toml", help="scenario file (see examples/*.toml)"
+    )
+    p.add_argument(
+        "--method",
+        default=None,
+        help="scaling method: I, II, saturation, none (default: the scenario's)",
+    )
     p.add_argument("--out", type=out_dir, required=True, metavar="DIR", help="output folder")
     p.add_argument("--t-end", type=float, default=None, metavar="S", help="horizon override, s")
     p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
@@ -70,11 +93,21 @@ def register(subparsers: Any) -> None:
         ),
     )
     q.add_argument("--json", action="store_true", help="print the results as JSON on stdout")
-    q.add_argument("--out", type=out_dir, default=None, metavar="DIR",
-                   help="also write table1.json and the figures to DIR")  # fmt: skip
-    q.add_argument("--t-end", type=float, default=None, metavar="S",
-                   help="horizon override, s (Table 1 needs 50; a shorter run reports the windows "
-                        "it used, for smoke tests)")  # fmt: skip
+    q.add_argument(
+        "--out",
+        type=out_dir,
+        default=None,
+        metavar="DIR",
+        help="also write table1.json and the figures to DIR",
+    )
+    q.add_argument(
+        "--t-end",
+        type=float,
+        default=None,
+        metavar="S",
+        help="horizon override, s (Table 1 needs 50; a shorter run reports the windows "
+        "it used, for smoke tests)",
+    )
     q.set_defaults(func=_cmd_table1)
 
 
@@ -150,8 +183,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         if exc.partial is not None:
             out.mkdir(parents=True, exist_ok=True)
             exc.partial.save(out / f"{stem}_partial.npz")
-            print(f"velscale simulate: partial result written to {out / (stem + '_partial.npz')}",
-                  file=sys.stderr)  # fmt: skip
+            print(
+                f"velscale simulate: partial result written to {out / (stem + '_partial.npz')}",
+                file=sys.stderr,
+            )
         raise
     out.mkdir(parents=True, exist_ok=True)
     files = {"result": out / f"{stem}.npz", "summary": out / f"{stem}.json"}
@@ -169,11 +204,15 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         print(json.dumps(summary, indent=2))
     else:
         m = summary.get("metrics", {})
-        print(f"{sc.name} method {sc.method}: {result.n} samples, {wall:.3f} s wall, "
-              f"peak ||tau|| = {result.tau_peak:.4g}")  # fmt: skip
+        print(
+            f"{sc.name} method {sc.method}: {result.n} samples, {wall:.3f} s wall, "
+            f"peak ||tau|| = {result.tau_peak:.4g}"
+        )
         for window, vals in m.items():
-            print(f"  [{window.replace('_', ', ')}] s: J_p = {vals['J_p']:.4g} m, "
-                  f"J_o = {vals['J_o']:.4g} rad, J_tau = {vals['J_tau']:.4g}")  # fmt: skip
+            print(
+                f"  [{window.replace('_', ', ')}] s: J_p = {vals['J_p']:.4g} m, "
+                f"J_o = {vals['J_o']:.4g} rad, J_tau = {vals['J_tau']:.4g}"
+            )
         for k, v in files.items():
             print(f"  {k}: {v}")
     return 0
@@ -239,8 +278,10 @@ def format_table1(
     """
     win = PAPER_WINDOWS if windows is None else windows
     a, b = (f"{lo:g},{hi:g}" for lo, hi in (win["5_50"], win["30_50"]))
-    head = (f"| method | | J_p^{{{a}}} | J_o^{{{a}}} | J_p^{{{b}}} | J_o^{{{b}}} | J_τ^{{{a}}} "
-            "| max‖τ‖ |")  # fmt: skip
+    head = (
+        f"| method | | J_p^{{{a}}} | J_o^{{{a}}} | J_p^{{{b}}} | J_o^{{{b}}} | J_τ^{{{a}}} "
+        "| max‖τ‖ |"
+    )
     lines = [head, "|---|---|---|---|---|---|---|---|"]
     for name, row in rows.items():
         vals = " | ".join(_fmt(row[k]) for k in TABLE1_KEYS)
@@ -296,8 +337,11 @@ def _cmd_table1(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
         plot_comparison(results, out / "table1_comparison.png")
         plot_run(results["I"], out / "table1_method_I.png")
-        payload["files"] = [str(out / "table1.json"), str(out / "table1_comparison.png"),
-                            str(out / "table1_method_I.png")]  # fmt: skip
+        payload["files"] = [
+            str(out / "table1.json"),
+            str(out / "table1_comparison.png"),
+            str(out / "table1_method_I.png"),
+        ]
         payload["wall_total_s"] = time.perf_counter() - t_start_wall
         _write_json(out / "table1.json", payload)
     if args.json:

@@ -38,7 +38,7 @@ _TWO_PI = 2.0 * math.pi
 
 
 @njit
-def wrap_pi(a):  # type: ignore[no-untyped-def]
+def wrap_pi(a):
     """Wrap an angle to (−π, π] (rad)."""
     r = a - _TWO_PI * math.floor((a + math.pi) / _TWO_PI)
     if r <= -math.pi:
@@ -47,13 +47,13 @@ def wrap_pi(a):  # type: ignore[no-untyped-def]
 
 
 @njit
-def atan2c(y, x, prev):  # type: ignore[no-untyped-def]
+def atan2c(y, x, prev):
     """Continuous atan2 (src:S1 ``Atan2c``): prev + wrap(atan2(y, x) − prev), the branch nearest `prev`."""
     return prev + wrap_pi(math.atan2(y, x) - prev)
 
 
 @njit
-def vfo_core(eta, nu_hat, ref, vfo, nu_c):  # type: ignore[no-untyped-def]
+def vfo_core(eta, nu_hat, ref, vfo, nu_c):
     """One sample of the 3D VFO tracking law [reconstructed, spec §4]; writes ν_c (6,), returns a `VFOGuide`.
 
     `ref` is a `Reference` (p_d, ṗ_d, p̈_d), `vfo` a `VFOState` (gains, and ψ_a, θ_a updated here).
@@ -144,7 +144,7 @@ def vfo_core(eta, nu_hat, ref, vfo, nu_c):  # type: ignore[no-untyped-def]
 
 
 @njit
-def eso_update(xi, b, omega_o, dt, z):  # type: ignore[no-untyped-def]
+def eso_update(xi, b, omega_o, dt, z):
     """Advance the six decoupled 3rd-order Luenberger ESOs over `dt` by forward Euler (spec §6).
 
     e = ξ − ẑ₁;  ẑ₁ += dt(ẑ₂ + 3ω_o e);  ẑ₂ += dt(ẑ₃ − b + 3ω_o² e);  ẑ₃ += dt ω_o³ e
@@ -164,7 +164,7 @@ def eso_update(xi, b, omega_o, dt, z):  # type: ignore[no-untyped-def]
 
 
 @njit
-def eso2_update(y, b, omega_o, dt, z):  # type: ignore[no-untyped-def]
+def eso2_update(y, b, omega_o, dt, z):
     """Advance n decoupled 2nd-order ESOs (ẏ = −b + F) by forward Euler [reconstructed, spec §6 end].
 
     e = y − ẑ₁;  ẑ₁ += dt(ẑ₂ − b + 2ω_o e);  ẑ₂ += dt ω_o² e  (poles at −ω_o). `z` has shape (2, n).
@@ -180,7 +180,7 @@ def eso2_update(y, b, omega_o, dt, z):  # type: ignore[no-untyped-def]
 
 
 @njit
-def adr_observe(t, eta_m, obs, nu_s, tau, nu_hat, work):  # type: ignore[no-untyped-def]
+def adr_observe(t, eta_m, obs, nu_s, tau, nu_hat, work):
     """Advance the ESO and η_ν from the previous sample to `t`, then ν̂ (spec §3 steps 2 and 7, §6).
 
     Over dt = t − t_prev (skipped when dt ≤ 0), with the previous sample's η_k, ν_s,k and τ_k:
@@ -217,7 +217,7 @@ def adr_observe(t, eta_m, obs, nu_s, tau, nu_hat, work):  # type: ignore[no-unty
 
 
 @njit
-def adr_control(active, eta_m, nu_cmd, law, z, nu_s, tau, work):  # type: ignore[no-untyped-def]
+def adr_control(active, eta_m, nu_cmd, law, z, nu_s, tau, work):
     """Error-based ADR law τ = B̂⁺ J⁻¹(η)(ω_c ẑ₂ + ẑ₃) [reconstructed, spec §6]; dormant: ν_s = τ = 0.
 
     `nu_cmd` (6,) is the command, `law` an `ADRLaw`, `z` the ESO state. Stores the applied ν_s and τ
@@ -243,7 +243,7 @@ def adr_control(active, eta_m, nu_cmd, law, z, nu_s, tau, work):  # type: ignore
 
 
 @njit
-def sf_adr_step(t, nu_m, nu_s_cmd, active, sf, nu_s, tau, work):  # type: ignore[no-untyped-def]
+def sf_adr_step(t, nu_m, nu_s_cmd, active, sf, nu_s, tau, work):
     """State-feedback ADR sample [reconstructed, spec §6 end]: e = ν_s − ν, ė = −B̂τ + F_ν.
 
     `sf` is an `SFADRState`. First advances the 2nd-order ESO (`eso2_update`)
@@ -287,7 +287,7 @@ def sf_adr_step(t, nu_m, nu_s_cmd, active, sf, nu_s, tau, work):  # type: ignore
 
 # ------------------------------------------------------------------ the scaling block (spec §3, §5)
 @njit
-def start_scaler(scaler, nu_hat):  # type: ignore[no-untyped-def]
+def start_scaler(scaler, nu_hat):
     """Reset the scaling memory at T_start (spec §3 start-up): ν̄_s(T_start − τ_s) = 0, or with
     ``scaler.bumpless`` clip(ν̂[[0, 3, 4, 5]], ±ν_max) (the vehicle's estimated velocity in D_ν)."""
     mem = scaler.memory
@@ -305,7 +305,7 @@ def start_scaler(scaler, nu_hat):  # type: ignore[no-untyped-def]
 
 
 @njit
-def stop_scaler(scaler, nubar_s):  # type: ignore[no-untyped-def]
+def stop_scaler(scaler, nubar_s):
     """Dormant (t < T_start): ν̄_s = 0 and the memory is 0 until the next `start_scaler` (spec §3)."""
     scaler.started[0] = 0.0
     for i in range(4):
@@ -314,7 +314,7 @@ def stop_scaler(scaler, nubar_s):  # type: ignore[no-untyped-def]
 
 
 @njit
-def scale(scaler, nubar_c, dt, nubar_s):  # type: ignore[no-untyped-def]
+def scale(scaler, nubar_c, dt, nubar_s):
     """ν̄_s = Scale(ν̄_c, ν̄_s(t − τ_s), dt) with the scaler's law and limits (spec §5, eq. 13-22);
     the memory becomes ν̄_s. Returns (s_v, s_a, amp_mask, rate_mask).
 
@@ -328,7 +328,7 @@ def scale(scaler, nubar_c, dt, nubar_s):  # type: ignore[no-untyped-def]
 
 # ------------------------------------------------------------------ one sample of Fig. 2
 @njit
-def observe(t, eta_m, c):  # type: ignore[no-untyped-def]
+def observe(t, eta_m, c):
     """ESO and η_ν up to `t`, then ν̂ (spec §3 steps 7 (deferred) and 2, §6); returns the interval
     dt = t − t_prev used by the observer and the scaling (`dt_nominal` at the very first sample)."""
     o = c.out
@@ -337,7 +337,7 @@ def observe(t, eta_m, c):  # type: ignore[no-untyped-def]
 
 
 @njit
-def vfo_stage(eta_m, ref, c):  # type: ignore[no-untyped-def]
+def vfo_stage(eta_m, ref, c):
     """VFO (spec §4) → ν_c and ν̄_c = ν_c[[0, 3, 4, 5]] (spec §3 step 4); returns the `VFOGuide`."""
     o = c.out
     guide = vfo_core(eta_m, o.nu_hat, ref, c.vfo, o.nu_c)
@@ -349,7 +349,7 @@ def vfo_stage(eta_m, ref, c):  # type: ignore[no-untyped-def]
 
 
 @njit
-def adr_stage(active, eta_m, c):  # type: ignore[no-untyped-def]
+def adr_stage(active, eta_m, c):
     """ADR (spec §6) on ν_s = [ū_s, 0, 0, p̄_s, q̄_s, r̄_s] (paper eq. 8; spec §3 step 5) → τ."""
     o = c.out
     cmd = c.work[5]
@@ -363,7 +363,7 @@ def adr_stage(active, eta_m, c):  # type: ignore[no-untyped-def]
 
 
 @njit
-def cascade_step(t, eta_m, ref, c):  # type: ignore[no-untyped-def]
+def cascade_step(t, eta_m, ref, c):
     """One control sample of spec §3 at time `t`: observe → VFO → scale → ADR (paper Fig. 2).
 
     Parameters: the sample time (s), the measured configuration `eta_m` (6,), the `Reference` at `t`
@@ -387,15 +387,21 @@ def cascade_step(t, eta_m, ref, c):  # type: ignore[no-untyped-def]
 
 
 @njit
-def cascade_step_plain(t, eta_m, p_d, dp_d, ddp_d, c):  # type: ignore[no-untyped-def]
+def cascade_step_plain(t, eta_m, p_d, dp_d, ddp_d, c):
     """`cascade_step` with the reference as three arrays and `c` as the plain nested tuple of a
     `CascadeState` (`velscale.control._records.plain`): the per-sample entry of `CascadeController.step`,
     where Numba types a plain tuple faster than a NamedTuple (see `plain`)."""
     v, ob, sc, ad, o = c[2], c[3], c[4], c[5], c[6]
     state = CascadeState(
-        c[0], c[1], VFOState(*v), ObserverState(*ob), ScalerState(*sc), ADRLaw(*ad),
-        CascadeBuffers(*o), c[7],
-    )  # fmt: skip
+        c[0],
+        c[1],
+        VFOState(*v),
+        ObserverState(*ob),
+        ScalerState(*sc),
+        ADRLaw(*ad),
+        CascadeBuffers(*o),
+        c[7],
+    )
     return cascade_step(t, eta_m, Reference(p_d, dp_d, ddp_d), state)
 
 

@@ -182,12 +182,18 @@ class ADRController:
         T_start: float = 5.0,
         mass_scale: float = 1.0,
     ) -> None:
-        (self.gains, self.dt, self.T_start, self.mass_scale, self.B_hat,
-         self.B_pinv) = _adr_setup(vehicle_nominal, gains, dt, T_start, mass_scale, "ADRController")  # fmt: skip
+        (self.gains, self.dt, self.T_start, self.mass_scale, self.B_hat, self.B_pinv) = _adr_setup(
+            vehicle_nominal, gains, dt, T_start, mass_scale, "ADRController"
+        )
         self._obs = ObserverState(
-            float(gains.omega_o), self.B_hat, np.zeros((3, 6)), np.zeros(6), np.zeros(6),
-            np.zeros(1), np.zeros(1),
-        )  # fmt: skip
+            float(gains.omega_o),
+            self.B_hat,
+            np.zeros((3, 6)),
+            np.zeros(6),
+            np.zeros(6),
+            np.zeros(1),
+            np.zeros(1),
+        )
         self._law = ADRLaw(float(gains.omega_c), self.B_pinv)
         self._work = np.zeros((6, 6))
         self._nu_s = np.zeros(6)
@@ -266,9 +272,14 @@ class ADRController:
         K.adr_control(active, e, cmd, self._law, self._obs.z, self._nu_s, self._tau, self._work)
         self._t_done = tf
         return ADRStep(
-            tf, bool(active), ro(self._tau), ro(self._nu_s), ro(self._nu_hat), ro(self._obs.z),
+            tf,
+            bool(active),
+            ro(self._tau),
+            ro(self._nu_s),
+            ro(self._nu_hat),
+            ro(self._obs.z),
             ro(self._obs.eta_v - e),
-        )  # fmt: skip
+        )
 
 
 class StateFeedbackADR:
@@ -313,12 +324,18 @@ class StateFeedbackADR:
         T_start: float = 0.0,
         mass_scale: float = 1.0,
     ) -> None:
-        (self.gains, self.dt, self.T_start, self.mass_scale, self.B_hat,
-         self.B_pinv) = _adr_setup(vehicle_nominal, gains, dt, T_start, mass_scale, "StateFeedbackADR")  # fmt: skip
+        (self.gains, self.dt, self.T_start, self.mass_scale, self.B_hat, self.B_pinv) = _adr_setup(
+            vehicle_nominal, gains, dt, T_start, mass_scale, "StateFeedbackADR"
+        )
         self._sf = SFADRState(
-            float(gains.omega_c), float(gains.omega_o), self.B_hat, self.B_pinv, np.zeros((2, 6)),
-            np.zeros(1), np.zeros(6),
-        )  # fmt: skip
+            float(gains.omega_c),
+            float(gains.omega_o),
+            self.B_hat,
+            self.B_pinv,
+            np.zeros((2, 6)),
+            np.zeros(1),
+            np.zeros(6),
+        )
         self._work = np.zeros((2, 6))
         self._nu_s = np.zeros(6)
         self._tau = np.zeros(6)

@@ -72,9 +72,13 @@ def method_code(method: Any) -> int:
 def scaler_state(method: Any, nu_max: FloatArray, a_max: FloatArray, bumpless: bool) -> ScalerState:
     """The compiled cascade's scaling record: law code, limits (4,) and a zero memory (spec §5)."""
     return ScalerState(
-        method_code(method), bool(bumpless), np.array(nu_max, dtype=np.float64),
-        np.array(a_max, dtype=np.float64), np.zeros(4), np.zeros(1),
-    )  # fmt: skip
+        method_code(method),
+        bool(bumpless),
+        np.array(nu_max, dtype=np.float64),
+        np.array(a_max, dtype=np.float64),
+        np.zeros(4),
+        np.zeros(1),
+    )
 
 
 class CascadeController:
@@ -192,9 +196,12 @@ class CascadeController:
         with warnings.catch_warnings():  # the ESO step size was checked (and warned about) above
             warnings.simplefilter("ignore")
             self._adr = ADRController(
-                vehicle_nominal, adr_gains, dt=self.dt, T_start=self.T_start,
+                vehicle_nominal,
+                adr_gains,
+                dt=self.dt,
+                T_start=self.T_start,
                 mass_scale=self.mass_scale,
-            )  # fmt: skip
+            )
         self.B_hat, self.B_pinv = self._adr.B_hat, self._adr.B_pinv
         self._scaler = scaler_state(method, nu_m, a_m, self.bumpless)
         v, d = self._vfo, self._adr
@@ -299,16 +306,32 @@ class CascadeController:
             self._warn(tf, r.vfo_flags)
             bf = self._bufs
             return CascadeStep(
-                tf, float(r.dt), bool(r.active), ro(bf.nubar_c), ro(bf.nubar_s), ro(bf.nu_c),
-                ro(bf.nu_s), ro(bf.tau), ro(bf.nu_hat), float(r.s_v), float(r.s_a),
-                int(r.amp_mask), int(r.rate_mask), float(r.theta_a), float(r.psi_a),
+                tf,
+                float(r.dt),
+                bool(r.active),
+                ro(bf.nubar_c),
+                ro(bf.nubar_s),
+                ro(bf.nu_c),
+                ro(bf.nu_s),
+                ro(bf.tau),
+                ro(bf.nu_hat),
+                float(r.s_v),
+                float(r.s_a),
+                int(r.amp_mask),
+                int(r.rate_mask),
+                float(r.theta_a),
+                float(r.psi_a),
                 int(r.vfo_flags),
-            )  # fmt: skip
+            )
         sc = self._scaler
         blocks = CascadeBlocks(
-            self._vfo, FunctionScaler(scaler, sc.memory, self._adr.t_prev), self._adr,
-            sc.nu_max, self.bumpless, sc.started,
-        )  # fmt: skip
+            self._vfo,
+            FunctionScaler(scaler, sc.memory, self._adr.t_prev),
+            self._adr,
+            sc.nu_max,
+            self.bumpless,
+            sc.started,
+        )
         out = cascade_sample(tf, e, a, b, c, blocks)
         self._bufs.nubar_c[:] = out.nubar_c
         self._bufs.nubar_s[:] = out.nubar_s

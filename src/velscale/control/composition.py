@@ -228,6 +228,20 @@ def cascade_sample(
         rate = int(getattr(out, "rate_mask", 0))
     a = adr.step(t, eta_m, nubar_s)  # 4. ADR (spec §6)
     return CascadeStep(
-        float(t), float(dt), bool(active), v.nubar_c, ro(nubar_s), v.nu_c, a.nu_s, a.tau,
-        ro(nu_hat), s_v, s_a, amp, rate, v.theta_a, v.psi_a, v.flags,
-    )  # fmt: skip
+        float(t),
+        float(dt),
+        bool(active),
+        v.nubar_c,
+        ro(nubar_s),
+        v.nu_c,
+        a.nu_s,
+        a.tau,
+        ro(nu_hat),
+        s_v,
+        s_a,
+        amp,
+        rate,
+        v.theta_a,
+        v.psi_a,
+        v.flags,
+    )

@@ -48,9 +48,16 @@ from velscale.errors import ValidationError
 def vfo_state(gains: VFOGains, sigma: int) -> VFOState:
     """The kernel's record of the VFO: the gains, σ and a zero memory (not yet initialised)."""
     return VFOState(
-        float(gains.k_p), float(gains.k_a), float(gains.k_phi), float(sigma),
-        float(gains.theta_max), float(gains.eps_h), np.zeros(1), np.zeros(1), np.zeros(1),
-    )  # fmt: skip
+        float(gains.k_p),
+        float(gains.k_a),
+        float(gains.k_phi),
+        float(sigma),
+        float(gains.theta_max),
+        float(gains.eps_h),
+        np.zeros(1),
+        np.zeros(1),
+        np.zeros(1),
+    )
 
 
 def check_sigma(sigma: Any) -> int:
@@ -187,6 +194,13 @@ class VFOController:
         nubar = nu_c[[0, 3, 4, 5]]
         nubar.setflags(write=False)
         return VFOStep(
-            t, nu_c, nubar, float(g.theta_a), float(g.psi_a), float(g.dtheta_a), float(g.dpsi_a),
-            float(g.h_norm), flags,
-        )  # fmt: skip
+            t,
+            nu_c,
+            nubar,
+            float(g.theta_a),
+            float(g.psi_a),
+            float(g.dtheta_a),
+            float(g.dpsi_a),
+            float(g.h_norm),
+            flags,
+        )

@@ -24,26 +24,41 @@ from velscale.sim.scenario import (
     load_scenario,
 )
 from velscale.sim.simulate import controller_for, sample_times, simulate
+from velscale.sim.spline_trajectories import (
+    SampledTrajectory,
+    TableTrajectory,
+    WaypointsTrajectory,
+)
+from velscale.sim.stepping import Plant, simulate_stepwise
 from velscale.sim.trajectories import (
+    TRAJECTORY_KINDS,
     ExperimentTrajectory,
+    HelixTrajectory,
     Reference,
     SimulationTrajectory,
     Trajectory,
     desired_angles,
+    register_trajectory,
     wrap_angle,
 )
 
 __all__ = [
     "METHODS",
+    "TRAJECTORY_KINDS",
     "ExperimentTrajectory",
+    "HelixTrajectory",
     "MeasurementNoise",
     "Metrics",
+    "Plant",
     "Reference",
+    "SampledTrajectory",
     "SamplingJitter",
     "Scenario",
     "SimResult",
     "SimulationTrajectory",
+    "TableTrajectory",
     "Trajectory",
+    "WaypointsTrajectory",
     "controller_for",
     "desired_angles",
     "load_scenario",
@@ -51,8 +66,10 @@ __all__ = [
     "paper_experiment",
     "paper_simulation",
     "performance_indices",
+    "register_trajectory",
     "sample_times",
     "simulate",
+    "simulate_stepwise",
     "tracking_errors",
     "wrap_angle",
 ]

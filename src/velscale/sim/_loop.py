@@ -66,7 +66,7 @@ class Logs(NamedTuple):
 
 
 @njit
-def run_chunk(k0, k1, inp, plant, state, ctrl, logs):  # type: ignore[no-untyped-def]
+def run_chunk(k0, k1, inp, plant, state, ctrl, logs):
     """Run samples k0 … k1−1 of the cascade of spec §3 and log them; returns `OK` or a failure index.
 
     Per sample k: η_m = η_k + noise_k (spec §3 step 1); `cascade_step` (observe, VFO, scale, ADR;

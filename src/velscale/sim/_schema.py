@@ -64,9 +64,23 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
     """Build a scenario from nested plain data (schema: `Scenario.from_dict`)."""
     if not isinstance(data, dict):
         raise ConfigError(f"a scenario must be a table, got {type(data).__name__}")
-    top = ("base", "name", "method", "seed", "vehicle", "nominal_vehicle", "controller", "gains",
-           "limits",
-           "trajectory", "initial", "time", "disturbance", "noise", "jitter")  # fmt: skip
+    top = (
+        "base",
+        "name",
+        "method",
+        "seed",
+        "vehicle",
+        "nominal_vehicle",
+        "controller",
+        "gains",
+        "limits",
+        "trajectory",
+        "initial",
+        "time",
+        "disturbance",
+        "noise",
+        "jitter",
+    )
     cfg.check_keys(data, top, where="")
     base_name = data.get("base")
     if base_name is None:
@@ -121,11 +135,13 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
         d = cfg.table(data, "disturbance", where="")
         cfg.check_keys(d, ("tau_dist", "amplitude", "frequency"), where="disturbance")
         if "tau_dist" in d:
-            kw["tau_dist"] = cfg.vector(d["tau_dist"], "disturbance.tau_dist", size=6,
-                                        unit=_TAU_UNITS)  # fmt: skip
+            kw["tau_dist"] = cfg.vector(
+                d["tau_dist"], "disturbance.tau_dist", size=6, unit=_TAU_UNITS
+            )
         if "amplitude" in d:
-            kw["dist_amplitude"] = cfg.vector(d["amplitude"], "disturbance.amplitude", size=6,
-                                              unit=_TAU_UNITS)  # fmt: skip
+            kw["dist_amplitude"] = cfg.vector(
+                d["amplitude"], "disturbance.amplitude", size=6, unit=_TAU_UNITS
+            )
         if "frequency" in d:
             kw["dist_frequency"] = d["frequency"]
     if "noise" in data:
@@ -152,8 +168,15 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
     return _wrap_scenario(lambda: Scenario(**kw))
 
 
-_GAIN_UNITS = {"k_p": "1/s", "k_a": "1/s", "k_phi": "1/s", "theta_max": "rad", "eps_h": "m/s",
-               "omega_c": "rad/s", "omega_o": "rad/s"}  # fmt: skip
+_GAIN_UNITS = {
+    "k_p": "1/s",
+    "k_a": "1/s",
+    "k_phi": "1/s",
+    "theta_max": "rad",
+    "eps_h": "m/s",
+    "omega_c": "rad/s",
+    "omega_o": "rad/s",
+}
 
 
 _VEHICLE_UNITS = {"m": "kg", "B_f": "N", "BG": "m", "g": "m/s^2"}
@@ -172,12 +195,19 @@ def _wrap(fn: Any, where: str) -> Any:
 
 #: TOML key of each `Scenario` field whose key is not the field name itself.
 _FIELD_KEYS = {
-    "t_start": "controller.t_start", "sigma": "controller.sigma",
-    "bumpless": "controller.bumpless", "nominal_mass_scale": "controller.nominal_mass_scale",
-    "eta0": "initial.eta0", "nu0": "initial.nu0", "t_end": "time.t_end", "dt": "time.dt",
-    "n_sub": "time.n_sub", "tau_dist": "disturbance.tau_dist",
-    "dist_amplitude": "disturbance.amplitude", "dist_frequency": "disturbance.frequency",
-}  # fmt: skip
+    "t_start": "controller.t_start",
+    "sigma": "controller.sigma",
+    "bumpless": "controller.bumpless",
+    "nominal_mass_scale": "controller.nominal_mass_scale",
+    "eta0": "initial.eta0",
+    "nu0": "initial.nu0",
+    "t_end": "time.t_end",
+    "dt": "time.dt",
+    "n_sub": "time.n_sub",
+    "tau_dist": "disturbance.tau_dist",
+    "dist_amplitude": "disturbance.amplitude",
+    "dist_frequency": "disturbance.frequency",
+}
 
 
 def _wrap_scenario(fn: Any) -> Any:
@@ -275,12 +305,14 @@ def _limits_from(data: dict[str, Any], base: Scenario | None) -> dict[str, Any]:
         cur = {"nu_max": base.limits.nu_max, "a_max": base.limits.a_max}
     for key, units in (("nu_max", VELOCITY_UNITS), ("a_max", RATE_UNITS)):
         if key in lim:
-            cur[key] = cfg.vector(lim[key], f"limits.{key}", size=4, unit=units, positive=True,
-                                  broadcast=True)  # fmt: skip
+            cur[key] = cfg.vector(
+                lim[key], f"limits.{key}", size=4, unit=units, positive=True, broadcast=True
+            )
         elif cur[key] is None:
             raise ConfigError(f"limits.{key} is missing")
-    return {"limits": _wrap(lambda: ScalingLimits(nu_max=cur["nu_max"], a_max=cur["a_max"]),
-                            "limits")}  # fmt: skip
+    return {
+        "limits": _wrap(lambda: ScalingLimits(nu_max=cur["nu_max"], a_max=cur["a_max"]), "limits")
+    }
 
 
 def _initial_time_from(data: dict[str, Any]) -> dict[str, Any]:
@@ -313,8 +345,9 @@ def _noise_from(n: dict[str, Any], base: Scenario | None) -> MeasurementNoise:
     if "angle_std" in n and "angle_std_deg" in n:
         raise ConfigError("noise: give angle_std (rad) or angle_std_deg (deg), not both")
     if "position_std" in n:
-        cur["position_std"] = cfg.scalar(n["position_std"], "noise.position_std", unit="m",
-                                         nonnegative=True)  # fmt: skip
+        cur["position_std"] = cfg.scalar(
+            n["position_std"], "noise.position_std", unit="m", nonnegative=True
+        )
     if "angle_std" in n:
         cur["angle_std"] = cfg.scalar(
             n["angle_std"], "noise.angle_std", unit="rad", nonnegative=True

@@ -25,6 +25,7 @@ from velscale.errors import ValidationError
 from velscale.io import atomic_path
 from velscale.sim.metrics import Metrics, performance_indices, tracking_errors
 from velscale.sim.scenario import Scenario
+from velscale.sim.trajectories import TRAJECTORY_KINDS
 
 FloatArray = NDArray[np.float64]
 
@@ -145,15 +146,27 @@ class SimResult:
 
     # ------------------------------------------------------------------ files
     def save(self, path: str | os.PathLike[str]) -> Path:
-        """Write the result to `path` (``.npz``; arrays plus JSON ``meta``), atomically; returns the path."""
+        """Write the result to `path` (``.npz``; arrays plus JSON ``meta``), atomically; returns the path.
+
+        A trajectory whose class is not a registered kind (`velscale.sim.register_trajectory`) is
+        stored as its reference evaluated at the sample times (kind ``sampled``), so the file loads
+        again in a process that does not have that class; the loaded scenario reproduces the same
+        reference at those times.
+        """
         dest = Path(path)
+        scenario = self.scenario.to_dict()
+        traj = self.scenario.trajectory
+        if TRAJECTORY_KINDS.get(traj.kind) is not type(traj):
+            from velscale.sim.spline_trajectories import SampledTrajectory
+
+            scenario["trajectory"] = SampledTrajectory.of(traj, self.t).to_dict()
         meta = {
             "format": "velscale.SimResult",
             "format_version": FORMAT_VERSION,
             "velscale_version": __version__,
             "status": self.status,
             "message": self.message,
-            "scenario": self.scenario.to_dict(),
+            "scenario": scenario,
             "units": {name: unit for name, (_, unit) in ARRAYS.items()},
         }
         payload = {name: np.ascontiguousarray(getattr(self, name)) for name in ARRAYS}

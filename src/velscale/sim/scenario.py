@@ -83,13 +83,15 @@ class MeasurementNoise:
 
     def __post_init__(self) -> None:
         object.__setattr__(
-            self, "position_std",
+            self,
+            "position_std",
             number("position_std", self.position_std, unit="m", nonnegative=True),
-        )  # fmt: skip
+        )
         object.__setattr__(
-            self, "angle_std",
+            self,
+            "angle_std",
             number("angle_std", self.angle_std, unit="rad", nonnegative=True),
-        )  # fmt: skip
+        )
 
     @property
     def enabled(self) -> bool:
@@ -256,10 +258,15 @@ class Scenario:
 
     def __post_init__(self) -> None:
         s = object.__setattr__
-        for fname, cls in (("vehicle", RigidBody), ("limits", ScalingLimits),
-                           ("trajectory", Trajectory), ("vfo_gains", VFOGains),
-                           ("adr_gains", ADRGains),
-                           ("noise", MeasurementNoise), ("jitter", SamplingJitter)):  # fmt: skip
+        for fname, cls in (
+            ("vehicle", RigidBody),
+            ("limits", ScalingLimits),
+            ("trajectory", Trajectory),
+            ("vfo_gains", VFOGains),
+            ("adr_gains", ADRGains),
+            ("noise", MeasurementNoise),
+            ("jitter", SamplingJitter),
+        ):
             if not isinstance(getattr(self, fname), cls):
                 got = type(getattr(self, fname)).__name__
                 raise ValidationError(f"{fname} must be a {cls.__name__}, got {got}")
@@ -267,8 +274,11 @@ class Scenario:
             got = type(self.nominal_vehicle).__name__
             raise ValidationError(f"nominal_vehicle must be a RigidBody or None, got {got}")
         s(self, "method", canonical_method(self.method))
-        s(self, "nominal_mass_scale",
-          number("nominal_mass_scale", self.nominal_mass_scale, positive=True))  # fmt: skip
+        s(
+            self,
+            "nominal_mass_scale",
+            number("nominal_mass_scale", self.nominal_mass_scale, positive=True),
+        )
         s(self, "eta0", _vec6("eta0", self.eta0, _ETA_UNITS))
         if not abs(self.eta0[4]) < THETA_GUARD:  # the one check of the initial pitch (Remark 1)
             raise ValidationError(
@@ -277,8 +287,11 @@ class Scenario:
         s(self, "nu0", _vec6("nu0", self.nu0, _NU_UNITS))
         s(self, "tau_dist", _vec6("tau_dist", self.tau_dist, _TAU_UNITS))
         s(self, "dist_amplitude", _vec6("dist_amplitude", self.dist_amplitude, _TAU_UNITS))
-        s(self, "dist_frequency",
-          number("dist_frequency", self.dist_frequency, unit="Hz", nonnegative=True))  # fmt: skip
+        s(
+            self,
+            "dist_frequency",
+            number("dist_frequency", self.dist_frequency, unit="Hz", nonnegative=True),
+        )
         dt = number("dt", self.dt, unit="s", positive=True)
         s(self, "dt", dt)
         t_end = number("t_end", self.t_end, unit="s", positive=True)
@@ -376,7 +389,11 @@ class Scenario:
             [gains]         k_p, k_a, k_phi (1/s), theta_max (rad), eps_h (m/s),
                             omega_c, omega_o (rad/s)
             [limits]        nu_max, a_max: a number or 4 numbers for [u, p, q, r]
-            [trajectory]    kind = "eq24" | "eq32", then its parameters
+            [trajectory]    kind = "eq24" | "eq32" | "helix" | "waypoints" | "table" (or a
+                            kind registered with `register_trajectory`), then its parameters:
+                            helix: radius, w, phase, center_x, center_y, z0, v_z;
+                            waypoints: t (s), points ([x, y, z] rows, m), bc;
+                            table: path (CSV of t, x, y, z), bc
             [initial]       eta0, nu0: 6 numbers each
             [time]          t_end, dt (s), n_sub
             [disturbance]   tau_dist: 6 numbers (N, N m), constant; amplitude: 6 numbers (N, N m)

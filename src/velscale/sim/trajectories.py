@@ -11,6 +11,15 @@ Trajectories
     eq. 24 of the paper (§4): p_d = [a_x cos wt, a_y sin wt, a_z sin 2wt], w = π/25 rad/s.
 `ExperimentTrajectory`
     eq. 32 of the paper (§5): a straight run in x, a tanh step in y and a slow sine in z.
+`HelixTrajectory`
+    a circle in the horizontal plane with a constant vertical speed (TOML kind ``helix``).
+`WaypointsTrajectory`, `TableTrajectory`, `SampledTrajectory`
+    timed waypoints through a C² cubic spline (``waypoints``), the same from a CSV of t, x, y, z
+    (``table``), and a reference stored as samples (``sampled``; `velscale.sim.spline_trajectories`).
+
+A trajectory of your own subclasses `Trajectory` and implements `Trajectory.evaluate`; register it with
+`register_trajectory` to give it a TOML kind. A result made with an unregistered trajectory is saved
+with its evaluated reference (kind ``sampled``), so it always loads again.
 
 Desired angles (eq. 25-27, corrected as in spec §7 "Misprints")
 ----------------------------------------------------------------
@@ -36,11 +45,14 @@ from velscale.sim._config import build_dataclass, number
 FloatArray = NDArray[np.float64]
 
 __all__ = [
+    "TRAJECTORY_KINDS",
     "ExperimentTrajectory",
+    "HelixTrajectory",
     "Reference",
     "SimulationTrajectory",
     "Trajectory",
     "desired_angles",
+    "register_trajectory",
     "trajectory_from_dict",
     "wrap_angle",
 ]
@@ -86,24 +98,48 @@ class Reference:
 
 
 class Trajectory:
-    """Base class: a desired position with analytic first and second derivatives.
+    """Base class of the references: a desired position with its first and second derivatives.
 
-    Subclasses implement `_evaluate(t) -> (p, dp, ddp)` for a 1-D float array `t` and set `kind`
-    (the name used in TOML files and saved results).
+    To write one, subclass it (a frozen dataclass is the pattern of the built-in kinds), set `kind`
+    and implement `evaluate`. Calling the trajectory (``traj(t)``) checks the times, calls `evaluate`
+    and checks what it returns.
     """
 
     kind: ClassVar[str] = ""
 
-    def _evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        raise NotImplementedError
+    def evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """p_d(t), ṗ_d(t), p̈_d(t) at the times `t` — the method a trajectory implements.
+
+        Contract: `t` is a 1-D float64 array of N finite times (s), not necessarily sorted or
+        distinct (the simulator passes every control sample time at once). Return three arrays of
+        shape (N, 3): the position p_d in the global NED frame {G} (m), its first (m/s) and its second
+        (m/s²) time derivative, row i at t[i]. The derivatives must be those of the position (the VFO
+        uses ṗ_d and p̈_d in h and ḣ, spec §4.1), finite everywhere, and the function must be
+        vectorised and deterministic (no state between calls). `__call__` checks shapes and
+        finiteness of the result.
+        """
+        raise NotImplementedError(f"{type(self).__name__} must implement evaluate(t)")
 
     def __call__(self, t: ArrayLike) -> Reference:
         """Evaluate p_d, ṗ_d, p̈_d at the times `t` (scalar or 1-D), s; returns arrays of shape (N, 3)."""
         tt = np.atleast_1d(finite_array("t", t, unit="s"))
         if tt.ndim != 1:
             raise ValidationError(f"t must be a scalar or 1-D, got shape {tt.shape}")
-        p, dp, ddp = self._evaluate(tt)
-        return Reference(t=tt, p=p, dp=dp, ddp=ddp)
+        out = self.evaluate(tt)
+        if not (isinstance(out, tuple) and len(out) == 3):
+            raise ValidationError(
+                f"{type(self).__name__}.evaluate must return (p, dp, ddp), got {type(out).__name__}"
+            )
+        arrs = []
+        for name, unit, a in zip(("p_d", "dp_d", "ddp_d"), ("m", "m/s", "m/s^2"), out, strict=True):
+            arr = np.asarray(a, dtype=np.float64)
+            if arr.shape != (tt.size, 3):
+                raise ValidationError(
+                    f"{type(self).__name__}.evaluate: {name} must have shape ({tt.size}, 3), "
+                    f"got {arr.shape}"
+                )
+            arrs.append(finite_array(name, arr, unit=unit))
+        return Reference(t=tt, p=arrs[0], dp=arrs[1], ddp=arrs[2])
 
     def to_dict(self) -> dict[str, Any]:
         """Parameters as a plain dict with the ``kind`` key (for TOML/JSON)."""
@@ -113,10 +149,33 @@ class Trajectory:
         return out
 
 
+#: TOML kind → trajectory class (`register_trajectory` adds to it).
+TRAJECTORY_KINDS: dict[str, type[Trajectory]] = {}
+
+
+def register_trajectory(cls: type[Trajectory]) -> type[Trajectory]:
+    """Class decorator: make `cls` a TOML/saved-result kind (``cls.kind``, built from its fields).
+
+    Raises
+    ------
+    velscale.errors.ValidationError
+        When ``cls.kind`` is empty or already taken by another class.
+    """
+    kind = getattr(cls, "kind", "")
+    if not isinstance(kind, str) or not kind:
+        raise ValidationError(f"{cls.__name__}.kind must be a non-empty string, got {kind!r}")
+    other = TRAJECTORY_KINDS.get(kind)
+    if other is not None and other is not cls:
+        raise ValidationError(f"trajectory kind {kind!r} is taken by {other.__name__}")
+    TRAJECTORY_KINDS[kind] = cls
+    return cls
+
+
 def _stack(*cols: FloatArray) -> FloatArray:
     return np.stack(cols, axis=1)
 
 
+@register_trajectory
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class SimulationTrajectory(Trajectory):
     """The simulation reference, paper eq. 24 (§4), with its derivatives (spec §7).
@@ -144,7 +203,7 @@ class SimulationTrajectory(Trajectory):
             object.__setattr__(self, name, number(name, getattr(self, name), unit="m"))
         object.__setattr__(self, "w", number("w", self.w, unit="rad/s", positive=True))
 
-    def _evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         w = self.w
         c1, s1 = np.cos(w * t), np.sin(w * t)
         c2, s2 = np.cos(2 * w * t), np.sin(2 * w * t)
@@ -154,6 +213,7 @@ class SimulationTrajectory(Trajectory):
         return p, dp, ddp
 
 
+@register_trajectory
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
 class ExperimentTrajectory(Trajectory):
     """The experiment reference, paper eq. 32 (§5), with its derivatives (spec §7).
@@ -183,7 +243,7 @@ class ExperimentTrajectory(Trajectory):
             object.__setattr__(self, name, number(name, getattr(self, name), unit=unit))
         object.__setattr__(self, "w", number("w", self.w, unit="rad/s", positive=True))
 
-    def _evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         a = self.k * t - self.a0
         th = np.tanh(a)
         sech2 = 1.0 - th**2
@@ -203,27 +263,82 @@ class ExperimentTrajectory(Trajectory):
         return p, dp, ddp
 
 
-_KINDS: dict[str, type[Trajectory]] = {
-    SimulationTrajectory.kind: SimulationTrajectory,
-    ExperimentTrajectory.kind: ExperimentTrajectory,
-}
+@register_trajectory
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class HelixTrajectory(Trajectory):
+    """A helix: a circle of radius r in the horizontal plane, climbing at v_z (TOML kind ``helix``).
+
+    With a = wt + φ₀:
+    p_d = [c_x + r cos a, c_y + r sin a, z₀ + v_z t]
+    ṗ_d = [−r w sin a, r w cos a, v_z]
+    p̈_d = [−r w² cos a, −r w² sin a, 0]
+    (NED: z is down, so v_z < 0 climbs.)
+
+    Parameters
+    ----------
+    radius : float
+        r, m (> 0).
+    w : float
+        Angular rate, rad/s (non-zero; negative turns clockwise seen from above).
+    phase : float
+        φ₀, rad.
+    center_x, center_y, z0 : float
+        Centre of the circle and the height at t = 0, m.
+    v_z : float
+        Vertical speed, m/s.
+    """
+
+    kind: ClassVar[str] = "helix"
+    radius: float = 2.0
+    w: float = math.pi / 25.0
+    phase: float = 0.0
+    center_x: float = 0.0
+    center_y: float = 0.0
+    z0: float = 0.0
+    v_z: float = -0.05
+
+    def __post_init__(self) -> None:
+        units = {"phase": "rad", "center_x": "m", "center_y": "m", "z0": "m", "v_z": "m/s"}
+        for name, unit in units.items():
+            object.__setattr__(self, name, number(name, getattr(self, name), unit=unit))
+        object.__setattr__(self, "radius", number("radius", self.radius, unit="m", positive=True))
+        w = number("w", self.w, unit="rad/s")
+        if w == 0.0:
+            raise ValidationError("w = 0.0 must be non-zero (rad/s)")
+        object.__setattr__(self, "w", w)
+
+    def evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        r, w = self.radius, self.w
+        a = w * t + self.phase
+        c, s = np.cos(a), np.sin(a)
+        one = np.ones_like(t)
+        p = _stack(self.center_x + r * c, self.center_y + r * s, self.z0 + self.v_z * t)
+        dp = _stack(-r * w * s, r * w * c, self.v_z * one)
+        ddp = _stack(-r * w * w * c, -r * w * w * s, 0.0 * one)
+        return p, dp, ddp
 
 
 def trajectory_from_dict(data: dict[str, Any], *, where: str = "trajectory") -> Trajectory:
-    """Build a trajectory from ``{"kind": "eq24" | "eq32", <parameters>}``.
+    """Build a trajectory from ``{"kind": <a registered kind>, <parameters>}``.
 
     Raises
     ------
     velscale.errors.ConfigError
         Unknown kind or parameter, or a bad value; the message names the key.
     """
+    import velscale.sim.spline_trajectories  # noqa: F401  (registers waypoints, table, sampled)
+
     if "kind" not in data:
-        raise ConfigError(f"{where}.kind is missing (one of {sorted(_KINDS)})")
+        raise ConfigError(f"{where}.kind is missing (one of {sorted(TRAJECTORY_KINDS)})")
     kind = data["kind"]
-    if kind not in _KINDS:
-        raise ConfigError(f"{where}.kind = {kind!r} must be one of {sorted(_KINDS)}")
+    cls = TRAJECTORY_KINDS.get(kind) if isinstance(kind, str) else None
+    if cls is None:
+        raise ConfigError(f"{where}.kind = {kind!r} must be one of {sorted(TRAJECTORY_KINDS)}")
     params = {k: v for k, v in data.items() if k != "kind"}
-    return build_dataclass(_KINDS[kind], params, where=where)
+    from_config = getattr(cls, "from_config", None)
+    if from_config is not None:
+        return from_config(params, where=where)
+    return build_dataclass(cls, params, where=where)
 
 
 def desired_angles(

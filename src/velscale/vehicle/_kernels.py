@@ -45,7 +45,7 @@ class PlantModel(NamedTuple):
 
 
 @njit
-def rotation_matrix(phi, theta, psi):  # type: ignore[no-untyped-def]
+def rotation_matrix(phi, theta, psi):
     """R(φ, θ, ψ) (paper eq. 3): maps body-frame vectors to {G}; a new (3, 3) array."""
     sf, cf = math.sin(phi), math.cos(phi)
     st, ct = math.sin(theta), math.cos(theta)
@@ -64,7 +64,7 @@ def rotation_matrix(phi, theta, psi):  # type: ignore[no-untyped-def]
 
 
 @njit
-def euler_rate_matrix(phi, theta):  # type: ignore[no-untyped-def]
+def euler_rate_matrix(phi, theta):
     """T(φ, θ) (paper eq. 4): maps [p, q, r] to [φ̇, θ̇, ψ̇]; a new (3, 3) array (singular at cθ = 0)."""
     sf, cf = math.sin(phi), math.cos(phi)
     st, ct = math.sin(theta), math.cos(theta)
@@ -82,7 +82,7 @@ def euler_rate_matrix(phi, theta):  # type: ignore[no-untyped-def]
 
 
 @njit
-def euler_rate_matrix_inv(phi, theta):  # type: ignore[no-untyped-def]
+def euler_rate_matrix_inv(phi, theta):
     """T⁻¹(φ, θ) = [[1, 0, −sθ], [0, cφ, sφcθ], [0, −sφ, cφcθ]] (spec §1); a new (3, 3) array."""
     sf, cf = math.sin(phi), math.cos(phi)
     st, ct = math.sin(theta), math.cos(theta)
@@ -100,7 +100,7 @@ def euler_rate_matrix_inv(phi, theta):  # type: ignore[no-untyped-def]
 
 
 @njit
-def rotate_body_to_global3(sf, cf, st, ct, sp, cp, u, v, w):  # type: ignore[no-untyped-def]
+def rotate_body_to_global3(sf, cf, st, ct, sp, cp, u, v, w):
     """R(φ, θ, ψ)[u, v, w] (paper eq. 3) from the sines and cosines of φ, θ, ψ; returns (x, y, z)."""
     x = cp * ct * u + (cp * sf * st - cf * sp) * v + (cp * cf * st + sf * sp) * w
     y = sp * ct * u + (sp * sf * st + cf * cp) * v + (sp * cf * st - sf * cp) * w
@@ -109,7 +109,7 @@ def rotate_body_to_global3(sf, cf, st, ct, sp, cp, u, v, w):  # type: ignore[no-
 
 
 @njit
-def euler_rates_to_body(sf, cf, st, ct, dphi, dtheta, dpsi):  # type: ignore[no-untyped-def]
+def euler_rates_to_body(sf, cf, st, ct, dphi, dtheta, dpsi):
     """T⁻¹(φ, θ)[φ̇, θ̇, ψ̇] = [p, q, r] (spec §1) from the sines and cosines of φ, θ; a tuple."""
     p = dphi - st * dpsi
     q = cf * dtheta + sf * ct * dpsi
@@ -118,7 +118,7 @@ def euler_rates_to_body(sf, cf, st, ct, dphi, dtheta, dpsi):  # type: ignore[no-
 
 
 @njit
-def body_to_global(eta, nu, out):  # type: ignore[no-untyped-def]
+def body_to_global(eta, nu, out):
     """out = J(η)ν (paper eq. 2): [R ν₁, T ν₂]. `out` must not alias `nu`."""
     sf, cf = math.sin(eta[3]), math.cos(eta[3])
     st, ct = math.sin(eta[4]), math.cos(eta[4])
@@ -132,7 +132,7 @@ def body_to_global(eta, nu, out):  # type: ignore[no-untyped-def]
 
 
 @njit
-def global_to_body(eta, v, out):  # type: ignore[no-untyped-def]
+def global_to_body(eta, v, out):
     """out = J⁻¹(η)v = [Rᵀ v₁, T⁻¹ v₂] (spec §1). `out` must not alias `v`."""
     sf, cf = math.sin(eta[3]), math.cos(eta[3])
     st, ct = math.sin(eta[4]), math.cos(eta[4])
@@ -145,7 +145,7 @@ def global_to_body(eta, v, out):  # type: ignore[no-untyped-def]
 
 
 @njit
-def plant_rhs(eta, nu, tau, tau_dist, deta, dnu, plant):  # type: ignore[no-untyped-def]
+def plant_rhs(eta, nu, tau, tau_dist, deta, dnu, plant):
     """deta = J(η)ν (eq. 2), dnu = M⁻¹(S_act τ + τ_dist − C(ν)ν − D(ν)ν − g(η)) (spec §2, eq. 5).
 
     `plant` is a `PlantModel`; row 7 of ``plant.work`` is the generalised-force accumulator.
@@ -202,7 +202,7 @@ def plant_rhs(eta, nu, tau, tau_dist, deta, dnu, plant):  # type: ignore[no-unty
 
 
 @njit
-def plant_step_rk4(eta, nu, tau, tau_dist, dt, n_sub, plant):  # type: ignore[no-untyped-def]
+def plant_step_rk4(eta, nu, tau, tau_dist, dt, n_sub, plant):
     """Advance `eta`, `nu` in place over `dt` with classic RK4, `n_sub` equal substeps, τ held (spec §2, §9).
 
     Rows 0-5 of ``plant.work`` hold the stage state and derivatives; row 7 is used by `plant_rhs`.
