@@ -73,7 +73,7 @@ def test_waypoint_errors_name_the_index() -> None:
         WaypointsTrajectory(t=[0.0, 2.0, 1.0], points=np.zeros((3, 3)))
     with pytest.raises(ConfigError, match=r"trajectory.points must have shape \(2, 3\)"):
         trajectory_from_dict({"kind": "waypoints", "t": [0, 1], "points": [[0, 0, 0]]})
-    with pytest.raises(ConfigError, match="trajectory.bc"):
+    with pytest.raises(ConfigError, match=r"trajectory\.bc"):
         trajectory_from_dict({"kind": "waypoints", "t": [0, 1], "points": np.zeros((2, 3)).tolist(),
                               "bc": "periodic"})  # fmt: skip
 
@@ -91,7 +91,7 @@ def test_table_kind_reads_a_csv_and_equals_the_waypoints(tmp_path: Path) -> None
     d = tab.to_dict()
     csv.unlink()
     np.testing.assert_array_equal(trajectory_from_dict(d)(T).p, a.p)
-    with pytest.raises(ConfigError, match="trajectory.path"):
+    with pytest.raises(ConfigError, match=r"trajectory\.path"):
         trajectory_from_dict({"kind": "table", "path": str(csv)})
 
 

@@ -13,6 +13,7 @@ from velscale.errors import ValidationError
 from velscale.vehicle.kinematics import _check_theta
 
 __all__ = [
+    "ESO_CLOSED_LOOP",
     "ESO_RECOMMENDED",
     "ESO_STABILITY",
     "check_eso_dt",
@@ -29,8 +30,13 @@ _F64 = np.dtype(np.float64)
 
 #: Recommended bound on ω_o τ_s for the forward-Euler ESO (spec §6).
 ESO_RECOMMENDED = 0.35
-#: Stability limit of the forward-Euler ESO with all poles at −ω_o: ω_o τ_s < 2 (spec §6).
+#: Stability limit of the forward-Euler ESO alone, all poles at −ω_o: ω_o τ_s < 2 (spec §6).
 ESO_STABILITY = 2.0
+#: Measured limit of the closed loop (ESO updated one sample late, spec §3 step 7, inside the ADR
+#: loop): the paper run (ω_o = 35, ω_c = 7) is stable up to ω_o τ_s ≈ 0.9 and diverges from ≈ 0.95
+#: (τ_s = 0.03 s, ω_o τ_s = 1.05, diverges at t ≈ 6.6 s); over ω_o = 20-60 and ω_c = 3.5-7 the limit
+#: is 0.85-1.0 (``tests/integration/test_eso_step_limit.py``).
+ESO_CLOSED_LOOP = 0.9
 
 
 def vec(name: str, value: Any, n: int, unit: str) -> FloatArray:
@@ -114,9 +120,16 @@ def check_eso_dt(omega_o: float, dt: float, *, where: str) -> None:
             "(the forward-Euler ESO is unstable; recommended <= 0.35, spec §6)"
         )
     if x > ESO_RECOMMENDED * (1.0 + 1e-9):
+        beyond = (
+            "this step is at or beyond that limit"
+            if x >= ESO_CLOSED_LOOP
+            else "its discretisation error grows on the way"
+        )
         warnings.warn(
-            f"{where}: omega_o * dt = {x:.4g} exceeds the recommended 0.35 (spec §6); the forward-Euler "
-            "ESO is stable below 2 but its discretisation error grows",
+            f"{where}: omega_o * dt = {x:.4g} exceeds the recommended 0.35 (spec §6); the "
+            "forward-Euler ESO alone is stable below 2, but the closed loop is not: the paper run "
+            f"diverges from omega_o * dt ~ 0.95 (measured limit ~ {ESO_CLOSED_LOOP}, 0.85-1.0 for "
+            f"omega_o = 20-60 rad/s, omega_c = 3.5-7 rad/s); {beyond}",
             UserWarning,
             stacklevel=3,
         )
