@@ -24,7 +24,7 @@ def test_the_complete_vehicle_example_loads_every_parameter() -> None:
     np.testing.assert_array_equal(v.d_q, [4.0, 14.0, 14.0, 0.8, 4.0, 4.0])
     assert (v.B_f, v.BG, v.g) == (76.0, 0.04, 9.81)
     np.testing.assert_array_equal(np.diag(v.S_act), [1.0, 1.0, 1.0, 1.0, 1.0, 0.6])
-    assert v.W == pytest.approx(78.48)
+    assert pytest.approx(78.48) == v.W
     # the controller's nominal model is the vehicle itself (no [nominal_vehicle])
     assert sc.nominal_vehicle is None
 

@@ -150,8 +150,9 @@ class CascadeSample(NamedTuple):
 def plain(record: tuple[Any, ...]) -> tuple[Any, ...]:
     """`record` with every nested NamedTuple turned into a plain tuple (the same arrays).
 
-    Numba types a plain tuple from C (a fingerprint) but a NamedTuple in Python, ≈ 2.5 µs for a
-    `CascadeState`; `velscale.control._kernels.cascade_step_plain` rebuilds the record in compiled
-    code. Used only by the per-sample Python call `CascadeController.step`.
+    Numba types a plain tuple in C (from a fingerprint) but a NamedTuple in Python, which for a
+    `CascadeState` costs more than the rest of the call (figures: ``benchmarks/bench_architecture.py``);
+    `velscale.control._kernels.cascade_step_plain` rebuilds the record in compiled code. Used only by
+    the per-sample Python call `CascadeController.step`.
     """
     return tuple(plain(v) if isinstance(v, tuple) else v for v in record)
