@@ -34,7 +34,7 @@ def test_the_python_examples_run(
     mod = types.ModuleType("extending_doc")  # dataclasses look their module up in sys.modules
     monkeypatch.setitem(sys.modules, mod.__name__, mod)
     for code in blocks:
-        exec(compile(code, str(DOC), "exec"), mod.__dict__)  # noqa: S102
+        exec(compile(code, str(DOC), "exec"), mod.__dict__)
     assert "lemniscate" in TRAJECTORY_KINDS
     assert capsys.readouterr().out.count("Metrics(") == 2
 
