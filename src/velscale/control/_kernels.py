@@ -388,9 +388,13 @@ def cascade_step(t, eta_m, ref, c):
 
 @njit
 def cascade_step_plain(t, eta_m, p_d, dp_d, ddp_d, c):
-    """`cascade_step` with the reference as three arrays and `c` as the plain nested tuple of a
-    `CascadeState` (`velscale.control._records.plain`): the per-sample entry of `CascadeController.step`,
-    where Numba types a plain tuple faster than a NamedTuple (see `plain`)."""
+    """`cascade_step` for the per-sample call from Python (`CascadeController.step`).
+
+    The reference comes as three arrays and `c` as the plain nested tuple of a `CascadeState`
+    (`velscale.control._records.plain`); the result is the `CascadeSample` as a plain tuple (same
+    order). Numba types and boxes plain tuples in C but NamedTuples in Python, which would cost more
+    than the rest of the call.
+    """
     v, ob, sc, ad, o = c[2], c[3], c[4], c[5], c[6]
     state = CascadeState(
         c[0],
@@ -402,7 +406,8 @@ def cascade_step_plain(t, eta_m, p_d, dp_d, ddp_d, c):
         CascadeBuffers(*o),
         c[7],
     )
-    return cascade_step(t, eta_m, Reference(p_d, dp_d, ddp_d), state)
+    r = cascade_step(t, eta_m, Reference(p_d, dp_d, ddp_d), state)
+    return (r.dt, r.active, r.s_v, r.s_a, r.amp_mask, r.rate_mask, r.theta_a, r.psi_a, r.vfo_flags)
 
 
 # These kernels call the scaling and vehicle kernels of other files: keep their on-disk cache in

@@ -93,8 +93,8 @@ class SFADRState(NamedTuple):
 class ScalerState(NamedTuple):
     """The velocity-scaling block inside the cascade (spec §5): its law, limits and memory.
 
-    ``code`` is the kernel code of the law (from `velscale.scaling.METHOD_CODES`, looked up once, in
-    `velscale.control.cascade.scaler_state`); ``memory`` is ν̄_s(t − τ_s).
+    ``code`` is the kernel code of the law (from `velscale.scaling.METHOD_CODES`, looked up once, by
+    `velscale.control.cascade.method_code`); ``memory`` is ν̄_s(t − τ_s).
     """
 
     code: int  #: scaling-law code of `velscale.scaling._kernels.scale_row`

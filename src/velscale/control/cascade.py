@@ -12,8 +12,8 @@ One sample at time t_k (spec §3; `velscale.control._kernels.cascade_step`):
    τ_k = B̂⁺J⁻¹(η_k)(ω_c ẑ₂ + ẑ₃) (ADR, spec §6).
 
 The scaling stage has one call site, `velscale.control._kernels.scale`, reading the scaler's law and
-limits from one record (`ScalerState`, built by `scaler_state`, the one place that turns a method name
-into a kernel code). To insert a different scaler (e.g. the DAQP QP for Table 3), pass ``scaler=`` to
+limits from one record (`ScalerState`, built by `scaler_state`); `method_code` is the one place that
+turns a method name into a kernel code. To insert a different scaler (e.g. the DAQP QP for Table 3), pass ``scaler=`` to
 `CascadeController.step`: the sample then runs through `velscale.control.composition.cascade_sample`,
 the composition of the public blocks, on this controller's own state.
 """
@@ -69,10 +69,11 @@ def method_code(method: Any) -> int:
     return METHOD_CODES[canonical_method(method)]
 
 
-def scaler_state(method: Any, nu_max: FloatArray, a_max: FloatArray, bumpless: bool) -> ScalerState:
-    """The compiled cascade's scaling record: law code, limits (4,) and a zero memory (spec §5)."""
+def scaler_state(code: int, nu_max: FloatArray, a_max: FloatArray, bumpless: bool) -> ScalerState:
+    """The compiled cascade's scaling record: the law's code (`method_code`), limits (4,) and a zero
+    memory (spec §5)."""
     return ScalerState(
-        method_code(method),
+        int(code),
         bool(bumpless),
         np.array(nu_max, dtype=np.float64),
         np.array(a_max, dtype=np.float64),
@@ -203,7 +204,7 @@ class CascadeController:
                 mass_scale=self.mass_scale,
             )
         self.B_hat, self.B_pinv = self._adr.B_hat, self._adr.B_pinv
-        self._scaler = scaler_state(method, nu_m, a_m, self.bumpless)
+        self._scaler = scaler_state(self.method, nu_m, a_m, self.bumpless)
         v, d = self._vfo, self._adr
         self._bufs = CascadeBuffers(np.zeros(4), np.zeros(4), v._nu_c, d._nu_s, d._tau, d._nu_hat)
         self._state = CascadeState(
@@ -297,31 +298,34 @@ class CascadeController:
         a = vec("p_d", p_d, 3, "m")
         b = vec("dp_d", dp_d, 3, "m/s")
         c = vec("ddp_d", ddp_d, 3, "m/s^2")
-        dt_obs = tf - self._adr.t_prev
+        dt_obs = tf - self._adr._obs.t_prev[0]
         if dt_obs > 0.0 and self.adr_gains.omega_o * dt_obs >= 2.0:
             check_eso_dt(self.adr_gains.omega_o, dt_obs, where="CascadeController.step")
         if scaler is None:
-            r = K.cascade_step_plain(tf, e, a, b, c, self._plain)
+            dt, active, s_v, s_a, amp, rate, theta_a, psi_a, flags = K.cascade_step_plain(
+                tf, e, a, b, c, self._plain
+            )
             self._t_done = tf
-            self._warn(tf, r.vfo_flags)
+            if flags & FLAG_THETA_LARGE:
+                self._warn(tf, flags)
             bf = self._bufs
             return CascadeStep(
                 tf,
-                float(r.dt),
-                bool(r.active),
+                dt,
+                active,
                 ro(bf.nubar_c),
                 ro(bf.nubar_s),
                 ro(bf.nu_c),
                 ro(bf.nu_s),
                 ro(bf.tau),
                 ro(bf.nu_hat),
-                float(r.s_v),
-                float(r.s_a),
-                int(r.amp_mask),
-                int(r.rate_mask),
-                float(r.theta_a),
-                float(r.psi_a),
-                int(r.vfo_flags),
+                s_v,
+                s_a,
+                amp,
+                rate,
+                theta_a,
+                psi_a,
+                flags,
             )
         sc = self._scaler
         blocks = CascadeBlocks(

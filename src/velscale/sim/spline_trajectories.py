@@ -21,7 +21,6 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
 from velscale._validate import finite_array, readonly
 from velscale.errors import ConfigError, ValidationError
@@ -86,6 +85,8 @@ class WaypointsTrajectory(Trajectory):
         object.__setattr__(self, "points", _points("points", self.points, t.size, "m"))
         if self.bc not in _BC:
             raise ValidationError(f"bc = {self.bc!r} must be one of {list(_BC)}")
+        from scipy.interpolate import CubicSpline  # (imported on use: scipy is slow to import)
+
         object.__setattr__(self, "_spline", CubicSpline(t, self.points, axis=0, bc_type=self.bc))
 
     def evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -229,6 +230,8 @@ class SampledTrajectory(Trajectory):
         object.__setattr__(self, "t", t)
         for name, unit in (("p", "m"), ("dp", "m/s"), ("ddp", "m/s^2")):
             object.__setattr__(self, name, _points(name, getattr(self, name), t.size, unit))
+        from scipy.interpolate import CubicHermiteSpline
+
         object.__setattr__(self, "_spline", CubicHermiteSpline(t, self.p, self.dp, axis=0))
 
     @classmethod
