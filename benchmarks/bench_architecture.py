@@ -9,7 +9,8 @@ turn for several rounds (these machines are shared and noisy); every child warms
 contender it prints the median, mean, std, p99 and worst case over the rounds and the ratio new/base:
 
 - ``simulate()`` of the paper run (`paper_simulation("I")`, 50 s, 5001 samples), best of 5 per child;
-- ``CascadeController.step`` on the SIM vehicle after the dormant phase (µs per call, mean of 5000);
+- ``CascadeController.step`` on the SIM vehicle after the dormant phase (µs per call, best of 5
+  blocks of 2000 calls);
 - ``velscale table1`` as a whole process (wall s; includes imports and the Numba cache load).
 
 Targets (issue 7): simulate within 5 %, CascadeController.step within 10 % of the base.
@@ -48,10 +49,13 @@ elif what == "step":
     t = 0.0
     for _ in range(2000):
         t += 0.01; ctrl.step(t, eta, p, dp, ddp)
-    n = 5000; t0 = time.perf_counter()
-    for _ in range(n):
-        t += 0.01; ctrl.step(t, eta, p, dp, ddp)
-    print((time.perf_counter() - t0) / n * 1e6)
+    best = 1e9
+    for _ in range(5):
+        n = 2000; t0 = time.perf_counter()
+        for _ in range(n):
+            t += 0.01; ctrl.step(t, eta, p, dp, ddp)
+        best = min(best, (time.perf_counter() - t0) / n * 1e6)
+    print(best)
 """
 
 

@@ -3,6 +3,8 @@ read-only copies of the result records and the |θ| > θ_max warning."""
 
 from __future__ import annotations
 
+import math
+
 import warnings
 from typing import Any
 
@@ -40,12 +42,16 @@ ESO_CLOSED_LOOP = 0.9
 
 
 def vec(name: str, value: Any, n: int, unit: str) -> FloatArray:
-    """A finite float64 vector of shape exactly (n,), contiguous; fast path for the per-step checks."""
+    """A finite float64 vector of shape exactly (n,), contiguous; fast path for the per-step checks.
+
+    (The fast path tests finiteness on a list of floats: for a handful of entries that is about a
+    third of the cost of ``np.isfinite(value).all()``.)
+    """
     if (
         type(value) is np.ndarray
         and value.dtype == _F64
         and value.shape == (n,)
-        and np.isfinite(value).all()
+        and all(map(math.isfinite, value.tolist()))
     ):
         return value if value.flags.c_contiguous else np.ascontiguousarray(value)
     try:
