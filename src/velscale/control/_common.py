@@ -4,7 +4,6 @@ read-only copies of the result records and the |θ| > θ_max warning."""
 from __future__ import annotations
 
 import math
-
 import warnings
 from typing import Any
 
