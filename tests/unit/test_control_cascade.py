@@ -324,3 +324,60 @@ def test_theta_at_the_guard_is_refused() -> None:
     rec = ctrl.step(0.0, np.zeros(6), *_ref(0.0))  # nothing was half done
     assert np.isfinite(rec.tau).all()
     assert np.abs(rec.tau).max() < 1e-9  # z = 0 at the first sample
+
+
+@pytest.mark.parametrize(("method", "bumpless"), [("I", False), ("II", True), ("saturation", True)])
+def test_library_composition_equals_the_compiled_step(method: str, bumpless: bool) -> None:
+    """`cascade_sample` over VFOController → VelocityScaler → ADRController ≡ the compiled step."""
+    from velscale.control import CascadeBlocks, cascade_sample
+    from velscale.scaling import ScalingLimits, VelocityScaler
+
+    T_start = 1.0
+    heavy = SIM.replace(B_f=0.8 * SIM.W)
+    ctrl = CascadeController(heavy, method=method, T_start=T_start, bumpless=bumpless)
+    blocks = CascadeBlocks(
+        VFOController(VFO_SIM),
+        VelocityScaler(ScalingLimits(nu_max=1.0, a_max=1.0), method),
+        ADRController(heavy, ADR_SIM, dt=DT, T_start=T_start),
+        np.ones(4),
+        bumpless,
+    )
+    eta, nu = np.array(ETA0), np.zeros(6)
+    ctrl.reset(0.0, eta)
+    blocks.vfo.reset(0.0, eta)
+    blocks.adr.reset(0.0, eta)
+    args, dist = heavy.kernel_record(), np.zeros(6)
+    for k in range(251):
+        t = k * DT
+        a = ctrl.step(t, eta, *_ref(t))
+        b = cascade_sample(t, eta, *_ref(t), blocks)
+        for f in ("nubar_c", "nubar_s", "nu_c", "nu_s", "tau", "nu_hat"):
+            np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
+        assert (a.t, a.dt, a.active, a.s_v, a.s_a, a.amp_mask, a.rate_mask) == (
+            b.t, b.dt, b.active, b.s_v, b.s_a, b.amp_mask, b.rate_mask
+        )  # fmt: skip
+        assert (a.theta_a, a.psi_a, a.vfo_flags) == (b.theta_a, b.psi_a, b.vfo_flags)
+        VK.plant_step_rk4(eta, nu, np.array(a.tau), dist, DT, 5, args)
+
+
+def test_compiled_and_composed_samples_can_be_mixed() -> None:
+    """Both paths advance the same state: alternating them equals the compiled path alone."""
+
+    def scaler(c: np.ndarray, prev: np.ndarray, dt: float) -> np.ndarray:
+        out = np.empty(4)
+        SK.scale_row(SK.METHOD_ONE, c, prev, np.ones(4), np.ones(4), dt, out)
+        return out
+
+    a = CascadeController(SIM, T_start=0.5, bumpless=True)
+    b = CascadeController(SIM, T_start=0.5, bumpless=True)
+    eta, nu = np.array(ETA0), np.zeros(6)
+    a.reset(0.0, eta)
+    b.reset(0.0, eta)
+    args, dist = SIM.kernel_record(), np.zeros(6)
+    for k in range(201):
+        t = k * DT
+        sa = a.step(t, eta, *_ref(t))
+        sb = b.step(t, eta, *_ref(t), scaler=scaler if k % 3 else None)
+        np.testing.assert_array_equal(sa.tau, sb.tau)
+        np.testing.assert_array_equal(sa.nubar_s, sb.nubar_s)
+        VK.plant_step_rk4(eta, nu, np.array(sa.tau), dist, DT, 5, args)

@@ -59,8 +59,7 @@ def test_custom_scaler_through_the_composition_equals_the_compiled_law() -> None
     a = simulate_stepwise(sc, scaler=scaler)
     b = simulate(sc)
     assert len(calls) == int(np.sum(b.t >= sc.t_start))
-    np.testing.assert_allclose(a.tau, b.tau, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(a.eta, b.eta, rtol=0, atol=1e-12)
+    _same(a, b)  # the public wrapper runs the same row kernel: identical bit for bit
 
 
 def test_compiled_controller_stepped_from_python_equals_the_loop() -> None:
