@@ -11,6 +11,8 @@ contender it prints the median, mean, std, p99 and worst case over the rounds an
 - ``simulate()`` of the paper run (`paper_simulation("I")`, 50 s, 5001 samples), best of 5 per child;
 - ``CascadeController.step`` on the SIM vehicle after the dormant phase (µs per call, best of 5
   blocks of 2000 calls);
+- ``CascadeController.step(..., scaler=f)`` with f the public `scale_method_two` (the hooked path of
+  Table 3's QP variant; since issue 7 it runs the composition of the public blocks);
 - ``velscale table1`` as a whole process (wall s; includes imports and the Numba cache load).
 
 Targets (issue 7): simulate within 5 %, CascadeController.step within 10 % of the base.
@@ -40,20 +42,23 @@ if what == "simulate":
     best = min((lambda t0: (simulate(sc), time.perf_counter() - t0)[1])(time.perf_counter())
                for _ in range(5))
     print(best * 1e3)
-elif what == "step":
+elif what in ("step", "step_scaler"):
     from velscale.control import CascadeController
+    from velscale.scaling import ScalingLimits, scale_method_two
     from velscale.vehicle import SIM
-    ctrl = CascadeController(SIM, T_start=0.0)
+    lim = ScalingLimits(nu_max=1.0, a_max=1.0)
+    kw = {"scaler": lambda c, prev, dt: scale_method_two(c, prev, lim, dt)} if what != "step" else {}
+    ctrl = CascadeController(SIM, T_start=0.0, method="II")
     eta = np.array([-1.0, -1.0, -0.5, 0.0, 0.0, 0.3]); ctrl.reset(0.0, eta)
     p, dp, ddp = np.ones(3), np.zeros(3), np.zeros(3)
     t = 0.0
     for _ in range(2000):
-        t += 0.01; ctrl.step(t, eta, p, dp, ddp)
+        t += 0.01; ctrl.step(t, eta, p, dp, ddp, **kw)
     best = 1e9
     for _ in range(5):
         n = 2000; t0 = time.perf_counter()
         for _ in range(n):
-            t += 0.01; ctrl.step(t, eta, p, dp, ddp)
+            t += 0.01; ctrl.step(t, eta, p, dp, ddp, **kw)
         best = min(best, (time.perf_counter() - t0) / n * 1e6)
     print(best)
 """
@@ -73,8 +78,8 @@ def _child(tree: Path, what: str) -> float:
 
 def _stats(x: list[float]) -> str:
     a = np.array(x)
-    return (f"{np.median(a):.3f} | {a.mean():.3f} | {a.std():.3f} | {np.percentile(a, 99):.3f} | "
-            f"{a.max():.3f}")  # fmt: skip
+    return (f"{a.min():.3f} | {np.median(a):.3f} | {a.mean():.3f} | {a.std():.3f} | "
+            f"{np.percentile(a, 99):.3f} | {a.max():.3f}")  # fmt: skip
 
 
 def main() -> int:
@@ -85,8 +90,9 @@ def main() -> int:
     args = ap.parse_args()
     rounds = args.rounds or (1 if args.quick else 7)
     trees = {"base": args.base.resolve(), "new": HERE}
-    whats = ("simulate", "step") if args.quick else ("simulate", "step", "table1")
-    units = {"simulate": "ms per 50-s run", "step": "µs per call", "table1": "s wall"}
+    whats = ("simulate", "step") if args.quick else ("simulate", "step", "step_scaler", "table1")
+    units = {"simulate": "ms per 50-s run", "step": "µs per call", "step_scaler": "µs per call",
+             "table1": "s wall"}  # fmt: skip
     print(f"# issue 7 side by side — {platform.machine()}, Python {platform.python_version()}, "
           f"numpy {np.__version__}; base = {trees['base']}, {rounds} rounds")  # fmt: skip
     for tree in trees.values():  # fill both Numba caches before timing
@@ -96,19 +102,20 @@ def main() -> int:
         for what in whats:
             for name, tree in trees.items():
                 res.setdefault((what, name), []).append(_child(tree, what))
-    print("\n| figure | checkout | median | mean | std | p99 | worst |")
-    print("|---|---|---|---|---|---|---|")
+    print("\n| figure | checkout | best | median | mean | std | p99 | worst |")
+    print("|---|---|---|---|---|---|---|---|")
     for what in whats:
         for name in trees:
             print(f"| {what} ({units[what]}) | {name} | {_stats(res[(what, name)])} |")
-    print("\n| figure | new / base (medians) | target |")
-    print("|---|---|---|")
-    targets = {"simulate": 1.05, "step": 1.10, "table1": None}
+    print("\n| figure | new / base (medians) | new / base (best) | target (on the medians) |")
+    print("|---|---|---|---|")
+    targets = {"simulate": 1.05, "step": 1.10, "step_scaler": None, "table1": None}
     for what in whats:
         r = float(np.median(res[(what, "new")]) / np.median(res[(what, "base")]))
+        rb = float(np.min(res[(what, "new")]) / np.min(res[(what, "base")]))
         tgt = targets[what]
         verdict = "—" if tgt is None else (f"≤ {tgt:.2f}: " + ("met" if r <= tgt else "MISSED"))
-        print(f"| {what} | {r:.3f} | {verdict} |")
+        print(f"| {what} | {r:.3f} | {rb:.3f} | {verdict} |")
     return 0
 
 

@@ -142,7 +142,8 @@ class ADRController:
         ω_c, ω_o (default `ADR_SIM`).
     dt : float
         Nominal sampling period τ_s, s (ESO check: ω_o τ_s < 2 required, ≤ 0.35 recommended, a
-        warning above). Measured intervals are checked against 2 only (an error).
+        warning above). Measured intervals are checked against 2 only (an error). In the cascade the
+        closed loop diverges beyond ω_o τ_s ≈ 0.9 (`velscale.control._common.ESO_CLOSED_LOOP`).
     T_start : float
         End of the dormant phase, s (absolute time; τ = ν_s = 0 for t < T_start). Default 5 (spec §3,
         §9); `StateFeedbackADR` defaults to 0.

@@ -7,15 +7,16 @@ One sample at time t_k (spec §3; `velscale.control._kernels.cascade_step`):
 2. ν̂_k = ν_s,k−1 − J⁻¹(η_k)ẑ₂ (spec §6);
 3. VFO (spec §4) → ν_c,k, ν̄_c,k = ν_c[[0, 3, 4, 5]];
 4. dormant (t_k < T_start): ν_s = 0, τ = 0 and the scaling memory stays 0 (spec §3 start-up);
-   otherwise ν̄_s,k = Scale(ν̄_c,k, ν̄_s,k−1, dt) (spec §5, paper eq. 13-22) — at the first active sample
-   the memory is 0, or clip(ν̂ reduced, D_ν) with ``bumpless=True`` (spec §3) — and
-   τ_k = B̂⁺J⁻¹(η_k)(ω_c ẑ₂ + ẑ₃) (ADR, spec §6).
+   otherwise ν̄_s,k = Scale(ν̄_c,k, ν̄_s,k−1, dt) (spec §5, paper eq. 13-22) — the start-up rule is a
+   reset of the scaler's memory at the first active sample, to 0 or, with ``bumpless=True``, to
+   clip(ν̂ reduced, D_ν) (spec §3) — and τ_k = B̂⁺J⁻¹(η_k)(ω_c ẑ₂ + ẑ₃) (ADR, spec §6).
 
 The scaling stage has one call site, `velscale.control._kernels.scale`, reading the scaler's law and
 limits from one record (`ScalerState`, built by `scaler_state`); `method_code` is the one place that
-turns a method name into a kernel code. To insert a different scaler (e.g. the DAQP QP for Table 3), pass ``scaler=`` to
-`CascadeController.step`: the sample then runs through `velscale.control.composition.cascade_sample`,
-the composition of the public blocks, on this controller's own state.
+turns a method name into a kernel code. To insert a different scaler (e.g. the DAQP QP for Table 3),
+pass ``scaler=`` to `CascadeController.step`: the sample then runs through
+`velscale.control.composition.cascade_sample`, the composition of the public blocks, on this
+controller's own state.
 """
 
 from __future__ import annotations
@@ -100,7 +101,9 @@ class CascadeController:
         Scaling law (spec §5).
     dt : float
         Nominal sampling period τ_s, s (the interval of the very first sample). ESO check:
-        ω_o τ_s < 2 required, > 0.35 a warning; measured intervals are checked against 2 only.
+        ω_o τ_s < 2 required, > 0.35 a warning; measured intervals are checked against 2 only. The
+        closed loop itself diverges well before 2: beyond ω_o τ_s ≈ 0.9 on the paper run
+        (`velscale.control._common.ESO_CLOSED_LOOP`, measured).
     T_start : float
         End of the dormant phase, s (absolute time; default 5).
     sigma : {1, -1}
@@ -115,8 +118,8 @@ class CascadeController:
 
     Examples
     --------
-    The built-in law runs compiled; any other scaler goes between the same compiled stages, e.g.
-    method II through the DAQP QP (Table 3)::
+    The built-in law runs compiled; any other scaler goes between the same blocks (through
+    `velscale.control.cascade_sample`), e.g. method II through the DAQP QP (Table 3)::
 
         from velscale.scaling import ScalingLimits, scale_method_two_qp
         lim = ScalingLimits(nu_max=1.0, a_max=1.0)
