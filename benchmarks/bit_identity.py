@@ -1,0 +1,90 @@
+"""Bit-identity of this checkout against a base commit: the same runs, every logged array compared.
+
+Run: ``.venv/bin/python benchmarks/bit_identity.py --base /tmp/base-cascade``
+(``git worktree add /tmp/base-cascade 4b737ff`` makes the base checkout).
+
+Each checkout runs the same script in its own process (``PYTHONPATH=<checkout>/src``) and dumps, to an
+NPZ, every logged array of: ``simulate`` of the paper run for I, II, saturation and none (50 s), with the
+bumpless start (I, II, 20 s), the noisy airship experiment (I, II, saturation) and without noise;
+and 400 samples of ``CascadeController.step`` (compiled, and with ``scaler=`` a custom law), with and
+without the bumpless start, on a vehicle that sinks while dormant. Prints the arrays that differ
+(there must be none) and exits non-zero if any does.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parents[1]
+
+DUMP = r"""
+import sys, math
+import numpy as np
+from velscale.sim import simulate, paper_simulation, paper_experiment
+from velscale.control import CascadeController
+from velscale.vehicle import SIM
+from velscale.scaling import ScalingLimits, scale_method_one
+out = {}
+def put(prefix, r):
+    for f in ("t", "eta", "nu", "eta_meas", "nubar_c", "nubar_s", "tau", "nu_hat", "s_v", "s_a", "amp_mask", "rate_mask"):
+        out[f"{prefix}.{f}"] = np.asarray(getattr(r, f))
+for m in ("I", "II", "saturation", "none"):
+    put(f"sim{m}", simulate(paper_simulation(m)))
+put("simI_bump", simulate(paper_simulation("I", bumpless=True, t_end=20.0)))
+put("simII_heavy_bump", simulate(paper_simulation("II", bumpless=True, t_end=20.0)))
+for m in ("I", "II", "saturation"):
+    put(f"exp{m}", simulate(paper_experiment(m)))
+put("exp_nonoise", simulate(paper_experiment("II", noise=False)))
+# Python step path with and without scaler
+W = math.pi / 25
+def ref(t):
+    s, c = math.sin(W*t), math.cos(W*t); s2, c2 = math.sin(2*W*t), math.cos(2*W*t)
+    return (np.array([2*c, 4*s, s2]), np.array([-2*W*s, 4*W*c, 2*W*c2]), np.array([-2*W*W*c, -4*W*W*s, -4*W*W*s2]))
+lim = ScalingLimits(nu_max=np.ones(4), a_max=np.ones(4))
+for tag, kw, bl in (("step", {}, False), ("stepfn", {"scaler": lambda c, p, dt: scale_method_one(c, p, lim, dt)}, False), ("stepbump", {}, True), ("stepfnbump", {"scaler": lambda c, p, dt: scale_method_one(c, p, lim, dt)}, True)):
+    heavy = SIM.replace(B_f=0.8 * SIM.W)
+    ctrl = CascadeController(heavy, T_start=1.0, bumpless=bl)
+    eta = np.array([-1.0, -1.0, -0.5, 0.0, 0.0, 0.3]); nu = np.zeros(6)
+    ctrl.reset(0.0, eta)
+    rows = []
+    for k in range(400):
+        t = k * 0.01
+        st = ctrl.step(t, eta, *ref(t), **kw)
+        rows.append(np.r_[st.tau, st.nubar_s, st.nu_hat, st.s_v, st.s_a, st.amp_mask, st.rate_mask, st.dt])
+        eta, nu = heavy.step_rk4(eta, nu, st.tau, 0.01, n_sub=5) if hasattr(heavy, "step_rk4") else (eta, nu)
+    out[tag] = np.array(rows)
+np.savez(sys.argv[1], **out)
+print(len(out), "arrays")
+"""
+
+
+def _dump(tree: Path, out: Path) -> None:
+    env = dict(os.environ, PYTHONPATH=str(tree / "src"))
+    subprocess.run([sys.executable, "-c", DUMP, str(out)], env=env, check=True, cwd=tree,
+                   capture_output=True)  # fmt: skip
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--base", type=Path, required=True, help="checkout of the base commit")
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        a, b = Path(tmp) / "base.npz", Path(tmp) / "new.npz"
+        _dump(args.base.resolve(), a)
+        _dump(HERE, b)
+        x, y = np.load(a), np.load(b)
+        bad = [k for k in x.files
+               if x[k].shape != y[k].shape or not np.array_equal(x[k], y[k], equal_nan=True)]  # fmt: skip
+        print(f"{len(x.files)} arrays compared; differing: {bad if bad else 'none'}")
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
