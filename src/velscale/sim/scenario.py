@@ -448,3 +448,12 @@ def _body_dict(body: RigidBody) -> dict[str, Any]:
 def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     """Load a `Scenario` from a TOML file (same as `Scenario.from_toml`)."""
     return Scenario.from_toml(path)
+
+
+def __getattr__(name: str) -> Any:
+    """`paper_simulation` / `paper_experiment` moved to `velscale.sim.paper` (imported on use)."""
+    if name in ("paper_simulation", "paper_experiment"):
+        from velscale.sim import paper
+
+        return getattr(paper, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
