@@ -18,6 +18,7 @@ call; ``tests/unit/test_control_composition.py`` pins the two together bit for b
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -176,7 +177,7 @@ def scaled_command(out: Any) -> FloatArray:
     arr = np.asarray(val, dtype=np.float64)
     if arr.shape == (6,):
         arr = arr[[0, 3, 4, 5]]
-    if arr.shape != (4,) or not np.isfinite(arr).all():
+    if arr.shape != (4,) or not all(map(math.isfinite, arr.tolist())):
         raise ValidationError(
             f"scaler returned {arr!r}: must be a finite (4,) array [u, p, q, r] (m/s, rad/s)"
         )
