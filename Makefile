@@ -32,12 +32,16 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_scaling.py
 	$(PY) benchmarks/bench_simulation.py
 	$(PY) benchmarks/bench_control_loop.py
+	$(PY) benchmarks/profile_simulation.py
 
 ## bench-smoke: every benchmark once with --quick (CI runs this; it checks they run, never their timings)
 bench-smoke: $(STAMP)
 	$(PY) benchmarks/bench_scaling.py --quick
 	$(PY) benchmarks/bench_simulation.py --quick
 	$(PY) benchmarks/bench_control_loop.py --quick
+	$(PY) benchmarks/profile_simulation.py --quick
+	$(PY) benchmarks/bench_architecture.py --quick
+	$(PY) benchmarks/bit_identity.py --quick
 
 ## lint: ruff + mypy
 lint: $(STAMP)

@@ -84,10 +84,19 @@ def _stats(x: list[float]) -> str:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--base", type=Path, required=True, help="checkout of the base commit")
+    ap.add_argument(
+        "--base",
+        type=Path,
+        default=None,
+        help="checkout of the base commit (default with --quick: this checkout, a smoke run)",
+    )
     ap.add_argument("--quick", action="store_true", help="one round (CI smoke)")
     ap.add_argument("--rounds", type=int, default=None)
     args = ap.parse_args()
+    if args.base is None:
+        if not args.quick:
+            ap.error("--base is required (a checkout of the base commit)")
+        args.base = HERE
     rounds = args.rounds or (1 if args.quick else 7)
     trees = {"base": args.base.resolve(), "new": HERE}
     whats = ("simulate", "step") if args.quick else ("simulate", "step", "step_scaler", "table1")

@@ -73,8 +73,18 @@ def _dump(tree: Path, out: Path) -> None:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--base", type=Path, required=True, help="checkout of the base commit")
+    ap.add_argument(
+        "--base",
+        type=Path,
+        default=None,
+        help="checkout of the base commit (default with --quick: this checkout, a smoke run)",
+    )
+    ap.add_argument("--quick", action="store_true", help="CI smoke (allows no --base)")
     args = ap.parse_args()
+    if args.base is None:
+        if not args.quick:
+            ap.error("--base is required (a checkout of the base commit)")
+        args.base = HERE
     with tempfile.TemporaryDirectory() as tmp:
         a, b = Path(tmp) / "base.npz", Path(tmp) / "new.npz"
         _dump(args.base.resolve(), a)
