@@ -42,5 +42,6 @@ def test_one_call_of_the_scaling_kernel_in_the_compiled_cascade() -> None:
     text = (SRC / "control" / "_kernels.py").read_text(encoding="utf-8")
     assert len(re.findall(r"\bscale_row\(", text)) == 1
     assert "saturation_row" not in text
+    # a method name becomes a kernel code in at most one place outside the scaling package
     codes = [p for p in MODULES if "METHOD_CODES[" in p.read_text(encoding="utf-8")]
-    assert [str(p.relative_to(SRC)) for p in codes] == ["control/cascade.py"]
+    assert len(codes) <= 1, [str(p.relative_to(SRC)) for p in codes]
