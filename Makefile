@@ -35,6 +35,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_jerk.py
 	$(PY) benchmarks/bench_logs.py
 	$(PY) benchmarks/bench_guard.py
+	$(PY) benchmarks/profile_simulation.py
 
 ## bench-smoke: every benchmark once with --quick (CI runs this; it checks they run, never their timings)
 bench-smoke: $(STAMP)
@@ -44,6 +45,9 @@ bench-smoke: $(STAMP)
 	$(PY) benchmarks/bench_jerk.py --quick
 	$(PY) benchmarks/bench_logs.py --quick
 	$(PY) benchmarks/bench_guard.py --quick
+	$(PY) benchmarks/profile_simulation.py --quick
+	$(PY) benchmarks/bench_architecture.py --quick
+	$(PY) benchmarks/bit_identity.py --quick
 
 ## lint: ruff + mypy
 lint: $(STAMP)
