@@ -130,7 +130,8 @@ def _cmd_scale(args: argparse.Namespace) -> int:
     from velscale.cli._progress import Progress
     from velscale.logs import whatif
     from velscale.logs.block import load_block_toml, spec_from_options
-    from velscale.logs.files import detect_format, read_log, write_stream
+    from velscale.logs.files import detect_format, read_log
+    from velscale.logs.output import write_stream
 
     fmt = detect_format(args.input, args.format)
     fields = None

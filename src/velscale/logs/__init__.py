@@ -8,7 +8,8 @@ scaling block (limits from TOML, named axes, braking). The readers need the opti
 """
 
 from velscale.logs.block import BlockSpec, load_block_toml, make_block
-from velscale.logs.files import LogStream, read_log, write_stream
+from velscale.logs.files import LogStream, read_log
+from velscale.logs.output import write_stream
 from velscale.logs.whatif import WhatIf, axis_report, run_whatif
 
 __all__ = [

@@ -15,8 +15,6 @@ through a plain parser that finds and names the offending line.
 from __future__ import annotations
 
 import csv
-import os
-import stat
 import struct
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -27,7 +25,6 @@ import numpy as np
 
 from velscale._validate import FloatArray
 from velscale.errors import ValidationError
-from velscale.io import atomic_path, is_stdout
 from velscale.logs._extras import require
 
 __all__ = [
@@ -36,7 +33,6 @@ __all__ = [
     "LogStream",
     "detect_format",
     "read_log",
-    "write_stream",
 ]
 
 #: Input formats and the suffixes that select them.
@@ -476,40 +472,3 @@ def _read_mavlink(
     return LogStream(path=path, format=fmt, source=f"message {msg_type}", fields=names,
                      t=np.asarray(t), command=np.asarray(rows, dtype=np.float64),
                      where=lambda k: f"message {k} of {msg_type}")  # fmt: skip
-
-
-# ---------------------------------------------------------------------------------------------
-# output
-def _written_in_place(path: Path) -> bool:
-    """True for ``-`` (stdout) and an existing FIFO or character device: a stream, not a file."""
-    if is_stdout(path):
-        return True
-    try:
-        mode = os.stat(path).st_mode
-    except OSError:
-        return False
-    return stat.S_ISFIFO(mode) or stat.S_ISCHR(mode)
-
-
-def write_stream(path: Path, columns: dict[str, FloatArray]) -> Path:
-    """Write named columns as CSV (pyarrow, shortest round-trip floats) or Parquet, atomically.
-
-    The format follows the suffix: ``.csv`` (or none) or ``.parquet``/``.pq``; standard output
-    (``-``), a FIFO or a character device (written in place, see `velscale.io`) get CSV whatever
-    their name.
-    """
-    pa = require("pyarrow", "logs", "writing a scaled log")
-    suffix = path.suffix.lower()
-    table = pa.table({k: pa.array(v) for k, v in columns.items()})
-    if suffix in (".parquet", ".pq"):
-        pq = require("pyarrow.parquet", "logs", "writing a Parquet log")
-        with atomic_path(path) as tmp:
-            pq.write_table(table, tmp)
-        return path
-    if suffix not in (".csv", ".txt", "") and not _written_in_place(path):
-        raise ValidationError(f"{path}: output suffix {suffix!r} must be .csv or .parquet")
-    pcsv = require("pyarrow.csv", "logs", "writing a CSV log")
-    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-        fh.write((",".join(columns) + "\n").encode("utf-8"))
-        pcsv.write_csv(table, fh, pcsv.WriteOptions(include_header=False, quoting_style="needed"))
-    return path
