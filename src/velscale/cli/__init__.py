@@ -29,6 +29,7 @@ _MODULES = (
     "velscale.cli.scaling_cmds",
     "velscale.cli.simulation_cmds",
     "velscale.cli.experiment_cmds",
+    "velscale.cli.sweep_cmds",
 )
 
 #: Exit codes of `main` (also in ``velscale --help``).

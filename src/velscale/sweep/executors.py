@@ -1,0 +1,201 @@
+"""Where tasks run: in this process, in local worker processes, or on a Dask cluster.
+
+All three take the same tasks (`velscale.sweep.run.run_task` payloads) and hand each finished task's
+result to a callback in the calling process, which writes it to the store; so the same spec makes the
+same store whichever executor ran it. Tasks are submitted a few per worker at a time, so Ctrl-C stops
+soon: the results already finished are handed over, the rest are cancelled and the exception is
+re-raised.
+
+- `InProcess`: one task after the other (``--workers 1``).
+- `ProcessPool`: `concurrent.futures.ProcessPoolExecutor` with the ``forkserver`` start method (no
+  forked copy of a threaded parent); each worker ignores SIGINT (the parent handles Ctrl-C) and loads
+  the compiled kernels from Numba's cache once, in its initializer.
+- `DaskExecutor`: ``LocalCluster(n)`` (processes, one thread each) or an existing scheduler; every
+  worker runs `warm_up` once. An unreachable scheduler is a `SchedulerError` before anything is
+  written.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing
+import os
+import signal
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any
+
+from velscale.errors import VelscaleError
+from velscale.sweep.run import run_task, warm_up
+
+__all__ = ["DaskExecutor", "InProcess", "ProcessPool", "SchedulerError", "default_workers"]
+
+Handler = Callable[[dict[str, Any]], None]
+
+
+class SchedulerError(VelscaleError, ConnectionError):
+    """The Dask scheduler cannot be reached (the message names the address)."""
+
+
+def default_workers() -> int:
+    """The CPUs this process may use (affinity), at least 1."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
+class InProcess:
+    """Run tasks one after the other in this process."""
+
+    n_workers = 1
+    name = "in-process"
+
+    def run(self, tasks: Iterable[dict[str, Any]], handle: Handler) -> None:
+        """Run every task and hand each result to `handle` as it finishes."""
+        warm_up()
+        for task in tasks:
+            handle(run_task(task))
+
+    def close(self) -> None:
+        """Nothing to release."""
+
+
+def _init_worker() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    warm_up()
+
+
+class ProcessPool:
+    """Run tasks in `n_workers` local processes (``forkserver``)."""
+
+    name = "process-pool"
+
+    def __init__(self, n_workers: int) -> None:
+        self.n_workers = int(n_workers)
+        method = (
+            "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+        )
+        self._pool = cf.ProcessPoolExecutor(
+            max_workers=self.n_workers,
+            mp_context=multiprocessing.get_context(method),
+            initializer=_init_worker,
+        )
+
+    def run(self, tasks: Iterable[dict[str, Any]], handle: Handler) -> None:
+        """Run every task and hand each result to `handle` (in this process) as it finishes."""
+        it: Iterator[dict[str, Any]] = iter(tasks)
+        pending: set[cf.Future[dict[str, Any]]] = set()
+
+        def fill() -> None:
+            while len(pending) < 2 * self.n_workers:
+                task = next(it, None)
+                if task is None:
+                    return
+                pending.add(self._pool.submit(run_task, task))
+
+        try:
+            fill()
+            while pending:
+                done, _ = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
+                for fut in done:
+                    pending.discard(fut)
+                    handle(fut.result())
+                fill()
+        except KeyboardInterrupt:
+            for fut in list(pending):
+                if fut.done() and not fut.cancelled() and fut.exception() is None:
+                    handle(fut.result())
+            self._abort()
+            raise
+
+    def _abort(self) -> None:
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        # tasks in flight are lost anyway: stop their processes instead of waiting for them
+        for proc in list(getattr(self._pool, "_processes", {}).values()):
+            proc.terminate()
+
+    def close(self) -> None:
+        """Shut the pool down."""
+        self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+class DaskExecutor:
+    """Run tasks on a Dask distributed cluster: a new ``LocalCluster(n)`` or an existing scheduler.
+
+    Parameters
+    ----------
+    n_local : int, optional
+        Start a LocalCluster with this many worker processes (one thread each).
+    address : str, optional
+        ``tcp://HOST:PORT`` of a running scheduler (its workers must import this velscale).
+    timeout : float
+        Seconds to wait for the scheduler before `SchedulerError`.
+    """
+
+    name = "dask"
+
+    def __init__(
+        self, *, n_local: int | None = None, address: str | None = None, timeout: float = 10.0
+    ) -> None:
+        from velscale.sweep.store import require
+
+        require("distributed")
+        import logging
+
+        from distributed import Client, LocalCluster
+
+        self._cluster: Any = None
+        if (n_local is None) == (address is None):
+            raise ValueError("give exactly one of n_local and address")
+        if n_local is not None:
+            self._cluster = LocalCluster(
+                n_workers=int(n_local), threads_per_worker=1, processes=True,
+                dashboard_address=None, silence_logs=logging.ERROR,
+            )  # fmt: skip
+            self.client = Client(self._cluster)
+        else:
+            try:
+                self.client = Client(address, timeout=timeout)
+            except (OSError, TimeoutError) as exc:
+                first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+                raise SchedulerError(
+                    f"cannot reach the Dask scheduler at {address} within {timeout:g} s ({first})"
+                ) from exc
+        self.client.run(warm_up)
+        self.n_workers = max(1, len(self.client.scheduler_info().get("workers", {})))
+        self.name = f"dask ({getattr(self.client.scheduler, 'address', address or 'local')})"
+
+    def run(self, tasks: Iterable[dict[str, Any]], handle: Handler) -> None:
+        """Run every task on the cluster and hand each result to `handle` as it finishes."""
+        from distributed import wait
+
+        it = iter(tasks)
+        pending: set[Any] = set()
+
+        def fill() -> None:
+            while len(pending) < 2 * self.n_workers:
+                task = next(it, None)
+                if task is None:
+                    return
+                pending.add(self.client.submit(run_task, task, pure=False))
+
+        try:
+            fill()
+            while pending:
+                done, _ = wait(list(pending), return_when="FIRST_COMPLETED")
+                for fut in done:
+                    pending.discard(fut)
+                    handle(fut.result())
+                fill()
+        except KeyboardInterrupt:
+            for fut in list(pending):
+                if fut.status == "finished":
+                    handle(fut.result())
+            self.client.cancel(list(pending))
+            raise
+
+    def close(self) -> None:
+        """Close the client (and the LocalCluster it started)."""
+        self.client.close()
+        if self._cluster is not None:
+            self._cluster.close()

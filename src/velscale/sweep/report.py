@@ -1,0 +1,216 @@
+"""Reports of a sweep store: quantiles per method, the paper's relations per setup, figures.
+
+The paper's Table 1 (§4) makes five claims about one setup; over a sweep each becomes the share of
+setups in which it holds. A setup counts when all of I, II and saturation ran ``ok`` on it (same
+`setup_id`). With the first spec window [T1, T2] (the paper's [5, 50]) and the last ([30, 50]):
+
+- ``J_p: Sat < II < I`` and ``J_o: Sat < II < I`` over the first window (the saturation converges
+  fastest, method II is marginally better than I); also each pair alone;
+- ``J_p steady state equal`` and ``J_o steady state equal`` over the last window: the spread
+  max − min across the three methods is ≤ `ss_atol`, or max/min − 1 ≤ `ss_rtol`;
+- ``J_tau: Sat > I, II`` (first window) and ``tau_peak: Sat > I, II``: saturation costs more.
+
+Quantiles (5, 25, 50, 75, 95 %, linear interpolation as `numpy.quantile`) are over the ``ok`` runs of
+each method; NaN values (e.g. a convergence time never reached) are left out and counted.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from velscale.io import atomic_write_text
+from velscale.sweep.run import METRIC_COLUMNS, window_label
+from velscale.sweep.store import Store
+
+__all__ = ["QUANTILES", "load_columns", "quantile_table", "relations", "write_report"]
+
+#: Quantile levels of the tables.
+QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
+_PAPER_METHODS = ("I", "II", "saturation")
+
+
+def load_columns(store: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """Every column of the store as a NumPy array (strings as object arrays), and the manifest."""
+    st = Store(store)
+    manifest = st.manifest()
+    table = st.read()
+    cols = {name: table.column(name).to_numpy(zero_copy_only=False) for name in table.column_names}
+    return cols, manifest
+
+
+def metric_names(manifest: dict[str, Any]) -> list[str]:
+    """The metric columns of a store, in order."""
+    wins = manifest["spec"]["windows"]
+    out = []
+    for w in wins:
+        lab = window_label(w)
+        out += [f"J_p_{lab}", f"J_o_{lab}", f"J_tau_{lab}"]
+    return [*out, *METRIC_COLUMNS]
+
+
+def quantile_table(
+    cols: dict[str, np.ndarray], metrics: list[str], qs: tuple[float, ...] = QUANTILES
+) -> dict[str, dict[str, dict[str, float]]]:
+    """``{method: {metric: {"n": ok runs with a value, "nan": without, "q0.05": …}}}``."""
+    out: dict[str, dict[str, dict[str, float]]] = {}
+    ok = cols["status"] == "ok"
+    for method in sorted(set(cols["method"].tolist())):
+        sel = ok & (cols["method"] == method)
+        out[method] = {}
+        for m in metrics:
+            x = cols[m][sel].astype(np.float64)
+            good = x[np.isfinite(x)]
+            row: dict[str, float] = {"n": int(good.size), "nan": int(x.size - good.size)}
+            for q in qs:
+                row[f"q{q:g}"] = float(np.quantile(good, q)) if good.size else math.nan
+            out[method][m] = row
+    return out
+
+
+def _by_setup(cols: dict[str, np.ndarray], names: list[str]) -> dict[str, np.ndarray]:
+    """For setups where I, II and saturation are all ok: {name: array (n_setups, 3)} in that order."""
+    ok = cols["status"] == "ok"
+    index: dict[str, dict[str, int]] = {}
+    for i in np.flatnonzero(ok):
+        m = cols["method"][i]
+        if m in _PAPER_METHODS:
+            index.setdefault(cols["setup_id"][i], {})[m] = int(i)
+    setups = sorted(s for s, d in index.items() if len(d) == len(_PAPER_METHODS))
+    rows = np.array([[index[s][m] for m in _PAPER_METHODS] for s in setups], dtype=np.int64)
+    rows = rows.reshape(len(setups), len(_PAPER_METHODS))
+    return {n: cols[n].astype(np.float64)[rows] for n in names}
+
+
+def relations(
+    cols: dict[str, np.ndarray],
+    windows: list[list[float]],
+    *,
+    ss_rtol: float = 0.25,
+    ss_atol: float = 1e-3,
+) -> dict[str, dict[str, float]]:
+    """``{relation: {"holds": setups, "n": setups compared, "share": holds / n}}`` (module docstring)."""
+    first, last = window_label(windows[0]), window_label(windows[-1])
+    names = [f"J_p_{first}", f"J_o_{first}", f"J_tau_{first}", f"J_p_{last}", f"J_o_{last}",
+             "tau_peak"]  # fmt: skip
+    v = _by_setup(cols, names)
+    i1, i2, sat = 0, 1, 2
+    n = next(iter(v.values())).shape[0]
+    checks: dict[str, np.ndarray] = {}
+    for key, label in ((f"J_p_{first}", "J_p"), (f"J_o_{first}", "J_o")):
+        x = v[key]
+        checks[f"{label}: Sat < II < I"] = (x[:, sat] < x[:, i2]) & (x[:, i2] < x[:, i1])
+        checks[f"{label}: Sat < I"] = x[:, sat] < x[:, i1]
+        checks[f"{label}: II < I"] = x[:, i2] < x[:, i1]
+    for key, label in ((f"J_p_{last}", "J_p"), (f"J_o_{last}", "J_o")):
+        x = v[key]
+        hi, lo = x.max(axis=1), x.min(axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            rel = np.where(lo > 0, hi / lo - 1.0, np.inf)
+        checks[f"{label} steady state equal"] = ((hi - lo) <= ss_atol) | (rel <= ss_rtol)
+    for key, label in ((f"J_tau_{first}", "J_tau"), ("tau_peak", "tau_peak")):
+        x = v[key]
+        checks[f"{label}: Sat > I, II"] = x[:, sat] > np.maximum(x[:, i1], x[:, i2])
+    return {
+        name: {"holds": int(c.sum()), "n": int(n), "share": float(c.mean()) if n else math.nan}
+        for name, c in checks.items()
+    }
+
+
+def _fmt(x: float) -> str:
+    if not math.isfinite(x):
+        return "nan"
+    return f"{x:.4g}" if abs(x) >= 1e-3 or x == 0 else f"{x:.3g}"
+
+
+def _markdown(
+    name: str, quant: dict[str, Any], rel: dict[str, Any], status: dict[str, dict[str, int]],
+    windows: list[list[float]],
+) -> str:  # fmt: skip
+    lines = [f"# Sweep report: {name}", ""]
+    lines += ["| method | " + " | ".join(sorted({s for d in status.values() for s in d})) + " |"]
+    keys = sorted({s for d in status.values() for s in d})
+    lines += ["|---|" + "---:|" * len(keys)]
+    for m, d in status.items():
+        lines.append(f"| {m} | " + " | ".join(str(d.get(k, 0)) for k in keys) + " |")
+    lines += ["", f"Relations of Table 1 (first window [{windows[0][0]:g}, {windows[0][1]:g}] s, "
+              f"steady state [{windows[-1][0]:g}, {windows[-1][1]:g}] s):", "",
+              "| relation | holds | setups | share |", "|---|---:|---:|---:|"]  # fmt: skip
+    for r, d in rel.items():
+        lines.append(f"| {r} | {d['holds']} | {d['n']} | {_fmt(100 * d['share'])} % |")
+    qn = [f"q{q:g}" for q in QUANTILES]
+    for m, table in quant.items():
+        lines += ["", f"Quantiles, method {m} (ok runs):", "",
+                  "| metric | n | " + " | ".join(qn) + " |", "|---|---:|" + "---:|" * len(qn)]  # fmt: skip
+        for metric, row in table.items():
+            lines.append(
+                f"| {metric} | {row['n']} | " + " | ".join(_fmt(row[q]) for q in qn) + " |"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def write_report(
+    store: str | os.PathLike[str],
+    out: str | os.PathLike[str],
+    *,
+    ss_rtol: float = 0.25,
+    ss_atol: float = 1e-3,
+    plots: bool = True,
+) -> dict[str, Any]:
+    """Write report.md, report.json, quantiles.csv and (with `plots`) figures to `out`.
+
+    Returns
+    -------
+    dict
+        ``quantiles``, ``relations``, ``status`` (counts per method), ``markdown``, ``files``.
+    """
+    cols, manifest = load_columns(store)
+    spec = manifest["spec"]
+    windows = spec["windows"]
+    metrics = metric_names(manifest)
+    quant = quantile_table(cols, metrics)
+    has_all = set(_PAPER_METHODS) <= set(cols["method"].tolist())
+    rel = relations(cols, windows, ss_rtol=ss_rtol, ss_atol=ss_atol) if has_all else {}
+    status: dict[str, dict[str, int]] = {}
+    for m, s in zip(cols["method"].tolist(), cols["status"].tolist(), strict=True):
+        status.setdefault(m, {})
+        status[m][s] = status[m].get(s, 0) + 1
+    md = _markdown(spec["name"], quant, rel, status, windows)
+    dest = Path(out)
+    dest.mkdir(parents=True, exist_ok=True)
+    files = [dest / "report.md", dest / "report.json", dest / "quantiles.csv"]
+    atomic_write_text(files[0], md)
+    payload = {"name": spec["name"], "spec_hash": manifest["spec_hash"], "n_rows": len(cols["run_id"]),
+               "windows": windows, "status": status, "relations": rel, "quantiles": quant,
+               "ss_rtol": ss_rtol, "ss_atol": ss_atol}  # fmt: skip
+    atomic_write_text(files[1], json.dumps(payload, indent=1, allow_nan=True) + "\n")
+    qn = [f"q{q:g}" for q in QUANTILES]
+    csv = ["method,metric,n,nan," + ",".join(qn)]
+    for m, table in quant.items():
+        for metric, row in table.items():
+            csv.append(
+                f"{m},{metric},{row['n']},{row['nan']}," + ",".join(repr(row[q]) for q in qn)
+            )
+    atomic_write_text(files[2], "\n".join(csv) + "\n")
+    if plots:
+        from velscale.plots.sweep import plot_distributions, plot_metric_vs
+
+        first = window_label(windows[0])
+        shown = [f"J_p_{first}", f"J_o_{first}", f"J_tau_{first}", "tau_peak"]
+        files.append(dest / "distributions.png")
+        plot_distributions(cols, shown, files[-1])
+        varied = [v["path"] for v in spec["vary"] if _numeric(cols.get(v["path"]))]
+        for path in varied:
+            safe = "".join(c if c.isalnum() or c in "._-" else "_" for c in path)
+            files.append(dest / f"J_p_vs_{safe}.png")
+            plot_metric_vs(cols, f"J_p_{first}", path, files[-1])
+    return {**payload, "markdown": md, "files": [str(f) for f in files]}
+
+
+def _numeric(col: np.ndarray | None) -> bool:
+    return col is not None and col.dtype.kind in "fiu"
