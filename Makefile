@@ -32,12 +32,14 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_scaling.py
 	$(PY) benchmarks/bench_simulation.py
 	$(PY) benchmarks/bench_control_loop.py
+	$(PY) benchmarks/bench_sweep.py
 
 ## bench-smoke: every benchmark once with --quick (CI runs this; it checks they run, never their timings)
 bench-smoke: $(STAMP)
 	$(PY) benchmarks/bench_scaling.py --quick
 	$(PY) benchmarks/bench_simulation.py --quick
 	$(PY) benchmarks/bench_control_loop.py --quick
+	$(PY) benchmarks/bench_sweep.py --quick
 
 ## lint: ruff + mypy
 lint: $(STAMP)

@@ -155,7 +155,7 @@ time = {{ t_end = 3.0 }}
 
 [[vary]]
 path = "t_end"
-values = [3.0, 3.5, 4.0, 4.5, 400.0]
+values = [3.0, 3.5, 4.0, 4.5, 200.0]
 """
 
 
@@ -169,7 +169,7 @@ def test_resume_after_kill_gives_the_rows_of_an_uninterrupted_sweep(tmp_path):
                             env=env)  # fmt: skip
     seen = 0
     assert proc.stderr is not None
-    for line in proc.stderr:  # one line per finished task; the last two runs take ~0.3 s each
+    for line in proc.stderr:  # one line per finished task; the last two runs take ~0.15 s each
         if line.startswith("sweep: "):
             seen += 1
         if seen == 3:
@@ -316,3 +316,32 @@ def test_report_numbers_match_a_direct_pyarrow_computation(tmp_path, capsys):
     for f in rep["files"]:
         assert Path(f).stat().st_size > 0
     assert (tmp_path / "rep" / "distributions.png").read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_ctrl_c_stops_cleanly_after_flushing_finished_tasks(tmp_path, workers):
+    spec_path = write_spec(tmp_path / "k.toml", text=KILL_SPEC)
+    store = tmp_path / "st"
+    cmd = [sys.executable, "-m", "velscale", "sweep", str(spec_path), "--out", str(store),
+           "--workers", workers, "--progress", "plain", "--progress-every", "0"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"})  # fmt: skip
+    assert proc.stderr is not None
+    seen = 0
+    for line in proc.stderr:
+        seen += line.startswith("sweep: ")
+        if seen == 2:
+            proc.send_signal(signal.SIGINT)
+            break
+    rest = proc.stderr.read()
+    proc.wait(timeout=60)
+    proc.stderr.close()
+    assert proc.returncode == 130, rest
+    assert "interrupted" in rest
+    assert rest.strip().splitlines()[-1] == "velscale sweep: interrupted"
+    n = Store(store).read().num_rows
+    assert 2 <= n < 10
+    assert not list(store.rglob(".*"))  # no temporary file left behind
+    assert main(["sweep", str(spec_path), "--out", str(store), "--resume", "--workers", "1",
+                 "--progress", "none"]) == 0  # fmt: skip
+    assert Store(store).read().num_rows == 10

@@ -81,6 +81,9 @@ def register(subparsers: Any) -> None:
                    help="progress: a bar on a terminal, plain lines otherwise (default auto)")  # fmt: skip
     p.add_argument("--progress-every", type=_nonnegative_float, default=10.0, metavar="S",
                    help="seconds between plain progress lines (0: one per task)")  # fmt: skip
+    p.add_argument("--samples", type=_positive_int, default=None, metavar="N",
+                   help="override the spec's sample count (a smaller or larger version of the "
+                   "study; it is another spec, so use another store)")  # fmt: skip
     p.add_argument("--dry-run", action="store_true",
                    help="print the number of runs and the spec hash; write nothing")  # fmt: skip
     p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
@@ -114,7 +117,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
     if not args.spec.is_file():
         raise FileNotFoundError(f"spec file {args.spec} not found")
-    spec = load_spec(args.spec)
+    spec = load_spec(args.spec, samples=args.samples)
     if args.dry_run:
         runs = spec.runs()
         info = {"spec": str(args.spec), "name": spec.name, "spec_hash": spec.spec_hash,

@@ -109,9 +109,10 @@ class ProcessPool:
             raise
 
     def _abort(self) -> None:
-        self._pool.shutdown(wait=False, cancel_futures=True)
         # tasks in flight are lost anyway: stop their processes instead of waiting for them
-        for proc in list(getattr(self._pool, "_processes", {}).values()):
+        procs = list((getattr(self._pool, "_processes", None) or {}).values())
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:
             proc.terminate()
 
     def close(self) -> None:

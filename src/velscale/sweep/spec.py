@@ -226,14 +226,19 @@ class SweepSpec:
         return out
 
 
-def load_spec(path: str | os.PathLike[str]) -> SweepSpec:
-    """Read and validate a sweep spec from TOML; errors name the file and the key."""
+def load_spec(path: str | os.PathLike[str], *, samples: int | None = None) -> SweepSpec:
+    """Read and validate a sweep spec from TOML; errors name the file and the key.
+
+    `samples` overrides the spec's sample count (a smaller version of a study; another spec hash).
+    """
     p = Path(path)
     try:
         with open(p, "rb") as fh:
             data = tomllib.load(fh)
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{os.fspath(p)}: invalid TOML: {exc}") from exc
+    if samples is not None:
+        data["samples"] = samples
     try:
         return parse_spec(data, where=p.parent)
     except ValidationError as exc:
