@@ -60,7 +60,8 @@ def quantile_table(
     """``{method: {metric: {"n": ok runs with a value, "nan": without, "q0.05": …}}}``."""
     out: dict[str, dict[str, dict[str, float]]] = {}
     ok = cols["status"] == "ok"
-    for method in sorted(set(cols["method"].tolist())):
+    order = {m: i for i, m in enumerate((*_PAPER_METHODS, "none"))}
+    for method in sorted(set(cols["method"].tolist()), key=lambda m: (order.get(m, 99), m)):
         sel = ok & (cols["method"] == method)
         out[method] = {}
         for m in metrics:
@@ -180,6 +181,8 @@ def write_report(
     for m, s in zip(cols["method"].tolist(), cols["status"].tolist(), strict=True):
         status.setdefault(m, {})
         status[m][s] = status[m].get(s, 0) + 1
+    order = {m: i for i, m in enumerate((*_PAPER_METHODS, "none"))}
+    status = dict(sorted(status.items(), key=lambda kv: (order.get(kv[0], 99), kv[0])))
     md = _markdown(spec["name"], quant, rel, status, windows)
     dest = Path(out)
     dest.mkdir(parents=True, exist_ok=True)
