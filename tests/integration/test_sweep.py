@@ -345,3 +345,24 @@ def test_ctrl_c_stops_cleanly_after_flushing_finished_tasks(tmp_path, workers):
     assert main(["sweep", str(spec_path), "--out", str(store), "--resume", "--workers", "1",
                  "--progress", "none"]) == 0  # fmt: skip
     assert Store(store).read().num_rows == 10
+
+
+@pytest.mark.slow
+def test_existing_scheduler_on_localhost(tmp_path, capsys):
+    distributed = pytest.importorskip("distributed")
+    import logging
+
+    spec = write_spec(tmp_path / "s.toml")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                                  silence_logs=logging.ERROR) as cluster:  # fmt: skip
+        code = main(["sweep", str(spec), "--out", str(tmp_path / "st"), "--scheduler",
+                     cluster.scheduler_address, "--progress", "none", "--json"])  # fmt: skip
+    assert code == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["n_done"] == 12
+    assert summary["executor"].startswith("dask (tcp://127.0.0.1:")
+    run_sweep(load_spec(spec), tmp_path / "local", workers=1)
+    assert rows_without_wall(Store(tmp_path / "st").read()) == rows_without_wall(
+        Store(tmp_path / "local").read()
+    )

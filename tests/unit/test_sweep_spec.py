@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from velscale.errors import ConfigError
 from velscale.sweep import _adapter as ad
@@ -211,3 +213,22 @@ def test_valid_paths_cover_both_spellings():
               "limits.a_max[1]", "t_end", "time.t_end", "trajectory.a_x"):  # fmt: skip
         assert p in paths, p
         ad.resolve_path(doc, p)
+
+
+@settings(max_examples=25, deadline=None, derandomize=True)
+@given(
+    x0=st.floats(-20.0, 20.0, allow_nan=False),
+    omega_o=st.floats(1.0, 30.0, allow_nan=False),
+    scale=st.floats(0.1, 3.0, allow_nan=False),
+)
+def test_run_document_is_the_full_scenario_the_simulator_sees(x0, omega_o, scale):
+    """The hashed document equals the rebuilt scenario's own to_dict(): the id names what runs."""
+    s = spec(
+        vary=[{"path": "eta0[0]", "values": [x0]},
+              {"path": "adr_gains.omega_o", "values": [omega_o]},
+              {"path": "limits.nu_max", "op": "scale", "values": [scale]}],
+    )  # fmt: skip
+    (run,) = s.runs()
+    rebuilt = ad.build_scenario(run.document).to_dict()
+    assert ad.canonical_json(rebuilt) == ad.canonical_json(run.document)
+    assert ad.digest(rebuilt) == run.run_id

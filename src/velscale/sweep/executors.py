@@ -10,7 +10,7 @@ re-raised.
 - `ProcessPool`: `concurrent.futures.ProcessPoolExecutor` with the ``forkserver`` start method (no
   forked copy of a threaded parent); each worker ignores SIGINT (the parent handles Ctrl-C) and loads
   the compiled kernels from Numba's cache once, in its initializer.
-- `DaskExecutor`: ``LocalCluster(n)`` (processes, one thread each) or an existing scheduler; every
+- `DaskExecutor`: ``LocalCluster(n)`` (processes, one thread each, on 127.0.0.1 only) or an existing scheduler; every
   worker runs `warm_up` once. An unreachable scheduler is a `SchedulerError` before anything is
   written.
 """
@@ -150,8 +150,8 @@ class DaskExecutor:
             raise ValueError("give exactly one of n_local and address")
         if n_local is not None:
             self._cluster = LocalCluster(
-                n_workers=int(n_local), threads_per_worker=1, processes=True,
-                dashboard_address=None, silence_logs=logging.ERROR,
+                n_workers=int(n_local), threads_per_worker=1, processes=True, host="127.0.0.1",
+                dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR,
             )  # fmt: skip
             self.client = Client(self._cluster)
         else:
