@@ -59,10 +59,17 @@ def make_spec(n_setups: int, t_end: float, t_start: float = 5.0, seed: int = 1) 
     })  # fmt: skip
 
 
-def timed_sweep(spec: object, store: Path, **kw: object) -> tuple[float, int]:
+def timed_sweep(spec: object, store: Path, **kw: object) -> tuple[float, float, int]:
+    """(end-to-end seconds, seconds of the executor start-up, runs done)."""
+    ready: list[float] = []
+
+    def progress(event: str, n: int, total: int) -> None:
+        if event == "start":  # sent once the workers are up and warm
+            ready.append(time.perf_counter())
+
     t0 = time.perf_counter()
-    s = run_sweep(spec, store, **kw)  # type: ignore[arg-type]
-    return time.perf_counter() - t0, s.n_done
+    s = run_sweep(spec, store, progress=progress, **kw)  # type: ignore[arg-type]
+    return time.perf_counter() - t0, ready[0] - t0, s.n_done
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -109,39 +116,51 @@ def main(argv: list[str] | None = None) -> int:
         "Dask LocalCluster(2)": {"dask_local": 2},
     }
     rates: dict[str, list[float]] = {k: [] for k in contenders}
+    steady: dict[str, list[float]] = {k: [] for k in contenders}
+    startup: dict[str, list[float]] = {k: [] for k in contenders}
     per_run: list[float] = []
     with tempfile.TemporaryDirectory(prefix="velscale-bench-sweep-") as tmp:
         for r in range(rounds):
             spec = make_spec(setups, t_end, seed=100 + r)
             for name, kw in contenders.items():
                 store = Path(tmp) / f"{r}-{len(rates[name])}-{kw}".replace(" ", "")
-                wall, n = timed_sweep(spec, store, **kw)
+                wall, up, n = timed_sweep(spec, store, **kw)
                 rates[name].append(n / wall)
+                steady[name].append(n / (wall - up))
+                startup[name].append(up)
                 if name.startswith("in-process"):
                     per_run += Store(store).read().column("wall_s").to_pylist()
-                print(f"  round {r + 1}: {name:28s} {n} runs in {wall:6.2f} s = {n / wall:6.1f} runs/s",
-                      file=sys.stderr)  # fmt: skip
+                print(f"  round {r + 1}: {name:28s} {n} runs in {wall:6.2f} s = {n / wall:6.1f} runs/s"
+                      f" (start-up {up:.2f} s)", file=sys.stderr)  # fmt: skip
 
         # store size: real rows of short runs, scaled to 10^4 rows
-        spec = make_spec(max(1, store_runs // 3), 5.5, seed=7)
+        spec = make_spec(max(1, -(-store_runs // 3)), 5.5, seed=7)
         st = Path(tmp) / "size"
-        wall_size, n_size = timed_sweep(spec, st, workers=2)
+        wall_size, _, n_size = timed_sweep(spec, st, workers=2)
         size = Store(st).size_bytes()
         n_parts = len(Store(st).parts())
 
     print(f"- load average at end: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
     print()
     med = {k: statistics.median(v) for k, v in rates.items()}
+    sme = {k: statistics.median(v) for k, v in steady.items()}
     one, pool, dk = (med[k] for k in contenders)
-    print("| executor | runs/s (median) | / in-process | time for 10⁴ runs (extrapolated) |")
-    print("|---|---:|---:|---:|")
+    s_one, s_pool, s_dk = (sme[k] for k in contenders)
+    print("| executor | runs/s end to end | / in-process | start-up s | runs/s after start-up "
+          "| / in-process | 10⁴ runs (extrapolated) |")  # fmt: skip
+    print("|---|---:|---:|---:|---:|---:|---:|")
     for name in contenders:
-        print(f"| {name} | {med[name]:.1f} | {med[name] / one:.2f} | {1e4 / med[name]:.0f} s |")
+        up = statistics.median(startup[name])
+        print(f"| {name} | {med[name]:.1f} | {med[name] / one:.2f} | {up:.2f} | {sme[name]:.1f} | "
+              f"{sme[name] / s_one:.2f} | {up + 1e4 / sme[name]:.0f} s |")  # fmt: skip
     print()
-    print(f"- pool (2) / in-process: {pool / one:.2f} (target >= 1.8)")
-    print(f"- Dask LocalCluster(2) / pool (2): {dk / pool:.2f} (target >= 0.9)")
-    print(f"- 10^4 runs of {t_end:g} s at the pool's rate: {1e4 / pool:.0f} s, extrapolated from "
-          f"{rounds} x {3 * setups} measured runs (target <= 120 s for 50-s runs)")  # fmt: skip
+    print(f"- pool (2) / in-process: {pool / one:.2f} end to end, {s_pool / s_one:.2f} after start-up "
+          "(target >= 1.8)")  # fmt: skip
+    print(f"- Dask LocalCluster(2) / pool (2): {dk / pool:.2f} end to end, {s_dk / s_pool:.2f} after "
+          "start-up (target >= 0.9)")  # fmt: skip
+    print(f"- 10^4 runs of {t_end:g} s on the pool: "
+          f"{statistics.median(startup['process pool (workers=2)']) + 1e4 / s_pool:.0f} s, "
+          f"extrapolated from {rounds} x {3 * setups} measured runs (target <= 120 s for 50-s runs)")  # fmt: skip
     print(f"- one run inside a sweep (wall_s, median): {statistics.median(per_run) * 1e3:.2f} ms; "
           f"bare simulate() of the same horizon: {statistics.median(bare) * 1e3:.2f} ms")  # fmt: skip
     scaled = size * 1e4 / n_size
