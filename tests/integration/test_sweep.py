@@ -366,3 +366,20 @@ def test_existing_scheduler_on_localhost(tmp_path, capsys):
     assert rows_without_wall(Store(tmp_path / "st").read()) == rows_without_wall(
         Store(tmp_path / "local").read()
     )
+
+
+@pytest.mark.parametrize(
+    "example", sorted(p.name for p in (ROOT / "examples" / "sweeps").glob("*.toml"))
+)
+def test_every_example_sweep_runs(tmp_path, capsys, example):
+    path = ROOT / "examples" / "sweeps" / example
+    spec = load_spec(path)
+    extra = ["--samples", "1"] if spec.samples is not None else []
+    store = tmp_path / "st"
+    assert main(["sweep", str(path), "--out", str(store), "--workers", "1", "--progress", "none",
+                 *extra]) == 0  # fmt: skip
+    n = Store(store).read().num_rows
+    assert n == (3 if extra else len(spec.runs()))
+    assert main(["sweep-report", str(store), "--out", str(tmp_path / "rep"), "--no-plot",
+                 "--closest-to-table1", "3"]) == 0  # fmt: skip
+    assert "Sat < II < I" in capsys.readouterr().out

@@ -232,3 +232,14 @@ def test_run_document_is_the_full_scenario_the_simulator_sees(x0, omega_o, scale
     rebuilt = ad.build_scenario(run.document).to_dict()
     assert ad.canonical_json(rebuilt) == ad.canonical_json(run.document)
     assert ad.digest(rebuilt) == run.run_id
+
+
+def test_a_missing_extra_names_it(monkeypatch):
+    import sys
+
+    from velscale.errors import MissingExtraError
+    from velscale.sweep.store import require
+
+    monkeypatch.setitem(sys.modules, "pyarrow", None)  # makes `import pyarrow` fail
+    with pytest.raises(MissingExtraError, match=r"pip install 'velscale\[sweep\]'"):
+        require("pyarrow")

@@ -106,6 +106,9 @@ def register(subparsers: Any) -> None:
                    "across methods at most R ... (default 0.25)")  # fmt: skip
     q.add_argument("--ss-atol", type=_nonnegative_float, default=1e-3, metavar="A",
                    help="... or their spread at most A (m, rad; default 1e-3)")  # fmt: skip
+    q.add_argument("--closest-to-table1", type=_positive_int, default=0, metavar="K",
+                   help="also rank the K setups whose J's come closest to the paper's Table 1 "
+                   "(needs the windows [5, 50] and [30, 50])")  # fmt: skip
     q.add_argument("--no-plot", action="store_true", help="skip the figures")
     q.add_argument("--json", action="store_true", help="print the report as JSON on stdout")
     q.set_defaults(func=_cmd_report)
@@ -169,7 +172,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
     if not args.store.is_dir():
         raise FileNotFoundError(f"store {args.store} not found")
     rep = write_report(args.store, args.out, ss_rtol=args.ss_rtol, ss_atol=args.ss_atol,
-                       plots=not args.no_plot)  # fmt: skip
+                       plots=not args.no_plot, closest=args.closest_to_table1)  # fmt: skip
     if args.json:
         print(json.dumps(rep, indent=2))
     else:

@@ -28,7 +28,14 @@ from velscale.io import atomic_write_text
 from velscale.sweep.run import METRIC_COLUMNS, window_label
 from velscale.sweep.store import Store
 
-__all__ = ["QUANTILES", "load_columns", "quantile_table", "relations", "write_report"]
+__all__ = [
+    "QUANTILES",
+    "closest_to_table1",
+    "load_columns",
+    "quantile_table",
+    "relations",
+    "write_report",
+]
 
 #: Quantile levels of the tables.
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
@@ -123,6 +130,58 @@ def relations(
     }
 
 
+#: The columns compared with the paper's Table 1 by `closest_to_table1` (its five values per method).
+_TABLE1_KEYS = {"J_p_5_50": "J_p_5_50", "J_o_5_50": "J_o_5_50", "J_p_30_50": "J_p_30_50",
+                "J_o_30_50": "J_o_30_50", "J_tau_5_50": "J_tau_5_50"}  # fmt: skip
+
+
+def closest_to_table1(
+    cols: dict[str, np.ndarray], k: int = 10, params: tuple[str, ...] = ()
+) -> list[dict[str, Any]]:
+    """The `k` setups whose absolute J's come closest to the paper's Table 1 (a search's ranking).
+
+    Distance of a setup: the root mean square, over I, II and saturation and the five entries of
+    Table 1 (J_p, J_o over [5, 50] and [30, 50], J_τ over [5, 50]), of ln(J / J_paper). Needs a store
+    with the windows [5, 50] and [30, 50] and the three methods.
+
+    Returns
+    -------
+    list of dict
+        ``setup_id``, ``distance``, ``varied`` (the values of `params`) and, per method, the five
+        values; best first.
+    """
+    from velscale.cli.simulation_cmds import PAPER_TABLE1  # adapter point: the paper's Table 1
+
+    missing = [c for c in _TABLE1_KEYS.values() if c not in cols]
+    if missing:
+        raise ValueError(
+            f"closest to Table 1 needs the windows [5, 50] and [30, 50]; the store lacks {missing}"
+        )
+    names = list(_TABLE1_KEYS.values())
+    ok = cols["status"] == "ok"
+    index: dict[str, dict[str, int]] = {}
+    for i in np.flatnonzero(ok):
+        if cols["method"][i] in _PAPER_METHODS:
+            index.setdefault(cols["setup_id"][i], {})[cols["method"][i]] = int(i)
+    scored = []
+    for sid, d in index.items():
+        if len(d) != len(_PAPER_METHODS):
+            continue
+        logs = [math.log(float(cols[c][d[m]]) / PAPER_TABLE1[m][key])
+                for m in _PAPER_METHODS for key, c in _TABLE1_KEYS.items()
+                if float(cols[c][d[m]]) > 0]  # fmt: skip
+        if len(logs) != len(_PAPER_METHODS) * len(names):
+            continue
+        dist = math.sqrt(sum(x * x for x in logs) / len(logs))
+        entry: dict[str, Any] = {"setup_id": sid, "distance": dist}
+        entry["varied"] = {p: _plain(cols[p][d["I"]]) for p in params if p in cols}
+        for m in _PAPER_METHODS:
+            entry[m] = {key: float(cols[c][d[m]]) for key, c in _TABLE1_KEYS.items()}
+        scored.append(entry)
+    scored.sort(key=lambda e: e["distance"])
+    return scored[:k]
+
+
 def _fmt(x: float) -> str:
     if not math.isfinite(x):
         return "nan"
@@ -162,8 +221,12 @@ def write_report(
     ss_rtol: float = 0.25,
     ss_atol: float = 1e-3,
     plots: bool = True,
+    closest: int = 0,
 ) -> dict[str, Any]:
     """Write report.md, report.json, quantiles.csv and (with `plots`) figures to `out`.
+
+    With `closest` > 0 the report also ranks the `closest` setups nearest to the paper's Table 1
+    (`closest_to_table1`).
 
     Returns
     -------
@@ -184,13 +247,25 @@ def write_report(
     order = {m: i for i, m in enumerate((*_PAPER_METHODS, "none"))}
     status = dict(sorted(status.items(), key=lambda kv: (order.get(kv[0], 99), kv[0])))
     md = _markdown(spec["name"], quant, rel, status, windows)
+    ranked: list[dict[str, Any]] = []
+    if closest > 0:
+        params = tuple(v["path"] for v in spec["vary"])
+        ranked = closest_to_table1(cols, closest, params)
+        md += "\nSetups closest to the paper's Table 1 (RMS of ln(J / J_paper) over 3 methods x 5 "
+        md += "entries):\n\n| rank | distance | setup_id | " + " | ".join(params) + " |\n"
+        md += "|---:|---:|---|" + "---:|" * len(params) + "\n"
+        for i, e in enumerate(ranked, 1):
+            vals = " | ".join(_fmt(v) if isinstance(v, float) else str(v)
+                              for v in e["varied"].values())  # fmt: skip
+            md += f"| {i} | {e['distance']:.4f} | {e['setup_id']} | {vals} |\n"
     dest = Path(out)
     dest.mkdir(parents=True, exist_ok=True)
     files = [dest / "report.md", dest / "report.json", dest / "quantiles.csv"]
     atomic_write_text(files[0], md)
     payload = {"name": spec["name"], "spec_hash": manifest["spec_hash"], "n_rows": len(cols["run_id"]),
                "windows": windows, "status": status, "relations": rel, "quantiles": quant,
-               "ss_rtol": ss_rtol, "ss_atol": ss_atol}  # fmt: skip
+               "ss_rtol": ss_rtol, "ss_atol": ss_atol,
+               **({"closest_to_table1": ranked} if closest > 0 else {})}  # fmt: skip
     atomic_write_text(files[1], json.dumps(payload, indent=1, allow_nan=True) + "\n")
     qn = [f"q{q:g}" for q in QUANTILES]
     csv = ["method,metric,n,nan," + ",".join(qn)]
@@ -213,6 +288,10 @@ def write_report(
             files.append(dest / f"J_p_vs_{safe}.png")
             plot_metric_vs(cols, f"J_p_{first}", path, files[-1])
     return {**payload, "markdown": md, "files": [str(f) for f in files]}
+
+
+def _plain(x: Any) -> Any:
+    return x.item() if hasattr(x, "item") else x
 
 
 def _numeric(col: np.ndarray | None) -> bool:
