@@ -109,7 +109,18 @@ def base_document(source: Any, *, where: Path | None = None) -> tuple[dict[str, 
     return _normalise(doc), label
 
 
+_PLAIN = (float, int, str, bool, type(None))
+
+
 def _normalise(value: Any) -> Any:
+    """Plain JSON-able data: dicts with str keys, lists, Python scalars (numpy scalars unwrapped)."""
+    kind = type(value)
+    if kind in _PLAIN:
+        return value
+    if kind is dict:
+        return {str(k): _normalise(v) for k, v in value.items()}
+    if kind is list:
+        return [_normalise(v) for v in value]
     if isinstance(value, Mapping):
         return {str(k): _normalise(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
@@ -244,9 +255,20 @@ def _match_type(old: Any, value: Any) -> Any:
     return value
 
 
-def run_document(base: Mapping[str, Any], method: str) -> dict[str, Any]:
-    """A deep copy of `base` with the scaling method set (the document of one run)."""
-    doc = copy.deepcopy(dict(base))
+def copy_document(doc: Any) -> Any:
+    """A deep copy of plain data (dicts, lists, scalars), faster than `copy.deepcopy`."""
+    kind = type(doc)
+    if kind is dict:
+        return {k: copy_document(v) for k, v in doc.items()}
+    if kind is list:
+        return [copy_document(v) for v in doc]
+    return doc
+
+
+def run_document(base: Mapping[str, Any], method: str, *, deep: bool = True) -> dict[str, Any]:
+    """`base` with the scaling method set (the document of one run): a deep copy, or with
+    ``deep=False`` a new top-level dict sharing the tables of `base` (not to be changed in place)."""
+    doc = copy_document(dict(base)) if deep else dict(base)
     doc["method"] = method
     return doc
 

@@ -209,7 +209,7 @@ class SweepSpec:
             doc.pop("method")
             setup_id = ad.digest(doc)
             for method in self.methods:
-                rdoc = ad.run_document(doc, method)
+                rdoc = ad.run_document(doc, method, deep=False)  # tables shared, never changed
                 run_id = ad.digest(rdoc)
                 if run_id in seen:
                     continue
