@@ -7,6 +7,9 @@ into a fresh store with each executor, in interleaved rounds:
 * in-process (``workers=1``), a local process pool with 2 workers, a Dask ``LocalCluster(2)``;
   runs/s (median over the rounds), the ratios pool / in-process and Dask / pool, and the time 10⁴
   runs would take at the pool's rate (extrapolated from the measured count: say so when quoting it);
+* how many cores each executor actually got (the runs' CPU time, column ``cpu_s``, over the wall
+  time after start-up) and its runs per CPU-second — on a shared machine the wall-clock ratios
+  measure the neighbours as much as the executors; per CPU-second, the executors' own overhead shows;
 * the time one run takes inside a sweep (``wall_s`` column, median) beside a bare ``simulate()`` of
   the paper scenario (the sweep's own overhead per run: metrics, the row, the store);
 * the store size per 10⁴ runs: measured on a store of ``--store-runs`` short runs (real rows with
@@ -118,6 +121,8 @@ def main(argv: list[str] | None = None) -> int:
     rates: dict[str, list[float]] = {k: [] for k in contenders}
     steady: dict[str, list[float]] = {k: [] for k in contenders}
     startup: dict[str, list[float]] = {k: [] for k in contenders}
+    cores: dict[str, list[float]] = {k: [] for k in contenders}
+    per_cpu: dict[str, list[float]] = {k: [] for k in contenders}
     per_run: list[float] = []
     with tempfile.TemporaryDirectory(prefix="velscale-bench-sweep-") as tmp:
         for r in range(rounds):
@@ -128,10 +133,14 @@ def main(argv: list[str] | None = None) -> int:
                 rates[name].append(n / wall)
                 steady[name].append(n / (wall - up))
                 startup[name].append(up)
+                cpu = sum(Store(store).read().column("cpu_s").to_pylist())
+                cores[name].append(cpu / (wall - up))
+                per_cpu[name].append(n / cpu)
                 if name.startswith("in-process"):
                     per_run += Store(store).read().column("wall_s").to_pylist()
                 print(f"  round {r + 1}: {name:28s} {n} runs in {wall:6.2f} s = {n / wall:6.1f} runs/s"
-                      f" (start-up {up:.2f} s)", file=sys.stderr)  # fmt: skip
+                      f" (start-up {up:.2f} s, {cores[name][-1]:.2f} cores used)",
+                      file=sys.stderr)  # fmt: skip
 
         # store size: real rows of short runs, scaled to 10^4 rows
         spec = make_spec(max(1, -(-store_runs // 3)), 5.5, seed=7)
@@ -153,6 +162,15 @@ def main(argv: list[str] | None = None) -> int:
         up = statistics.median(startup[name])
         print(f"| {name} | {med[name]:.1f} | {med[name] / one:.2f} | {up:.2f} | {sme[name]:.1f} | "
               f"{sme[name] / s_one:.2f} | {up + 1e4 / sme[name]:.0f} s |")  # fmt: skip
+    print()
+    print(
+        "| executor | cores it got (CPU of the runs / wall) | runs per CPU-second | / in-process |"
+    )
+    print("|---|---:|---:|---:|")
+    pc_one = statistics.median(per_cpu["in-process (workers=1)"])
+    for name in contenders:
+        pc = statistics.median(per_cpu[name])
+        print(f"| {name} | {statistics.median(cores[name]):.2f} | {pc:.1f} | {pc / pc_one:.2f} |")
     print()
     print(f"- pool (2) / in-process: {pool / one:.2f} end to end, {s_pool / s_one:.2f} after start-up "
           "(target >= 1.8)")  # fmt: skip

@@ -67,8 +67,8 @@ def write_spec(path: Path, t_end: float = 3.0, text: str = SPEC) -> Path:
 
 
 def rows_without_wall(table):
-    """The rows without the wall time, NaN as None (so that equal rows compare equal)."""
-    cols = [c for c in table.column_names if c != "wall_s"]
+    """The rows without the wall and CPU times, NaN as None (so that equal rows compare equal)."""
+    cols = [c for c in table.column_names if c not in ("wall_s", "cpu_s")]
     rows = table.select(cols).sort_by("run_id").to_pylist()
     return [
         {k: (None if isinstance(v, float) and v != v else v) for k, v in r.items()} for r in rows

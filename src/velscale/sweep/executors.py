@@ -80,6 +80,10 @@ class ProcessPool:
             mp_context=multiprocessing.get_context(method),
             initializer=_init_worker,
         )
+        # start every worker now (processes are spawned on demand, one per submission that finds
+        # none idle) so that a broken worker start fails here, before anything is written
+        for fut in [self._pool.submit(os.getpid) for _ in range(self.n_workers)]:
+            fut.result()
 
     def run(self, tasks: Iterable[dict[str, Any]], handle: Handler) -> None:
         """Run every task and hand each result to `handle` (in this process) as it finishes."""

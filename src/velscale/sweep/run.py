@@ -23,7 +23,8 @@ A row holds (units SI):
 - ``t_converge``: the first sample time from which ‖e_p‖ ≤ ``converge_tol`` until the end (NaN if the
   last sample is above it), s;
 - ``message`` of an ok run: the warnings it raised (``"warning: …"``), collected instead of printed;
-- ``wall_s``: wall-clock time of the run (simulation and metrics), s.
+- ``wall_s``, ``cpu_s``: wall-clock and CPU time (of the worker's thread) of the run (simulation
+  and metrics), s; on a shared machine their ratio shows how much of a core the run got.
 """
 
 from __future__ import annotations
@@ -128,7 +129,7 @@ def run_batch(
 
     rows: list[dict[str, Any]] = []
     for sc in scenarios:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.thread_time()
         status, t_div, message = "ok", math.nan, ""
         res: Any = None
         with warnings.catch_warnings(record=True) as caught:
@@ -155,6 +156,7 @@ def run_batch(
             row["trace"] = {name: np.array(getattr(res, name)[::step])
                             for name in ("t", "eta", "eta_d", "nubar_s", "tau")}  # fmt: skip
         row["wall_s"] = time.perf_counter() - t0
+        row["cpu_s"] = time.thread_time() - c0
         rows.append(row)
     return rows
 
@@ -193,7 +195,7 @@ def run_task(task: Mapping[str, Any]) -> dict[str, Any]:
         row: dict[str, Any]
         if sc is None:
             row = {"status": "error", "t_diverged": math.nan, "message": error,
-                   **_nan_row(windows), "wall_s": 0.0}  # fmt: skip
+                   **_nan_row(windows), "wall_s": 0.0, "cpu_s": 0.0}  # fmt: skip
         else:
             row = next(results)
         trace = row.pop("trace", None)

@@ -72,7 +72,7 @@ def columns_of(spec: SweepSpec) -> list[tuple[str, str]]:
         typ = varied_type(v.values) if v.kind in ("values", "choice") else "float64"
         cols.append((v.path, typ))
     cols += [(c, "float64") for c in metric_columns(spec.windows)]
-    cols.append(("wall_s", "float64"))
+    cols += [("wall_s", "float64"), ("cpu_s", "float64")]
     return cols
 
 
