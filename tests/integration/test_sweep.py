@@ -318,12 +318,13 @@ def test_report_numbers_match_a_direct_pyarrow_computation(tmp_path, capsys):
     assert (tmp_path / "rep" / "distributions.png").read_bytes()[:4] == b"\x89PNG"
 
 
-@pytest.mark.parametrize("workers", ["1", "2"])
+@pytest.mark.parametrize("workers", ["1", "2", "dask"])
 def test_ctrl_c_stops_cleanly_after_flushing_finished_tasks(tmp_path, workers):
     spec_path = write_spec(tmp_path / "k.toml", text=KILL_SPEC)
     store = tmp_path / "st"
+    where = ["--dask-local", "2"] if workers == "dask" else ["--workers", workers]
     cmd = [sys.executable, "-m", "velscale", "sweep", str(spec_path), "--out", str(store),
-           "--workers", workers, "--progress", "plain", "--progress-every", "0"]  # fmt: skip
+           *where, "--progress", "plain", "--progress-every", "0"]  # fmt: skip
     proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True,
                             env={**os.environ, "PYTHONUNBUFFERED": "1"})  # fmt: skip
     assert proc.stderr is not None
