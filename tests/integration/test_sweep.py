@@ -222,6 +222,10 @@ def test_unreachable_scheduler_is_a_clean_error_and_writes_nothing(tmp_path, cap
     assert f"cannot reach the Dask scheduler at tcp://127.0.0.1:{port}" in err
     assert "\n" not in err
     assert not out.exists()
+    assert main(["sweep", str(spec), "--out", str(out), "--scheduler", "127.0.0.1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "scheduler = '127.0.0.1' is not a scheduler address tcp://HOST:PORT" in err
+    assert not out.exists()
 
 
 def test_cli_errors_are_one_line(tmp_path, capsys):

@@ -24,7 +24,7 @@ import signal
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
-from velscale.errors import VelscaleError
+from velscale.errors import ValidationError, VelscaleError
 from velscale.sweep.run import run_task, warm_up
 
 __all__ = ["DaskExecutor", "InProcess", "ProcessPool", "SchedulerError", "default_workers"]
@@ -161,6 +161,10 @@ class DaskExecutor:
         else:
             try:
                 self.client = Client(address, timeout=timeout)
+            except ValueError as exc:
+                raise ValidationError(
+                    f"scheduler = {address!r} is not a scheduler address tcp://HOST:PORT ({exc})"
+                ) from exc
             except (OSError, TimeoutError) as exc:
                 first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
                 raise SchedulerError(
