@@ -388,3 +388,20 @@ def test_every_example_sweep_runs(tmp_path, capsys, example):
     assert main(["sweep-report", str(store), "--out", str(tmp_path / "rep"), "--no-plot",
                  "--closest-to-table1", "3"]) == 0  # fmt: skip
     assert "Sat < II < I" in capsys.readouterr().out
+
+
+def test_string_and_bool_values_are_typed_columns(tmp_path):
+    spec = parse_spec({
+        "scenario": {"base": "paper-simulation", "controller": {"t_start": 1.0},
+                     "time": {"t_end": 2.0}},
+        "windows": [[1.0, 2.0]],
+        "samples": 4,
+        "vary": [{"path": "jitter.kind", "dist": "choice", "values": ["none", "uniform"]},
+                 {"path": "bumpless", "values": [False, True]}],
+    })  # fmt: skip
+    run_sweep(spec, tmp_path / "st", workers=1)
+    table = Store(tmp_path / "st").read()
+    assert table.schema.field("jitter.kind").type == pa.string()
+    assert table.schema.field("bumpless").type == pa.bool_()
+    assert set(table.column("jitter.kind").to_pylist()) <= {"none", "uniform"}
+    assert set(table.column("status").to_pylist()) == {"ok"}

@@ -55,7 +55,8 @@ def require(module: str) -> Any:
 
 
 def varied_type(values: Iterable[Any]) -> str:
-    """Store type of a varied column: "float64" (numbers), "bool" or "string" (JSON text)."""
+    """Store type of a varied column: "float64" (numbers), "bool" or "string" (strings as they are,
+    anything else as JSON text)."""
     vals = list(values)
     if vals and all(isinstance(v, bool) for v in vals):
         return "bool"
@@ -171,8 +172,8 @@ class Store:
             for f in schema:
                 if f.name in varied:
                     val = varied[f.name]
-                    if pa.types.is_string(f.type):
-                        val = json.dumps(ad._normalise(val))
+                    if pa.types.is_string(f.type) and not isinstance(val, str):
+                        val = json.dumps(ad._normalise(val))  # lists, mixed types: JSON text
                     data[f.name].append(val)
                 else:
                     data[f.name].append(row.get(f.name))
