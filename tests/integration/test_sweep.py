@@ -405,3 +405,19 @@ def test_string_and_bool_values_are_typed_columns(tmp_path):
     assert table.schema.field("bumpless").type == pa.bool_()
     assert set(table.column("jitter.kind").to_pylist()) <= {"none", "uniform"}
     assert set(table.column("status").to_pylist()) == {"ok"}
+
+
+@pytest.mark.slow
+def test_scheduler_without_workers_is_a_clean_error(tmp_path, capsys):
+    distributed = pytest.importorskip("distributed")
+    import logging
+
+    spec = write_spec(tmp_path / "s.toml")
+    out = tmp_path / "never"
+    with distributed.LocalCluster(n_workers=0, host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                                  silence_logs=logging.ERROR) as cluster:  # fmt: skip
+        code = main(["sweep", str(spec), "--out", str(out), "--scheduler",
+                     cluster.scheduler_address, "--scheduler-timeout", "1"])  # fmt: skip
+    assert code == 2
+    assert "has no workers (waited 1 s)" in capsys.readouterr().err
+    assert not out.exists()

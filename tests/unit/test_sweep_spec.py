@@ -184,6 +184,11 @@ def test_default_windows_follow_the_paper():
         ([], {"methods": ["III"]}, "methods[0]"),
         ([], {"windows": [[3.0, 1.0]]}, "windows[0] = [3.0, 1.0] must satisfy 0 <= T1 < T2"),
         ([], {"colour": 1}, "unknown key 'colour'"),
+        (
+            [],
+            {"windows": [[1.0, 4.0]]},
+            "windows[0] ends at 4 s, after the base scenario's t_end = 3 s",
+        ),
     ],
 )
 def test_bad_specs_are_one_line_errors_naming_the_key(vary, extra, message):

@@ -170,6 +170,13 @@ class DaskExecutor:
                 raise SchedulerError(
                     f"cannot reach the Dask scheduler at {address} within {timeout:g} s ({first})"
                 ) from exc
+            try:
+                self.client.wait_for_workers(1, timeout=timeout)
+            except (OSError, TimeoutError) as exc:
+                self.client.close()
+                raise SchedulerError(
+                    f"the Dask scheduler at {address} has no workers (waited {timeout:g} s)"
+                ) from exc
         self.client.run(warm_up)
         self.n_workers = max(1, len(self.client.scheduler_info().get("workers", {})))
         self.name = f"dask ({getattr(self.client.scheduler, 'address', address or 'local')})"

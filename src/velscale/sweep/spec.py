@@ -316,6 +316,12 @@ def parse_spec(data: Mapping[str, Any], *, where: Path | None = None) -> SweepSp
     if not isinstance(vraw, list):
         raise ConfigError("vary must be an array of tables ([[vary]])")
     entries = [_vary_entry(v, i, base) for i, v in enumerate(vraw)]
+    if not any(tuple(e.tokens[:2]) == ("time", "t_end") for e in entries):
+        for i, (_, hi) in enumerate(windows):  # a fixed horizon: every window must fit in it
+            if hi > t_end * (1.0 + 1e-12):
+                raise ConfigError(
+                    f"windows[{i}] ends at {hi:g} s, after the base scenario's t_end = {t_end:g} s"
+                )
     paths = [e.path for e in entries]
     for i, p in enumerate(paths):
         if p in paths[:i]:
