@@ -10,6 +10,9 @@ into a fresh store with each executor, in interleaved rounds:
 * how many cores each executor actually got (the runs' CPU time, column ``cpu_s``, over the wall
   time after start-up) and its runs per CPU-second — on a shared machine the wall-clock ratios
   measure the neighbours as much as the executors; per CPU-second, the executors' own overhead shows;
+* the same three executors kept alive and taking turns on the same runs (``warm_alternated``): the
+  fairest side-by-side ratio on a shared machine, since start-up is excluded and a neighbour's load
+  hits every contender alike;
 * the time one run takes inside a sweep (``wall_s`` column, median) beside a bare ``simulate()`` of
   the paper scenario (the sweep's own overhead per run: metrics, the row, the store);
 * the store size per 10⁴ runs: measured on a store of ``--store-runs`` short runs (real rows with
@@ -39,7 +42,8 @@ import numpy as np
 
 import velscale
 from velscale.sim import paper_simulation, simulate
-from velscale.sweep import Store, parse_spec, run_sweep
+from velscale.sweep import Store, make_tasks, parse_spec, run_sweep
+from velscale.sweep.executors import DaskExecutor, InProcess, ProcessPool
 
 
 def make_spec(n_setups: int, t_end: float, t_start: float = 5.0, seed: int = 1) -> object:
@@ -73,6 +77,34 @@ def timed_sweep(spec: object, store: Path, **kw: object) -> tuple[float, float, 
     t0 = time.perf_counter()
     s = run_sweep(spec, store, progress=progress, **kw)  # type: ignore[arg-type]
     return time.perf_counter() - t0, ready[0] - t0, s.n_done
+
+
+def warm_alternated(spec: object, tmp: Path, rounds: int) -> dict[str, list[float]]:
+    """Runs/s of each executor kept alive across `rounds`, taking turns on the same tasks, each turn
+    writing a fresh store (start-up excluded; neighbours on a shared machine hit all alike)."""
+    tasks = make_tasks(spec, spec.runs())  # type: ignore[arg-type]
+    n = sum(len(t["runs"]) for t in tasks)
+    makers = {"in-process (workers=1)": InProcess, "process pool (workers=2)": lambda: ProcessPool(2),
+              "Dask LocalCluster(2)": lambda: DaskExecutor(n_local=2)}  # fmt: skip
+    executors = {name: make() for name, make in makers.items()}
+    out: dict[str, list[float]] = {name: [] for name in executors}
+    try:
+        for r in range(rounds):
+            for name, ex in executors.items():
+                st = Store(tmp / f"warm-{r}-{len(out[name])}-{name.split()[0]}")
+                st.create(spec, n)  # type: ignore[arg-type]
+                schema = st.schema()
+                t0 = time.perf_counter()
+                ex.run(tasks, lambda res, st=st, schema=schema: st.write_part(
+                    res["task_id"], res["rows"], res["traces"], schema=schema))  # fmt: skip
+                out[name].append(n / (time.perf_counter() - t0))
+                print(
+                    f"  warm round {r + 1}: {name:28s} {out[name][-1]:6.1f} runs/s", file=sys.stderr
+                )
+    finally:
+        for ex in executors.values():
+            ex.close()
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -142,6 +174,8 @@ def main(argv: list[str] | None = None) -> int:
                       f" (start-up {up:.2f} s, {cores[name][-1]:.2f} cores used)",
                       file=sys.stderr)  # fmt: skip
 
+        warm = {} if quick else warm_alternated(make_spec(setups, t_end, seed=99), Path(tmp), 4)
+
         # store size: real rows of short runs, scaled to 10^4 rows
         spec = make_spec(max(1, -(-store_runs // 3)), 5.5, seed=7)
         st = Path(tmp) / "size"
@@ -172,6 +206,23 @@ def main(argv: list[str] | None = None) -> int:
         pc = statistics.median(per_cpu[name])
         print(f"| {name} | {statistics.median(cores[name]):.2f} | {pc:.1f} | {pc / pc_one:.2f} |")
     print()
+    if warm:
+        wm = {k: statistics.median(v) for k, v in warm.items()}
+        w_one, w_pool, w_dk = (wm[k] for k in contenders)
+        n_rounds = len(next(iter(warm.values())))
+        print(f"Warm executors taking turns on the same {3 * setups} runs ({n_rounds} rounds, "
+              "start-up excluded, each turn into a fresh store):")  # fmt: skip
+        print()
+        print("| executor | runs/s (median) | / in-process | / process pool |")
+        print("|---|---:|---:|---:|")
+        for name in contenders:
+            print(f"| {name} | {wm[name]:.1f} | {wm[name] / w_one:.2f} | {wm[name] / w_pool:.2f} |")
+        print()
+        print(f"- warm: pool (2) / in-process {w_pool / w_one:.2f} (target >= 1.8); Dask / pool "
+              f"{w_dk / w_pool:.2f} (target >= 0.9)")  # fmt: skip
+    else:
+        print("(warm executors taking turns: skipped with --quick)")
+        print()
     print(f"- pool (2) / in-process: {pool / one:.2f} end to end, {s_pool / s_one:.2f} after start-up "
           "(target >= 1.8)")  # fmt: skip
     print(f"- Dask LocalCluster(2) / pool (2): {dk / pool:.2f} end to end, {s_dk / s_pool:.2f} after "
