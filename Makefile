@@ -36,6 +36,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_logs.py
 	$(PY) benchmarks/bench_guard.py
 	$(PY) benchmarks/profile_simulation.py
+	$(PY) benchmarks/bench_sweep.py
 
 ## bench-smoke: every benchmark once with --quick (CI runs this; it checks they run, never their timings)
 bench-smoke: $(STAMP)
@@ -48,6 +49,7 @@ bench-smoke: $(STAMP)
 	$(PY) benchmarks/profile_simulation.py --quick
 	$(PY) benchmarks/bench_architecture.py --quick
 	$(PY) benchmarks/bit_identity.py --quick
+	$(PY) benchmarks/bench_sweep.py --quick
 
 ## lint: ruff + mypy
 lint: $(STAMP)

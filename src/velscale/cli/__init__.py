@@ -49,6 +49,7 @@ _MODULES = (
     "velscale.cli.simulation_cmds",
     "velscale.cli.experiment_cmds",
     "velscale.cli.guard_cmds",
+    "velscale.cli.sweep_cmds",
 )
 
 #: Exit codes of `main` (also in ``velscale --help``).
@@ -198,7 +199,12 @@ def _dispatch(args: argparse.Namespace, command_line: list[str], journal: _Journ
         stack.enter_context(io.guarded(journal))
         for folder in folders:
             rd = stack.enter_context(
-                RunDir(folder, command_line, overwrite=bool(getattr(args, "overwrite", False)))
+                RunDir(
+                    folder,
+                    command_line,
+                    overwrite=bool(getattr(args, "overwrite", False)),
+                    resume=bool(getattr(args, "resume", False)),
+                )
             )
             stack.enter_context(io.guarded(rd))
             journal.folders.append(rd)

@@ -64,10 +64,21 @@ class RunDir:
         The command line recorded in the manifest.
     overwrite : bool
         Replace another run's outputs (the files its manifest lists) and existing files.
+    resume : bool
+        Continue the previous run of the folder (``velscale sweep --resume``): its files are kept,
+        listed in this run's manifest and may be rewritten; nothing is refused or removed.
     """
 
-    def __init__(self, path: str | os.PathLike[str], command: Sequence[str], *, overwrite: bool):
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        command: Sequence[str],
+        *,
+        overwrite: bool,
+        resume: bool = False,
+    ):
         self.path = Path(path)
+        self.resume = resume
         self.shown = os.fspath(path)
         self.command = list(command)
         self.overwrite = overwrite
@@ -124,7 +135,7 @@ class RunDir:
                 "ended": None,
                 "state": "running",
                 "message": "",
-                "files": [],
+                "files": list(self.files),
             }
             self._write_manifest()
             self._started = True
@@ -228,6 +239,10 @@ class RunDir:
             ):
                 files.append(p)
         self._old_files = files
+        if self.resume:  # the same run, continued: its files stay and stay listed
+            self.files = [p.relative_to(self.path).as_posix() for p in files]
+            self._old_files = []
+            return
         if files and not self.overwrite:
             given = old.get("command")
             command = " ".join(str(c) for c in given) if isinstance(given, list) else "?"
