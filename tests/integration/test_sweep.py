@@ -343,7 +343,7 @@ def test_ctrl_c_stops_cleanly_after_flushing_finished_tasks(tmp_path, workers):
     proc.stderr.close()
     assert proc.returncode == 130, rest
     assert "interrupted" in rest
-    assert rest.strip().splitlines()[-1] == "velscale sweep: interrupted"
+    assert rest.strip().splitlines()[-1].startswith("velscale sweep: interrupted by SIGINT; kept")
     n = Store(store).read().num_rows
     assert 2 <= n < 10
     assert not list(store.rglob(".*"))  # no temporary file left behind

@@ -21,9 +21,8 @@ def test_second_run_into_a_locked_folder_is_refused(tmp_path: Path) -> None:
             RunDir(tmp_path, ["velscale", "b"], overwrite=True).__enter__()
         assert info.value.filename == str(tmp_path)
         assert _manifest(tmp_path)["state"] == "running"
-    # released: a new run may take it (the first completed without files: nothing to protect)
-    assert _manifest(tmp_path)["state"] == "complete"
-    assert _manifest(tmp_path)["files"] == []
+    # released: a new run may take it (the first wrote nothing: the folder is left as it was found)
+    assert not (tmp_path / "velscale-run.json").exists()
     with RunDir(tmp_path, ["velscale", "c"], overwrite=False):
         pass
 

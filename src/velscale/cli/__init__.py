@@ -204,6 +204,7 @@ def _dispatch(args: argparse.Namespace, command_line: list[str], journal: _Journ
                     command_line,
                     overwrite=bool(getattr(args, "overwrite", False)),
                     resume=bool(getattr(args, "resume", False)),
+                    resumable=hasattr(args, "resume"),
                 )
             )
             stack.enter_context(io.guarded(rd))

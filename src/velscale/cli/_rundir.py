@@ -67,6 +67,8 @@ class RunDir:
     resume : bool
         Continue the previous run of the folder (``velscale sweep --resume``): its files are kept,
         listed in this run's manifest and may be rewritten; nothing is refused or removed.
+    resumable : bool
+        The command can continue a run (it has ``--resume``): a refusal says so.
     """
 
     def __init__(
@@ -76,9 +78,11 @@ class RunDir:
         *,
         overwrite: bool,
         resume: bool = False,
+        resumable: bool = False,
     ):
         self.path = Path(path)
         self.resume = resume
+        self.resumable = resumable
         self.shown = os.fspath(path)
         self.command = list(command)
         self.overwrite = overwrite
@@ -164,8 +168,8 @@ class RunDir:
                 self.state = "interrupted"
             else:
                 self.state = "failed"
-            if self.state != "complete" and not self.files and not self._cleared:
-                self._restore()  # nothing written: leave the folder as it was
+            if not self.files and not self._cleared:
+                self._restore()  # nothing written (failed, interrupted, a dry run): as it was
             else:
                 self._manifest.update(
                     state=self.state,
@@ -249,7 +253,9 @@ class RunDir:
             raise FolderInUseError(
                 f"{self.shown!r} holds the outputs of another run ({command!r}, "
                 f"{old.get('state')}, started {old.get('started')}; {len(files)} file(s) listed in "
-                f"{MANIFEST}); give --overwrite to replace them or choose another folder"
+                f"{MANIFEST}); "
+                + ("pass --resume to continue it, " if self.resumable else "")
+                + "give --overwrite to replace them or choose another folder"
             )
 
     def _clear_old(self) -> None:

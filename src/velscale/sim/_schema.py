@@ -37,9 +37,9 @@ from velscale.sim.scenario import (
 from velscale.sim.trajectories import trajectory_from_dict
 from velscale.vehicle import RigidBody
 
-__all__ = ["load_scenario", "scenario_from_dict"]
+__all__ = ["BUILTIN_SCENARIOS", "load_scenario", "scenario_from_dict"]
 
-_BASES = {"paper-simulation": paper_simulation, "paper-experiment": paper_experiment}
+BUILTIN_SCENARIOS = {"paper-simulation": paper_simulation, "paper-experiment": paper_experiment}
 
 #: The UTF-8 byte-order mark some editors put at the start of a text file.
 _BOM = b"\xef\xbb\xbf"
@@ -85,10 +85,10 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
     base_name = data.get("base")
     if base_name is None:
         base: Scenario | None = None
-    elif base_name in _BASES:
-        base = _BASES[base_name]()
+    elif base_name in BUILTIN_SCENARIOS:
+        base = BUILTIN_SCENARIOS[base_name]()
     else:
-        raise ConfigError(f"base = {base_name!r} must be one of {sorted(_BASES)}")
+        raise ConfigError(f"base = {base_name!r} must be one of {sorted(BUILTIN_SCENARIOS)}")
     kw: dict[str, Any] = {}
     if "name" in data:
         if not isinstance(data["name"], str):

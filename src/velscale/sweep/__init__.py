@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from velscale.errors import ValidationError
+from velscale.io import MANIFEST
 from velscale.sweep import _adapter as ad
 from velscale.sweep.executors import (
     DaskExecutor,
@@ -164,7 +165,9 @@ def run_sweep(
             raise StoreMismatchError(
                 f"{st.path} already holds this sweep: pass --resume to run its missing runs"
             )
-    elif st.path.exists() and (not st.path.is_dir() or any(st.path.iterdir())):
+    elif st.path.exists() and (
+        not st.path.is_dir() or any(p.name != MANIFEST for p in st.path.iterdir())
+    ):  # the CLI's run manifest (velscale.io.MANIFEST) is not a file of another sweep
         raise StoreMismatchError(f"{st.path} exists and is not an empty folder or a sweep store")
     runs = spec.runs()
     if not runs:

@@ -81,13 +81,13 @@ def base_document(source: Any, *, where: Path | None = None) -> tuple[dict[str, 
         Folder that relative paths are resolved against (the spec file's folder).
     """
     from velscale.sim import Scenario, load_scenario
-    from velscale.sim.scenario import _BASES  # adapter point: the built-in scenario names
+    from velscale.sim._schema import BUILTIN_SCENARIOS  # the built-in scenario names
 
     if isinstance(source, Mapping):
         sc = Scenario.from_dict(dict(source))
         label = "inline"
-    elif isinstance(source, str) and source in _BASES:
-        sc = _BASES[source]()
+    elif isinstance(source, str) and source in BUILTIN_SCENARIOS:
+        sc = BUILTIN_SCENARIOS[source]()
         label = source
     elif isinstance(source, str):
         path = Path(source)
@@ -95,7 +95,7 @@ def base_document(source: Any, *, where: Path | None = None) -> tuple[dict[str, 
             path = where / path
         if not path.is_file():
             raise ConfigError(
-                f"scenario = {source!r} is neither a built-in scenario {sorted(_BASES)} "
+                f"scenario = {source!r} is neither a built-in scenario {sorted(BUILTIN_SCENARIOS)} "
                 f"nor a file ({os.fspath(path)} not found)"
             )
         sc = load_scenario(path)
