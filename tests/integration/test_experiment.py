@@ -126,7 +126,7 @@ def test_table3_command_json(monkeypatch, capsys) -> None:  # type: ignore[no-un
     monkeypatch.setattr(_realtime, "time", _FakeTime())
     assert main(["table3", "--iterations", "200", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
-    assert set(data["methods"]) == {"I", "II", "II-qp"}
+    assert set(data["methods"]) == {"I", "II", "I-blocks", "II-qp"}
     for v in data["methods"].values():
         assert v["f_hz"] > 0
         assert v["sigma_s"] >= 0

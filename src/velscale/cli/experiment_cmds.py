@@ -41,7 +41,10 @@ PAPER_TABLE3: dict[str, dict[str, float]] = {
     "II": {"f_hz": 84.57, "sigma_s": 0.0023},
 }
 EXPERIMENT_METHODS = ("I", "II", "saturation")
-TABLE3_VARIANTS = ("I", "II", "II-qp")
+#: Table 3's variants. "I-blocks" is method I through the same composition of the public blocks as
+#: "II-qp" (a hooked scaler, `CascadeController.step(scaler=...)`), so II-qp / I-blocks is the cost of
+#: the QP alone; I and II run the compiled sample.
+TABLE3_VARIANTS = ("I", "II", "I-blocks", "II-qp")
 
 
 def register(subparsers: Any) -> None:
@@ -105,7 +108,9 @@ def register(subparsers: Any) -> None:
     )
     r.add_argument("--rate", type=float, default=165.0, help="loop frequency, Hz (default 165)")
     r.add_argument("--duration", type=float, default=20.0, help="wall-clock duration, s")
-    r.add_argument("--method", default="I", help="scaling method: I, II, II-qp, saturation, none")
+    r.add_argument(
+        "--method", default="I", help="scaling method: I, II, I-blocks, II-qp, saturation, none"
+    )
     r.add_argument("--no-noise", action="store_true", help="switch measurement noise off")
     r.add_argument("--seed", type=int, default=0, help="seed of the measurement noise")
     r.add_argument("--json", action="store_true", help="print the report as JSON on stdout")
@@ -240,17 +245,28 @@ class _Bench:
         from velscale.sim import controller_for, paper_experiment
         from velscale.sim.stepping import Plant
 
-        use_qp = isinstance(variant, str) and variant.strip().lower() in ("ii-qp", "qp")
+        key = variant.strip().lower() if isinstance(variant, str) else ""
+        use_qp = key in ("ii-qp", "qp")
+        use_blocks = key == "i-blocks"
         try:
-            base = "II" if use_qp else canonical_method(variant)
+            base = "II" if use_qp else "I" if use_blocks else canonical_method(variant)
         except ValidationError:
             raise ValidationError(
-                f"method = {variant!r} must be one of I, II, II-qp, saturation, none"
+                f"method = {variant!r} must be one of I, II, I-blocks, II-qp, saturation, none"
             ) from None
         sc = paper_experiment(base, noise=noise, seed=seed)
         self.scenario = sc
         self.ctrl = controller_for(sc)
         self.scaler = None
+        if use_blocks:
+            from velscale.scaling import scale_method_one
+
+            lim = sc.limits
+
+            def method_one(nubar_c: Any, prev: Any, dt: float) -> Any:
+                return scale_method_one(nubar_c, prev, lim, dt)
+
+            self.scaler = method_one
         if use_qp:
             from velscale.scaling import scale_method_two_qp
 
@@ -370,7 +386,7 @@ def format_table3(data: dict[str, Any]) -> str:
         "|---|---|---|---|---|---|",
     ]
     for k, v in data["methods"].items():
-        paper = PAPER_TABLE3.get("II" if k == "II-qp" else k)
+        paper = PAPER_TABLE3.get({"II-qp": "II", "I-blocks": "I"}.get(k, k))
         pf = f"{paper['f_hz']:.2f}" if paper else "—"
         ps = f"{paper['sigma_s']:.4f}" if paper else "—"
         ratio = data["ratio_to_I"].get(k, float("nan"))
@@ -378,7 +394,9 @@ def format_table3(data: dict[str, Any]) -> str:
     lines.append(
         "velscale times the in-process controller step only (the paper's loop included motion "
         "capture and radio). The paper's method II used MATLAB's quadprog, so its row is shown "
-        "beside both II (closed form) and II-qp (DAQP)."
+        "beside both II (closed form) and II-qp (DAQP). I-blocks and II-qp run through the "
+        "composition of the public blocks (a hooked scaler), I and II the compiled sample: "
+        "compare II-qp with I-blocks for the cost of the QP."
     )
     return "\n".join(lines)
 
