@@ -195,3 +195,38 @@ def test_complex_commands_are_rejected_not_made_real(law) -> None:  # type: igno
     if law is not scale_saturation:
         with pytest.raises(ValidationError, match=r"dt = \(0.1\+0j\) must be a real number"):
             law(Z4, Z4, LIM, np.complex128(0.1))
+
+
+# ------------------------------------------------------------------------------------------------
+# issue 12: inputs that used to pass silently
+# ------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("nu_max", ["0.5", ["0.5", "1", "1", "1"], np.array(["0.5"] * 4)])
+def test_limits_given_as_strings_are_rejected(nu_max) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(ValidationError, match=r"nu_max = .* is not numeric \(m/s, rad/s\): a str"):
+        ScalingLimits(nu_max, "1")
+    with pytest.raises(ValidationError, match=r"a_max = '1' is not numeric"):
+        ScalingLimits(0.5, "1")
+
+
+@pytest.mark.parametrize("prev", [[0, np.nan, 0, 0], np.array([[0, 0, 0, 0], [0, 0, 0, np.inf]])])
+def test_saturation_rejects_a_nan_previous_output(prev) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(ValidationError, match=r"nubar_s_prev\[.*\] = (nan|inf) must be finite"):
+        scale_saturation(np.zeros((2, 4)), prev, LIM, 0.1)
+    with pytest.raises(ValidationError, match=r"nubar_s_prev\[.*\] = (nan|inf) must be finite"):
+        scale_saturation(np.zeros((2, 4)), prev, LIM)  # also without a dt
+
+
+@pytest.mark.parametrize("dt", [-1.0, np.array([0.1, -1.0]), 0.0, np.nan])
+def test_saturation_rejects_dt_minus_one_and_never_echoes_it(dt) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(
+        ValidationError, match=r"dt(\[1\])? = (-1.0|0.0|nan) must be finite and > 0 \(s\)"
+    ):
+        scale_saturation(np.zeros((2, 4)), Z4, LIM, dt)
+    with pytest.raises(ValidationError, match=r"must be finite and > 0 \(s\)"):
+        scale_saturation(np.zeros((2, 4)), None, LIM, dt)  # without a previous output
+
+
+def test_saturation_records_a_valid_dt_and_none_stays_none() -> None:
+    assert scale_saturation(np.ones(4), None, LIM).dt is None
+    assert scale_saturation(np.ones(4), Z4, LIM, 0.25).dt == 0.25
+    assert scale_saturation(np.ones((2, 4)), None, LIM, 0.25).dt == 0.25

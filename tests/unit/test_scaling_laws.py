@@ -16,6 +16,7 @@ from velscale.scaling import (
     scale_saturation,
 )
 from velscale.scaling import _kernels as K
+from velscale.scaling.registry import get_law
 
 LIM = ScalingLimits(nu_max=[1.0, 0.5, 0.5, 0.5], a_max=1.0)
 Z4 = np.zeros(4)
@@ -76,8 +77,9 @@ def test_saturation_clips_each_axis_and_ignores_rate() -> None:
     assert st.rate_mask == 0
     assert st.s_v == 1.0
     assert st.s_a == 1.0
-    # prev and dt are ignored entirely
-    st2 = scale_saturation([2.0, -0.7, 0.3, 0.5], np.full(4, 99.0), LIM, -1.0)
+    # prev and dt are not used (a finite prev outside D_ν included); dt = -1 is rejected since
+    # issue 12 (test_saturation_rejects_dt_minus_one_and_never_echoes_it)
+    st2 = scale_saturation([2.0, -0.7, 0.3, 0.5], np.full(4, 99.0), LIM, 0.5)
     np.testing.assert_array_equal(st2.nu_s, st.nu_s)
 
 
@@ -251,11 +253,13 @@ def test_wide_kernels_equal_the_common_path_on_ordinary_inputs() -> None:
         c = rng.normal(scale=rng.choice([0.5, 2.0, 20.0]), size=4) * nu
         prev = rng.uniform(-1.0, 1.0, 4) * nu
         dt = float(rng.uniform(1e-3, 0.5))
-        for code, row in ((K.METHOD_ONE, K.method_one_row), (K.METHOD_TWO, K.method_two_row)):
+        lim = ScalingLimits(nu, a).kernel
+        for name, row in (("I", K.method_one), ("II", K.method_two)):
             out = np.empty(4)
-            ref = row(c, prev, nu, a, dt, out)
-            wide = K._wide_row(code, tuple(c), tuple(prev), tuple(nu), tuple(a), dt)
-            np.testing.assert_allclose(wide[4:], out, rtol=1e-14, atol=1e-15)
+            ref = row(c, prev, lim, dt, out)
+            wide_out = np.empty(4)
+            wide = K._wide(get_law(name).code, c, prev, lim, dt, wide_out)
+            np.testing.assert_allclose(wide_out, out, rtol=1e-14, atol=1e-15)
             np.testing.assert_allclose(wide[:2], ref[:2], rtol=1e-14)
             assert wide[2:4] == ref[2:4]
 

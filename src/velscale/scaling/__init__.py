@@ -27,26 +27,30 @@ API
 `ScalingStep`
     The immutable record of a step: ``nu_s`` and the diagnostics ``s_v``, ``s_a``, masks of active
     limits, ``dt``, ``held``, ``faults``.
-`canonical_method`
-    The one table of method names and aliases ("I", "ii", "2", "sat", ...) → "I", "II",
-    "saturation" or "none"; every package that takes a method name uses it.
+`register_law`, `get_law`, `canonical_method`, `scale_law`
+    The registry of laws (`velscale.scaling.registry`): a law is a value, found by its name or an
+    alias ("I", "ii", "2", "sat", ...); `register_law` adds one, which every caller then accepts.
 
 The maths of each law exists once, as a compiled kernel in `velscale.scaling._kernels`; everything
 here calls it. This package imports nothing from the rest of velscale except errors and validation.
 """
 
-from velscale.scaling.laws import scale_method_one, scale_method_two, scale_saturation
+from velscale.scaling.laws import scale_law, scale_method_one, scale_method_two, scale_saturation
 from velscale.scaling.limits import ScalingLimits
-from velscale.scaling.methods import canonical_method
 from velscale.scaling.qp import scale_method_two_qp
+from velscale.scaling.registry import Law, canonical_method, get_law, register_law
 from velscale.scaling.scaler import VelocityScaler
 from velscale.scaling.step import ScalingStep
 
 __all__ = [
+    "Law",
     "ScalingLimits",
     "ScalingStep",
     "VelocityScaler",
     "canonical_method",
+    "get_law",
+    "register_law",
+    "scale_law",
     "scale_method_one",
     "scale_method_two",
     "scale_method_two_qp",

@@ -2,18 +2,16 @@
 
 Each law maps the commanded reduced velocity ν̄_c(t), the previous scaled output ν̄_s(t − τ_s), the
 limits and the interval τ_s to ν̄_s(t), and returns a `ScalingStep`. The maths lives once, in the
-compiled row kernels of `velscale.scaling._kernels`; the functions here only validate and dispatch
-(one compiled call per row or per batch, with the checks folded into the same call).
+compiled row kernels of `velscale.scaling._kernels`; `scale_law` validates, broadcasts and makes one
+compiled call for a row or a whole batch, for any law of `velscale.scaling.registry`.
 
 Shapes: ``nubar_c`` and ``nubar_s_prev`` are (..., 4) in the order [u, p, q, r], or (..., 6) in the
-order [u, v, w, p, q, r] (v and w are not commanded, paper eq. 6-8: they are checked for finiteness,
-not scaled, and come back as 0). ``dt`` is a scalar or broadcastable to the batch shape (...).
-Results are identical, bit for bit, to calling the law row by row.
+order [u, v, w, p, q, r] (see `velscale.scaling._axes`). ``dt`` is a scalar or broadcastable to the
+batch shape (...). Results are identical, bit for bit, to calling the law row by row.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -21,76 +19,21 @@ import numpy as np
 from velscale._validate import FloatArray
 from velscale.errors import ValidationError
 from velscale.scaling import _kernels as K
-from velscale.scaling.limits import AXES, VELOCITY_UNITS, ScalingLimits, dt_error, real_array
+from velscale.scaling._axes import box_message, entry_message, expand, label, reduced
+from velscale.scaling.limits import ScalingLimits, dt_error, real_array
+from velscale.scaling.registry import Law, get_law
 from velscale.scaling.step import ScalingStep
 
-__all__ = ["scale_method_one", "scale_method_two", "scale_saturation"]
-
-#: Positions of [u, p, q, r] inside a 6-vector [u, v, w, p, q, r] (paper eq. 6-8).
-REDUCED_INDEX = (0, 3, 4, 5)
-_REDUCED = np.array(REDUCED_INDEX)
-
-_ndarray = np.ndarray
-_F64 = np.dtype(np.float64)
-_F64_SCALAR = np.float64
-_SHAPE4 = (4,)
-_empty = np.empty
-_new = tuple.__new__
-_law_row = K.law_row
+__all__ = ["scale_law", "scale_method_one", "scale_method_two", "scale_saturation"]
 
 
-# --------------------------------------------------------------------------------------------------
-# input preparation shared by the laws, the QP and the stateful block
-# --------------------------------------------------------------------------------------------------
-
-
-def _vector(name: str, value: Any, *, finite_six: bool = True) -> tuple[FloatArray, bool]:
-    """(..., 4) float64 array from a (..., 4) or (..., 6) input, and whether it was a 6-vector.
-
-    The v and w of a 6-vector are not commanded (eq. 6-8) and are dropped here, so they are checked
-    for finiteness first (unless `finite_six` is false: `VelocityScaler.run` holds such samples).
-    """
-    arr = _as_float(name, value)
-    n = arr.shape[-1]
-    if n == 4:
-        return arr, False
-    if n == 6:
-        if finite_six:
-            bad = ~np.isfinite(arr)
-            if bad.any():
-                raise ValidationError(six_finite_message(name, arr, np.argwhere(bad)[0]))
-        return arr[..., _REDUCED], True
-    raise ValidationError(
-        f"{name} must have shape (..., 4) [u, p, q, r] or (..., 6) [u, v, w, p, q, r], "
-        f"got {arr.shape}"
-    )
-
-
-#: Names and units of the six components of ν = [u, v, w, p, q, r].
-_SIX_AXES = ("u", "v", "w", "p", "q", "r")
-_SIX_UNITS = ("m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s")
-
-
-def six_finite_message(name: str, arr: FloatArray, idx: Any) -> str:
-    """``name[idx] = value must be finite (axis, unit)`` for an entry of a (..., 6) array."""
-    where = tuple(int(i) for i in idx)
-    comp = where[-1]
-    v = float(arr[where])
-    return f"{_fmt(name, where)} = {v!r} must be finite ({_SIX_AXES[comp]}, {_SIX_UNITS[comp]})"
-
-
-def _as_float(name: str, value: Any) -> FloatArray:
-    arr = real_array(name, value)
-    if arr.ndim == 0:
+def check_limits(limits: Any) -> ScalingLimits:
+    """`limits` itself, after checking that it is a `ScalingLimits`."""
+    if not isinstance(limits, ScalingLimits):
         raise ValidationError(
-            f"{name} must have shape (..., 4) [u, p, q, r] or (..., 6) [u, v, w, p, q, r], "
-            f"got a scalar {value!r}"
+            f"limits must be a velscale.scaling.ScalingLimits, got {type(limits).__name__}"
         )
-    return arr
-
-
-def _fmt(name: str, idx: tuple[int, ...]) -> str:
-    return f"{name}[{', '.join(str(i) for i in idx)}]"
+    return limits
 
 
 def _source_index(idx: tuple[int, ...], shape: tuple[int, ...]) -> tuple[int, ...]:
@@ -99,72 +42,39 @@ def _source_index(idx: tuple[int, ...], shape: tuple[int, ...]) -> tuple[int, ..
     return tuple(0 if s == 1 else idx[lead + j] for j, s in enumerate(shape))
 
 
-def _expand(nu4: FloatArray) -> FloatArray:
-    """[u, p, q, r] (..., 4) → [u, 0, 0, p, q, r] (..., 6) (paper eq. 8)."""
-    out = np.zeros((*nu4.shape[:-1], 6))
-    out[..., _REDUCED] = nu4
-    return out
+class Batch(NamedTuple):
+    """Inputs of one law call, converted, with a checked batch shape (see `prepare`)."""
 
-
-def _flat(x: FloatArray, shape: tuple[int, ...], n: int, tail: tuple[int, ...]) -> FloatArray:
-    """A (n, *tail) view of `x` broadcast to `shape + tail` (a copy only when no view exists)."""
-    b = np.broadcast_to(x, shape + tail)
-    return b.reshape((n, *tail))
-
-
-def _check_limits(limits: Any) -> ScalingLimits:
-    if not isinstance(limits, ScalingLimits):
-        raise ValidationError(
-            f"limits must be a velscale.scaling.ScalingLimits, got {type(limits).__name__}"
-        )
-    return limits
-
-
-class _Batch(NamedTuple):
-    """Inputs of one law call, converted and with a checked batch shape (see `_prepare`)."""
-
-    method: int
     limits: ScalingLimits
     c: FloatArray  # (..., 4)
     p: FloatArray  # (..., 4)
     d: FloatArray  # dt, broadcastable to `shape`
     shape: tuple[int, ...]  # the batch shape (...)
-    six_c: bool
-    six_p: bool
+    raw: tuple[Any, Any]  # nubar_c and nubar_s_prev as passed (for messages)
+    six: tuple[bool, bool]
 
     def flat(self) -> tuple[int, FloatArray, FloatArray, FloatArray]:
-        """(n, c (n, 4), p (n, 4), dt (n,)) as views broadcast to the batch."""
+        """(n, c (n, 4), p (n, 4), dt (n,)) as views broadcast to the batch (copies only if needed)."""
         n = int(np.prod(self.shape))
-        return (
-            n,
-            _flat(self.c, self.shape, n, (4,)),
-            _flat(self.p, self.shape, n, (4,)),
-            _flat(self.d, self.shape, n, ()),
-        )
+        c = np.broadcast_to(self.c, (*self.shape, 4)).reshape(n, 4)
+        p = np.broadcast_to(self.p, (*self.shape, 4)).reshape(n, 4)
+        return n, c, p, np.broadcast_to(self.d, self.shape).reshape(n)
 
     def error(self, status: int, k: int) -> ValidationError:
         """The message for the kernel status code of the (flat) row `k`."""
         idx = tuple(int(i) for i in np.unravel_index(k, self.shape)) if self.shape else ()
-        if status == K.STATUS_BAD_DT:
+        if status == K.BAD_DT:
             where = _source_index(idx, self.d.shape)
-            label = _fmt("dt", where) if where else "dt"
-            return dt_error(label, float(self.d[where]), self.limits.a_max)
-        kind, i = divmod(status - 1, 4)
+            return dt_error(label("dt", where), float(self.d[where]), self.limits.a_max)
+        kind, i = divmod(status - 1, 4)  # 0: c not finite, 1: prev not finite, 2: prev outside D_ν
         name = "nubar_c" if kind == 0 else "nubar_s_prev"
-        arr, six = (self.c, self.six_c) if kind == 0 else (self.p, self.six_p)
+        arr = self.c if kind == 0 else self.p
         src = _source_index(idx, arr.shape[:-1])
-        where = (*src, REDUCED_INDEX[i] if six else i)
-        v = float(arr[(*src, i)])
-        unit = VELOCITY_UNITS[i]
-        if kind in (0, 1):
-            return ValidationError(
-                f"{_fmt(name, where)} = {v!r} must be finite ({AXES[i]}, {unit})"
-            )
-        m = float(self.limits.nu_max[i])
-        return ValidationError(
-            f"{_fmt(name, where)} = {v!r} must lie in the amplitude box [-{m!r}, {m!r}] "
-            f"({AXES[i]}, {unit}; eq. 9)"
-        )
+        six = self.six[min(kind, 1)]
+        if kind < 2:
+            return ValidationError(entry_message(name, self.raw[min(kind, 1)], src, i, six))
+        v, m = float(arr[(*src, i)]), float(self.limits.nu_max[i])
+        return ValidationError(box_message(name, src, i, six, v, m))
 
     def dt_out(self) -> Any:
         """dt for the record: a float for a scalar dt, else an array of the batch shape (...)."""
@@ -173,128 +83,120 @@ class _Batch(NamedTuple):
         return self.d if self.d.shape == self.shape else np.broadcast_to(self.d, self.shape).copy()
 
 
-def _prepare(method: int, nubar_c: Any, nubar_s_prev: Any, limits: Any, dt: Any) -> _Batch:
+def prepare(law: Law, nubar_c: Any, nubar_s_prev: Any, limits: Any, dt: Any) -> Batch:
     """Convert the inputs and fix the batch shape: that of nubar_c and nubar_s_prev broadcast together.
 
-    ``dt`` must broadcast to that shape (it never enlarges the batch). Values are checked later, in
-    the compiled kernels (`law_batch` for the laws, `check_batch` for the QP): the same rules for both.
+    ``dt`` must broadcast to that shape (it never enlarges the batch); for a law without memory,
+    which does not use `nubar_s_prev` and `dt` (either may be None), neither may enlarge the batch of
+    `nubar_c`. Values are checked in the compiled call (`velscale.scaling._kernels.status`).
     """
-    limits = _check_limits(limits)
-    uses_prev = method in (K.METHOD_ONE, K.METHOD_TWO)
-    c, six_c = _vector("nubar_c", nubar_c)
-    if uses_prev:
-        p, six_p = _vector("nubar_s_prev", nubar_s_prev)
-        d = real_array("dt", dt, "s")
-    else:
+    limits = check_limits(limits)
+    c, six_c = reduced("nubar_c", nubar_c)
+    if nubar_s_prev is None and not law.memory:
         p, six_p = c, six_c
-        d = np.ones(())
+    else:
+        p, six_p = reduced("nubar_s_prev", nubar_s_prev)
+    d = np.ones(()) if dt is None and not law.memory else real_array("dt", dt, "s")
+    shape: tuple[int, ...] | None = None
     try:
         shape = np.broadcast_shapes(c.shape[:-1], p.shape[:-1])
-    except ValueError:
-        raise ValidationError(
-            f"cannot broadcast nubar_c {c.shape[:-1]}, nubar_s_prev {p.shape[:-1]} and dt "
-            f"{d.shape} to one batch shape"
-        ) from None
-    try:
         ok = np.broadcast_shapes(shape, d.shape) == shape
+        ok &= law.memory or shape == c.shape[:-1]
     except ValueError:
         ok = False
-    if not ok:
+    if not ok or shape is None:
+        hint = (
+            ""
+            if shape is None
+            else (
+                f": dt must be a scalar or broadcast to the batch shape {shape} of nubar_c and "
+                "nubar_s_prev (it never enlarges the batch)"
+            )
+        )
         raise ValidationError(
             f"cannot broadcast nubar_c {c.shape[:-1]}, nubar_s_prev {p.shape[:-1]} and dt "
-            f"{d.shape} to one batch shape: dt must be a scalar or broadcast to the batch shape "
-            f"{shape} of nubar_c and nubar_s_prev (it never enlarges the batch)"
+            f"{d.shape} to one batch shape{hint}"
         )
-    return _Batch(method, limits, c, p, d, shape, six_c, six_p)
+    return Batch(limits, c, p, d, shape, (nubar_c, nubar_s_prev), (six_c, six_p))
 
 
-def _apply(method: int, nubar_c: Any, nubar_s_prev: Any, limits: Any, dt: Any) -> ScalingStep:
-    """Validate, broadcast and run the checked compiled law on one row or a whole batch."""
-    b = _prepare(method, nubar_c, nubar_s_prev, limits, dt)
-    uses_prev = method in (K.METHOD_ONE, K.METHOD_TWO)
-    nu_max, a_max = b.limits.nu_max, b.limits.a_max
+def _checks(law: Law, nubar_s_prev: Any, dt: Any) -> int:
+    """What the kernel checks besides the command (`velscale.scaling._kernels.MEMORY`, ...)."""
+    if law.memory:
+        return K.MEMORY
+    return K.COMMAND if nubar_s_prev is None and dt is None else K.PREV_DT
+
+
+_F64 = np.dtype(np.float64)
+_FLOATS = (float, np.float64)
+_METHOD_I, _METHOD_II, _SATURATION = get_law("I"), get_law("II"), get_law("saturation")
+
+
+def scale_law(
+    method: Any, nubar_c: Any, nubar_s_prev: Any, limits: Any, dt: Any = None
+) -> ScalingStep:
+    """Apply the registered law `method` (name, alias or `Law`) to one row or a whole batch.
+
+    The common signature of every law; `scale_method_one` etc. are this with the law fixed. See
+    `scale_method_one` for the shapes and the errors.
+    """
+    law = get_law(method)
+    # The measured fast path of one float64 row of a built-in law (5× the general path,
+    # benchmarks/bench_scaling.py): straight to the one compiled call.
+    if (
+        type(nubar_c) is np.ndarray
+        and type(nubar_s_prev) is np.ndarray
+        and (type(dt) is float or type(dt) is np.float64)
+        and type(limits) is ScalingLimits
+        and nubar_c.shape == (4,)
+        and nubar_s_prev.shape == (4,)
+        and nubar_c.dtype is _F64
+        and nubar_s_prev.dtype is _F64
+        and law.code is not None
+    ):
+        out = np.empty(4)
+        checks = K.MEMORY if law.memory else K.PREV_DT
+        st, s_v, s_a, amp, rate = K.law_row(
+            law.code, checks, nubar_c, nubar_s_prev, limits.packed, dt, out
+        )
+        if not st:
+            return tuple.__new__(ScalingStep, (out, s_v, s_a, amp, rate, dt, False, 0))
+    return _scale(law, nubar_c, nubar_s_prev, limits, dt)
+
+
+def _scale(law: Law, nubar_c: Any, nubar_s_prev: Any, limits: Any, dt: Any) -> ScalingStep:
+    b = prepare(law, nubar_c, nubar_s_prev, limits, dt)
+    checks = _checks(law, nubar_s_prev, dt)
+    dt_rec = None if dt is None and not law.memory else b.dt_out()
     if b.shape == ():
-        out = _empty(4)
-        st, s_v, s_a, amp, rate = _law_row(method, b.c, b.p, nu_max, a_max, float(b.d), out)
+        out = np.empty(4)
+        d1 = float(b.d)
+        if law.code is None:
+            args = (law.row, checks, b.c, b.p, b.limits.packed, d1, out)
+            st, s_v, s_a, amp, rate = K.law_row_with(*args)
+        else:
+            args = (law.code, checks, b.c, b.p, b.limits.packed, d1, out)
+            st, s_v, s_a, amp, rate = K.law_row(*args)
         if st:
             raise b.error(st, 0)
-        return _new(
-            ScalingStep,
-            (
-                _expand(out) if b.six_c else out,
-                s_v,
-                s_a,
-                amp,
-                rate,
-                float(b.d) if uses_prev else dt,
-                False,
-                0,
-            ),
-        )
-    shape = b.shape
+        return ScalingStep(expand(out, b.six[0]), s_v, s_a, amp, rate, dt_rec, False, 0)
     n, c, p, d = b.flat()
-    out = _empty((*shape, 4))
-    s_v_b = _empty(shape)
-    s_a_b = _empty(shape)
-    amp_b = _empty(shape, dtype=np.uint8)
-    rate_b = _empty(shape, dtype=np.uint8)
-    k, st = K.law_batch(
-        method,
-        c,
-        p,
-        nu_max,
-        a_max,
-        d,
-        out.reshape(n, 4),
-        s_v_b.reshape(n),
-        s_a_b.reshape(n),
-        amp_b.reshape(n),
-        rate_b.reshape(n),
+    out = np.empty((*b.shape, 4))
+    diag = K.RowDiagnostics(
+        np.empty(b.shape),
+        np.empty(b.shape),
+        np.empty(b.shape, np.uint8),
+        np.empty(b.shape, np.uint8),
     )
+    flat = K.RowDiagnostics(*(a.reshape(n) for a in diag))
+    lim = b.limits.kernel
+    if law.code is None:
+        k, st = K.law_batch_with(law.row, checks, c, p, lim, d, out.reshape(n, 4), flat)
+    else:
+        k, st = K.law_batch(law.code, checks, c, p, lim, d, out.reshape(n, 4), flat)
     if st:
         raise b.error(st, k)
-    return _new(
-        ScalingStep,
-        (
-            _expand(out) if b.six_c else out,
-            s_v_b,
-            s_a_b,
-            amp_b,
-            rate_b,
-            b.dt_out() if uses_prev else dt,
-            False,
-            0,
-        ),
-    )
-
-
-def _make_law(method: int) -> Callable[[Any, Any, Any, Any], ScalingStep]:
-    """A law with a fast path for the common case (4-vectors of float64 and a float dt)."""
-
-    def law(nubar_c: Any, nubar_s_prev: Any, limits: Any, dt: Any) -> ScalingStep:
-        if (
-            type(nubar_c) is _ndarray
-            and type(nubar_s_prev) is _ndarray
-            and (type(dt) is float or type(dt) is _F64_SCALAR)
-            and type(limits) is ScalingLimits
-            and nubar_c.shape == _SHAPE4
-            and nubar_s_prev.shape == _SHAPE4
-            and nubar_c.dtype is _F64
-            and nubar_s_prev.dtype is _F64
-        ):
-            out = _empty(4)
-            st, s_v, s_a, amp, rate = _law_row(
-                method, nubar_c, nubar_s_prev, limits.nu_max, limits.a_max, dt, out
-            )
-            if not st:
-                return _new(ScalingStep, (out, s_v, s_a, amp, rate, dt, False, 0))
-        return _apply(method, nubar_c, nubar_s_prev, limits, dt)
-
-    return law
-
-
-_method_one = _make_law(K.METHOD_ONE)
-_method_two = _make_law(K.METHOD_TWO)
+    return ScalingStep(expand(out, b.six[0]), *diag, dt_rec, False, 0)
 
 
 def scale_saturation(
@@ -302,19 +204,20 @@ def scale_saturation(
 ) -> ScalingStep:
     """Per-component saturation ν_is = clip(ν_ic, −ν_im, ν_im), the paper's baseline (§4; spec §5.1).
 
-    There is no rate limit: `nubar_s_prev` and `dt` are accepted for the common signature and ignored
-    (they may be None).
+    There is no rate limit: `nubar_s_prev` and `dt` are accepted for the common signature and not
+    used (either may be None); when given they must be finite (dt: a valid interval, as for the other
+    laws), so that a NaN memory or dt = −1 is never accepted silently.
 
     Parameters
     ----------
     nubar_c : array_like, shape (..., 4) or (..., 6)
         Commanded velocity ν̄_c = [u, p, q, r] (or ν_c = [u, v, w, p, q, r]), [m/s, rad/s].
     nubar_s_prev : array_like or None
-        Ignored.
+        Not used; finite when given.
     limits : ScalingLimits
         Only ``nu_max`` is used.
-    dt : float or None
-        Ignored (stored as given in the record).
+    dt : float, array_like or None
+        Not used; a valid interval when given (stored in the record; None stays None).
 
     Returns
     -------
@@ -324,21 +227,9 @@ def scale_saturation(
     Raises
     ------
     velscale.errors.ValidationError
-        Wrong shape or a non-finite command.
+        Wrong shape, a non-finite command or previous output, or an invalid dt.
     """
-    if (
-        type(nubar_c) is _ndarray
-        and type(limits) is ScalingLimits
-        and nubar_c.shape == _SHAPE4
-        and nubar_c.dtype is _F64
-    ):
-        out = _empty(4)
-        st, s_v, s_a, amp, rate = _law_row(
-            K.METHOD_SATURATION, nubar_c, nubar_c, limits.nu_max, limits.a_max, 1.0, out
-        )
-        if not st:
-            return _new(ScalingStep, (out, s_v, s_a, amp, rate, dt, False, 0))
-    return _apply(K.METHOD_SATURATION, nubar_c, None, limits, dt)
+    return scale_law(_SATURATION, nubar_c, nubar_s_prev, limits, dt)
 
 
 def scale_method_one(
@@ -384,7 +275,8 @@ def scale_method_one(
     Notes
     -----
     A last clamp of ν̄_s to D_ν removes floating-point round-off only; in exact arithmetic it is a
-    no-op.
+    no-op. Ratios beyond 2¹⁰⁰⁰ take the rare branch of the kernels, so (9) and (12) hold for any
+    finite input.
 
     Examples
     --------
@@ -396,7 +288,7 @@ def scale_method_one(
     >>> st.nu_s
     array([0.1  , 0.025, 0.   , 0.   ])
     """
-    return _method_one(nubar_c, nubar_s_prev, limits, dt)
+    return scale_law(_METHOD_I, nubar_c, nubar_s_prev, limits, dt)
 
 
 def scale_method_two(
@@ -466,4 +358,4 @@ def scale_method_two(
     centred on the previous *output* ν̄_s(t−τ_s); the redundant |x_i| ≤ ν_im is kept. Pinned by
     ``tests/unit/test_scaling_laws.py::test_method_two_rate_box_is_centred_on_the_previous_output``.
     """
-    return _method_two(nubar_c, nubar_s_prev, limits, dt)
+    return scale_law(_METHOD_II, nubar_c, nubar_s_prev, limits, dt)

@@ -19,8 +19,10 @@ import numpy as np
 
 from velscale.errors import MissingExtraError, VelscaleError
 from velscale.scaling import _kernels as K
-from velscale.scaling.laws import _expand, _prepare
+from velscale.scaling._axes import expand
+from velscale.scaling.laws import prepare
 from velscale.scaling.limits import ScalingLimits
+from velscale.scaling.registry import get_law
 from velscale.scaling.step import ScalingStep
 
 __all__ = ["scale_method_two_qp"]
@@ -76,28 +78,6 @@ def _solve(
     return x, s_v, amp, rate
 
 
-def _solve_one(
-    daqp: Any, c: Any, prev: Any, dt: float, limits: ScalingLimits
-) -> tuple[Any, float, int, int]:
-    """`_solve` for one row of (4,) arrays, with Python floats where NumPy's per-call cost dominates.
-
-    The same formulas as `_solve` (IEEE division and products), so the two agree bit for bit.
-    """
-    m = limits.nu_max
-    ratio = [abs(x) / y for x, y in zip(c.tolist(), m.tolist(), strict=True)]
-    s_v = 1.0 / max(1.0, *ratio)  # eq. (14)
-    width = limits.a_max * dt  # eq. (13)
-    upper = np.concatenate((m, prev + width))
-    lower = np.concatenate((-m, prev - width))
-    x, _fval, flag, info = daqp.solve(_EYE4, -(s_v * c), _EYE4, upper, lower)
-    if flag != 1:
-        raise VelscaleError(f"DAQP did not solve the method-II QP of row 0 (exitflag {flag})")
-    lam = info["lam"].tolist()
-    amp = sum(1 << i for i in range(4) if ratio[i] > 1.0)  # |ν_ic| > ν_im, as (9) is tested
-    rate = sum(1 << i for i in range(4) if lam[4 + i] != 0.0)
-    return np.asarray(x, dtype=np.float64), s_v, amp, rate
-
-
 def scale_method_two_qp(
     nubar_c: Any, nubar_s_prev: Any, limits: ScalingLimits, dt: Any
 ) -> ScalingStep:
@@ -133,30 +113,16 @@ def scale_method_two_qp(
         The solver did not report an optimal solution.
     """
     daqp = _daqp()
-    if (
-        type(nubar_c) is np.ndarray
-        and type(nubar_s_prev) is np.ndarray
-        and type(dt) is float
-        and type(limits) is ScalingLimits
-        and nubar_c.shape == (4,)
-        and nubar_s_prev.shape == (4,)
-        and nubar_c.dtype == np.float64
-        and nubar_s_prev.dtype == np.float64
-        and K.check_row(K.METHOD_TWO, nubar_c, nubar_s_prev, limits.nu_max, limits.a_max, dt) == 0
-    ):  # one valid row (the laws' own compiled validation): skip the broadcasting
-        x1, s_v1, amp1, rate1 = _solve_one(daqp, nubar_c, nubar_s_prev, dt, limits)
-        return ScalingStep(x1, s_v1, 1.0, amp1, rate1, dt, False, 0)
-    b = _prepare(K.METHOD_TWO, nubar_c, nubar_s_prev, limits, dt)
+    law = get_law("II")
+    b = prepare(law, nubar_c, nubar_s_prev, limits, dt)
     _, c, p, d = b.flat()
     lim = b.limits
     # the laws' own validation (finite, prev inside D_ν, the dt rule), without their maths
-    k, st = K.check_batch(K.METHOD_TWO, c, p, lim.nu_max, lim.a_max, d)
+    k, st = K.check_batch(K.MEMORY, c, p, lim.kernel, d)
     if st:
         raise b.error(st, k)
     x, s_v, amp, rate = _solve(daqp, c, p, d, lim)
-    nu_s = x.reshape((*b.shape, 4))
-    if b.six_c:
-        nu_s = _expand(nu_s)
+    nu_s = expand(x.reshape((*b.shape, 4)), b.six[0])
     if b.shape == ():
         return ScalingStep(
             nu_s, float(s_v[0]), 1.0, int(amp[0]), int(rate[0]), float(d[0]), False, 0

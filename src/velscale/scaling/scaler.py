@@ -15,28 +15,18 @@ import numpy as np
 from velscale._validate import FloatArray, finite_scalar
 from velscale.errors import ValidationError
 from velscale.scaling import _kernels as K
-from velscale.scaling.laws import (
-    _REDUCED,
-    REDUCED_INDEX,
-    _as_float,
-    _check_limits,
-    _expand,
-    _vector,
-    six_finite_message,
-)
-from velscale.scaling.limits import AXES, VELOCITY_UNITS, ScalingLimits, dt_message
-from velscale.scaling.methods import METHOD_CODES, canonical_method
+from velscale.scaling._axes import box_message, entry_message, expand, reduced
+from velscale.scaling.laws import check_limits
+from velscale.scaling.limits import ScalingLimits, dt_message, real_array
+from velscale.scaling.registry import get_law
 from velscale.scaling.step import ScalingStep
 
 __all__ = ["VelocityScaler"]
 
-_ndarray = np.ndarray
 _F64 = np.dtype(np.float64)
 _F64_SCALAR = np.float64
-_SHAPE4 = (4,)
-_empty = np.empty
+_empty = np.empty  # module globals: one lookup each on the 1 kHz path
 _new = tuple.__new__
-_step_kernel = K.scaler_step
 
 
 class VelocityScaler:
@@ -46,10 +36,11 @@ class VelocityScaler:
     ----------
     limits : ScalingLimits
         ν_m and a_m.
-    method : {"I", "II", "saturation", "none"}
-        Method I (eq. 14-19, `scale_method_one`), method II (eq. 20-22 corrected, `scale_method_two`),
-        per-component saturation (`scale_saturation`, no rate limit) or "none" (ν̄_s = ν̄_c, for
-        debugging). Case-insensitive, with the aliases of `velscale.scaling.canonical_method`
+    method : str
+        A law of `velscale.scaling.registry`: method I (eq. 14-19, `scale_method_one`), method II
+        (eq. 20-22 corrected, `scale_method_two`), per-component saturation (`scale_saturation`, no
+        rate limit), "none" (ν̄_s = ν̄_c, for debugging) or a law added with `register_law`.
+        Case-insensitive, with the aliases of `velscale.scaling.canonical_method`
         ("1", "one", "method-I", "2", "two", "method-II", "sat").
     on_invalid : {"raise", "hold"}
         What `step` and `run` do with an invalid sample (a non-finite command, also v or w of a
@@ -80,7 +71,17 @@ class VelocityScaler:
     array([0.25, 0.25, 0.  , 0.  ])
     """
 
-    __slots__ = ("_code", "_faults", "_hold", "_lim", "_limits", "_method", "_state")
+    __slots__ = (
+        "_faults",
+        "_hold",
+        "_law",
+        "_limits",
+        "_packed",
+        "_row",
+        "_run",
+        "_state",
+        "_step",
+    )
 
     def __init__(
         self,
@@ -91,14 +92,17 @@ class VelocityScaler:
         t0: float = 0.0,
         nubar_s0: Any = None,
     ) -> None:
-        self._limits = _check_limits(limits)
-        self._method = canonical_method(method)
-        self._code = METHOD_CODES[self._method]
+        self._limits = check_limits(limits)
+        self._law = get_law(method)
+        self._row = self._law.kernel_arg  # what the compiled step takes for this law
+        builtin = self._law.code is not None
+        self._step = K.scaler_step if builtin else K.scaler_step_with
+        self._run = K.scaler_run if builtin else K.scaler_run_with
         if on_invalid not in ("raise", "hold"):
             raise ValidationError(f"on_invalid = {on_invalid!r} must be 'raise' or 'hold'")
         self._hold = on_invalid == "hold"
-        self._lim = limits._lim
-        self._state = np.zeros(5)  # [t_prev, ν̄_s(t_prev)]
+        self._packed = self._limits.packed
+        self._state = np.zeros(5)  # the memory [t_prev, ν̄_s(t_prev)] (`_kernels.ScalerMemory`)
         self._faults = 0
         self.reset(t0, nubar_s0)
 
@@ -110,8 +114,8 @@ class VelocityScaler:
 
     @property
     def method(self) -> str:
-        """The method name ("I", "II", "saturation" or "none")."""
-        return self._method
+        """The canonical name of the law ("I", "II", "saturation", "none" or a registered one)."""
+        return self._law.name
 
     @property
     def on_invalid(self) -> str:
@@ -135,7 +139,7 @@ class VelocityScaler:
 
     def __repr__(self) -> str:
         return (
-            f"VelocityScaler({self._limits!r}, method={self._method!r}, "
+            f"VelocityScaler({self._limits!r}, method={self.method!r}, "
             f"on_invalid={self.on_invalid!r}, t={self.t!r}, nubar_s={self.nubar_s.tolist()})"
         )
 
@@ -157,27 +161,19 @@ class VelocityScaler:
             Non-finite `t0`, a wrong shape, a non-finite entry or an entry outside D_ν.
         """
         t = finite_scalar("t0", t0, unit="s")
-        if nubar_s0 is None:
-            x = np.zeros(4)
-        else:
-            x, six = _vector("nubar_s0", nubar_s0)
-            if x.shape != _SHAPE4:
+        x = np.zeros(4)
+        if nubar_s0 is not None:
+            x, six = reduced("nubar_s0", nubar_s0)
+            if x.shape != (4,):
                 raise ValidationError(
                     f"nubar_s0 must have shape (4,) or (6,), got {np.shape(nubar_s0)}"
                 )
             for i in range(4):
-                comp = REDUCED_INDEX[i] if six else i
-                v = float(x[i])
+                v, m = float(x[i]), float(self._limits.nu_max[i])
                 if not np.isfinite(v):
-                    raise ValidationError(
-                        f"nubar_s0[{comp}] = {v!r} must be finite ({AXES[i]}, {VELOCITY_UNITS[i]})"
-                    )
-                m = float(self._limits.nu_max[i])
+                    raise ValidationError(entry_message("nubar_s0", nubar_s0, (), i, six))
                 if abs(v) > m:
-                    raise ValidationError(
-                        f"nubar_s0[{comp}] = {v!r} must lie in the amplitude box [-{m!r}, {m!r}] "
-                        f"({AXES[i]}, {VELOCITY_UNITS[i]}; eq. 9)"
-                    )
+                    raise ValidationError(box_message("nubar_s0", (), i, six, v, m))
         self._state[0] = t
         self._state[1:5] = x
         self._faults = 0
@@ -202,15 +198,17 @@ class VelocityScaler:
         velscale.errors.ValidationError
             Invalid sample with ``on_invalid="raise"``; the state is unchanged.
         """
+        # The type-identity test is the measured fast path of the 1 kHz loop (benchmarks/
+        # bench_scaling.py): a float64 4-vector and a float go straight to the one compiled call.
         if (
-            type(nubar_c) is _ndarray
+            type(nubar_c) is np.ndarray
             and (type(t) is float or type(t) is _F64_SCALAR)
-            and nubar_c.shape == _SHAPE4
+            and nubar_c.shape == (4,)
             and nubar_c.dtype is _F64
         ):
             out = _empty(4)
-            st, s_v, s_a, amp, rate, dt = _step_kernel(
-                self._code, self._lim, self._state, nubar_c, t, self._hold, out
+            st, s_v, s_a, amp, rate, dt = self._step(
+                self._row, self._packed, self._state, nubar_c, t, self._hold, out
             )
             if not st:
                 return _new(ScalingStep, (out, s_v, s_a, amp, rate, dt, False, self._faults))
@@ -226,48 +224,41 @@ class VelocityScaler:
         except (TypeError, ValueError):
             return self._reject(f"t = {t!r} is not a number (s)", six)
         try:
-            arr = _as_float("nubar_c", nubar_c)
+            arr = real_array("nubar_c", nubar_c)
             if arr.shape not in ((4,), (6,)):
                 raise ValidationError(
                     f"nubar_c must have shape (4,) [u, p, q, r] or (6,) [u, v, w, p, q, r], "
                     f"got {arr.shape}"
                 )
+            c, six = reduced("nubar_c", arr, vw="poison")
         except ValidationError as exc:
             return self._reject(str(exc), six)
-        c = np.ascontiguousarray(arr[_REDUCED] if six else arr)
-        if six and not np.isfinite(arr[1:3]).all():
-            c[0] = np.nan  # a bad v or w makes the sample invalid like a bad u (see `_message`)
-        out = _empty(4)
-        st, s_v, s_a, amp, rate, dt = _step_kernel(
-            self._code, self._lim, self._state, c, tf, self._hold, out
+        c = np.ascontiguousarray(c)
+        out = np.empty(4)
+        st, s_v, s_a, amp, rate, dt = self._step(
+            self._row, self._packed, self._state, c, tf, self._hold, out
         )
         if st:
-            return self._invalid(st, tf, arr, out, dt, six)
-        return _new(
-            ScalingStep,
-            (_expand(out) if six else out, s_v, s_a, amp, rate, dt, False, self._faults),
-        )
+            return self._invalid(st, tf, nubar_c, out, dt, six)
+        return ScalingStep(expand(out, six), s_v, s_a, amp, rate, dt, False, self._faults)
 
     def _message(
         self, status: int, t: float, arr: Any, dt: float, six: bool, t_prev: float | None = None
     ) -> str:
         t = float(t)
         t_prev = float(self._state[0]) if t_prev is None else t_prev
-        if status == K.STATUS_BAD_TIME:
+        if status == K.BAD_TIME:
             if not np.isfinite(t):
                 return f"t = {t!r} must be finite (s)"
             return (
                 f"t = {t!r} must be later than the previous sample t = {t_prev!r} "
                 f"(time must increase; dt = {dt!r} s)"
             )
-        if status == K.STATUS_BAD_DT:
+        if status == K.BAD_DT:
             rule = dt_message("dt = t - t_prev", dt, self._limits.a_max)
             return f"t = {t!r} (previous sample t = {t_prev!r}): {rule}"
-        a = np.asarray(arr, dtype=np.float64)
-        if six:  # the first non-finite of [u, v, w, p, q, r] (a bad v or w is reported as such)
-            return six_finite_message("nubar_c", a, (int(np.argmax(~np.isfinite(a))),))
-        i = status - 1
-        return f"nubar_c[{i}] = {float(a[i])!r} must be finite ({AXES[i]}, {VELOCITY_UNITS[i]})"
+        # a bad v or w poisoned u: report the first non-finite entry of the 6-vector
+        return entry_message("nubar_c", arr, (), 4 if six else status - 1, six)
 
     def _invalid(
         self, status: int, t: float, arr: Any, out: FloatArray, dt: float, six: bool
@@ -275,10 +266,8 @@ class VelocityScaler:
         if not self._hold:
             raise ValidationError(self._message(status, t, arr, dt, six))
         self._faults += 1
-        d = dt if status < K.STATUS_BAD_DT else float("nan")
-        return _new(
-            ScalingStep, (_expand(out) if six else out, 1.0, 1.0, 0, 0, d, True, self._faults)
-        )
+        d = dt if status < K.BAD_DT else float("nan")
+        return ScalingStep(expand(out, six), 1.0, 1.0, 0, 0, d, True, self._faults)
 
     def _reject(self, message: str, six: bool) -> ScalingStep:
         """A sample that cannot even be read: raise, or hold without touching the clock."""
@@ -286,10 +275,7 @@ class VelocityScaler:
             raise ValidationError(message)
         self._faults += 1
         out = self._state[1:5].copy()
-        return _new(
-            ScalingStep,
-            (_expand(out) if six else out, 1.0, 1.0, 0, 0, float("nan"), True, self._faults),
-        )
+        return ScalingStep(expand(out, six), 1.0, 1.0, 0, 0, float("nan"), True, self._faults)
 
     # ---------------------------------------------------------------------------------------------
     def run(self, t: Any, nubar_c: Any) -> ScalingStep:
@@ -316,54 +302,32 @@ class VelocityScaler:
             Wrong shapes, or with ``on_invalid="raise"`` the first invalid sample (its index is in the
             message); the state is then left as it was before the call.
         """
-        tt = _as_float("t", t)
+        tt = real_array("t", t, "s")
         if tt.ndim != 1:
             raise ValidationError(f"t must have shape (n,), got {tt.shape}")
-        arr = _as_float("nubar_c", nubar_c)
-        c, six = _vector("nubar_c", arr, finite_six=False)
-        if c.shape != (tt.shape[0], 4):
-            raise ValidationError(
-                f"nubar_c must have shape ({tt.shape[0]}, 4) or ({tt.shape[0]}, 6) to match t, "
-                f"got {np.shape(nubar_c)}"
-            )
-        if six:  # a bad v or w makes the sample invalid exactly like a bad u, as in `step`
-            bad_vw = ~np.isfinite(arr[:, 1:3]).all(axis=1)
-            if bad_vw.any():
-                c = c.copy()
-                c[bad_vw, 0] = np.nan
-        c = np.ascontiguousarray(c)
+        c, six = reduced("nubar_c", nubar_c, vw="poison")
         n = tt.shape[0]
-        out = _empty((n, 4))
-        s_v = _empty(n)
-        s_a = _empty(n)
-        amp = _empty(n, dtype=np.uint8)
-        rate = _empty(n, dtype=np.uint8)
-        status = np.zeros(n, dtype=np.int64)
-        dt = _empty(n)
-        saved = self._state.copy()
-        k = K.scaler_run(
-            self._code,
-            self._lim,
-            self._state,
-            c,
-            tt,
-            self._hold,
-            out,
-            s_v,
-            s_a,
-            amp,
-            rate,
-            status,
-            dt,
+        if c.shape != (n, 4):
+            raise ValidationError(
+                f"nubar_c must have shape ({n}, 4) or ({n}, 6) to match t, got {np.shape(nubar_c)}"
+            )
+        c = np.ascontiguousarray(c)
+        out = np.empty((n, 4))
+        diag = K.RowDiagnostics(
+            np.empty(n), np.empty(n), np.empty(n, np.uint8), np.empty(n, np.uint8)
         )
+        status = np.zeros(n, dtype=np.int64)
+        dt = np.empty(n)
+        saved = self._state.copy()
+        args = (self._row, self._packed, self._state, c, tt, self._hold, out, diag, status, dt)
+        k = self._run(*args)
         if k >= 0:
             t_prev = float(self._state[0])  # the last valid sample before k
             self._state[:] = saved
-            msg = self._message(int(status[k]), float(tt[k]), arr[k], float(dt[k]), six, t_prev)
+            arr = np.asarray(nubar_c, dtype=np.float64)[k]
+            msg = self._message(int(status[k]), float(tt[k]), arr, float(dt[k]), six, t_prev)
             raise ValidationError(f"sample {k}: {msg}")
         held = status != 0
         self._faults += int(held.sum())
-        dt[held & (status >= K.STATUS_BAD_DT)] = np.nan  # the time (or its interval) was invalid
-        return ScalingStep(
-            _expand(out) if six else out, s_v, s_a, amp, rate, dt, held, self._faults
-        )
+        dt[held & (status >= K.BAD_DT)] = np.nan  # the time (or its interval) was invalid
+        return ScalingStep(expand(out, six), *diag, dt, held, self._faults)

@@ -20,9 +20,9 @@ def _decode(mask: Any) -> NDArray[np.bool_]:
 class ScalingStep(NamedTuple):
     """Result of one scaling step (or of a batch or a whole sequence of them): a new, immutable record.
 
-    A `typing.NamedTuple` because it is the cheapest frozen record to build (about 0.25 µs against
-    1.8 µs for a frozen slots dataclass), which matters in a 1 kHz loop. The arrays inside belong to
-    the caller: nothing in velscale keeps or reuses them. Compared by identity, not by value.
+    A `typing.NamedTuple`, the cheapest frozen record to build (measured in
+    ``benchmarks/bench_scaling.py``). The arrays inside belong to the caller: nothing in velscale
+    keeps or reuses them. Compared by identity, not by value.
 
     Attributes
     ----------

@@ -1,0 +1,194 @@
+"""The registry of scaling laws: a law is a value, found by name.
+
+Each entry (`Law`) holds the law's compiled row kernel, what memory it needs and which limit fields
+it reads; `VelocityScaler(method=...)`, the pure-law API and every command that takes a method name
+look laws up here (`get_law`), with the aliases of `canonical_method`. The built-in laws ("I", "II",
+"saturation", "none") carry an integer code private to this module and `velscale.scaling._kernels`:
+compiled callers (the cascade) pass ``get_law(name).code`` to `_kernels.apply_law`, which is cached
+on disk. A law added with `register_law` has no code: it is called through its compiled row kernel,
+which Numba compiles once per process (a function taking a kernel as argument cannot be cached).
+
+A row kernel has the signature ``row(c, prev, lim, dt, out) -> (s_v, s_a, amp_mask, rate_mask)``:
+`c`, `prev`, `out` are (4,) arrays [u, p, q, r], `lim` a `velscale.scaling._kernels.KernelLimits`
+(``lim.nu_max[i]``, ``lim.a_max[i]``, their reciprocals ``lim.inv_nu_max[i]``, ``lim.inv_a_max[i]``),
+`dt` the interval τ_s, s. The inputs are validated before the call (finite; with memory, `prev` in D_ν
+and dt satisfying the interval rule); the kernel writes ν̄_s into `out` (see ``docs/extending.md``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from velscale.errors import ValidationError
+from velscale.scaling import _kernels as K
+
+__all__ = ["Law", "canonical_method", "get_law", "law_names", "register_law"]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True, eq=False)
+class Law:
+    """One registered scaling law.
+
+    Attributes
+    ----------
+    name : str
+        Canonical name.
+    row : numba dispatcher
+        The compiled row kernel (signature in the module notes).
+    memory : bool
+        True when the law uses the previous output and dt (a rate law); then the previous output
+        must lie in D_ν and dt must satisfy the interval rule. False: both are ignored.
+    limit_fields : tuple of str
+        The `ScalingLimits` fields the law reads (documentation and checks of callers).
+    aliases : tuple of str
+        Other accepted spellings (compared after ``str.strip().lower()``).
+    code : int or None
+        Code of a built-in law for `velscale.scaling._kernels.apply_law`; None for a user's law.
+    """
+
+    name: str
+    row: Any
+    memory: bool
+    limit_fields: tuple[str, ...]
+    aliases: tuple[str, ...] = ()
+    code: int | None = None
+
+    @property
+    def kernel_arg(self) -> Any:
+        """What the compiled entry points take for this law: the built-in code, else the row kernel."""
+        return self.row if self.code is None else self.code
+
+
+_LAWS: dict[str, Law] = {}
+_ALIASES: dict[str, str] = {}
+
+
+def _add(law: Law) -> Law:
+    keys = [law.name.strip().lower(), *(a.strip().lower() for a in law.aliases)]
+    for key in keys:
+        if key in _ALIASES:
+            raise ValidationError(
+                f"law name or alias {key!r} is taken by the registered law {_ALIASES[key]!r}"
+            )
+    _LAWS[law.name] = law
+    for key in keys:
+        _ALIASES[key] = law.name
+    return law
+
+
+def register_law(
+    name: str,
+    row: Any,
+    *,
+    memory: bool = True,
+    limit_fields: tuple[str, ...] = ("nu_max", "a_max"),
+    aliases: tuple[str, ...] = (),
+) -> Law:
+    """Register a scaling law under `name`; it is then accepted wherever a method name is.
+
+    Parameters
+    ----------
+    name : str
+        The law's name (case-insensitive in look-ups; must not be taken).
+    row : numba dispatcher
+        The compiled row kernel ``row(c, prev, lim, dt, out) -> (s_v, s_a, amp_mask, rate_mask)``
+        (module notes), e.g. decorated with ``velscale._jit.njit``.
+    memory : bool
+        Whether the law uses the previous output and dt (see `Law.memory`).
+    limit_fields : tuple of str
+        The `ScalingLimits` fields the law reads.
+    aliases : tuple of str
+        Other spellings.
+
+    Returns
+    -------
+    Law
+        The registry entry.
+
+    Raises
+    ------
+    velscale.errors.ValidationError
+        A name that is empty or taken, or a `row` that is not a compiled function.
+    """
+    if not isinstance(name, str) or not name.strip():
+        raise ValidationError(f"law name = {name!r} must be a non-empty str")
+    if not hasattr(row, "py_func") and not _jit_disabled():
+        raise ValidationError(
+            f"row of law {name!r} must be a compiled kernel (numba.njit), got {type(row).__name__}"
+        )
+    return _add(
+        Law(
+            name=name,
+            row=row,
+            memory=bool(memory),
+            limit_fields=tuple(limit_fields),
+            aliases=tuple(aliases),
+        )
+    )
+
+
+def _jit_disabled() -> bool:
+    from numba.core import config
+
+    return bool(getattr(config, "DISABLE_JIT", False))
+
+
+def unregister_law(name: str) -> None:
+    """Remove a user's law (built-in laws stay); for tests and interactive sessions."""
+    law = get_law(name)
+    if law.code is not None:
+        raise ValidationError(f"the built-in law {law.name!r} cannot be removed")
+    del _LAWS[law.name]
+    for key in [k for k, v in _ALIASES.items() if v == law.name]:
+        del _ALIASES[key]
+
+
+def get_law(method: Any) -> Law:
+    """The registered law of a name or alias (case-insensitive; the ints 1 and 2 mean I and II).
+
+    Raises
+    ------
+    velscale.errors.ValidationError
+        Unknown name, or a value that is not a str or an int (bools are rejected), e.g.
+        ``method = 'III' must be one of 'I', 'II', 'saturation', 'none' (aliases: ...)``.
+    """
+    if type(method) is Law:
+        return method
+    if isinstance(method, str) or (isinstance(method, int) and not isinstance(method, bool)):
+        name = _ALIASES.get(str(method).strip().lower())
+        if name is not None:
+            return _LAWS[name]
+    names = ", ".join(repr(m) for m in _LAWS)
+    aliases = ", ".join(a for a, n in _ALIASES.items() if a != n.lower())
+    raise ValidationError(
+        f"method = {method!r} must be one of {names} (case-insensitive; aliases: {aliases})"
+    )
+
+
+def canonical_method(method: Any) -> str:
+    """The canonical name of a registered law's name or alias ("ii", "2", "Sat" → "II", ...)."""
+    return get_law(method).name
+
+
+def law_names() -> tuple[str, ...]:
+    """The names of the registered laws, built-in ones first."""
+    return tuple(_LAWS)
+
+
+for _name, _row, _memory, _fields, _aliases in (
+    ("I", K.method_one, True, ("nu_max", "a_max"), ("1", "one", "method-i")),
+    ("II", K.method_two, True, ("nu_max", "a_max"), ("2", "two", "method-ii")),
+    ("saturation", K.saturation, False, ("nu_max",), ("sat",)),
+    ("none", K.no_scaling, False, ("nu_max",), ()),
+):
+    _add(
+        Law(
+            name=_name,
+            row=_row,
+            memory=_memory,
+            limit_fields=_fields,
+            aliases=_aliases,
+            code=K.BUILTIN_CODES[_name],
+        )
+    )
