@@ -68,33 +68,14 @@ class KernelLimits(NamedTuple):
     a_max: Any  #: a_im of eq. (10), m/s² or rad/s²
     inv_nu_max: Any  #: 1/ν_im
     inv_a_max: Any  #: 1/a_im
-
-
-class ScalerMemory(NamedTuple):
-    """The memory of the stateful block: views of its state vector [t_prev, ν̄_s(t_prev)]."""
-
-    t: Any  #: (1,) time of the previous sample, s
-    nu_s: Any  #: (4,) previous output ν̄_s, m/s and rad/s
-
-
-class RowDiagnostics(NamedTuple):
-    """Per-row outputs of `law_batch` and `scaler_run`, shape (n,) each."""
-
-    s_v: Any
-    s_a: Any
-    amp: Any
-    rate: Any
+    a_floor: Any  #: min(1, min_i a_im): the interval rule in one product (`dt_ok`)
 
 
 @_kernel
-def unpack_limits(packed):  # type: ignore[no-untyped-def]
+def unpack_limits(packed):
     """`KernelLimits` of views of the rows of `ScalingLimits.packed` (fields in record order)."""
-    return KernelLimits(packed[0], packed[1], packed[2], packed[3])
-
-
-@_kernel
-def _memory(state):  # type: ignore[no-untyped-def]
-    return ScalerMemory(state[:1], state[1:5])
+    a = packed[1]
+    return KernelLimits(packed[0], a, packed[2], packed[3], min(1.0, a[0], a[1], a[2], a[3]))
 
 
 # --------------------------------------------------------------------------------------------------
@@ -103,7 +84,7 @@ def _memory(state):  # type: ignore[no-untyped-def]
 
 
 @_kernel
-def no_scaling(c, prev, lim, dt, out):  # type: ignore[no-untyped-def]
+def no_scaling(c, prev, lim, dt, out):
     """ν̄_s = ν̄_c (for debugging, spec §5.1); `amp` still reports violations of (9)."""
     amp = np.int64(0)
     for i in range(4):
@@ -113,7 +94,7 @@ def no_scaling(c, prev, lim, dt, out):  # type: ignore[no-untyped-def]
 
 
 @_kernel
-def saturation(c, prev, lim, dt, out):  # type: ignore[no-untyped-def]
+def saturation(c, prev, lim, dt, out):
     """ν_is = ν_im sat(ν_ic / ν_im), per component (paper §4, the baseline; spec §5.1)."""
     amp = np.int64(0)
     for i in range(4):
@@ -125,7 +106,7 @@ def saturation(c, prev, lim, dt, out):  # type: ignore[no-untyped-def]
 
 
 @_kernel
-def _prescale(c, lim):  # type: ignore[no-untyped-def]
+def _prescale(c, lim):
     """s_v = 1/max(1, max_i |ν_ic|/ν_im) of eq. (14), the ratio, and the amplitude mask."""
     r_v = 1.0
     amp = np.int64(0)
@@ -137,7 +118,7 @@ def _prescale(c, lim):  # type: ignore[no-untyped-def]
 
 
 @_kernel
-def _method_one(c, prev, lim, dt, out):  # type: ignore[no-untyped-def]
+def _method_one(c, prev, lim, dt, out):
     """The common path of `method_one` (s_v = `_WIDE` when the row needs the rare branch)."""
     s_v, r_v, amp = _prescale(c, lim)  # (14)
     inv_dt = 1.0 / dt
@@ -157,7 +138,7 @@ def _method_one(c, prev, lim, dt, out):  # type: ignore[no-untyped-def]
 
 
 @_kernel
-def _clip_rate(s, x, prev, lim, dt, out):  # type: ignore[no-untyped-def]
+def _clip_rate(s, x, prev, lim, dt, out):
     """out_i = s·x_i clipped onto D_ν ∩ (prev + D_a) per axis (method II), and the rate mask."""
     rate = np.int64(0)
     for i in range(4):
@@ -172,7 +153,7 @@ def _clip_rate(s, x, prev, lim, dt, out):  # type: ignore[no-untyped-def]
 
 
 @_kernel
-def _method_two(c, prev, lim, dt, out):  # type: ignore[no-untyped-def]
+def _method_two(c, prev, lim, dt, out):
     """The common path of `method_two` (s_v = `_WIDE` when the prescale needs the rare branch)."""
     s_v, r_v, amp = _prescale(c, lim)  # (14)
     rate = _clip_rate(s_v, c, prev, lim, dt, out)  # (15), (22 corrected)
@@ -180,42 +161,8 @@ def _method_two(c, prev, lim, dt, out):  # type: ignore[no-untyped-def]
 
 
 @_kernel
-def method_one(c, prev, lim, dt, out):  # type: ignore[no-untyped-def]
-    """Method I (paper eq. 14-19): amplitude factor s_v, then one rate factor s_a on the change.
-
-    s_v = 1/max(1, max_i |ν_ic|/ν_im)                        (14)
-    ν̄*_c = s_v ν̄_c ∈ D_ν                                     (15)
-    Δ* = ν̄*_c − ν̄_s(t−τ_s)                                   (16)
-    s_a = 1/max(1, max_i |Δ*_i| / ν̃_i),  ν̃_i = a_im τ_s      (17), (13)
-    ν̄_s = ν̄_s(t−τ_s) + s_a Δ*                                (18), (19)
-    """
-    r = _method_one(c, prev, lim, dt, out)
-    return _wide(_ONE, c, prev, lim, dt, out) if r[0] == _WIDE else r
-
-
-@_kernel
-def method_two(c, prev, lim, dt, out):  # type: ignore[no-untyped-def]
-    """Method II (eq. 20-22 as corrected in spec §5.3): the exact QP solution, a clip per axis
-    x_i = clip(ν*_ic, max(−ν_im, prev_i − ν̃_i), min(ν_im, prev_i + ν̃_i)) (proof in `scale_method_two`)."""
-    r = _method_two(c, prev, lim, dt, out)
-    return _wide(_TWO, c, prev, lim, dt, out) if r[0] == _WIDE else r
-
-
-@_kernel
-def apply_law(code, c, prev, lim, dt, out):  # type: ignore[no-untyped-def]
-    """The built-in law of `code` (a `velscale.scaling.registry` code) on one row; the cascade's seam."""
-    if code == _ONE:
-        return method_one(c, prev, lim, dt, out)
-    if code == _TWO:
-        return method_two(c, prev, lim, dt, out)
-    if code == _SAT:
-        return saturation(c, prev, lim, dt, out)
-    return no_scaling(c, prev, lim, dt, out)
-
-
-@_kernel
-def _common(code, c, prev, lim, dt, out):  # type: ignore[no-untyped-def]
-    """`apply_law` without the rare branch (rows needing it come back with s_v = `_WIDE`)."""
+def _common(code, c, prev, lim, dt, out):
+    """The built-in law of `code` without the rare branch (a row that needs it gets s_v = `_WIDE`)."""
     if code == _ONE:
         return _method_one(c, prev, lim, dt, out)
     if code == _TWO:
@@ -225,29 +172,48 @@ def _common(code, c, prev, lim, dt, out):  # type: ignore[no-untyped-def]
     return no_scaling(c, prev, lim, dt, out)
 
 
+@_kernel
+def apply_law(code, c, prev, lim, dt, out):
+    """The built-in law of `code` (`velscale.scaling.registry`) on one row: the cascade's seam."""
+    r = _common(code, c, prev, lim, dt, out)
+    return _wide(code, c, prev, lim, dt, out) if r[0] == _WIDE else r
+
+
+@_kernel
+def method_one(c, prev, lim, dt, out):
+    """Method I (paper eq. 14-19): amplitude factor s_v, then one rate factor s_a on the change.
+
+    s_v = 1/max(1, max_i |ν_ic|/ν_im)                        (14)
+    ν̄*_c = s_v ν̄_c ∈ D_ν                                     (15)
+    Δ* = ν̄*_c − ν̄_s(t−τ_s)                                   (16)
+    s_a = 1/max(1, max_i |Δ*_i| / ν̃_i),  ν̃_i = a_im τ_s      (17), (13)
+    ν̄_s = ν̄_s(t−τ_s) + s_a Δ*                                (18), (19)
+    """
+    return apply_law(_ONE, c, prev, lim, dt, out)
+
+
+@_kernel
+def method_two(c, prev, lim, dt, out):
+    """Method II (eq. 20-22 as corrected in spec §5.3): the exact QP solution, one clip per axis
+    x_i = clip(ν*_ic, max(−ν_im, prev_i − ν̃_i), min(ν_im, prev_i + ν̃_i)) (proof: `scale_method_two`)."""
+    return apply_law(_TWO, c, prev, lim, dt, out)
+
+
 # --------------------------------------------------------------------------------------------------
-# the rare branch: any finite input. A quotient x/y of positive floats is kept as a key (e, r) with
-# x/y = r·2^e, r ∈ [0.5, 1), which never overflows.
+# the rare branch: any finite input
 # --------------------------------------------------------------------------------------------------
 
 
 @_kernel
-def _qkey(num, den):  # type: ignore[no-untyped-def]
-    """(e, r) with num/den = r·2^e, r ∈ [0.5, 1); (_ZERO_EXP, 0.0) for a zero quotient (den may be inf)."""
-    if num == 0.0 or den == np.inf:
-        return _ZERO_EXP, 0.0
+def _quotient(num, den):
+    """num/den from mantissas and exponents (one rounding; a gradual underflow at the end)."""
     mn, en = math.frexp(num)
     md, ed = math.frexp(den)
-    r = mn / md  # in (0.5, 2)
-    e = en - ed
-    if r >= 1.0:
-        r *= 0.5
-        e += 1
-    return e, r
+    return math.ldexp(mn / md, en - ed)
 
 
 @_kernel
-def _times_quotient(x, num, den, e_shift):  # type: ignore[no-untyped-def]
+def _times_quotient(x, num, den, e_shift):
     """x · (num/den) · 2^e_shift from mantissas and exponents (the quotient need not be a float)."""
     mn, en = math.frexp(num)
     md, ed = math.frexp(den)
@@ -256,78 +222,66 @@ def _times_quotient(x, num, den, e_shift):  # type: ignore[no-untyped-def]
 
 
 @_kernel
-def _half_bound(a, dt):  # type: ignore[no-untyped-def]
+def _half_bound(a, dt):
     """ν̃/2 = a·dt/2 (eq. 13) without a spurious overflow (a·dt may exceed the float range)."""
     p = a * dt
     return 0.5 * p if p < np.inf else (0.5 * a) * dt  # a·dt overflowed: a > 1, so 0.5·a is exact
 
 
 @_kernel
-def _argmax_key(num, den):  # type: ignore[no-untyped-def]
-    """Index of the largest quotient num_i/den_i of two 4-tuples (keys of `_qkey`)."""
+def _argmax_key(num, den):
+    """Index of the largest quotient num_i/den_i (the first on a tie), kept as a key (e, r) with
+    num_i/den_i = r·2^e, r ∈ [0.5, 1), which never overflows; a zero quotient is below all others."""
     j, je, jr = 0, _ZERO_EXP, -1.0
     for i in range(4):
-        e, r = _qkey(num[i], den[i])
+        e, r = _ZERO_EXP, 0.0
+        if num[i] != 0.0 and den[i] != np.inf:
+            mn, en = math.frexp(num[i])
+            md, ed = math.frexp(den[i])
+            r, e = mn / md, en - ed  # r in (0.5, 2)
+            if r >= 1.0:
+                r, e = 0.5 * r, e + 1
         if e > je or (e == je and r > jr):
             j, je, jr = i, e, r
     return j
 
 
 @_cold
-def _wide(code, c, prev, lim, dt, out):  # type: ignore[no-untyped-def]
+def _wide(code, c, prev, lim, dt, out):
     """Methods I and II (eq. 14-19, 20-22) for any finite input: the rare branch.
 
     Prescale: ν*_ic = ν_ic · ν_jm/|ν_jc| with j the axis of the largest |ν_ic|/ν_im (eq. 14-15),
     clamped to D_ν (round-off only). Method I then works with the halves h_i = Δ*_i/2 and
     w_i = ν̃_i/2, which never overflow: with j the axis of the largest |h_i|/w_i, s_a = w_j/|h_j| and
-    prev_i + s_a Δ*_i = prev_i + 2 h_i w_j/|h_j| (eq. 17-19). A reported factor is at least the smallest
-    positive float (the true one may be below 2^-1074). Method II clips ν̄*_c as in `method_two`.
+    prev_i + s_a Δ*_i = prev_i + 2 h_i w_j/|h_j| (eq. 17-19). A reported factor is at least the
+    smallest positive float (the true one may be below 2^-1074). Method II clips ν̄*_c as `method_two`.
     """
-    nu = (lim.nu_max[0], lim.nu_max[1], lim.nu_max[2], lim.nu_max[3])
-    mag = (abs(c[0]), abs(c[1]), abs(c[2]), abs(c[3]))
+    nu, mag, star, h, w = np.empty(4), np.empty(4), np.empty(4), np.empty(4), np.empty(4)
     amp = np.int64(0)
     for i in range(4):
+        nu[i], mag[i] = lim.nu_max[i], abs(c[i])
         amp |= np.int64(mag[i] > nu[i]) << i
-    star = np.empty(4)
-    s_v = 1.0
-    if amp == 0:  # inside D_ν: s_v = 1 exactly
-        for i in range(4):
-            star[i] = c[i]
-    else:
-        j = _argmax_key(mag, nu)
-        for i in range(4):
-            star[i] = min(max(_times_quotient(c[i], nu[j], mag[j], 0), -nu[i]), nu[i])
-        mn, en = math.frexp(nu[j])
-        md, ed = math.frexp(mag[j])
-        s_v = max(math.ldexp(mn / md, en - ed), _SMALLEST)
+    j = _argmax_key(mag, nu)
+    s_v = 1.0 if amp == 0 else max(_quotient(nu[j], mag[j]), _SMALLEST)  # (14); exactly 1 in D_ν
+    for i in range(4):  # (15)
+        x = c[i] if amp == 0 else _times_quotient(c[i], nu[j], mag[j], 0)
+        star[i] = min(max(x, -nu[i]), nu[i])
     if code == _TWO:
         return s_v, 1.0, amp, _clip_rate(1.0, star, prev, lim, dt, out)
-    h = (
-        0.5 * star[0] - 0.5 * prev[0],
-        0.5 * star[1] - 0.5 * prev[1],
-        0.5 * star[2] - 0.5 * prev[2],
-        0.5 * star[3] - 0.5 * prev[3],
-    )  # Δ*/2 (16)
-    w = (
-        _half_bound(lim.a_max[0], dt),
-        _half_bound(lim.a_max[1], dt),
-        _half_bound(lim.a_max[2], dt),
-        _half_bound(lim.a_max[3], dt),
-    )  # ν̃/2 (13)
-    habs = (abs(h[0]), abs(h[1]), abs(h[2]), abs(h[3]))
     rate = np.int64(0)
     for i in range(4):
-        rate |= np.int64(habs[i] > w[i]) << i
-    j = _argmax_key(habs, w)
-    mn, en = math.frexp(w[j])
-    md, ed = math.frexp(habs[j]) if habs[j] > 0.0 else (1.0, 0)
-    s_a = math.ldexp(mn / md, en - ed)  # (17); 0 if it underflows
-    if rate == 0 or s_a >= 1.0:  # the whole change fits (or round-off put the ratio at 1)
+        h[i] = 0.5 * star[i] - 0.5 * prev[i]  # Δ*_i/2 (16)
+        w[i] = _half_bound(lim.a_max[i], dt)  # ν̃_i/2 (13)
+        mag[i] = abs(h[i])
+        rate |= np.int64(mag[i] > w[i]) << i
+    j = _argmax_key(mag, w)
+    s_a = _quotient(w[j], mag[j]) if rate != 0 else 1.0  # (17); 0 if it underflows
+    if s_a >= 1.0:  # the whole change fits (or round-off put the ratio at 1)
         for i in range(4):
             out[i] = star[i]
         return s_v, 1.0, amp, rate
     for i in range(4):
-        x = prev[i] + _times_quotient(h[i], w[j], habs[j], 1)  # prev + 2 h_i s_a (18)-(19)
+        x = prev[i] + _times_quotient(h[i], w[j], mag[j], 1)  # prev + 2 h_i s_a (18)-(19)
         out[i] = min(max(x, -nu[i]), nu[i])
     return s_v, max(s_a, _SMALLEST), amp, rate
 
@@ -338,16 +292,15 @@ def _wide(code, c, prev, lim, dt, out):  # type: ignore[no-untyped-def]
 
 
 @_kernel
-def dt_ok(lim, dt):  # type: ignore[no-untyped-def]
+def dt_ok(lim, dt):
     """The one rule for a sampling interval: dt < inf and dt and every ν̃_i = a_im dt ≥ `TINY`.
 
     False for NaN. With it (and limits ≥ TINY) 1/dt and 1/ν̃_i are finite, which the laws rely on.
-    `velscale.scaling.limits.dt_message` words the same rule for a message.
+    One product decides it: rounding is monotone, so fl(a_im dt) ≥ fl(a_floor dt) for every i, and
+    dt ≥ fl(a_floor dt) as a_floor = min(1, min_i a_im) ≤ 1. `velscale.scaling.limits.dt_message`
+    words the same rule for a message.
     """
-    ok = (dt >= TINY) & (dt < np.inf)
-    for i in range(4):
-        ok &= lim.a_max[i] * dt >= TINY
-    return ok
+    return (dt < np.inf) & (lim.a_floor * dt >= TINY)
 
 
 #: What `valid` and `status` check besides a finite command: `PREV_DT` a finite previous output and
@@ -356,7 +309,7 @@ COMMAND, PREV_DT, MEMORY = 0, 1, 2
 
 
 @_kernel
-def valid(checks, c, prev, lim, dt):  # type: ignore[no-untyped-def]
+def valid(checks, c, prev, lim, dt):
     """Branch-free validity test of one row (`status` names the reason when it fails)."""
     ok = True
     for i in range(4):
@@ -373,7 +326,7 @@ def valid(checks, c, prev, lim, dt):  # type: ignore[no-untyped-def]
 
 
 @_kernel
-def status(checks, c, prev, lim, dt):  # type: ignore[no-untyped-def]
+def status(checks, c, prev, lim, dt):
     """Status code of one row (`OK` when valid); what is checked: see `COMMAND`, `PREV_DT`, `MEMORY`."""
     for i in range(4):
         if not np.isfinite(c[i]):
@@ -391,195 +344,6 @@ def status(checks, c, prev, lim, dt):  # type: ignore[no-untyped-def]
     return OK
 
 
-@_kernel
-def _registers(lim):  # type: ignore[no-untyped-def]
-    return KernelLimits(
-        (lim.nu_max[0], lim.nu_max[1], lim.nu_max[2], lim.nu_max[3]),
-        (lim.a_max[0], lim.a_max[1], lim.a_max[2], lim.a_max[3]),
-        (lim.inv_nu_max[0], lim.inv_nu_max[1], lim.inv_nu_max[2], lim.inv_nu_max[3]),
-        (lim.inv_a_max[0], lim.inv_a_max[1], lim.inv_a_max[2], lim.inv_a_max[3]),
-    )
-
-
-@_kernel
-def _call_row(row, c, prev, lim, dt, out):  # type: ignore[no-untyped-def]
-    """A user's row kernel `row` on one row (the `call` of `_bodies` for a user's law)."""
-    return row(c, prev, lim, dt, out)
-
-
-def _bodies(call: Any) -> tuple[Any, Any]:
-    """The one-row and one-sample bodies around ``call(law, c, prev, lim, dt, out)``.
-
-    Made twice: with `apply_law` (`law` a built-in code; cached) and with `_call_row` (`law` a user's
-    row kernel; compiled per process). One source, no type dispatch inside compiled code.
-    """
-
-    @_kernel
-    def row(law, checks, c, prev, lim, dt, out):  # type: ignore[no-untyped-def]
-        """Check one row, then apply the law: ``(status, s_v, s_a, amp, rate)``; `out` untouched on
-        error."""
-        st = status(checks, c, prev, lim, dt)
-        if st != OK:
-            return st, 1.0, 1.0, 0, 0
-        s_v, s_a, amp, rate = call(law, c, prev, lim, dt, out)
-        return OK, s_v, s_a, amp, rate
-
-    @_kernel
-    def step(law, lim, mem, c, t, hold, out):  # type: ignore[no-untyped-def]
-        """One sample of the stateful block: dt = t − t_prev (eq. 13), the law, the memory advances.
-
-        With invalid input the memory is kept and, when `hold` is true, `out` gets the last valid
-        output (and t_prev advances if t and its interval were valid). Status `BAD_TIME`: t not
-        finite or not later than t_prev; `BAD_DT`: dt breaks `dt_ok`. Returns
-        ``(status, s_v, s_a, amp, rate, dt)``.
-        """
-        dt = t - mem.t[0]
-        time_ok = np.isfinite(t) and dt > 0.0
-        dt_good = time_ok and dt_ok(lim, dt)
-        st = OK
-        for i in range(4):
-            if not np.isfinite(c[i]):
-                st = 1 + i
-                break
-        if st == OK and not dt_good:
-            st = BAD_TIME if not time_ok else BAD_DT
-        if st != OK:
-            if hold:
-                for i in range(4):
-                    out[i] = mem.nu_s[i]
-                if dt_good:
-                    mem.t[0] = t
-            return st, 1.0, 1.0, 0, 0, dt
-        s_v, s_a, amp, rate = call(law, c, mem.nu_s, lim, dt, out)
-        mem.t[0] = t
-        for i in range(4):
-            mem.nu_s[i] = out[i]
-        return OK, s_v, s_a, amp, rate, dt
-
-    return row, step
-
-
-_row, _step = _bodies(apply_law)
-_row_user, _step_user = _bodies(_call_row)
-
-
-@njit
-def law_row(code, checks, c, prev, packed, dt, out):  # type: ignore[no-untyped-def]
-    """`_row` for a built-in law, limits as `ScalingLimits.packed` (the cheapest call from Python)."""
-    return _row(code, checks, c, prev, _registers(unpack_limits(packed)), dt, out)
-
-
-@njit
-def law_row_with(row, checks, c, prev, packed, dt, out):  # type: ignore[no-untyped-def]
-    """`law_row` for a user's row kernel (compiled once per process)."""
-    return _row_user(row, checks, c, prev, unpack_limits(packed), dt, out)
-
-
-@_kernel
-def _batch(code, checks, c, prev, lim, dt, out, diag):  # type: ignore[no-untyped-def]
-    """Check and apply a built-in law to the rows of (n, 4) `c`, `prev` (any strides), (n,) `dt`.
-
-    Returns ``(-1, 0)``, or ``(k, status)`` of the first bad row (later rows are not computed).
-    Rows marked for the rare branch are redone in a second pass, outside the vectorised loop.
-    """
-    lim4 = _registers(lim)
-    wide = 1.0
-    for k in range(c.shape[0]):
-        if not valid(checks, c[k], prev[k], lim4, dt[k]):
-            return k, status(checks, c[k], prev[k], lim4, dt[k])
-        s_v, diag.s_a[k], diag.amp[k], diag.rate[k] = _common(
-            code, c[k], prev[k], lim4, dt[k], out[k]
-        )
-        diag.s_v[k] = s_v
-        wide = min(wide, s_v)
-    if wide == _WIDE:
-        for k in range(c.shape[0]):
-            if diag.s_v[k] == _WIDE:
-                diag.s_v[k], diag.s_a[k], diag.amp[k], diag.rate[k] = _wide(
-                    code, c[k], prev[k], lim, dt[k], out[k]
-                )
-    return -1, 0
-
-
-@njit
-def law_batch(code, checks, c, prev, lim, dt, out, diag):  # type: ignore[no-untyped-def]
-    """`_batch` over a built-in law; the code is fixed outside the row loop (so that it vectorises)."""
-    if code == _ONE:
-        return _batch(_ONE, MEMORY, c, prev, lim, dt, out, diag)
-    if code == _TWO:
-        return _batch(_TWO, MEMORY, c, prev, lim, dt, out, diag)
-    if code == _SAT:
-        return _batch(_SAT, checks, c, prev, lim, dt, out, diag)
-    return _batch(_NONE, checks, c, prev, lim, dt, out, diag)
-
-
-@njit
-def law_batch_with(row, checks, c, prev, lim, dt, out, diag):  # type: ignore[no-untyped-def]
-    """`law_batch` for a user's row kernel (compiled once per process; no rare branch)."""
-    for k in range(c.shape[0]):
-        st, diag.s_v[k], diag.s_a[k], diag.amp[k], diag.rate[k] = _row_user(
-            row, checks, c[k], prev[k], lim, dt[k], out[k]
-        )
-        if st != OK:
-            return k, st
-    return -1, 0
-
-
-@njit
-def check_batch(checks, c, prev, lim, dt):  # type: ignore[no-untyped-def]
-    """The validation of `law_batch` without a law (for the QP formulation): ``(k, status)``."""
-    for k in range(c.shape[0]):
-        st = status(checks, c[k], prev[k], lim, dt[k])
-        if st != OK:
-            return k, st
-    return -1, 0
-
-
-@njit
-def scaler_step(code, packed, state, c, t, hold, out):  # type: ignore[no-untyped-def]
-    """`_step` from Python for a built-in law: `packed` is `ScalingLimits.packed`, `state` the
-    block's vector [t_prev, ν̄_s(t_prev)]."""
-    return _step(code, _registers(unpack_limits(packed)), _memory(state), c, t, hold, out)
-
-
-@njit
-def scaler_step_with(row, packed, state, c, t, hold, out):  # type: ignore[no-untyped-def]
-    """`scaler_step` for a user's row kernel (compiled once per process)."""
-    return _step_user(row, unpack_limits(packed), _memory(state), c, t, hold, out)
-
-
-@njit
-def scaler_run(code, packed, state, c, t, hold, out, diag, st, dt):  # type: ignore[no-untyped-def]
-    """`_step` over a time-major sequence `c` (n, 4), `t` (n,), filling `diag`, status `st` and `dt`.
-
-    Returns -1, or the index of the first invalid sample when `hold` is false (the memory then stays
-    at the last valid sample and later samples are not computed).
-    """
-    lim = _registers(unpack_limits(packed))
-    mem = _memory(state)
-    for k in range(c.shape[0]):
-        st[k], diag.s_v[k], diag.s_a[k], diag.amp[k], diag.rate[k], dt[k] = _step(
-            code, lim, mem, c[k], t[k], hold, out[k]
-        )
-        if st[k] != OK and not hold:
-            return k
-    return -1
-
-
-@njit
-def scaler_run_with(row, packed, state, c, t, hold, out, diag, st, dt):  # type: ignore[no-untyped-def]
-    """`scaler_run` for a user's row kernel (compiled once per process)."""
-    lim = unpack_limits(packed)
-    mem = _memory(state)
-    for k in range(c.shape[0]):
-        st[k], diag.s_v[k], diag.s_a[k], diag.amp[k], diag.rate[k], dt[k] = _step_user(
-            row, lim, mem, c[k], t[k], hold, out[k]
-        )
-        if st[k] != OK and not hold:
-            return k
-    return -1
-
-
 # --------------------------------------------------------------------------------------------------
 # The previous seam of the compiled cascade (`velscale.control._kernels`), kept until it calls
 # `apply_law(code, c, prev, limits.kernel, dt, out)`; remove then (with `velscale.scaling.methods`).
@@ -588,22 +352,23 @@ METHOD_NONE, METHOD_SATURATION, METHOD_ONE, METHOD_TWO = _NONE, _SAT, _ONE, _TWO
 
 
 @_kernel
-def _arrays_limits(nu_max, a_max):  # type: ignore[no-untyped-def]
+def _arrays_limits(nu_max, a_max):
     return KernelLimits(
         nu_max,
         a_max,
         (1.0 / nu_max[0], 1.0 / nu_max[1], 1.0 / nu_max[2], 1.0 / nu_max[3]),
         (1.0 / a_max[0], 1.0 / a_max[1], 1.0 / a_max[2], 1.0 / a_max[3]),
+        min(1.0, a_max[0], a_max[1], a_max[2], a_max[3]),
     )
 
 
 @_kernel
-def scale_row(method, c, prev, nu_max, a_max, dt, out):  # type: ignore[no-untyped-def]
+def scale_row(method, c, prev, nu_max, a_max, dt, out):
     """Deprecated seam: `apply_law` with the limits as two arrays."""
     return apply_law(method, c, prev, _arrays_limits(nu_max, a_max), dt, out)
 
 
 @_kernel
-def saturation_row(c, prev, nu_max, a_max, dt, out):  # type: ignore[no-untyped-def]
+def saturation_row(c, prev, nu_max, a_max, dt, out):
     """Deprecated seam: `saturation` with the limits as two arrays."""
     return saturation(c, prev, _arrays_limits(nu_max, a_max), dt, out)

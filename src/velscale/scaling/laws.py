@@ -18,6 +18,7 @@ import numpy as np
 
 from velscale._validate import FloatArray
 from velscale.errors import ValidationError
+from velscale.scaling import _entries as E
 from velscale.scaling import _kernels as K
 from velscale.scaling._axes import box_message, entry_message, expand, label, reduced
 from velscale.scaling.limits import ScalingLimits, dt_error, real_array
@@ -156,7 +157,7 @@ def scale_law(
     ):
         out = np.empty(4)
         checks = K.MEMORY if law.memory else K.PREV_DT
-        st, s_v, s_a, amp, rate = K.law_row(
+        st, s_v, s_a, amp, rate = E.law_row(
             law.code, checks, nubar_c, nubar_s_prev, limits.packed, dt, out
         )
         if not st:
@@ -173,27 +174,27 @@ def _scale(law: Law, nubar_c: Any, nubar_s_prev: Any, limits: Any, dt: Any) -> S
         d1 = float(b.d)
         if law.code is None:
             args = (law.row, checks, b.c, b.p, b.limits.packed, d1, out)
-            st, s_v, s_a, amp, rate = K.law_row_with(*args)
+            st, s_v, s_a, amp, rate = E.law_row_with(*args)
         else:
             args = (law.code, checks, b.c, b.p, b.limits.packed, d1, out)
-            st, s_v, s_a, amp, rate = K.law_row(*args)
+            st, s_v, s_a, amp, rate = E.law_row(*args)
         if st:
             raise b.error(st, 0)
         return ScalingStep(expand(out, b.six[0]), s_v, s_a, amp, rate, dt_rec, False, 0)
     n, c, p, d = b.flat()
     out = np.empty((*b.shape, 4))
-    diag = K.RowDiagnostics(
+    diag = E.RowDiagnostics(
         np.empty(b.shape),
         np.empty(b.shape),
         np.empty(b.shape, np.uint8),
         np.empty(b.shape, np.uint8),
     )
-    flat = K.RowDiagnostics(*(a.reshape(n) for a in diag))
+    flat = E.RowDiagnostics(*(a.reshape(n) for a in diag))
     lim = b.limits.kernel
     if law.code is None:
-        k, st = K.law_batch_with(law.row, checks, c, p, lim, d, out.reshape(n, 4), flat)
+        k, st = E.law_batch_with(law.row, checks, c, p, lim, d, out.reshape(n, 4), flat)
     else:
-        k, st = K.law_batch(law.code, checks, c, p, lim, d, out.reshape(n, 4), flat)
+        k, st = E.law_batch(law.code, checks, c, p, lim, d, out.reshape(n, 4), flat)
     if st:
         raise b.error(st, k)
     return ScalingStep(expand(out, b.six[0]), *diag, dt_rec, False, 0)

@@ -72,7 +72,7 @@ class ScalingLimits:
         a = _limit_vector("a_max", a_max, RATE_UNITS)
         packed = np.ascontiguousarray(np.stack([nu, a, 1.0 / nu, 1.0 / a]))  # KernelLimits order
         packed.setflags(write=False)
-        kernel = KernelLimits(*packed)
+        kernel = KernelLimits(packed[0], packed[1], packed[2], packed[3], min(1.0, float(a.min())))
         object.__setattr__(self, "nu_max", kernel.nu_max)
         object.__setattr__(self, "a_max", kernel.a_max)
         object.__setattr__(self, "kernel", kernel)

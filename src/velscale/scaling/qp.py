@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from velscale.errors import MissingExtraError, VelscaleError
+from velscale.scaling import _entries as E
 from velscale.scaling import _kernels as K
 from velscale.scaling._axes import expand
 from velscale.scaling.laws import prepare
@@ -118,7 +119,7 @@ def scale_method_two_qp(
     _, c, p, d = b.flat()
     lim = b.limits
     # the laws' own validation (finite, prev inside D_ν, the dt rule), without their maths
-    k, st = K.check_batch(K.MEMORY, c, p, lim.kernel, d)
+    k, st = E.check_batch(K.MEMORY, c, p, lim.kernel, d)
     if st:
         raise b.error(st, k)
     x, s_v, amp, rate = _solve(daqp, c, p, d, lim)

@@ -14,6 +14,7 @@ import numpy as np
 
 from velscale._validate import FloatArray, finite_scalar
 from velscale.errors import ValidationError
+from velscale.scaling import _entries as E
 from velscale.scaling import _kernels as K
 from velscale.scaling._axes import box_message, entry_message, expand, reduced
 from velscale.scaling.laws import check_limits
@@ -96,8 +97,8 @@ class VelocityScaler:
         self._law = get_law(method)
         self._row = self._law.kernel_arg  # what the compiled step takes for this law
         builtin = self._law.code is not None
-        self._step = K.scaler_step if builtin else K.scaler_step_with
-        self._run = K.scaler_run if builtin else K.scaler_run_with
+        self._step = E.scaler_step if builtin else E.scaler_step_with
+        self._run = E.scaler_run if builtin else E.scaler_run_with
         if on_invalid not in ("raise", "hold"):
             raise ValidationError(f"on_invalid = {on_invalid!r} must be 'raise' or 'hold'")
         self._hold = on_invalid == "hold"
@@ -313,7 +314,7 @@ class VelocityScaler:
             )
         c = np.ascontiguousarray(c)
         out = np.empty((n, 4))
-        diag = K.RowDiagnostics(
+        diag = E.RowDiagnostics(
             np.empty(n), np.empty(n), np.empty(n, np.uint8), np.empty(n, np.uint8)
         )
         status = np.zeros(n, dtype=np.int64)

@@ -1,0 +1,254 @@
+"""The compiled entry points of the scaling package for Python: one row, a batch, the stateful block.
+
+Each takes either the code of a built-in law (`velscale.scaling.registry`; compiled once and cached
+on disk) or, in its ``*_with`` twin, the compiled row kernel of a user's law (a kernel passed as an
+argument: Numba compiles that path once per process and cannot cache it). The validation of the
+inputs happens in the same call (`velscale.scaling._kernels.status`); the limits come as
+`ScalingLimits.packed` (one array: the cheapest argument to pass from Python), the block's memory as
+its state vector [t_prev, ν̄_s(t_prev)], and both are turned into named records at once.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from velscale._jit import njit, refresh_stale_cache
+from velscale.scaling._kernels import (
+    _NONE,
+    _ONE,
+    _SAT,
+    _TWO,
+    _WIDE,
+    BAD_DT,
+    BAD_TIME,
+    MEMORY,
+    OK,
+    KernelLimits,
+    _common,
+    _wide,
+    apply_law,
+    dt_ok,
+    status,
+    unpack_limits,
+    valid,
+)
+
+_kernel = njit(inline="always", error_model="numpy")
+
+
+class ScalerMemory(NamedTuple):
+    """The memory of the stateful block: views of its state vector [t_prev, ν̄_s(t_prev)]."""
+
+    t: Any  #: (1,) time of the previous sample, s
+    nu_s: Any  #: (4,) previous output ν̄_s, m/s and rad/s
+
+
+class RowDiagnostics(NamedTuple):
+    """Per-row outputs of `law_batch` and `scaler_run`, shape (n,) each."""
+
+    s_v: Any
+    s_a: Any
+    amp: Any
+    rate: Any
+
+
+@_kernel
+def _memory(state):
+    return ScalerMemory(state[:1], state[1:5])
+
+
+@_kernel
+def _registers(lim):
+    """`lim` with 4-tuples for arrays (values in registers for a loop)."""
+    return KernelLimits(
+        (lim.nu_max[0], lim.nu_max[1], lim.nu_max[2], lim.nu_max[3]),
+        (lim.a_max[0], lim.a_max[1], lim.a_max[2], lim.a_max[3]),
+        (lim.inv_nu_max[0], lim.inv_nu_max[1], lim.inv_nu_max[2], lim.inv_nu_max[3]),
+        (lim.inv_a_max[0], lim.inv_a_max[1], lim.inv_a_max[2], lim.inv_a_max[3]),
+        lim.a_floor,
+    )
+
+
+@_kernel
+def _call_row(row, c, prev, lim, dt, out):
+    """A user's row kernel `row` on one row (the `call` of `_bodies` for a user's law)."""
+    return row(c, prev, lim, dt, out)
+
+
+def _bodies(call: Any) -> tuple[Any, Any, Any]:
+    """The one-row, one-sample and sequence bodies around ``call(law, c, prev, lim, dt, out)``.
+
+    Made twice: with `apply_law` (`law` a built-in code; cached) and with `_call_row` (`law` a user's
+    row kernel; compiled per process). One source, no type dispatch inside compiled code.
+    """
+
+    @_kernel
+    def row(law, checks, c, prev, lim, dt, out):
+        """Check one row, then apply the law: ``(status, s_v, s_a, amp, rate)``; `out` untouched on
+        error."""
+        st = status(checks, c, prev, lim, dt)
+        if st != OK:
+            return st, 1.0, 1.0, 0, 0
+        s_v, s_a, amp, rate = call(law, c, prev, lim, dt, out)
+        return OK, s_v, s_a, amp, rate
+
+    @_kernel
+    def step(law, lim, mem, c, t, hold, out):
+        """One sample of the stateful block: dt = t − t_prev (eq. 13), the law, the memory advances.
+
+        With invalid input the memory is kept and, when `hold` is true, `out` gets the last valid
+        output (and t_prev advances if t and its interval were valid). Status `BAD_TIME`: t not
+        finite or not later than t_prev; `BAD_DT`: dt breaks `dt_ok`. Returns
+        ``(status, s_v, s_a, amp, rate, dt)``.
+        """
+        dt = t - mem.t[0]
+        time_ok = np.isfinite(t) and dt > 0.0
+        dt_good = time_ok and dt_ok(lim, dt)
+        st = OK
+        for i in range(4):
+            if not np.isfinite(c[i]):
+                st = 1 + i
+                break
+        if st == OK and not dt_good:
+            st = BAD_TIME if not time_ok else BAD_DT
+        if st != OK:
+            if hold:
+                for i in range(4):
+                    out[i] = mem.nu_s[i]
+                if dt_good:
+                    mem.t[0] = t
+            return st, 1.0, 1.0, 0, 0, dt
+        s_v, s_a, amp, rate = call(law, c, mem.nu_s, lim, dt, out)
+        mem.t[0] = t
+        for i in range(4):
+            mem.nu_s[i] = out[i]
+        return OK, s_v, s_a, amp, rate, dt
+
+    @_kernel
+    def run(law, lim, mem, c, t, hold, out, diag, st, dt):
+        """`step` over a time-major sequence `c` (n, 4), `t` (n,), filling `diag`, `st` and `dt`.
+
+        Returns -1, or the index of the first invalid sample when `hold` is false (the memory then
+        stays at the last valid sample and later samples are not computed).
+        """
+        for k in range(c.shape[0]):
+            st[k], diag.s_v[k], diag.s_a[k], diag.amp[k], diag.rate[k], dt[k] = step(
+                law, lim, mem, c[k], t[k], hold, out[k]
+            )
+            if st[k] != OK and not hold:
+                return k
+        return -1
+
+    return row, step, run
+
+
+_row, _step, _run = _bodies(apply_law)
+_row_user, _step_user, _run_user = _bodies(_call_row)
+
+
+@njit
+def law_row(code, checks, c, prev, packed, dt, out):
+    """`_row` for a built-in law, limits as `ScalingLimits.packed` (the cheapest call from Python)."""
+    return _row(code, checks, c, prev, _registers(unpack_limits(packed)), dt, out)
+
+
+@njit
+def law_row_with(row, checks, c, prev, packed, dt, out):
+    """`law_row` for a user's row kernel (compiled once per process)."""
+    return _row_user(row, checks, c, prev, unpack_limits(packed), dt, out)
+
+
+@_kernel
+def _batch(code, checks, c, prev, lim, dt, out, diag):
+    """Check and apply a built-in law to the rows of (n, 4) `c`, `prev` (any strides), (n,) `dt`.
+
+    Returns ``(-1, 0)``, or ``(k, status)`` of the first bad row (later rows are not computed).
+    Rows marked for the rare branch are redone in a second pass, outside the vectorised loop.
+    """
+    lim4 = _registers(lim)
+    wide = 1.0
+    for k in range(c.shape[0]):
+        if not valid(checks, c[k], prev[k], lim4, dt[k]):
+            return k, status(checks, c[k], prev[k], lim4, dt[k])
+        s_v, diag.s_a[k], diag.amp[k], diag.rate[k] = _common(
+            code, c[k], prev[k], lim4, dt[k], out[k]
+        )
+        diag.s_v[k] = s_v
+        wide = min(wide, s_v)
+    if wide == _WIDE:
+        for k in range(c.shape[0]):
+            if diag.s_v[k] == _WIDE:
+                diag.s_v[k], diag.s_a[k], diag.amp[k], diag.rate[k] = _wide(
+                    code, c[k], prev[k], lim, dt[k], out[k]
+                )
+    return -1, 0
+
+
+@njit
+def law_batch(code, checks, c, prev, lim, dt, out, diag):
+    """`_batch` over a built-in law; the code is fixed outside the row loop (so that it vectorises)."""
+    if code == _ONE:
+        return _batch(_ONE, MEMORY, c, prev, lim, dt, out, diag)
+    if code == _TWO:
+        return _batch(_TWO, MEMORY, c, prev, lim, dt, out, diag)
+    if code == _SAT:
+        return _batch(_SAT, checks, c, prev, lim, dt, out, diag)
+    return _batch(_NONE, checks, c, prev, lim, dt, out, diag)
+
+
+@njit
+def law_batch_with(row, checks, c, prev, lim, dt, out, diag):
+    """`law_batch` for a user's row kernel (compiled once per process; no rare branch)."""
+    for k in range(c.shape[0]):
+        st, diag.s_v[k], diag.s_a[k], diag.amp[k], diag.rate[k] = _row_user(
+            row, checks, c[k], prev[k], lim, dt[k], out[k]
+        )
+        if st != OK:
+            return k, st
+    return -1, 0
+
+
+@njit
+def check_batch(checks, c, prev, lim, dt):
+    """The validation of `law_batch` without a law (for the QP formulation): ``(k, status)``."""
+    for k in range(c.shape[0]):
+        st = status(checks, c[k], prev[k], lim, dt[k])
+        if st != OK:
+            return k, st
+    return -1, 0
+
+
+@njit
+def scaler_step(code, packed, state, c, t, hold, out):
+    """`_step` from Python for a built-in law: `packed` is `ScalingLimits.packed`, `state` the
+    block's vector [t_prev, ν̄_s(t_prev)]."""
+    return _step(code, _registers(unpack_limits(packed)), _memory(state), c, t, hold, out)
+
+
+@njit
+def scaler_step_with(row, packed, state, c, t, hold, out):
+    """`scaler_step` for a user's row kernel (compiled once per process)."""
+    return _step_user(row, unpack_limits(packed), _memory(state), c, t, hold, out)
+
+
+@njit
+def scaler_run(code, packed, state, c, t, hold, out, diag, st, dt):
+    """`scaler_step` over a time-major sequence (see `_bodies`)."""
+    lim = _registers(unpack_limits(packed))
+    return _run(code, lim, _memory(state), c, t, hold, out, diag, st, dt)
+
+
+@njit
+def scaler_run_with(row, packed, state, c, t, hold, out, diag, st, dt):
+    """`scaler_run` for a user's row kernel (compiled once per process)."""
+    return _run_user(row, unpack_limits(packed), _memory(state), c, t, hold, out, diag, st, dt)
+
+
+# These kernels call those of `velscale.scaling._kernels`: keep their on-disk cache in step with
+# that file (see `velscale._jit.refresh_stale_cache`).
+refresh_stale_cache(
+    [law_row, law_batch, check_batch, scaler_step, scaler_run],
+    ("velscale.scaling._kernels", "velscale._jit"),
+)
