@@ -190,9 +190,13 @@ def _batch(code, checks, c, prev, lim, dt, out, diag):
 def law_batch(code, checks, c, prev, lim, dt, out, diag):
     """`_batch` over a built-in law; the code is fixed outside the row loop (so that it vectorises)."""
     if code == _ONE:
-        return _batch(_ONE, MEMORY, c, prev, lim, dt, out, diag)
+        if checks == MEMORY:
+            return _batch(_ONE, MEMORY, c, prev, lim, dt, out, diag)
+        return _batch(_ONE, checks, c, prev, lim, dt, out, diag)
     if code == _TWO:
-        return _batch(_TWO, MEMORY, c, prev, lim, dt, out, diag)
+        if checks == MEMORY:
+            return _batch(_TWO, MEMORY, c, prev, lim, dt, out, diag)
+        return _batch(_TWO, checks, c, prev, lim, dt, out, diag)
     if code == _SAT:
         return _batch(_SAT, checks, c, prev, lim, dt, out, diag)
     return _batch(_NONE, checks, c, prev, lim, dt, out, diag)

@@ -106,6 +106,14 @@ def saturation(c, prev, lim, dt, out):
 
 
 @_kernel
+def _into_box(x, p, m):
+    """x clamped to [min(−m, p), max(m, p)]: the axis's amplitude interval of D_ν (eq. 9), widened to
+    a previous output p outside it (limits lowered in flight), which the laws then ramp toward D_ν
+    at the rate limits instead of jumping. For |p| ≤ m exactly the clamp to [−m, m]."""
+    return min(max(x, min(-m, p)), max(m, p))
+
+
+@_kernel
 def _prescale(c, lim):
     """s_v = 1/max(1, max_i |ν_ic|/ν_im) of eq. (14), the ratio, and the amplitude mask."""
     r_v = 1.0
@@ -132,7 +140,7 @@ def _method_one(c, prev, lim, dt, out):
     for i in range(4):
         x = prev[i] + s_a * (s_v * c[i] - prev[i])  # (18)-(19)
         m = lim.nu_max[i]
-        out[i] = min(max(x, -m), m)  # removes round-off only: (19) lies in D_ν
+        out[i] = _into_box(x, prev[i], m)  # round-off only: (19) lies in D_ν (or on the ramp)
     # a select, not an early return (which would stop the batch loop from vectorising)
     return (_WIDE if max(r_v, r_a) > _RATIO_CAP else s_v), s_a, amp, rate
 
@@ -148,7 +156,7 @@ def _clip_rate(s, x, prev, lim, dt, out):
         hi = prev[i] + d
         rate |= np.int64((v > hi) | (v < lo)) << i
         m = lim.nu_max[i]
-        out[i] = min(max(min(max(v, lo), hi), -m), m)
+        out[i] = _into_box(min(max(v, lo), hi), prev[i], m)
     return rate
 
 
@@ -282,7 +290,7 @@ def _wide(code, c, prev, lim, dt, out):
         return s_v, 1.0, amp, rate
     for i in range(4):
         x = prev[i] + _times_quotient(h[i], w[j], mag[j], 1)  # prev + 2 h_i s_a (18)-(19)
-        out[i] = min(max(x, -nu[i]), nu[i])
+        out[i] = _into_box(x, prev[i], nu[i])
     return s_v, max(s_a, _SMALLEST), amp, rate
 
 
@@ -304,7 +312,8 @@ def dt_ok(lim, dt):
 
 
 #: What `valid` and `status` check besides a finite command: `PREV_DT` a finite previous output and
-#: a valid dt (a law without memory that was given them), `MEMORY` also the previous output in D_ν.
+#: a valid dt (a law without memory that was given them, or a rate law told to ramp from outside D_ν),
+#: `MEMORY` also the previous output in D_ν.
 COMMAND, PREV_DT, MEMORY = 0, 1, 2
 
 

@@ -121,10 +121,10 @@ def prepare(law: Law, nubar_c: Any, nubar_s_prev: Any, limits: Any, dt: Any) -> 
     return Batch(limits, c, p, d, shape, (nubar_c, nubar_s_prev), (six_c, six_p))
 
 
-def _checks(law: Law, nubar_s_prev: Any, dt: Any) -> int:
+def _checks(law: Law, nubar_s_prev: Any, dt: Any, ramp: bool = False) -> int:
     """What the kernel checks besides the command (`velscale.scaling._kernels.MEMORY`, ...)."""
     if law.memory:
-        return K.MEMORY
+        return K.PREV_DT if ramp else K.MEMORY
     return K.COMMAND if nubar_s_prev is None and dt is None else K.PREV_DT
 
 
@@ -134,12 +134,18 @@ _METHOD_I, _METHOD_II, _SATURATION = get_law("I"), get_law("II"), get_law("satur
 
 
 def scale_law(
-    method: Any, nubar_c: Any, nubar_s_prev: Any, limits: Any, dt: Any = None
+    method: Any,
+    nubar_c: Any,
+    nubar_s_prev: Any,
+    limits: Any,
+    dt: Any = None,
+    *,
+    ramp: bool = False,
 ) -> ScalingStep:
     """Apply the registered law `method` (name, alias or `Law`) to one row or a whole batch.
 
     The common signature of every law; `scale_method_one` etc. are this with the law fixed. See
-    `scale_method_one` for the shapes and the errors.
+    `scale_method_one` for the shapes, the errors and `ramp`.
     """
     law = get_law(method)
     # The measured fast path of one float64 row of a built-in law (5× the general path,
@@ -154,6 +160,7 @@ def scale_law(
         and nubar_c.dtype is _F64
         and nubar_s_prev.dtype is _F64
         and law.code is not None
+        and not ramp
     ):
         out = np.empty(4)
         checks = K.MEMORY if law.memory else K.PREV_DT
@@ -162,12 +169,14 @@ def scale_law(
         )
         if not st:
             return tuple.__new__(ScalingStep, (out, s_v, s_a, amp, rate, dt, False, 0))
-    return _scale(law, nubar_c, nubar_s_prev, limits, dt)
+    return _scale(law, nubar_c, nubar_s_prev, limits, dt, ramp)
 
 
-def _scale(law: Law, nubar_c: Any, nubar_s_prev: Any, limits: Any, dt: Any) -> ScalingStep:
+def _scale(
+    law: Law, nubar_c: Any, nubar_s_prev: Any, limits: Any, dt: Any, ramp: bool = False
+) -> ScalingStep:
     b = prepare(law, nubar_c, nubar_s_prev, limits, dt)
-    checks = _checks(law, nubar_s_prev, dt)
+    checks = _checks(law, nubar_s_prev, dt, bool(ramp))
     dt_rec = None if dt is None and not law.memory else b.dt_out()
     if b.shape == ():
         out = np.empty(4)
@@ -234,7 +243,7 @@ def scale_saturation(
 
 
 def scale_method_one(
-    nubar_c: Any, nubar_s_prev: Any, limits: ScalingLimits, dt: Any
+    nubar_c: Any, nubar_s_prev: Any, limits: ScalingLimits, dt: Any, *, ramp: bool = False
 ) -> ScalingStep:
     r"""Velocity scaling method I (paper eq. 14-19): two scalar factors, direction kept.
 
@@ -260,6 +269,10 @@ def scale_method_one(
         ν_m and a_m.
     dt : float or array_like, shape (...)
         Interval τ_s(t) > 0 since the previous output, s (may vary from call to call, Remark 3).
+    ramp : bool
+        Accept a previous output outside D_ν (the limits were lowered since it was produced): the
+        output then moves from it toward D_ν along the step, at most at the rate limits (12), and is
+        clamped to D_ν only once it is inside. Default False: such a memory is an error.
 
     Returns
     -------
@@ -289,11 +302,11 @@ def scale_method_one(
     >>> st.nu_s
     array([0.1  , 0.025, 0.   , 0.   ])
     """
-    return scale_law(_METHOD_I, nubar_c, nubar_s_prev, limits, dt)
+    return scale_law(_METHOD_I, nubar_c, nubar_s_prev, limits, dt, ramp=ramp)
 
 
 def scale_method_two(
-    nubar_c: Any, nubar_s_prev: Any, limits: ScalingLimits, dt: Any
+    nubar_c: Any, nubar_s_prev: Any, limits: ScalingLimits, dt: Any, *, ramp: bool = False
 ) -> ScalingStep:
     r"""Velocity scaling method II (paper eq. 20-22, as corrected in spec §5.3), in closed form.
 
@@ -334,6 +347,9 @@ def scale_method_two(
         ν_m and a_m.
     dt : float or array_like, shape (...)
         Interval τ_s(t) > 0, s.
+    ramp : bool
+        As `scale_method_one`: from a previous output outside D_ν, each axis moves toward its target
+        at most at its rate limit, and is clamped to D_ν once it is inside.
 
     Returns
     -------
@@ -359,4 +375,4 @@ def scale_method_two(
     centred on the previous *output* ν̄_s(t−τ_s); the redundant |x_i| ≤ ν_im is kept. Pinned by
     ``tests/unit/test_scaling_laws.py::test_method_two_rate_box_is_centred_on_the_previous_output``.
     """
-    return scale_law(_METHOD_II, nubar_c, nubar_s_prev, limits, dt)
+    return scale_law(_METHOD_II, nubar_c, nubar_s_prev, limits, dt, ramp=ramp)

@@ -110,8 +110,25 @@ class VelocityScaler:
     # ---------------------------------------------------------------------------------------------
     @property
     def limits(self) -> ScalingLimits:
-        """The limits."""
+        """The limits (change them with `set_limits`)."""
         return self._limits
+
+    def set_limits(self, limits: ScalingLimits) -> None:
+        """Change the limits in flight (e.g. entering a slow zone); the memory is kept.
+
+        When the last output lies outside the new amplitude box, the following outputs move from it
+        toward the box along the law's step, at most at the (new) rate limits: no jump, no overshoot
+        of the target, no change of sign unless the target changes sign, and the distance to the box
+        never grows. The amplitude limit (9) holds again from the sample the ramp reaches the box;
+        the rate limit (12) holds at every sample. (Saturation has no rate limit: it clips at once.)
+
+        Parameters
+        ----------
+        limits : ScalingLimits
+            The new limits, used from the next `step` or `run` on.
+        """
+        self._limits = check_limits(limits)
+        self._packed = self._limits.packed
 
     @property
     def method(self) -> str:
