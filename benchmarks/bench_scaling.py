@@ -7,7 +7,10 @@ std, median, p99 and worst in µs and the ratio of medians to method I. Then a b
 through ``scale_method_one`` / ``scale_method_two`` against one ``np.clip`` over the same array, with
 the peak extra memory of each (tracemalloc). Prints a markdown table and the machine and versions.
 
-Run: ``.venv/bin/python benchmarks/bench_scaling.py`` (``make bench``); ``--quick`` for a smoke run.
+Run: ``.venv/bin/python benchmarks/bench_scaling.py`` (``make bench``); ``--quick`` for a smoke run;
+``--base /tmp/base/src`` adds the same contenders from another checkout (e.g. ``git worktree add
+/tmp/base 4b737ff``), imported side by side in this process and interleaved with these, and prints the
+ratios (how a refactor proves its speed).
 Timings on a shared machine drift; compare the ratios, which are measured in the same process.
 """
 
@@ -15,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import gc
+import importlib
 import math
 import os
 import platform
@@ -43,6 +47,37 @@ def _optional(name: str) -> Any:
         return __import__(name)
     except ImportError:
         return None
+
+
+def load_other(src: str) -> Any:
+    """`velscale.scaling` of another checkout's `src` folder, imported beside this one."""
+    mine = {k: v for k, v in sys.modules.items() if k == "velscale" or k.startswith("velscale.")}
+    for k in mine:
+        del sys.modules[k]
+    sys.path.insert(0, src)
+    try:
+        return importlib.import_module("velscale.scaling")
+    finally:
+        sys.path.remove(src)
+        for k in [k for k in sys.modules if k == "velscale" or k.startswith("velscale.")]:
+            del sys.modules[k]
+        sys.modules.update(mine)
+
+
+def base_cases(s: dict[str, Any], other: Any) -> dict[str, Callable[[int], Any]]:
+    """The pure laws and the block of the other checkout, on the same samples."""
+    c, prev, dt, t = s["c"], s["prev"], s["dt"], s["t"]
+    lim = other.ScalingLimits(LIMITS.nu_max, LIMITS.a_max)
+    b1, b2 = other.VelocityScaler(lim, "I"), other.VelocityScaler(lim, "II")
+    RESETS["base: VelocityScaler.step, method I"] = lambda: b1.reset(0.0)
+    RESETS["base: VelocityScaler.step, method II"] = lambda: b2.reset(0.0)
+    return {
+        "base: method I (scale_method_one)": lambda k: other.scale_method_one(
+            c[k], prev[k], lim, dt[k]
+        ),
+        "base: VelocityScaler.step, method I": lambda k: b1.step(t[k], c[k]),
+        "base: VelocityScaler.step, method II": lambda k: b2.step(t[k], c[k]),
+    }
 
 
 def samples(n: int, seed: int = 0) -> dict[str, Any]:
@@ -173,7 +208,7 @@ def per_call_cases(s: dict[str, Any]) -> dict[str, Callable[[int], Any]]:
     return cases
 
 
-def batch_case(n: int, repeat: int) -> list[tuple[str, float, float]]:
+def batch_case(n: int, repeat: int, other: Any = None) -> list[tuple[str, float, float]]:
     """(name, median ms, peak extra memory / input bytes) for the batch contenders."""
     rng = np.random.default_rng(1)
     C = rng.normal(scale=1.2, size=(n, 4)) * LIMITS.nu_max
@@ -185,6 +220,12 @@ def batch_case(n: int, repeat: int) -> list[tuple[str, float, float]]:
         ("scale_method_one(C, P, limits, 0.01)", lambda: scale_method_one(C, P, LIMITS, 0.01)),
         ("scale_method_two(C, P, limits, 0.01)", lambda: scale_method_two(C, P, LIMITS, 0.01)),
     ]
+    if other is not None:
+        lim = other.ScalingLimits(LIMITS.nu_max, LIMITS.a_max)
+        contenders += [
+            ("base: scale_method_one(C, P, limits, 0.01)", lambda: other.scale_method_one(C, P, lim, 0.01)),
+            ("base: scale_method_two(C, P, limits, 0.01)", lambda: other.scale_method_two(C, P, lim, 0.01)),
+        ]  # fmt: skip
     for _name, fn in contenders:
         fn()  # compile / warm up
     times: dict[str, list[float]] = {name: [] for name, _ in contenders}
@@ -242,12 +283,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="smoke run: 1000 calls, 10^5 batch")
     parser.add_argument("--calls", type=int, default=None, help="calls per method (10000)")
     parser.add_argument("--batch", type=int, default=None, help="batch rows (10^6)")
+    parser.add_argument("--base", default=None, help="src folder of another checkout to compare")
     args = parser.parse_args(argv)
+    other = load_other(args.base) if args.base else None
     calls = args.calls or (1000 if args.quick else 10_000)
     nbatch = args.batch or (100_000 if args.quick else 1_000_000)
 
     s = samples(calls)
     cases = per_call_cases(s)
+    if other is not None:
+        cases.update(base_cases(s, other))
     stats: dict[str, dict[str, float]] = {}
     times = timed_interleaved({k: (f, RESETS.get(k)) for k, f in cases.items()}, calls)
     for name, us in times.items():
@@ -274,7 +319,7 @@ def main(argv: list[str] | None = None) -> int:
             f"{st['p99']:.2f} | {st['max']:.1f} | {st['median'] / base:.2f} |"
         )
 
-    rows = batch_case(nbatch, repeat=3 if args.quick else 7)
+    rows = batch_case(nbatch, repeat=3 if args.quick else 7, other=other)
     clip_ms, clip_scalar_ms = rows[0][1], rows[1][1]
     print(f"\n### batch of {nbatch:,} vehicles × 4 (median of repeats)\n")
     print(
@@ -302,7 +347,24 @@ def main(argv: list[str] | None = None) -> int:
     d = med.get("method II via DAQP (daqp.solve, bounds precomputed)")
     if d is not None:
         checks.append(("step(II) ≥ 1.5× faster than DAQP", d / step2 >= 1.5, f"{d / step2:.1f}×"))
-    for name, ms, mem in rows[2:]:
+    ruck = med.get("Ruckig velocity update (otg.update, input prepared)")
+    if ruck is not None:  # issue 8
+        checks.append(("step(I) ≤ 0.9× Ruckig's velocity update", step1 / ruck <= 0.9,
+                       f"{step1 / ruck:.2f}×"))  # fmt: skip
+    if other is not None:  # issue 7: a refactor keeps the speed of the commit before it
+        for name in ("VelocityScaler.step, method I", "VelocityScaler.step, method II"):
+            r = med[name] / med["base: " + name]
+            checks.append((f"{name} ≤ 1.05× base", r <= 1.05, f"{r:.3f}×"))
+        times_ms = {name: ms for name, ms, _ in rows}
+        for name in (
+            "scale_method_one(C, P, limits, 0.01)",
+            "scale_method_two(C, P, limits, 0.01)",
+        ):
+            r = times_ms[name] / times_ms["base: " + name]
+            checks.append(
+                (f"batch {name.split('(')[0]} ≤ 1.0× base (± noise)", r <= 1.05, f"{r:.3f}×")
+            )
+    for name, ms, mem in [r for r in rows[2:] if not r[0].startswith("base")]:
         checks.append((f"batch {name.split('(')[0]} ≤ 4× np.clip (per-axis bounds)",
                        ms / clip_ms <= 4.0, f"{ms / clip_ms:.2f}× (scalar-bound clip: "
                        f"{ms / clip_scalar_ms:.2f}×)"))  # fmt: skip

@@ -72,6 +72,19 @@ def _registers(lim):
 
 
 @_kernel
+def _registers_packed(p):
+    """`_registers(unpack_limits(p))` read straight from `ScalingLimits.packed` (no views)."""
+    a = (p[1, 0], p[1, 1], p[1, 2], p[1, 3])
+    return KernelLimits(
+        (p[0, 0], p[0, 1], p[0, 2], p[0, 3]),
+        a,
+        (p[2, 0], p[2, 1], p[2, 2], p[2, 3]),
+        (p[3, 0], p[3, 1], p[3, 2], p[3, 3]),
+        min(1.0, a[0], a[1], a[2], a[3]),
+    )
+
+
+@_kernel
 def _call_row(row, c, prev, lim, dt, out):
     """A user's row kernel `row` on one row (the `call` of `_bodies` for a user's law)."""
     return row(c, prev, lim, dt, out)
@@ -151,7 +164,7 @@ _row_user, _step_user, _run_user = _bodies(_call_row)
 @njit
 def law_row(code, checks, c, prev, packed, dt, out):
     """`_row` for a built-in law, limits as `ScalingLimits.packed` (the cheapest call from Python)."""
-    return _row(code, checks, c, prev, _registers(unpack_limits(packed)), dt, out)
+    return _row(code, checks, c, prev, _registers_packed(packed), dt, out)
 
 
 @njit
@@ -228,7 +241,7 @@ def check_batch(checks, c, prev, lim, dt):
 def scaler_step(code, packed, state, c, t, hold, out):
     """`_step` from Python for a built-in law: `packed` is `ScalingLimits.packed`, `state` the
     block's vector [t_prev, ν̄_s(t_prev)]."""
-    return _step(code, _registers(unpack_limits(packed)), _memory(state), c, t, hold, out)
+    return _step(code, _registers_packed(packed), _memory(state), c, t, hold, out)
 
 
 @njit
@@ -240,7 +253,7 @@ def scaler_step_with(row, packed, state, c, t, hold, out):
 @njit
 def scaler_run(code, packed, state, c, t, hold, out, diag, st, dt):
     """`scaler_step` over a time-major sequence (see `_bodies`)."""
-    lim = _registers(unpack_limits(packed))
+    lim = _registers_packed(packed)
     return _run(code, lim, _memory(state), c, t, hold, out, diag, st, dt)
 
 

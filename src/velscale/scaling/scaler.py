@@ -26,6 +26,8 @@ __all__ = ["VelocityScaler"]
 
 _F64 = np.dtype(np.float64)
 _F64_SCALAR = np.float64
+_ndarray = np.ndarray
+_SHAPE4 = (4,)
 _empty = np.empty  # module globals: one lookup each on the 1 kHz path
 _new = tuple.__new__
 
@@ -219,9 +221,9 @@ class VelocityScaler:
         # The type-identity test is the measured fast path of the 1 kHz loop (benchmarks/
         # bench_scaling.py): a float64 4-vector and a float go straight to the one compiled call.
         if (
-            type(nubar_c) is np.ndarray
+            type(nubar_c) is _ndarray
             and (type(t) is float or type(t) is _F64_SCALAR)
-            and nubar_c.shape == (4,)
+            and nubar_c.shape == _SHAPE4
             and nubar_c.dtype is _F64
         ):
             out = _empty(4)
