@@ -60,27 +60,39 @@ def _memory(state):
 
 
 @_kernel
+def _t4(v):
+    return (v[0], v[1], v[2], v[3])
+
+
+@_kernel
 def _registers(lim):
     """`lim` with 4-tuples for arrays (values in registers for a loop)."""
     return KernelLimits(
-        (lim.nu_max[0], lim.nu_max[1], lim.nu_max[2], lim.nu_max[3]),
-        (lim.a_max[0], lim.a_max[1], lim.a_max[2], lim.a_max[3]),
-        (lim.inv_nu_max[0], lim.inv_nu_max[1], lim.inv_nu_max[2], lim.inv_nu_max[3]),
-        (lim.inv_a_max[0], lim.inv_a_max[1], lim.inv_a_max[2], lim.inv_a_max[3]),
+        _t4(lim.nu_max),
+        _t4(lim.a_max),
+        _t4(lim.inv_nu_max),
+        _t4(lim.inv_a_max),
+        _t4(lim.nu_min),
+        _t4(lim.a_decel),
+        _t4(lim.deadband),
         lim.a_floor,
+        lim.general,
     )
 
 
 @_kernel
 def _registers_packed(p):
     """`_registers(unpack_limits(p))` read straight from `ScalingLimits.packed` (no views)."""
-    a = (p[1, 0], p[1, 1], p[1, 2], p[1, 3])
     return KernelLimits(
         (p[0, 0], p[0, 1], p[0, 2], p[0, 3]),
-        a,
+        (p[1, 0], p[1, 1], p[1, 2], p[1, 3]),
         (p[2, 0], p[2, 1], p[2, 2], p[2, 3]),
         (p[3, 0], p[3, 1], p[3, 2], p[3, 3]),
-        min(1.0, a[0], a[1], a[2], a[3]),
+        (p[4, 0], p[4, 1], p[4, 2], p[4, 3]),
+        (p[5, 0], p[5, 1], p[5, 2], p[5, 3]),
+        (p[6, 0], p[6, 1], p[6, 2], p[6, 3]),
+        p[7, 0],
+        p[7, 1] != 0.0,
     )
 
 
@@ -199,9 +211,23 @@ def _batch(code, checks, c, prev, lim, dt, out, diag):
     return -1, 0
 
 
+@_kernel
+def _batch_general(code, checks, c, prev, lim, dt, out, diag):
+    """`_batch` for limits with nu_min, a_decel or a deadband (`_kernels._general`)."""
+    for k in range(c.shape[0]):
+        st, diag.s_v[k], diag.s_a[k], diag.amp[k], diag.rate[k] = _row(
+            code, checks, c[k], prev[k], lim, dt[k], out[k]
+        )
+        if st != OK:
+            return k, st
+    return -1, 0
+
+
 @njit
 def law_batch(code, checks, c, prev, lim, dt, out, diag):
     """`_batch` over a built-in law; the code is fixed outside the row loop (so that it vectorises)."""
+    if lim.general and code != _NONE:
+        return _batch_general(code, checks, c, prev, lim, dt, out, diag)
     if code == _ONE:
         if checks == MEMORY:
             return _batch(_ONE, MEMORY, c, prev, lim, dt, out, diag)

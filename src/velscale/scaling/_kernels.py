@@ -64,18 +64,26 @@ BAD_TIME = 14  # t not finite or not later than the previous sample (stateful bl
 class KernelLimits(NamedTuple):
     """The limits as the kernels read them, per reduced axis [u, p, q, r] (`ScalingLimits.kernel`)."""
 
-    nu_max: Any  #: ν_im of eq. (9), m/s or rad/s
-    a_max: Any  #: a_im of eq. (10), m/s² or rad/s²
+    nu_max: Any  #: upper amplitude limit ν_im of eq. (9), m/s or rad/s
+    a_max: Any  #: rate limit a_im of eq. (10) (while |ν_i| grows), m/s² or rad/s²
     inv_nu_max: Any  #: 1/ν_im
     inv_a_max: Any  #: 1/a_im
-    a_floor: Any  #: min(1, min_i a_im): the interval rule in one product (`dt_ok`)
+    nu_min: Any  #: lower amplitude limit (−ν_im unless asymmetric), ≤ 0
+    a_decel: Any  #: rate limit while |ν_i| shrinks (a_im unless given)
+    deadband: Any  #: |ν_ic| ≤ deadband_i counts as 0 (0 unless given)
+    a_floor: Any  #: min(1, min_i a_im, min_i a_decel_i): the interval rule in one product (`dt_ok`)
+    general: Any  #: True when nu_min, a_decel or deadband differ from the paper's box (`_general`)
+
+
+#: Rows of `ScalingLimits.packed`: the array fields of `KernelLimits` in order, then
+#: [a_floor, general, 0, 0].
+PACKED_ROWS = 8
 
 
 @_kernel
-def unpack_limits(packed):
+def unpack_limits(p):
     """`KernelLimits` of views of the rows of `ScalingLimits.packed` (fields in record order)."""
-    a = packed[1]
-    return KernelLimits(packed[0], a, packed[2], packed[3], min(1.0, a[0], a[1], a[2], a[3]))
+    return KernelLimits(p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7, 0], p[7, 1] != 0.0)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -183,6 +191,8 @@ def _common(code, c, prev, lim, dt, out):
 @_kernel
 def apply_law(code, c, prev, lim, dt, out):
     """The built-in law of `code` (`velscale.scaling.registry`) on one row: the cascade's seam."""
+    if lim.general and code != _NONE:
+        return _general(code, c, prev, lim, dt, out)
     r = _common(code, c, prev, lim, dt, out)
     return _wide(code, c, prev, lim, dt, out) if r[0] == _WIDE else r
 
@@ -295,6 +305,77 @@ def _wide(code, c, prev, lim, dt, out):
 
 
 # --------------------------------------------------------------------------------------------------
+# asymmetric box, deceleration limit, deadband (issue 8): the general form of the laws
+# --------------------------------------------------------------------------------------------------
+
+
+@_kernel
+def rate_interval(p, a, d, dt):
+    """[lo, hi]: the values n reachable from p within dt, rising at most at a, shrinking at most at d.
+
+    A step p → n is admissible iff (p·n ≥ 0, |n| ≥ |p|) |n − p| ≤ a·dt; (p·n ≥ 0, |n| < |p|)
+    |p − n| ≤ d·dt; (p·n < 0) |p|/d + |n|/a ≤ dt: decelerate to 0, then accelerate. For p ≥ 0 that is
+    n ≤ p + a·dt and n ≥ p − d·dt while that is ≥ 0, else n ≥ −a·(dt − p/d); mirrored for p < 0.
+    """
+    q = abs(p)
+    far = q + a * dt  # growing away from 0
+    near = q - d * dt if q >= d * dt else -a * max(dt - q / d, 0.0)  # shrinking, maybe through 0
+    return (near, far) if p >= 0.0 else (-far, -near)
+
+
+@_cold
+def _general(code, c, prev, lim, dt, out):
+    """Saturation, method I and method II with nu_min, a_decel and the deadband (issue 8).
+
+    Deadband: |ν_ic| ≤ deadband_i → 0, before the limits. Saturation clips to [nu_min, nu_max].
+    The prescale s_v is the largest factor in (0, 1] that puts s_v ν̄_c in the box (eq. 14, the box
+    asymmetric). Method II: per axis the nearest point of the box ∩ `rate_interval` (the problem stays
+    separable, so the clip is still the exact projection). Method I: one s_a, the largest in (0, 1]
+    with prev + s_a Δ* in every axis's `rate_interval` (eq. 17 with the exact zero-crossing rule); the
+    step keeps its direction. From a previous output outside the box (set_limits) the box is widened
+    to it, as in `_into_box`. Exact while the ratios stay inside the float range; beyond, the limits
+    still hold (a factor that underflows to 0 holds the output).
+    """
+    x = np.empty(4)
+    amp = np.int64(0)
+    s_v = 1.0
+    for i in range(4):
+        x[i] = 0.0 if abs(c[i]) <= lim.deadband[i] else c[i]
+        hi, lo = lim.nu_max[i], lim.nu_min[i]
+        amp |= np.int64((x[i] > hi) | (x[i] < lo)) << i
+        if x[i] > hi:
+            s_v = min(s_v, hi / x[i])
+        elif x[i] < lo:
+            s_v = min(s_v, lo / x[i])
+    if code == _SAT:
+        for i in range(4):
+            out[i] = min(max(x[i], lim.nu_min[i]), lim.nu_max[i])
+        return 1.0, 1.0, amp, 0
+    rate = np.int64(0)
+    s_a = 1.0
+    for i in range(4):
+        p = prev[i]
+        lo, hi = rate_interval(p, lim.a_max[i], lim.a_decel[i], dt)
+        star = min(max(s_v * x[i], lim.nu_min[i]), lim.nu_max[i])  # (15), round-off only
+        x[i] = star
+        rate |= np.int64((star > hi) | (star < lo)) << i
+        if code == _TWO:  # nearest admissible point, per axis
+            out[i] = min(max(min(max(star, lo), hi), min(lim.nu_min[i], p)), max(lim.nu_max[i], p))
+        elif star > hi:
+            s_a = min(s_a, (hi - p) / (star - p))
+        elif star < lo:
+            s_a = min(s_a, (lo - p) / (star - p))
+    if code == _ONE:
+        for i in range(4):
+            v = prev[i] + s_a * (x[i] - prev[i])  # (18)-(19)
+            lo, hi = rate_interval(prev[i], lim.a_max[i], lim.a_decel[i], dt)
+            v = min(max(v, lo), hi)  # round-off only
+            out[i] = min(max(v, min(lim.nu_min[i], prev[i])), max(lim.nu_max[i], prev[i]))
+        return s_v, s_a, amp, rate
+    return s_v, 1.0, amp, rate
+
+
+# --------------------------------------------------------------------------------------------------
 # validation folded into the compiled call, and the entry points for Python
 # --------------------------------------------------------------------------------------------------
 
@@ -325,7 +406,7 @@ def valid(checks, c, prev, lim, dt):
         ok &= np.isfinite(c[i])
     if checks == MEMORY:
         for i in range(4):
-            ok &= abs(prev[i]) <= lim.nu_max[i]  # false for NaN too
+            ok &= (prev[i] <= lim.nu_max[i]) & (prev[i] >= lim.nu_min[i])  # false for NaN too
     elif checks == PREV_DT:
         for i in range(4):
             ok &= np.isfinite(prev[i])
@@ -346,7 +427,7 @@ def status(checks, c, prev, lim, dt):
                 return 5 + i
     if checks == MEMORY:
         for i in range(4):
-            if abs(prev[i]) > lim.nu_max[i]:
+            if not (lim.nu_min[i] <= prev[i] <= lim.nu_max[i]):
                 return 9 + i
     if checks != COMMAND and not dt_ok(lim, dt):
         return BAD_DT
@@ -367,7 +448,11 @@ def _arrays_limits(nu_max, a_max):
         a_max,
         (1.0 / nu_max[0], 1.0 / nu_max[1], 1.0 / nu_max[2], 1.0 / nu_max[3]),
         (1.0 / a_max[0], 1.0 / a_max[1], 1.0 / a_max[2], 1.0 / a_max[3]),
+        (-nu_max[0], -nu_max[1], -nu_max[2], -nu_max[3]),
+        a_max,
+        (0.0, 0.0, 0.0, 0.0),
         min(1.0, a_max[0], a_max[1], a_max[2], a_max[3]),
+        False,
     )
 
 

@@ -66,7 +66,7 @@ class Batch(NamedTuple):
         idx = tuple(int(i) for i in np.unravel_index(k, self.shape)) if self.shape else ()
         if status == K.BAD_DT:
             where = _source_index(idx, self.d.shape)
-            return dt_error(label("dt", where), float(self.d[where]), self.limits.a_max)
+            return dt_error(label("dt", where), float(self.d[where]), self.limits.rate_floors)
         kind, i = divmod(status - 1, 4)  # 0: c not finite, 1: prev not finite, 2: prev outside D_ν
         name = "nubar_c" if kind == 0 else "nubar_s_prev"
         arr = self.c if kind == 0 else self.p

@@ -37,23 +37,33 @@ class ScalingLimits:
         Amplitude limits ν_im > 0 of eq. (9), [m/s, rad/s, rad/s, rad/s]. A scalar applies to all four.
     a_max : float or array_like, shape (4,)
         Rate limits a_im > 0 of eq. (10) (read "a_im > 0", spec misprint list),
-        [m/s², rad/s², rad/s², rad/s²]. A scalar applies to all four.
+        [m/s², rad/s², rad/s², rad/s²]. A scalar applies to all four. With `a_decel` given, the limit
+        while the magnitude |ν_is| grows.
+    nu_min : float or array_like, shape (4,), optional
+        Lower amplitude limits, nu_min ≤ 0 < nu_max (e.g. climb 1 m/s, descend 2 m/s; 0 for an axis
+        that may not go negative); default −nu_max.
+    a_decel : float or array_like, shape (4,), optional
+        Rate limits while |ν_is| shrinks (braking), > 0; default a_max. A step through zero first
+        brakes to 0 at a_decel, then accelerates at a_max (`velscale.scaling._kernels.rate_interval`).
+    deadband : float or array_like, shape (4,), optional
+        |ν_ic| ≤ deadband_i is taken as 0 before the limits, 0 ≤ deadband_i < min(nu_max_i, −nu_min_i);
+        default 0.
 
     Attributes
     ----------
-    nu_max, a_max : numpy.ndarray, shape (4,)
+    nu_max, a_max, nu_min, a_decel, deadband : numpy.ndarray, shape (4,)
         Read-only float64 copies.
     kernel : KernelLimits
         The record compiled callers pass to the row kernels (`velscale.scaling._kernels.apply_law`).
-    packed : numpy.ndarray, shape (len(KernelLimits._fields), 4)
+    packed : numpy.ndarray, shape (8, 4)
         The fields of `kernel` as rows of one read-only array (`kernel` holds views of it): the
         cheapest form to pass from Python into a compiled call.
 
     Raises
     ------
     velscale.errors.ValidationError
-        When an entry is not a real number, or not finite and ≥ the smallest normal float, e.g.
-        ``a_max[2] = -0.4 must be finite and > 0 (rad/s^2)``.
+        An entry that is not a real number or breaks its rule, naming field, index, value and unit,
+        e.g. ``a_max[2] = -0.4 must be finite and > 0 (rad/s^2)``.
 
     Examples
     --------
@@ -64,19 +74,58 @@ class ScalingLimits:
 
     nu_max: FloatArray
     a_max: FloatArray
+    nu_min: FloatArray
+    a_decel: FloatArray
+    deadband: FloatArray
     kernel: KernelLimits = field(repr=False)
     packed: FloatArray = field(repr=False)
 
-    def __init__(self, nu_max: ArrayLike, a_max: ArrayLike) -> None:
+    def __init__(
+        self,
+        nu_max: ArrayLike,
+        a_max: ArrayLike,
+        *,
+        nu_min: ArrayLike | None = None,
+        a_decel: ArrayLike | None = None,
+        deadband: ArrayLike | None = None,
+    ) -> None:
         nu = _limit_vector("nu_max", nu_max, VELOCITY_UNITS)
         a = _limit_vector("a_max", a_max, RATE_UNITS)
-        packed = np.ascontiguousarray(np.stack([nu, a, 1.0 / nu, 1.0 / a]))  # KernelLimits order
-        packed.setflags(write=False)
-        kernel = KernelLimits(packed[0], packed[1], packed[2], packed[3], min(1.0, float(a.min())))
-        object.__setattr__(self, "nu_max", kernel.nu_max)
-        object.__setattr__(self, "a_max", kernel.a_max)
+        lo = (
+            -nu
+            if nu_min is None
+            else _vector("nu_min", nu_min, VELOCITY_UNITS, "must be finite and <= 0")
+        )
+        d = a if a_decel is None else _limit_vector("a_decel", a_decel, RATE_UNITS)
+        db = np.zeros(4)
+        if deadband is not None:
+            db = _vector("deadband", deadband, VELOCITY_UNITS, "must be finite and >= 0")
+        for i in range(4):
+            u = VELOCITY_UNITS[i]
+            if not lo[i] <= 0.0:
+                raise ValidationError(f"nu_min[{i}] = {float(lo[i])!r} must be <= 0 ({u})")
+            if not (0.0 <= db[i] < min(nu[i], -lo[i])):
+                raise ValidationError(
+                    f"deadband[{i}] = {float(db[i])!r} must be >= 0 and < min(nu_max[{i}], "
+                    f"-nu_min[{i}]) = {float(min(nu[i], -lo[i]))!r} ({u})"
+                )
+        general = nu_min is not None and not np.array_equal(lo, -nu)
+        general |= a_decel is not None and not np.array_equal(d, a)
+        general |= bool(db.any())
+        floor = min(1.0, float(a.min()), float(d.min()))
+        extra = [floor, 1.0 if general else 0.0, 0.0, 0.0]
+        packed = np.ascontiguousarray(np.stack([nu, a, 1.0 / nu, 1.0 / a, lo, d, db, extra]))
+        packed.setflags(write=False)  # rows: the array fields of KernelLimits, then extra
+        kernel = KernelLimits(*packed[:7], floor, general)  # type: ignore[call-arg]
+        for name in ("nu_max", "a_max", "nu_min", "a_decel", "deadband"):
+            object.__setattr__(self, name, getattr(kernel, name))
         object.__setattr__(self, "kernel", kernel)
         object.__setattr__(self, "packed", packed)
+
+    @property
+    def rate_floors(self) -> FloatArray:
+        """min(a_max, a_decel) per axis: the rates the interval rule (`dt_message`) applies to."""
+        return np.minimum(self.a_max, self.a_decel)
 
     def rate_bound(self, dt: Any) -> FloatArray:
         """ν̃ = a_m dt, the largest admissible change over one interval (eq. 13).
@@ -91,21 +140,41 @@ class ScalingLimits:
         numpy.ndarray, shape (..., 4)
             [m/s, rad/s, rad/s, rad/s].
         """
-        d = check_dt(dt, self.a_max)
+        d = check_dt(dt, self.rate_floors)
         return d[..., None] * self.a_max
 
     def contains(self, nubar: Any) -> bool:
         """True when every row of `nubar` (..., 4) lies in the amplitude box D_ν (eq. 9)."""
         x = np.asarray(nubar, dtype=np.float64)
-        return bool(np.all(np.abs(x) <= self.nu_max))
+        return bool(np.all((x <= self.nu_max) & (x >= self.nu_min)))
 
     def __repr__(self) -> str:
-        return f"ScalingLimits(nu_max={self.nu_max.tolist()}, a_max={self.a_max.tolist()})"
+        text = f"ScalingLimits(nu_max={self.nu_max.tolist()}, a_max={self.a_max.tolist()}"
+        if self.kernel.general:
+            text += (
+                f", nu_min={self.nu_min.tolist()}, a_decel={self.a_decel.tolist()}, "
+                f"deadband={self.deadband.tolist()}"
+            )
+        return text + ")"
 
 
 def _limit_vector(name: str, value: Any, units: tuple[str, ...]) -> FloatArray:
     """A real scalar (broadcast) or 4 entries, each finite and ≥ `TINY` (a subnormal limit would make
     1/limit overflow in the kernels); a read-only float64 array."""
+    arr = _vector(name, value, units, "must be finite and > 0")
+    for i, v in enumerate(arr.tolist()):
+        if not v > 0.0:
+            raise ValidationError(f"{name}[{i}] = {v!r} must be finite and > 0 ({units[i]})")
+        if v < TINY:
+            raise ValidationError(
+                f"{name}[{i}] = {v!r} must be >= {TINY!r}, a normal float ({units[i]})"
+            )
+    return arr
+
+
+def _vector(name: str, value: Any, units: tuple[str, ...], rule: str) -> FloatArray:
+    """A real, finite scalar (broadcast) or 4 entries; a read-only float64 array. `rule` is the
+    field's rule, quoted when an entry is not finite."""
     if isinstance(value, list | tuple):
         for i, v in enumerate(value):
             if not isinstance(v, str):
@@ -116,12 +185,8 @@ def _limit_vector(name: str, value: Any, units: tuple[str, ...]) -> FloatArray:
     if arr.shape != (4,):
         raise ValidationError(f"{name} must be a scalar or have length 4, got shape {arr.shape}")
     for i, v in enumerate(arr.tolist()):
-        if not (math.isfinite(v) and v > 0.0):
-            raise ValidationError(f"{name}[{i}] = {v!r} must be finite and > 0 ({units[i]})")
-        if v < TINY:
-            raise ValidationError(
-                f"{name}[{i}] = {v!r} must be >= {TINY!r}, a normal float ({units[i]})"
-            )
+        if not math.isfinite(v):
+            raise ValidationError(f"{name}[{i}] = {v!r} {rule} ({units[i]})")
     out = np.array(arr, dtype=np.float64)
     out.setflags(write=False)
     return out
@@ -152,7 +217,7 @@ def real_array(name: str, value: Any, unit: str = "m/s, rad/s") -> FloatArray:
     raise ValidationError(f"{label} = {v!r} must be a real number, not {what} ({unit})")
 
 
-def dt_message(label: str, dt: float, a_max: FloatArray) -> str | None:
+def dt_message(label: str, dt: float, a_max: FloatArray) -> str | None:  # a_max: with a_decel
     """The part of the interval rule `dt` breaks, as a message naming it `label`; None when valid.
 
     The rule (compiled: `velscale.scaling._kernels.dt_ok`): dt finite and > 0, dt itself and every

@@ -275,7 +275,7 @@ class VelocityScaler:
                 f"(time must increase; dt = {dt!r} s)"
             )
         if status == K.BAD_DT:
-            rule = dt_message("dt = t - t_prev", dt, self._limits.a_max)
+            rule = dt_message("dt = t - t_prev", dt, self._limits.rate_floors)
             return f"t = {t!r} (previous sample t = {t_prev!r}): {rule}"
         # a bad v or w poisoned u: report the first non-finite entry of the 6-vector
         return entry_message("nubar_c", arr, (), 4 if six else status - 1, six)
