@@ -121,3 +121,34 @@ def test_nav2_3699_deadband_applies_to_the_command_so_a_ramp_from_rest_is_never_
         np.testing.assert_allclose(u, 0.01 * np.arange(1, 21), rtol=1e-12)  # ramps from 0
         assert block.step(0.21, np.array([0.05, 0.0, 0.0, 0.0])).nu_s[0] == pytest.approx(0.19)
         # a command inside the deadband is 0: the output brakes toward 0 at the rate limit
+
+
+def test_limits_from_a_table_name_the_key() -> None:
+    from velscale.scaling import limits_from_mapping
+
+    lim = limits_from_mapping(
+        {"axes": ["u", "p", "q", "r"], "nu_max": [1, 0.5, 0.5, 0.5], "a_max": 2, "a_decel": 4,
+         "nu_min": [-2, -0.5, -0.5, -0.5], "deadband": 0.01, "groups": []}
+    )  # fmt: skip
+    np.testing.assert_array_equal(lim.a_decel, [4.0] * 4)
+    assert lim.kernel.general
+    cases = [
+        ({"nu_max": 1}, r"^limits\.a_max is missing"),
+        (
+            {"nu_max": 1, "a_max": 1, "speed": 2},
+            r"^limits\.speed: unknown key \(allowed: axes, units",
+        ),
+        (
+            {"nu_max": 1, "a_max": 1, "a_decel": [1, 1, 0, 1]},
+            r"^limits\.a_decel\[2\] = 0.0 must be",
+        ),
+        ({"nu_max": "1", "a_max": 1}, r"^limits\.nu_max = '1' is not numeric"),
+        ({"nu_max": 1, "a_max": 1, "axes": ["vx", "vy", "wz"]}, r"^limits\.axes = \['vx'"),
+        ({"nu_max": 1, "a_max": 1, "groups": [{"axes": ["u"]}]}, r"^limits\.groups: norm groups"),
+        ({"nu_max": 1, "a_max": 1, "units": ["m/s"] * 4}, r"^limits\.units = .* must be"),
+    ]
+    for data, message in cases:
+        with pytest.raises(ValidationError, match=message):
+            limits_from_mapping(data)
+    with pytest.raises(ValidationError, match=r"^zone\.toml must be a table"):
+        limits_from_mapping([1, 2], where="zone.toml")

@@ -36,7 +36,7 @@ here calls it. This package imports nothing from the rest of velscale except err
 """
 
 from velscale.scaling.laws import scale_law, scale_method_one, scale_method_two, scale_saturation
-from velscale.scaling.limits import ScalingLimits
+from velscale.scaling.limits import ScalingLimits, limits_from_mapping
 from velscale.scaling.qp import scale_method_two_qp
 from velscale.scaling.registry import Law, canonical_method, get_law, register_law
 from velscale.scaling.scaler import VelocityScaler
@@ -49,6 +49,7 @@ __all__ = [
     "VelocityScaler",
     "canonical_method",
     "get_law",
+    "limits_from_mapping",
     "register_law",
     "scale_law",
     "scale_method_one",

@@ -18,7 +18,15 @@ from velscale._validate import FloatArray
 from velscale.errors import ValidationError
 from velscale.scaling._kernels import TINY, KernelLimits
 
-__all__ = ["AXES", "RATE_UNITS", "TINY", "VELOCITY_UNITS", "ScalingLimits", "dt_message"]
+__all__ = [
+    "AXES",
+    "RATE_UNITS",
+    "TINY",
+    "VELOCITY_UNITS",
+    "ScalingLimits",
+    "dt_message",
+    "limits_from_mapping",
+]
 
 #: Names of the reduced axes ν̄ = [u, p, q, r] (paper eq. 6-8), in kernel order.
 AXES = ("u", "p", "q", "r")
@@ -250,3 +258,58 @@ def check_dt(dt: Any, a_max: FloatArray, label: str = "dt") -> FloatArray:
                 f"{label}[{', '.join(map(str, idx))}]" if idx else label, float(d[idx]), a_max
             )
     return d
+
+
+#: Keys of a limits table (TOML or JSON; issue 9's limits file), in the order they are documented.
+LIMIT_KEYS = ("axes", "units", "nu_max", "nu_min", "a_max", "a_decel", "deadband", "groups")
+
+
+def limits_from_mapping(data: Any, *, where: str = "limits") -> ScalingLimits:
+    """`ScalingLimits` from a table such as ``{"nu_max": [1, 0.5, 0.5, 0.5], "a_max": 2}``.
+
+    The one reader of a limits table for every caller (CLI flags, scenario TOML, a limits file). Keys:
+    ``nu_max`` and ``a_max`` (required), ``nu_min``, ``a_decel``, ``deadband`` (as in
+    `ScalingLimits`), ``axes`` and ``units`` (optional; must name the reduced axes [u, p, q, r] and
+    their units m/s, rad/s: other axis sets are not supported yet) and ``groups`` (norm groups: not
+    supported yet, so it must be absent or empty).
+
+    Parameters
+    ----------
+    data : mapping
+        The table.
+    where : str
+        How messages name the table (e.g. ``"scenario.limits"`` or a file name).
+
+    Raises
+    ------
+    velscale.errors.ValidationError
+        An unknown or missing key, or a bad value, naming the key: ``limits.a_decel[2] = 0.0 must be
+        finite and > 0 (rad/s^2)``.
+    """
+    if not hasattr(data, "keys"):
+        raise ValidationError(f"{where} must be a table of limits, got {type(data).__name__}")
+    unknown = [k for k in data if k not in LIMIT_KEYS]
+    if unknown:
+        raise ValidationError(
+            f"{where}.{unknown[0]}: unknown key (allowed: {', '.join(LIMIT_KEYS)})"
+        )
+    for key in ("nu_max", "a_max"):
+        if key not in data:
+            raise ValidationError(f"{where}.{key} is missing (the table needs nu_max and a_max)")
+    axes = data.get("axes")
+    if axes is not None and list(axes) != list(AXES):
+        raise ValidationError(
+            f"{where}.axes = {axes!r}: only the reduced axes {list(AXES)!r} are supported"
+        )
+    units = data.get("units")
+    if units is not None and list(units) != list(VELOCITY_UNITS):
+        raise ValidationError(
+            f"{where}.units = {units!r} must be {list(VELOCITY_UNITS)!r} (SI, per axis u, p, q, r)"
+        )
+    if data.get("groups"):
+        raise ValidationError(f"{where}.groups: norm groups are not supported yet (leave it empty)")
+    kwargs = {k: data[k] for k in ("nu_min", "a_decel", "deadband") if k in data}
+    try:
+        return ScalingLimits(data["nu_max"], data["a_max"], **kwargs)
+    except ValidationError as exc:
+        raise ValidationError(f"{where}.{exc}") from None
