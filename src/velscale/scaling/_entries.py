@@ -39,10 +39,14 @@ _kernel = njit(inline="always", error_model="numpy")
 
 
 class ScalerMemory(NamedTuple):
-    """The memory of the stateful block: views of its state vector [t_prev, ν̄_s(t_prev)]."""
+    """The memory of the stateful block: views of its state vector (`STATE_SIZE` entries)."""
 
     t: Any  #: (1,) time of the previous sample, s
     nu_s: Any  #: (4,) previous output ν̄_s, m/s and rad/s
+
+
+#: Length of the state vector behind `ScalerMemory`: [t, ν̄_s (4)].
+STATE_SIZE = 5
 
 
 class RowDiagnostics(NamedTuple):

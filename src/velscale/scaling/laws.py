@@ -168,7 +168,7 @@ def scale_law(
             law.code, checks, nubar_c, nubar_s_prev, limits.packed, dt, out
         )
         if not st:
-            return tuple.__new__(ScalingStep, (out, s_v, s_a, amp, rate, dt, False, 0))
+            return tuple.__new__(ScalingStep, (out, s_v, s_a, amp, rate, dt, False, 0, False))
     return _scale(law, nubar_c, nubar_s_prev, limits, dt, ramp)
 
 

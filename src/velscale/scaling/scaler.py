@@ -32,6 +32,14 @@ _empty = np.empty  # module globals: one lookup each on the 1 kHz path
 _new = tuple.__new__
 
 
+def _timeout(value: Any) -> float:
+    """A timeout in s: a real number ≥ 0 (inf allowed: never brake)."""
+    v = float(real_array("timeout", value, "s"))
+    if not v >= 0.0:  # also NaN
+        raise ValidationError(f"timeout = {v!r} must be >= 0 (s; inf: never brake)")
+    return v
+
+
 class VelocityScaler:
     """The stateful velocity-scaling block of the paper's Fig. 2.
 
@@ -55,6 +63,10 @@ class VelocityScaler:
         interval) still advances the clock.
     t0 : float
         Time of the initial output, s (see `reset`).
+    timeout : float, optional
+        Seconds without a fresh command (`step`) after which `tick` targets 0 and the output brakes
+        at the deceleration limits (stale commands, e.g. a lost link); ``math.inf`` never brakes.
+        None (default): the block keeps no command and `tick` is not available.
     nubar_s0 : array_like, shape (4,) or (6,), optional
         Initial output ν̄_s(t0), inside D_ν; default zeros.
 
@@ -76,6 +88,7 @@ class VelocityScaler:
 
     __slots__ = (
         "_faults",
+        "_fresh",
         "_hold",
         "_law",
         "_limits",
@@ -84,6 +97,7 @@ class VelocityScaler:
         "_run",
         "_state",
         "_step",
+        "_timeout",
     )
 
     def __init__(
@@ -94,6 +108,7 @@ class VelocityScaler:
         on_invalid: Literal["raise", "hold"] = "raise",
         t0: float = 0.0,
         nubar_s0: Any = None,
+        timeout: float | None = None,
     ) -> None:
         self._limits = check_limits(limits)
         self._law = get_law(method)
@@ -105,7 +120,8 @@ class VelocityScaler:
             raise ValidationError(f"on_invalid = {on_invalid!r} must be 'raise' or 'hold'")
         self._hold = on_invalid == "hold"
         self._packed = self._limits.packed
-        self._state = np.zeros(5)  # the memory [t_prev, ν̄_s(t_prev)] (`_kernels.ScalerMemory`)
+        self._state = np.zeros(E.STATE_SIZE)  # the memory (`_entries.ScalerMemory`)
+        self._timeout = None if timeout is None else _timeout(timeout)
         self._faults = 0
         self.reset(t0, nubar_s0)
 
@@ -197,6 +213,7 @@ class VelocityScaler:
         self._state[0] = t
         self._state[1:5] = x
         self._faults = 0
+        self._fresh = (t, x.copy())  # no fresh command yet: `tick` holds the initial output
 
     def step(self, t: float, nubar_c: Any) -> ScalingStep:
         """Scale the command of the sample at absolute time `t` (τ_s = t − t_prev, eq. 13).
@@ -231,7 +248,9 @@ class VelocityScaler:
                 self._row, self._packed, self._state, nubar_c, t, self._hold, out
             )
             if not st:
-                return _new(ScalingStep, (out, s_v, s_a, amp, rate, dt, False, self._faults))
+                if self._timeout is not None:  # only a block that can time out keeps commands
+                    self._fresh = (t, nubar_c.copy())
+                return _new(ScalingStep, (out, s_v, s_a, amp, rate, dt, False, self._faults, False))
             return self._invalid(st, t, nubar_c, out, dt, False)
         return self._step_general(t, nubar_c)
 
@@ -260,6 +279,8 @@ class VelocityScaler:
         )
         if st:
             return self._invalid(st, tf, nubar_c, out, dt, six)
+        if self._timeout is not None:
+            self._fresh = (tf, c.copy())
         return ScalingStep(expand(out, six), s_v, s_a, amp, rate, dt, False, self._faults)
 
     def _message(
@@ -296,6 +317,36 @@ class VelocityScaler:
         self._faults += 1
         out = self._state[1:5].copy()
         return ScalingStep(expand(out, six), 1.0, 1.0, 0, 0, float("nan"), True, self._faults)
+
+    def tick(self, t: float) -> ScalingStep:
+        """Advance the block to time `t` without a fresh command (issue 8, stale commands).
+
+        The target is the last command given to `step` (or the reset output before any); once
+        `timeout` seconds have passed since that command, the target is 0 and the output brakes at
+        the deceleration limits; the record then has ``timed_out`` set. Time must increase as for
+        `step`.
+
+        Parameters
+        ----------
+        t : float
+            Sample time, s.
+
+        Returns
+        -------
+        ScalingStep
+            As `step`, with ``timed_out``.
+        """
+        if self._timeout is None:
+            raise ValidationError(
+                "tick needs a block made with VelocityScaler(..., timeout=T) (math.inf: never brake)"
+            )
+        fresh = self._fresh  # a tick is not a fresh command
+        stale = float(t) - fresh[0] >= self._timeout
+        try:
+            st = self.step(t, np.zeros(4) if stale else fresh[1])
+        finally:
+            self._fresh = fresh
+        return st._replace(timed_out=True) if stale else st
 
     # ---------------------------------------------------------------------------------------------
     def run(self, t: Any, nubar_c: Any) -> ScalingStep:
@@ -349,5 +400,8 @@ class VelocityScaler:
             raise ValidationError(f"sample {k}: {msg}")
         held = status != 0
         self._faults += int(held.sum())
+        if self._timeout is not None and (~held).any():
+            last = int(np.flatnonzero(~held)[-1])
+            self._fresh = (float(tt[last]), c[last].copy())
         dt[held & (status >= K.BAD_DT)] = np.nan  # the time (or its interval) was invalid
         return ScalingStep(expand(out, six), *diag, dt, held, self._faults)

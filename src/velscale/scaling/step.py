@@ -45,6 +45,9 @@ class ScalingStep(NamedTuple):
         valid output instead. Always False for the pure laws.
     faults : int
         Invalid inputs held by the `VelocityScaler` since its last reset (0 for the pure laws).
+    timed_out : bool
+        True when `VelocityScaler.tick` found no fresh command for `timeout` seconds: the target was
+        0 and the output braked at the deceleration limits (always False for `step`).
     """
 
     nu_s: FloatArray
@@ -55,6 +58,7 @@ class ScalingStep(NamedTuple):
     dt: Any
     held: Any
     faults: int
+    timed_out: bool = False
 
     @property
     def amp_active(self) -> NDArray[np.bool_]:
