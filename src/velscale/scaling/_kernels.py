@@ -400,13 +400,14 @@ COMMAND, PREV_DT, MEMORY = 0, 1, 2
 
 @_kernel
 def valid(checks, c, prev, lim, dt):
-    """Branch-free validity test of one row (`status` names the reason when it fails)."""
+    """Branch-free validity test of one row of the paper's limits (`status` names the reason when it
+    fails, for any limits)."""
     ok = True
     for i in range(4):
         ok &= np.isfinite(c[i])
-    if checks == MEMORY:
+    if checks == MEMORY:  # the paper's symmetric box: `valid` serves the paper's batch loop only
         for i in range(4):
-            ok &= (prev[i] <= lim.nu_max[i]) & (prev[i] >= lim.nu_min[i])  # false for NaN too
+            ok &= abs(prev[i]) <= lim.nu_max[i]  # false for NaN too
     elif checks == PREV_DT:
         for i in range(4):
             ok &= np.isfinite(prev[i])

@@ -124,7 +124,8 @@ class ScalingLimits:
         extra = [floor, 1.0 if general else 0.0, 0.0, 0.0]
         packed = np.ascontiguousarray(np.stack([nu, a, 1.0 / nu, 1.0 / a, lo, d, db, extra]))
         packed.setflags(write=False)  # rows: the array fields of KernelLimits, then extra
-        kernel = KernelLimits(*packed[:7], floor, general)  # type: ignore[call-arg]
+        rows = dict(zip(KernelLimits._fields[:7], packed[:7], strict=True))
+        kernel = KernelLimits(**rows, a_floor=floor, general=general)
         for name in ("nu_max", "a_max", "nu_min", "a_decel", "deadband"):
             object.__setattr__(self, name, getattr(kernel, name))
         object.__setattr__(self, "kernel", kernel)

@@ -8,7 +8,9 @@ from __future__ import annotations
 from velscale.scaling.registry import _ALIASES, _LAWS, canonical_method
 
 METHOD_NAMES = ("I", "II", "saturation", "none")
-METHOD_CODES = {name: _LAWS[name].code for name in METHOD_NAMES}
+METHOD_CODES: dict[str, int] = {
+    name: code for name in METHOD_NAMES if (code := _LAWS[name].code) is not None
+}
 METHOD_ALIASES = dict(_ALIASES)
 
 __all__ = ["METHOD_ALIASES", "METHOD_CODES", "METHOD_NAMES", "canonical_method"]
