@@ -153,6 +153,10 @@ def per_call_cases(s: dict[str, Any]) -> dict[str, Callable[[int], Any]]:
         ),
         "saturation (scale_saturation)": lambda k: scale_saturation(c[k], prev[k], lim, dt[k]),
     }
+    cl, pl = [x.tolist() for x in c], [x.tolist() for x in prev]  # lists: not the fast path
+    cases["method I, lists in (the general path)"] = lambda k: scale_method_one(
+        cl[k], pl[k], lim, dt[k]
+    )
     b1 = VelocityScaler(lim, "I")
     b2 = VelocityScaler(lim, "II")
     cases["VelocityScaler.step, method I"] = lambda k: b1.step(t[k], c[k])

@@ -148,8 +148,8 @@ def scale_law(
     `scale_method_one` for the shapes, the errors and `ramp`.
     """
     law = get_law(method)
-    # The measured fast path of one float64 row of a built-in law (5× the general path,
-    # benchmarks/bench_scaling.py): straight to the one compiled call.
+    # The fast path of one float64 row of a built-in law, straight to the one compiled call (its
+    # benefit is measured in benchmarks/bench_scaling.py).
     if (
         type(nubar_c) is np.ndarray
         and type(nubar_s_prev) is np.ndarray
