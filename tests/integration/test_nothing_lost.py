@@ -563,9 +563,10 @@ def test_memory_guard_uses_the_memory_the_os_reports(
 def test_table3_memory_is_checked_before_allocating(
     capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    # 4 variants (I, II, I-blocks, II-qp) x 10^6 iterations x ~100 B
     monkeypatch.setenv("VELSCALE_MEMORY_AVAILABLE", "1e6")
     assert main(["table3", "--iterations", "1000000"]) == 1
-    assert "needs about 300 MB of memory but only 1 MB is available" in capsys.readouterr().err
+    assert "needs about 400 MB of memory but only 1 MB is available" in capsys.readouterr().err
 
 
 def test_cli_entry_imports_nothing_heavy_before_the_signal_handlers(tmp_path: Path) -> None:
