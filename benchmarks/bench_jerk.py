@@ -1,7 +1,8 @@
 """Benchmark of the jerk-limited law "I-jerk" (issue 11), side by side with method I and Ruckig.
 
 1. Per call (seeded samples, each call timed on its own, contenders interleaved in ten rounds, as in
-   `bench_scaling.py`): `JerkScaler.step` against `VelocityScaler.step` (method I), `scale_jerk`
+   `bench_scaling.py`): `VelocityScaler.step` with method "I-jerk" (the registered law) and the
+   standalone `JerkScaler.step` against `VelocityScaler.step` (method I), `scale_jerk`
    against `scale_method_one`, and Ruckig's velocity-interface `update` with the same jerk limits for
    context. Target: a step ≤ 2× method I's step.
 2. Time to reach a constant target from rest: seeded random limits and targets, the block sampled at
@@ -52,8 +53,13 @@ def per_call(n: int) -> dict[str, dict[str, float]]:
     dts = [float(d) for d in dt]
     b1 = VelocityScaler(lim1, "I")
     bj = JerkScaler(LIMITS)
+    bv = VelocityScaler(ScalingLimits(LIMITS.nu_max, LIMITS.a_max, j_max=LIMITS.j_max), "I-jerk")
     cases: dict[str, Any] = {
         "VelocityScaler.step, method I": (lambda k: b1.step(t[k], c[k]), lambda: b1.reset(0.0)),
+        "VelocityScaler.step, method I-jerk": (
+            lambda k: bv.step(t[k], c[k]),
+            lambda: bv.reset(0.0),
+        ),
         "JerkScaler.step (I-jerk)": (lambda k: bj.step(t[k], c[k]), lambda: bj.reset(0.0)),
         "scale_method_one (pure law)": (
             lambda k: scale_method_one(c[k], prev[k], lim1, dts[k]),
@@ -264,7 +270,8 @@ def main(argv: list[str] | None = None) -> int:
             f"| {name} | {st['mean']:.2f} | {st['std']:.2f} | {st['median']:.2f} | "
             f"{st['p99']:.2f} | {st['max']:.1f} | {st['median'] / base:.2f} |"
         )
-    step_ratio = stats["JerkScaler.step (I-jerk)"]["median"] / base
+    step_ratio = stats["VelocityScaler.step, method I-jerk"]["median"] / base
+    standalone = stats["JerkScaler.step (I-jerk)"]["median"] / base
     law_ratio = stats["scale_jerk (pure law, rest memory)"]["median"] / base_law
 
     print("\n### time to reach a constant target (sampled at 1 ms; jitter = ±dt fraction)\n")
@@ -290,8 +297,9 @@ def main(argv: list[str] | None = None) -> int:
 
     print("\n### targets (issue 11)\n")
     checks = [
-        ("JerkScaler.step ≤ 2× VelocityScaler.step (method I)", step_ratio <= 2.0,
-         f"{step_ratio:.2f}×"),
+        ("VelocityScaler.step I-jerk ≤ 2× method I", step_ratio <= 2.0, f"{step_ratio:.2f}×"),
+        ("JerkScaler.step ≤ 2× VelocityScaler.step (method I)", standalone <= 2.0,
+         f"{standalone:.2f}×"),
         ("scale_jerk ≤ 2× scale_method_one (pure laws)", law_ratio <= 2.0, f"{law_ratio:.2f}×"),
         ("time to target ≤ 1.1× Ruckig phase-synchronised (worst case)",
          0.0 < worst_phase <= 1.1, f"{worst_phase:.4f}×"),

@@ -53,8 +53,8 @@ def test_method_names(name: str, code: str) -> None:
 def test_unknown_method_and_option() -> None:
     with pytest.raises(
         ValidationError,
-        match=r"method = 'III' must be one of 'I', 'II', 'saturation', 'none' \(case-insensitive; "
-        r"aliases: 1, one, method-i, 2, two, method-ii, sat\)",
+        match=r"method = 'III' must be one of 'I', 'II', 'saturation', 'none', 'I-jerk' "
+        r"\(case-insensitive; aliases: 1, one, method-i, 2, two, method-ii, sat, jerk\)",
     ):
         VelocityScaler(LIM, "III")
     with pytest.raises(ValidationError, match=r"on_invalid = 'ignore' must be 'raise' or 'hold'"):

@@ -27,9 +27,14 @@ API
 `ScalingStep`
     The immutable record of a step: ``nu_s`` and the diagnostics ``s_v``, ``s_a``, masks of active
     limits, ``dt``, ``held``, ``faults``.
-`register_law`, `get_law`, `canonical_method`, `scale_law`
+`register_law`, `get_law`, `canonical_method`, `law_names`, `scale_law`
     The registry of laws (`velscale.scaling.registry`): a law is a value, found by its name or an
-    alias ("I", "ii", "2", "sat", ...); `register_law` adds one, which every caller then accepts.
+    alias ("I", "ii", "2", "sat", "jerk", ...); `register_law` adds one, which every caller then
+    accepts.
+`scale_jerk`, `JerkLimits`
+    The jerk-limited law "I-jerk" (issue 11, `velscale.scaling.jerk`; not in the paper): method I's
+    direction with |a_is(t) − a_is(t − τ_s)| ≤ j_im τ_s; memory (ν̄_s, a_s). In the block:
+    ``VelocityScaler(ScalingLimits(..., j_max=...), "I-jerk")``.
 
 The maths of each law exists once, as a compiled kernel in `velscale.scaling._kernels`; everything
 here calls it. This package imports nothing from the rest of velscale except errors and validation.
@@ -38,19 +43,32 @@ here calls it. This package imports nothing from the rest of velscale except err
 from velscale.scaling.laws import scale_law, scale_method_one, scale_method_two, scale_saturation
 from velscale.scaling.limits import ScalingLimits, limits_from_mapping
 from velscale.scaling.qp import scale_method_two_qp
-from velscale.scaling.registry import Law, canonical_method, get_law, register_law
+from velscale.scaling.registry import (
+    Law,
+    LawBlock,
+    canonical_method,
+    get_law,
+    law_names,
+    register_law,
+)
 from velscale.scaling.scaler import VelocityScaler
 from velscale.scaling.step import ScalingStep
 
+from velscale.scaling.jerk import JerkLimits, scale_jerk  # isort: skip (after ScalingLimits)
+
 __all__ = [
+    "JerkLimits",
     "Law",
+    "LawBlock",
     "ScalingLimits",
     "ScalingStep",
     "VelocityScaler",
     "canonical_method",
     "get_law",
+    "law_names",
     "limits_from_mapping",
     "register_law",
+    "scale_jerk",
     "scale_law",
     "scale_method_one",
     "scale_method_two",

@@ -249,3 +249,69 @@ def law_row(lim3, c, prev, prev_rate, dt, out, out_rate):  # type: ignore[no-unt
             return STATUS_RATE + 8 + i, 1.0, 1.0, 0, 0
     s_v, s_a, amp, rate = jerk_row(c, prev, prev_rate, kernel_limits(lim3), dt, out, out_rate)
     return STATUS_OK, s_v, s_a, amp, rate
+
+
+# ---------------------------------------------------------------------------------------------------
+# The entries of `velscale.scaling.VelocityScaler(method="I-jerk")` (the registry's `LawBlock`).
+# ---------------------------------------------------------------------------------------------------
+
+#: Length of the block's state vector: [t_prev, ν̄_s (4), a_s (4)] (the registry's memory record
+#: ("nu_s", "a_s") after the time).
+STATE_SIZE = 9
+
+
+@_kernel
+def _block_step(lim3, state, c, t, hold, out):  # type: ignore[no-untyped-def]
+    """One sample of the block: ``(status, s_v, s_a, amp, rate, dt)``, the statuses of
+    `velscale.scaling._kernels` (1 + i: c[i] not finite; `STATUS_BAD_TIME`; `STATUS_BAD_DT`).
+
+    On an invalid sample the memory (ν̄_s, a_s) is kept; with `hold`, `out` gets the last output
+    ν̄_s and the clock advances when t and its interval are valid (as for the other laws).
+    """
+    dt = t - state[0]
+    time_ok = np.isfinite(t) and dt > 0.0
+    dt_good = time_ok and dt_ok(lim3, dt)
+    st = STATUS_OK
+    for i in range(4):
+        if not np.isfinite(c[i]):
+            st = 1 + i
+            break
+    if st == STATUS_OK and not dt_good:
+        st = STATUS_BAD_TIME if not time_ok else STATUS_BAD_DT
+    if st != STATUS_OK:
+        if hold:
+            for i in range(4):
+                out[i] = state[1 + i]
+            if dt_good:
+                state[0] = t
+        return st, 1.0, 1.0, 0, 0, dt
+    rate_out = np.empty(4)
+    s_v, s_a, amp, rate = jerk_row(
+        c, state[1:5], state[5:9], kernel_limits(lim3), dt, out, rate_out
+    )
+    state[0] = t
+    for i in range(4):
+        state[1 + i] = out[i]
+        state[5 + i] = rate_out[i]
+    return STATUS_OK, s_v, s_a, amp, rate, dt
+
+
+@njit(error_model="numpy")
+def block_step(law, lim3, state, c, t, hold, out):  # type: ignore[no-untyped-def]
+    """`_block_step` with the argument list of `velscale.scaling._entries.scaler_step` (`law` is
+    not read: the law is this file's), so that `VelocityScaler.step` calls either the same way.
+    `lim3` is `ScalingLimits.jerk_packed`, `state` (9,) = [t_prev, ν̄_s, a_s]."""
+    return _block_step(lim3, state, c, t, hold, out)
+
+
+@njit(error_model="numpy")
+def block_run(law, lim3, state, c, t, hold, out, diag, st, dt):  # type: ignore[no-untyped-def]
+    """`block_step` over a time-major sequence, as `velscale.scaling._entries.scaler_run`: returns
+    -1, or the index of the first invalid sample when `hold` is false (later ones not computed)."""
+    for k in range(c.shape[0]):
+        st[k], diag.s_v[k], diag.s_a[k], diag.amp[k], diag.rate[k], dt[k] = _block_step(
+            lim3, state, c[k], t[k], hold, out[k]
+        )
+        if st[k] != STATUS_OK and not hold:
+            return k
+    return -1

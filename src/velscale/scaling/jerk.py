@@ -81,24 +81,32 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
-from velscale._validate import FloatArray, finite_array, finite_scalar, positive_vector
+from velscale._validate import FloatArray, finite_scalar, positive_vector
 from velscale.errors import ValidationError
-from velscale.scaling import ScalingLimits
 from velscale.scaling import _jerk as JK
+from velscale.scaling._jerk_support import (
+    JerkStep,
+    _check_dt,
+    _dt_message,
+    _real,
+    _reject_bool,
+    _vec4,
+    block_limits,
+    check_memory,
+)
+from velscale.scaling.limits import (
+    AXES,
+    JERK_UNITS,
+    RATE_UNITS,
+    VELOCITY_UNITS,
+    ScalingLimits,
+)
 
-__all__ = ["JerkLimits", "JerkScaler", "JerkStep", "scale_jerk"]
-
-AXES = ("u", "p", "q", "r")
-VELOCITY_UNITS = ("m/s", "rad/s", "rad/s", "rad/s")
-RATE_UNITS = ("m/s^2", "rad/s^2", "rad/s^2", "rad/s^2")
-JERK_UNITS = ("m/s^3", "rad/s^3", "rad/s^3", "rad/s^3")
-#: Relative slack of the check that a given memory is stoppable at the walls (round-off of (J3)).
-WALL_SLACK = JK.WALL_SLACK
-_ULPS = JK._ULPS
+__all__ = ["JerkLimits", "JerkScaler", "JerkStep", "check_memory", "scale_jerk"]
 
 _ndarray = np.ndarray
 _F64 = np.dtype(np.float64)
@@ -167,12 +175,16 @@ class JerkLimits:
         object.__setattr__(self, "_lim3", lim3)
 
     @classmethod
-    def from_scaling(cls, limits: ScalingLimits, j_max: Any) -> JerkLimits:
-        """The limits of a `velscale.scaling.ScalingLimits` plus a jerk bound `j_max` [m/s³, rad/s³]."""
+    def from_scaling(cls, limits: ScalingLimits, j_max: Any = None) -> JerkLimits:
+        """The limits of a `velscale.scaling.ScalingLimits` plus a jerk bound `j_max` [m/s³, rad/s³]
+        (default: ``limits.j_max``, which must then be given)."""
         if not isinstance(limits, ScalingLimits):
             raise ValidationError(
                 f"limits must be a velscale.scaling.ScalingLimits, got {type(limits).__name__}"
             )
+        if j_max is None:
+            block_limits(limits)
+            j_max = limits.j_max
         return cls(limits.nu_max, limits.a_max, j_max)
 
     @property
@@ -192,159 +204,22 @@ class JerkLimits:
         )
 
 
-def _reject_bool(name: str, value: Any, units: tuple[str, ...]) -> None:
-    vals = value if isinstance(value, list | tuple) else [value]
-    for i, v in enumerate(vals):
-        if isinstance(v, bool | np.bool_ | complex | np.complexfloating):
-            where = f"{name}[{i}]" if isinstance(value, list | tuple) else name
-            raise ValidationError(f"{where} = {v!r} must be a real number ({units[i % 4]})")
-    if isinstance(value, np.ndarray) and value.dtype.kind in ("b", "c"):
-        raise ValidationError(f"{name} must be a real array, got dtype {value.dtype} ({units[0]})")
-
-
-class JerkStep(NamedTuple):
-    """Result of one "I-jerk" sample (or a batch, or a sequence of them); a new, immutable record.
-
-    Attributes
-    ----------
-    nu_s : numpy.ndarray, shape (..., 4)
-        Scaled command ν̄_s = [u, p, q, r], [m/s, rad/s].
-    a_s : numpy.ndarray, shape (..., 4)
-        Its rate a_s = (ν̄_s − ν̄_s(t − τ_s))/τ_s, the memory for the next sample, [m/s², rad/s²].
-    s_v : float or numpy.ndarray, shape (...)
-        Amplitude factor of eq. (14) in (0, 1].
-    s_a : float or numpy.ndarray, shape (...)
-        Planned progress σ' τ_s along Δ* (J2): ν̄_s = ν̄_s(t − τ_s) + s_a Δ* while the rate lies along
-        Δ*; ≤ 0 while a rate pointing away is braked.
-    amp_mask : int or numpy.ndarray, shape (...)
-        Bit i set when |ν_ic| > ν_im (eq. 9) on reduced axis i.
-    rate_mask : int or numpy.ndarray, shape (...)
-        Bit i set when axis i did not reach ν*_ic this sample (a rate, jerk or braking bound held it).
-    dt : float or numpy.ndarray, shape (...)
-        Interval τ_s used, s.
-    """
-
-    nu_s: FloatArray
-    a_s: FloatArray
-    s_v: Any
-    s_a: Any
-    amp_mask: Any
-    rate_mask: Any
-    dt: Any
-
-    def __eq__(self, other: object) -> bool:
-        return self is other
-
-    def __ne__(self, other: object) -> bool:
-        return self is not other
-
-    def __hash__(self) -> int:
-        return id(self)
-
-
 # --------------------------------------------------------------------------------------------------
 # validation
 # --------------------------------------------------------------------------------------------------
 
 
 def _check_limits(limits: Any) -> JerkLimits:
+    if isinstance(limits, ScalingLimits) and limits.j_max is not None:
+        block_limits(limits)  # none of issue 8's fields
+        return JerkLimits(limits.nu_max, limits.a_max, limits.j_max)
     if not isinstance(limits, JerkLimits):
+        got = type(limits).__name__ + (" without j_max" if isinstance(limits, ScalingLimits) else "")
         raise ValidationError(
-            f"limits must be a velscale.scaling.jerk.JerkLimits, got {type(limits).__name__}"
+            "limits must be a velscale.scaling.jerk.JerkLimits or a velscale.scaling.ScalingLimits "
+            f"with j_max, got {got}"
         )
     return limits
-
-
-def _real(name: str, value: Any, unit: str) -> FloatArray:
-    raw = np.asarray(value)
-    if raw.dtype.kind in ("b", "c"):
-        raise ValidationError(f"{name} must be real numbers, got dtype {raw.dtype} ({unit})")
-    return finite_array(name, raw, unit=unit)
-
-
-def _vec4(name: str, value: Any, unit: str) -> FloatArray:
-    arr = _real(name, value, unit)
-    if arr.ndim == 0 or arr.shape[-1] != 4:
-        raise ValidationError(f"{name} must have shape (..., 4) [u, p, q, r], got {arr.shape}")
-    return arr
-
-
-def _where(name: str, idx: tuple[int, ...]) -> str:
-    return f"{name}[{', '.join(str(i) for i in idx)}]"
-
-
-def check_memory(
-    limits: JerkLimits, nu: FloatArray, rate: FloatArray, names: tuple[str, str]
-) -> None:
-    """Reject a memory (ν̄_s, a_s) the law cannot continue from (arrays (..., 4), finite).
-
-    Rules: |ν_is| ≤ ν_im (eq. 9); |a_is| ≤ a_im (eq. 10); the rate can stop before the wall it points
-    to, a_is² ≤ 2 j_im (ν_im − sign(a_is) ν_is) (J3), up to a relative slack `WALL_SLACK` and 4 ulp
-    of ν_im in the distance.
-    """
-    nu_name, rate_name = names
-    m, a, j = limits.nu_max, limits.a_max, limits.j_max
-    bad = np.abs(nu) > m
-    if bad.any():
-        idx = tuple(int(i) for i in np.argwhere(bad)[0])
-        i = idx[-1]
-        raise ValidationError(
-            f"{_where(nu_name, idx)} = {float(nu[idx])!r} must lie in the amplitude box "
-            f"[-{float(m[i])!r}, {float(m[i])!r}] ({AXES[i]}, {VELOCITY_UNITS[i]}; eq. 9)"
-        )
-    bad = np.abs(rate) > a
-    if bad.any():
-        idx = tuple(int(i) for i in np.argwhere(bad)[0])
-        i = idx[-1]
-        raise ValidationError(
-            f"{_where(rate_name, idx)} = {float(rate[idx])!r} must lie in [-{float(a[i])!r}, "
-            f"{float(a[i])!r}] ({AXES[i]}, {RATE_UNITS[i]}; eq. 10)"
-        )
-    room = m - np.sign(rate) * nu  # distance to the wall the rate points to
-    # slack: relative WALL_SLACK plus 4 ulp of ν_im (a block output at the wall is exact to an ulp)
-    bad = rate * rate > 2.0 * j * (room + _ULPS * m) * (1.0 + WALL_SLACK)
-    if bad.any():
-        idx = tuple(int(i) for i in np.argwhere(bad)[0])
-        i = idx[-1]
-        raise ValidationError(
-            f"{_where(rate_name, idx)} = {float(rate[idx])!r} cannot stop before the amplitude limit: "
-            f"rate^2 must be <= 2 j_max (nu_max - |nu|) = {float(2.0 * j[i] * room[idx])!r} "
-            f"({AXES[i]}, {RATE_UNITS[i]}; with {nu_name} = {float(nu[idx])!r} {VELOCITY_UNITS[i]})"
-        )
-
-
-def _dt_message(label: str, dt: float, limits: JerkLimits) -> str | None:
-    if not (math.isfinite(dt) and dt > 0.0):
-        return f"{label} = {dt!r} must be finite and > 0 (s)"
-    if dt < JK.TINY:
-        return f"{label} = {dt!r} must be >= {JK.TINY!r} (s; a normal float)"
-    for name, arr, units in (
-        ("a_max", limits.a_max, VELOCITY_UNITS),
-        ("j_max", limits.j_max, RATE_UNITS),
-    ):
-        for i, v in enumerate(arr.tolist()):
-            if not v * dt >= JK.TINY:
-                return (
-                    f"{label} = {dt!r} s: {name}[{i}]*dt = {v * dt!r} must be >= {JK.TINY!r} "
-                    f"({units[i]}; a normal float)"
-                )
-    return None
-
-
-def _check_dt(dt: Any, limits: JerkLimits) -> FloatArray:
-    raw = np.asarray(dt)
-    if raw.dtype.kind in ("b", "c"):
-        raise ValidationError(f"dt must be real numbers, got dtype {raw.dtype} (s)")
-    d = np.asarray(raw, dtype=np.float64)
-    flat = d.reshape(-1)
-    for k in range(flat.shape[0]):
-        msg = _dt_message("dt", float(flat[k]), limits)
-        if msg is not None:
-            if d.ndim:
-                idx = tuple(int(i) for i in np.unravel_index(k, d.shape))
-                msg = msg.replace("dt =", f"{_where('dt', idx)} =", 1)
-            raise ValidationError(msg)
-    return d
 
 
 # --------------------------------------------------------------------------------------------------
@@ -366,7 +241,9 @@ def scale_jerk(
     rate_prev : array_like, shape (..., 4)
         Previous rate a_s(t − τ_s) [m/s², rad/s²]: inside the rate box and stoppable before the
         amplitude walls (see `check_memory`); zeros from rest.
-    limits : JerkLimits
+    limits : JerkLimits or ScalingLimits
+        A `velscale.scaling.ScalingLimits` must have ``j_max`` (and none of issue 8's nu_min,
+        a_decel, deadband); a `JerkLimits` takes the one-row fast path.
     dt : float or array_like, shape (...)
         Interval τ_s, s (eq. 13); finite, with dt, a_im dt and j_im dt normal floats.
 

@@ -175,6 +175,11 @@ def scale_law(
 def _scale(
     law: Law, nubar_c: Any, nubar_s_prev: Any, limits: Any, dt: Any, ramp: bool = False
 ) -> ScalingStep:
+    if law.block is not None:  # memory beyond ν̄_s (e.g. "I-jerk"): not the common signature
+        raise ValidationError(
+            f"method = {law.name!r} keeps the memory {law.memory_fields!r}, not only the previous "
+            f"output: the pure laws cannot take it; use {law.block.pure} or VelocityScaler"
+        )
     b = prepare(law, nubar_c, nubar_s_prev, limits, dt)
     checks = _checks(law, nubar_s_prev, dt, bool(ramp))
     dt_rec = None if dt is None and not law.memory else b.dt_out()

@@ -20,6 +20,7 @@ from velscale.scaling._kernels import TINY, KernelLimits
 
 __all__ = [
     "AXES",
+    "JERK_UNITS",
     "RATE_UNITS",
     "TINY",
     "VELOCITY_UNITS",
@@ -33,6 +34,7 @@ AXES = ("u", "p", "q", "r")
 #: Units of ν̄ and of its rate, per reduced axis.
 VELOCITY_UNITS = ("m/s", "rad/s", "rad/s", "rad/s")
 RATE_UNITS = ("m/s^2", "rad/s^2", "rad/s^2", "rad/s^2")
+JERK_UNITS = ("m/s^3", "rad/s^3", "rad/s^3", "rad/s^3")
 
 
 @dataclass(frozen=True, slots=True, eq=False, init=False)
@@ -56,11 +58,20 @@ class ScalingLimits:
     deadband : float or array_like, shape (4,), optional
         |ν_ic| ≤ deadband_i is taken as 0 before the limits, 0 ≤ deadband_i < min(nu_max_i, −nu_min_i);
         default 0.
+    j_max : float or array_like, shape (4,), optional
+        Jerk bounds j_im > 0 of the law "I-jerk", |a_is(t) − a_is(t − τ_s)| ≤ j_im τ_s
+        (`velscale.scaling.jerk`; issue 11, not in the paper), [m/s³, rad/s³]. Required by "I-jerk",
+        not read by the other laws; default None.
 
     Attributes
     ----------
     nu_max, a_max, nu_min, a_decel, deadband : numpy.ndarray, shape (4,)
         Read-only float64 copies.
+    j_max : numpy.ndarray, shape (4,), or None
+        Read-only float64 copy, or None when not given.
+    jerk_packed : numpy.ndarray, shape (3, 4), or None
+        [ν_m; a_m; j_m], read-only: the limits as the compiled "I-jerk" entries take them
+        (`velscale.scaling._jerk`); None without `j_max`.
     kernel : KernelLimits
         The record compiled callers pass to the row kernels (`velscale.scaling._kernels.apply_law`).
     packed : numpy.ndarray, shape (8, 4)
@@ -85,8 +96,10 @@ class ScalingLimits:
     nu_min: FloatArray
     a_decel: FloatArray
     deadband: FloatArray
+    j_max: FloatArray | None
     kernel: KernelLimits = field(repr=False)
     packed: FloatArray = field(repr=False)
+    jerk_packed: FloatArray | None = field(repr=False)
 
     def __init__(
         self,
@@ -96,6 +109,7 @@ class ScalingLimits:
         nu_min: ArrayLike | None = None,
         a_decel: ArrayLike | None = None,
         deadband: ArrayLike | None = None,
+        j_max: ArrayLike | None = None,
     ) -> None:
         nu = _limit_vector("nu_max", nu_max, VELOCITY_UNITS)
         a = _limit_vector("a_max", a_max, RATE_UNITS)
@@ -130,6 +144,14 @@ class ScalingLimits:
             object.__setattr__(self, name, getattr(kernel, name))
         object.__setattr__(self, "kernel", kernel)
         object.__setattr__(self, "packed", packed)
+        jerk = None
+        if j_max is not None:
+            jerk = np.ascontiguousarray(
+                np.stack([nu, a, _limit_vector("j_max", j_max, JERK_UNITS)])
+            )
+            jerk.setflags(write=False)
+        object.__setattr__(self, "j_max", None if jerk is None else jerk[2])
+        object.__setattr__(self, "jerk_packed", jerk)
 
     @property
     def rate_floors(self) -> FloatArray:
@@ -164,6 +186,8 @@ class ScalingLimits:
                 f", nu_min={self.nu_min.tolist()}, a_decel={self.a_decel.tolist()}, "
                 f"deadband={self.deadband.tolist()}"
             )
+        if self.j_max is not None:
+            text += f", j_max={self.j_max.tolist()}"
         return text + ")"
 
 
@@ -262,14 +286,16 @@ def check_dt(dt: Any, a_max: FloatArray, label: str = "dt") -> FloatArray:
 
 
 #: Keys of a limits table (TOML or JSON; issue 9's limits file), in the order they are documented.
-LIMIT_KEYS = ("axes", "units", "nu_max", "nu_min", "a_max", "a_decel", "deadband", "groups")
+LIMIT_KEYS = (
+    "axes", "units", "nu_max", "nu_min", "a_max", "a_decel", "deadband", "j_max", "groups",
+)  # fmt: skip
 
 
 def limits_from_mapping(data: Any, *, where: str = "limits") -> ScalingLimits:
     """`ScalingLimits` from a table such as ``{"nu_max": [1, 0.5, 0.5, 0.5], "a_max": 2}``.
 
     The one reader of a limits table for every caller (CLI flags, scenario TOML, a limits file). Keys:
-    ``nu_max`` and ``a_max`` (required), ``nu_min``, ``a_decel``, ``deadband`` (as in
+    ``nu_max`` and ``a_max`` (required), ``nu_min``, ``a_decel``, ``deadband``, ``j_max`` (as in
     `ScalingLimits`), ``axes`` and ``units`` (optional; must name the reduced axes [u, p, q, r] and
     their units m/s, rad/s: other axis sets are not supported yet) and ``groups`` (norm groups: not
     supported yet, so it must be absent or empty).
@@ -309,7 +335,7 @@ def limits_from_mapping(data: Any, *, where: str = "limits") -> ScalingLimits:
         )
     if data.get("groups"):
         raise ValidationError(f"{where}.groups: norm groups are not supported yet (leave it empty)")
-    kwargs = {k: data[k] for k in ("nu_min", "a_decel", "deadband") if k in data}
+    kwargs = {k: data[k] for k in ("nu_min", "a_decel", "deadband", "j_max") if k in data}
     try:
         return ScalingLimits(data["nu_max"], data["a_max"], **kwargs)
     except ValidationError as exc:

@@ -13,17 +13,61 @@ A row kernel has the signature ``row(c, prev, lim, dt, out) -> (s_v, s_a, amp_ma
 (``lim.nu_max[i]``, ``lim.a_max[i]``, their reciprocals ``lim.inv_nu_max[i]``, ``lim.inv_a_max[i]``),
 `dt` the interval τ_s, s. The inputs are validated before the call (finite; with memory, `prev` in D_ν
 and dt satisfying the interval rule); the kernel writes ν̄_s into `out` (see ``docs/extending.md``).
+
+*Memory.* A law's memory is a record of 4-vectors kept by the stateful block after the time of the
+previous sample, named by `Law.memory_fields`: ``("nu_s",)`` (the previous output) for every law with
+the row signature above, ``("nu_s", "a_s")`` for "I-jerk", which also keeps the previous rate
+(issue 11). The block's state vector is [t_prev, *fields] (``1 + 4 len(memory_fields)`` floats). A
+law whose memory is more than ν̄_s cannot use the common row signature: it brings its own compiled
+block entries (`LawBlock`) and is not available through the pure `scale_law` (it has its own pure
+form, e.g. `velscale.scaling.jerk.scale_jerk`). Such a law has no `code`: the compiled cascade's
+`apply_law` does not know it.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 from velscale.errors import ValidationError
+from velscale.scaling import _jerk as JK
+from velscale.scaling import _jerk_support as JS
 from velscale.scaling import _kernels as K
 
-__all__ = ["Law", "canonical_method", "get_law", "law_names", "register_law"]
+__all__ = ["Law", "LawBlock", "canonical_method", "get_law", "law_names", "register_law"]
+
+
+class LawBlock(NamedTuple):
+    """The stateful block's entries of a law whose memory is more than ν̄_s (e.g. "I-jerk").
+
+    Attributes
+    ----------
+    step : numba dispatcher
+        ``step(law, lim, state, c, t, hold, out) -> (status, s_v, s_a, amp, rate, dt)``, the argument
+        list and statuses of `velscale.scaling._entries.scaler_step` (`law` is not read; `state` has
+        ``1 + 4 len(Law.memory_fields)`` entries).
+    run : numba dispatcher
+        ``run(law, lim, state, c, t, hold, out, diag, status, dt) -> int``, as
+        `velscale.scaling._entries.scaler_run`.
+    limits : callable
+        ``limits(scaling_limits) -> lim``: checks that the law can use the `ScalingLimits` (a
+        `ValidationError` naming the missing or unsupported field) and returns what the entries take.
+    check_memory : callable
+        ``check_memory(scaling_limits, nu_s, a_s, names)``: rejects a memory the law cannot continue
+        from (`reset`, `set_limits`), naming the entry, the rule and the unit.
+    dt_message : callable
+        ``dt_message(label, dt, scaling_limits) -> str | None``: the interval rule's message.
+    pure : str
+        The law's own pure form (``scale_law`` cannot take the memory), for messages.
+    """
+
+    step: Any
+    run: Any
+    limits: Callable[[Any], Any]
+    check_memory: Callable[..., None]
+    dt_message: Callable[[str, float, Any], str | None]
+    pure: str
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -44,7 +88,14 @@ class Law:
     aliases : tuple of str
         Other accepted spellings (compared after ``str.strip().lower()``).
     code : int or None
-        Code of a built-in law for `velscale.scaling._kernels.apply_law`; None for a user's law.
+        Code of a built-in law for `velscale.scaling._kernels.apply_law`; None for a user's law and
+        for a law with a `block`.
+    memory_fields : tuple of str
+        The stateful block's memory record after the time (module notes): ``("nu_s",)``, or
+        ``("nu_s", "a_s")`` for a law that also keeps its previous rate.
+    block : LawBlock or None
+        The law's own block entries when its memory is more than ν̄_s; None: the common entries of
+        `velscale.scaling._entries` with `row` or `code`.
     """
 
     name: str
@@ -53,6 +104,13 @@ class Law:
     limit_fields: tuple[str, ...]
     aliases: tuple[str, ...] = ()
     code: int | None = None
+    memory_fields: tuple[str, ...] = ("nu_s",)
+    block: LawBlock | None = None
+
+    @property
+    def state_size(self) -> int:
+        """Length of the stateful block's state vector [t_prev, *memory_fields]."""
+        return 1 + 4 * len(self.memory_fields)
 
     @property
     def kernel_arg(self) -> Any:
@@ -137,7 +195,7 @@ def _jit_disabled() -> bool:
 def unregister_law(name: str) -> None:
     """Remove a user's law (built-in laws stay); for tests and interactive sessions."""
     law = get_law(name)
-    if law.code is not None:
+    if law.code is not None or law.name in _BUILT_IN:
         raise ValidationError(f"the built-in law {law.name!r} cannot be removed")
     del _LAWS[law.name]
     for key in [k for k, v in _ALIASES.items() if v == law.name]:
@@ -176,6 +234,8 @@ def law_names() -> tuple[str, ...]:
     return tuple(_LAWS)
 
 
+_BUILT_IN = frozenset({"I", "II", "saturation", "none", "I-jerk"})
+
 for _name, _row, _memory, _fields, _aliases in (
     ("I", K.method_one, True, ("nu_max", "a_max"), ("1", "one", "method-i")),
     ("II", K.method_two, True, ("nu_max", "a_max"), ("2", "two", "method-ii")),
@@ -192,3 +252,25 @@ for _name, _row, _memory, _fields, _aliases in (
             code=K.BUILTIN_CODES[_name],
         )
     )
+
+#: "I-jerk" (issue 11; a law of this project, not of the paper): method I's direction plus a jerk
+#: bound, memory (ν̄_s, a_s); `row` is `velscale.scaling._jerk.jerk_row` (its own signature, with the
+#: previous rate), the block calls `block`, the pure form is `velscale.scaling.jerk.scale_jerk`.
+_add(
+    Law(
+        name="I-jerk",
+        row=JK.jerk_row,
+        memory=True,
+        limit_fields=("nu_max", "a_max", "j_max"),
+        aliases=("jerk",),
+        memory_fields=("nu_s", "a_s"),
+        block=LawBlock(
+            step=JK.block_step,
+            run=JK.block_run,
+            limits=JS.block_limits,
+            check_memory=JS.check_memory,
+            dt_message=JS.dt_message,
+            pure="velscale.scaling.scale_jerk",
+        ),
+    )
+)

@@ -1,6 +1,7 @@
 """`VelocityScaler`, the stateful scaling block that sits between the kinematic and dynamic loops.
 
-It keeps the previous output ν̄_s(t − τ_s) and the time of the previous sample, takes *absolute* time
+It keeps the previous output ν̄_s(t − τ_s) (and, for "I-jerk", the previous rate a_s: the law's memory
+record, `velscale.scaling.registry.Law.memory_fields`) and the time of the previous sample, takes *absolute* time
 and derives τ_s = t − t_prev itself (eq. 13, Remark 3), so a jittery or varying sampling interval
 needs no special handling. The law is the same compiled kernel the pure functions call; the
 validation of a sample (finite command, increasing time) is folded into that call.
@@ -16,9 +17,9 @@ from velscale._validate import FloatArray, finite_scalar
 from velscale.errors import ValidationError
 from velscale.scaling import _entries as E
 from velscale.scaling import _kernels as K
-from velscale.scaling._axes import box_message, entry_message, expand, reduced
+from velscale.scaling._axes import REDUCED_INDEX, box_message, entry_message, expand, reduced
 from velscale.scaling.laws import check_limits
-from velscale.scaling.limits import ScalingLimits, dt_message, real_array
+from velscale.scaling.limits import AXES, RATE_UNITS, ScalingLimits, dt_message, real_array
 from velscale.scaling.registry import get_law
 from velscale.scaling.step import ScalingStep
 
@@ -50,9 +51,11 @@ class VelocityScaler:
     method : str
         A law of `velscale.scaling.registry`: method I (eq. 14-19, `scale_method_one`), method II
         (eq. 20-22 corrected, `scale_method_two`), per-component saturation (`scale_saturation`, no
-        rate limit), "none" (ν̄_s = ν̄_c, for debugging) or a law added with `register_law`.
-        Case-insensitive, with the aliases of `velscale.scaling.canonical_method`
-        ("1", "one", "method-I", "2", "two", "method-II", "sat").
+        rate limit), "none" (ν̄_s = ν̄_c, for debugging), "I-jerk" (method I's direction plus the
+        jerk bound ``limits.j_max``, memory (ν̄_s, a_s); `velscale.scaling.jerk`, issue 11) or a law
+        added with `register_law`. Case-insensitive, with the aliases of
+        `velscale.scaling.canonical_method` ("1", "one", "method-I", "2", "two", "method-II", "sat",
+        "jerk").
     on_invalid : {"raise", "hold"}
         What `step` and `run` do with an invalid sample (a non-finite command, also v or w of a
         6-vector, a wrong shape, a time that is not finite or not later than the previous one, an
@@ -60,7 +63,10 @@ class VelocityScaler:
         raises a `velscale.errors.ValidationError` and leaves the state untouched. "hold" — for
         real-time loops that must not stop — returns the last valid output (which satisfies both
         limits), sets ``held`` and increments ``faults`` in the record; a valid time (with a valid
-        interval) still advances the clock.
+        interval) still advances the clock. The memory is unchanged by a held sample; for "I-jerk"
+        that includes the rate a_s, so the next valid sample continues from (ν̄_s, a_s): amplitude
+        and rate limits hold at every sample, the jerk bound not across a held sample (the output
+        stood still for it).
     t0 : float
         Time of the initial output, s (see `reset`).
     timeout : float, optional
@@ -69,12 +75,24 @@ class VelocityScaler:
         None (default): the block keeps no command and `tick` is not available.
     nubar_s0 : array_like, shape (4,) or (6,), optional
         Initial output ν̄_s(t0), inside D_ν; default zeros.
+    rate0 : array_like, shape (4,) or (6,), optional
+        Initial rate a_s(t0) of "I-jerk" (see `reset`); default zeros.
+
+    Raises
+    ------
+    velscale.errors.ValidationError
+        An unknown method, bad limits for the law (e.g. "I-jerk" without ``j_max``), a bad option
+        or initial memory.
 
     Notes
     -----
     *6-vectors.* `step`, `run` and `reset` accept ν = [u, v, w, p, q, r] as well as
     ν̄ = [u, p, q, r]; the record then carries a 6-vector with v = w = 0 (the vehicle is not commanded
     in sway and heave, paper eq. 6-8). Internally the state is always the reduced 4-vector.
+
+    *"I-jerk".* ``ScalingStep.s_a`` is then the planned progress σ' τ_s along Δ* and ``rate_mask``
+    marks the axes that did not reach ν̄*_c (`velscale.scaling.jerk.JerkStep`); the rate is
+    `rate_s`. Row by row the block equals `velscale.scaling.jerk.scale_jerk` bit for bit.
 
     Examples
     --------
@@ -109,21 +127,28 @@ class VelocityScaler:
         t0: float = 0.0,
         nubar_s0: Any = None,
         timeout: float | None = None,
+        rate0: Any = None,
     ) -> None:
         self._limits = check_limits(limits)
-        self._law = get_law(method)
-        self._row = self._law.kernel_arg  # what the compiled step takes for this law
-        builtin = self._law.code is not None
-        self._step = E.scaler_step if builtin else E.scaler_step_with
-        self._run = E.scaler_run if builtin else E.scaler_run_with
+        self._law = law = get_law(method)
+        if law.block is None:
+            self._row = law.kernel_arg  # what the compiled step takes for this law
+            builtin = law.code is not None
+            self._step = E.scaler_step if builtin else E.scaler_step_with
+            self._run = E.scaler_run if builtin else E.scaler_run_with
+            self._packed = self._limits.packed
+        else:  # a law with its own entries (memory beyond ν̄_s): same argument list
+            self._row = 0
+            self._step, self._run = law.block.step, law.block.run
+            self._packed = law.block.limits(self._limits)
         if on_invalid not in ("raise", "hold"):
             raise ValidationError(f"on_invalid = {on_invalid!r} must be 'raise' or 'hold'")
         self._hold = on_invalid == "hold"
-        self._packed = self._limits.packed
-        self._state = np.zeros(E.STATE_SIZE)  # the memory (`_entries.ScalerMemory`)
+        # the memory: [t_prev, *law.memory_fields] (`_entries.ScalerMemory` for ("nu_s",))
+        self._state = np.zeros(law.state_size)
         self._timeout = None if timeout is None else _timeout(timeout)
         self._faults = 0
-        self.reset(t0, nubar_s0)
+        self.reset(t0, nubar_s0, rate0)
 
     # ---------------------------------------------------------------------------------------------
     @property
@@ -140,13 +165,28 @@ class VelocityScaler:
         never grows. The amplitude limit (9) holds again from the sample the ramp reaches the box;
         the rate limit (12) holds at every sample. (Saturation has no rate limit: it clips at once.)
 
+        For "I-jerk" the memory (ν̄_s, a_s) must satisfy the new limits (inside the boxes and able to
+        stop before the amplitude walls, `velscale.scaling.jerk.check_memory`); otherwise the limits
+        are not changed and the error says why (no ramp toward a lowered box yet).
+
         Parameters
         ----------
         limits : ScalingLimits
             The new limits, used from the next `step` or `run` on.
+
+        Raises
+        ------
+        velscale.errors.ValidationError
+            Not a `ScalingLimits`; for "I-jerk", limits the law cannot use or a memory they reject.
         """
-        self._limits = check_limits(limits)
-        self._packed = self._limits.packed
+        limits = check_limits(limits)
+        block = self._law.block
+        if block is None:
+            packed = limits.packed
+        else:
+            packed = block.limits(limits)
+            block.check_memory(limits, self._state[1:5], self._state[5:9], ("nubar_s", "rate_s"))
+        self._limits, self._packed = limits, packed
 
     @property
     def method(self) -> str:
@@ -169,18 +209,25 @@ class VelocityScaler:
         return self._state[1:5].copy()
 
     @property
+    def rate_s(self) -> FloatArray | None:
+        """A copy of the last rate a_s [m/s², rad/s²] for a law that keeps it ("I-jerk"), else None."""
+        return self._state[5:9].copy() if self._law.state_size > 5 else None
+
+    @property
     def faults(self) -> int:
         """Invalid samples held since the last reset (always 0 with ``on_invalid="raise"``)."""
         return self._faults
 
     def __repr__(self) -> str:
+        rate = self.rate_s
+        extra = "" if rate is None else f", rate_s={rate.tolist()}"
         return (
             f"VelocityScaler({self._limits!r}, method={self.method!r}, "
-            f"on_invalid={self.on_invalid!r}, t={self.t!r}, nubar_s={self.nubar_s.tolist()})"
+            f"on_invalid={self.on_invalid!r}, t={self.t!r}, nubar_s={self.nubar_s.tolist()}{extra})"
         )
 
     # ---------------------------------------------------------------------------------------------
-    def reset(self, t0: float, nubar_s0: Any = None) -> None:
+    def reset(self, t0: float, nubar_s0: Any = None, rate0: Any = None) -> None:
         """Restart the block at time `t0` with output `nubar_s0` and clear the fault count.
 
         Parameters
@@ -190,11 +237,17 @@ class VelocityScaler:
         nubar_s0 : array_like, shape (4,) or (6,), optional
             Initial output ν̄_s(t0) [m/s, rad/s], finite and inside the amplitude box D_ν (so that the
             limits hold from the first step on); default zeros, as in the paper.
+        rate0 : array_like, shape (4,) or (6,), optional
+            Initial rate a_s(t0) [m/s², rad/s²] of a law that keeps one ("I-jerk"): a bumpless
+            start passes an estimate of the vehicle's acceleration (with `nubar_s0` its velocity).
+            It must lie in the rate box and be able to stop before the amplitude wall it points to
+            (`velscale.scaling.jerk.check_memory`). Default zeros (rest); an error for other laws.
 
         Raises
         ------
         velscale.errors.ValidationError
-            Non-finite `t0`, a wrong shape, a non-finite entry or an entry outside D_ν.
+            Non-finite `t0`, a wrong shape, a non-finite entry or an entry outside D_ν; a `rate0`
+            for a law without a rate memory or one the law cannot continue from.
         """
         t = finite_scalar("t0", t0, unit="s")
         x = np.zeros(4)
@@ -210,10 +263,37 @@ class VelocityScaler:
                     raise ValidationError(entry_message("nubar_s0", nubar_s0, (), i, six))
                 if abs(v) > m:
                     raise ValidationError(box_message("nubar_s0", (), i, six, v, m))
+        r = self._reset_rate(x, rate0)
         self._state[0] = t
         self._state[1:5] = x
+        if r is not None:
+            self._state[5:9] = r
         self._faults = 0
         self._fresh = (t, x.copy())  # no fresh command yet: `tick` holds the initial output
+
+    def _reset_rate(self, x: FloatArray, rate0: Any) -> FloatArray | None:
+        """The checked initial rate of a law that keeps one (zeros by default), else None."""
+        block = self._law.block
+        if block is None:
+            if rate0 is not None:
+                raise ValidationError(
+                    f"rate0 = {rate0!r}: method = {self.method!r} keeps no rate "
+                    f"(memory {self._law.memory_fields!r}; only 'I-jerk' takes rate0)"
+                )
+            return None
+        r = np.zeros(4)
+        if rate0 is not None:
+            r, six = reduced("rate0", rate0)
+            if r.shape != (4,):
+                raise ValidationError(f"rate0 must have shape (4,) or (6,), got {np.shape(rate0)}")
+            for i in range(4):
+                if not np.isfinite(r[i]):
+                    k = REDUCED_INDEX[i] if six else i
+                    raise ValidationError(
+                        f"rate0[{k}] = {float(r[i])!r} must be finite ({AXES[i]}, {RATE_UNITS[i]})"
+                    )
+        block.check_memory(self._limits, x, r, ("nubar_s0", "rate0"))
+        return r
 
     def step(self, t: float, nubar_c: Any) -> ScalingStep:
         """Scale the command of the sample at absolute time `t` (τ_s = t − t_prev, eq. 13).
@@ -296,7 +376,11 @@ class VelocityScaler:
                 f"(time must increase; dt = {dt!r} s)"
             )
         if status == K.BAD_DT:
-            rule = dt_message("dt = t - t_prev", dt, self._limits.rate_floors)
+            block = self._law.block
+            if block is None:
+                rule = dt_message("dt = t - t_prev", dt, self._limits.rate_floors)
+            else:
+                rule = block.dt_message("dt = t - t_prev", dt, self._limits)
             return f"t = {t!r} (previous sample t = {t_prev!r}): {rule}"
         # a bad v or w poisoned u: report the first non-finite entry of the 6-vector
         return entry_message("nubar_c", arr, (), 4 if six else status - 1, six)
