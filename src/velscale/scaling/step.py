@@ -33,11 +33,15 @@ class ScalingStep(NamedTuple):
         Amplitude factor of eq. (14) in (0, 1] (methods I and II; 1.0 for saturation and none).
     s_a : float or numpy.ndarray, shape (...)
         Rate factor of eq. (17) in (0, 1] (method I only; 1.0 otherwise: method II clips each axis).
+        For "I-jerk" the planned progress σ' τ_s along Δ* (step (J2) of `velscale.scaling.jerk`),
+        ≤ 0 while a rate pointing away is braked.
     amp_mask : int or numpy.ndarray of uint8, shape (...)
         Bit i set when the command violated the amplitude limit (9) on reduced axis i
         (bit 0 = u, 1 = p, 2 = q, 3 = r). See `amp_active`.
     rate_mask : int or numpy.ndarray of uint8, shape (...)
-        Bit i set when the rate limit (12) bound reduced axis i. See `rate_active`.
+        Bit i set when the rate limit (12) bound reduced axis i. See `rate_active`. For "I-jerk":
+        axis i did not reach ν̄*_ic this sample (a rate, jerk or braking bound held it); the rate
+        a_s itself is `VelocityScaler.rate_s`.
     dt : float or numpy.ndarray, shape (...)
         Sampling interval τ_s used, s (NaN for a held sample whose time was invalid).
     held : bool or numpy.ndarray of bool, shape (...)
