@@ -214,7 +214,9 @@ def _check_limits(limits: Any) -> JerkLimits:
         block_limits(limits)  # none of issue 8's fields
         return JerkLimits(limits.nu_max, limits.a_max, limits.j_max)
     if not isinstance(limits, JerkLimits):
-        got = type(limits).__name__ + (" without j_max" if isinstance(limits, ScalingLimits) else "")
+        got = type(limits).__name__ + (
+            " without j_max" if isinstance(limits, ScalingLimits) else ""
+        )
         raise ValidationError(
             "limits must be a velscale.scaling.jerk.JerkLimits or a velscale.scaling.ScalingLimits "
             f"with j_max, got {got}"
