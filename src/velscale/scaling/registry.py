@@ -41,6 +41,9 @@ __all__ = ["Law", "LawBlock", "canonical_method", "get_law", "law_names", "regis
 class LawBlock(NamedTuple):
     """The stateful block's entries of a law whose memory is more than ν̄_s (e.g. "I-jerk").
 
+    `velscale.scaling.VelocityScaler` supports the memory record ``("nu_s", "a_s")`` for such a law
+    (state [t_prev, ν̄_s, a_s]); a longer record would need its `reset` and `set_limits` extended.
+
     Attributes
     ----------
     step : numba dispatcher

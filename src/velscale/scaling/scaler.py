@@ -211,7 +211,7 @@ class VelocityScaler:
     @property
     def rate_s(self) -> FloatArray | None:
         """A copy of the last rate a_s [m/s², rad/s²] for a law that keeps it ("I-jerk"), else None."""
-        return self._state[5:9].copy() if self._law.state_size > 5 else None
+        return self._state[5:9].copy() if self._law.block is not None else None
 
     @property
     def faults(self) -> int:
