@@ -84,9 +84,11 @@ def test_shared_px4_ulog_rates_setpoint_round_trip_and_report(
         assert ax["max_rate_after"] == pytest.approx(rate_after[:, i].max(), rel=1e-12)
         assert ax["max_rate_after"] <= a[i] * (1 + 1e-9)
         assert ax["over_a_max_before"] == int(np.count_nonzero(rate_before[:, i] > a[i]))
-        assert ax["over_nu_max_before"] == int(np.count_nonzero(np.abs(cmd[:, i]) > nu[i]))
-        assert ax["over_nu_max_after"] == ax["over_a_max_after"] == 0
-    assert report["axes"][1]["over_nu_max_before"] > 0  # the log's pitch rate exceeds 0.5 rad/s
+        assert ax["over_nu_max_before"] == int(np.count_nonzero(cmd[:, i] > nu[i]))
+        assert ax["under_nu_min_before"] == int(np.count_nonzero(cmd[:, i] < -nu[i]))
+        assert ax["over_nu_max_after"] == ax["under_nu_min_after"] == ax["over_a_max_after"] == 0
+    pitch = report["axes"][1]
+    assert pitch["over_nu_max_before"] + pitch["under_nu_min_before"] > 0  # |pitch| > 0.5 rad/s
     assert report["restarts"] == []
     assert report["rows"] == len(t) == 319
 
@@ -267,17 +269,18 @@ def test_scale_on_a_long_log_shows_progress_on_a_terminal_only(
 
 
 # -------------------------------------------------------------------------------------------------
-def test_limits_file_keys_that_need_issue_8_are_refused_by_name() -> None:
+def test_limits_file_keys_of_issue_8_are_read_and_groups_refused_by_name() -> None:
     base = {"axes": ["vx", "vy", "vz", "yaw_rate"], "nu_max": [3, 3, 2, 1], "a_max": [2, 2, 1, 2]}
-    ok = block_spec({"timeout": 0.5, "limits": {**base, "nu_min": [-3, -3, -2, -1],
-                                                "a_decel": [2, 2, 1, 2], "deadband": 0}})  # fmt: skip
+    ok = block_spec({"timeout": 0.5, "limits": {**base, "nu_min": [-3, -3, -1, -1],
+                                                "a_decel": 3.0, "deadband": 0.1}})  # fmt: skip
     assert ok.timeout == 0.5
     assert ok.axes == ("vx", "vy", "vz", "yaw_rate")
-    for extra, key in (({"nu_min": [-3, -3, -1, -1]}, "nu_min"), ({"a_decel": 3.0}, "a_decel"),
-                       ({"deadband": 0.1}, "deadband"),
-                       ({"groups": [{"axes": ["vx", "vy"], "nu_max": 2.0, "a_max": 2.5}]}, "groups")):  # fmt: skip
-        with pytest.raises(ConfigError, match=rf"limits\.{key}.*needs the issue-8 block \({key}\)"):
-            block_spec({"limits": {**base, **extra}})
+    np.testing.assert_array_equal(ok.limits.nu_min, [-3, -3, -1, -1])
+    np.testing.assert_array_equal(ok.limits.a_decel, 3.0)
+    np.testing.assert_array_equal(ok.limits.deadband, 0.1)
+    groups = {"groups": [{"axes": ["vx", "vy"], "nu_max": 2.0, "a_max": 2.5}]}
+    with pytest.raises(ConfigError, match=r"limits\.groups: norm groups are not supported yet"):
+        block_spec({"limits": {**base, **groups}})
     with pytest.raises(ConfigError, match=r"limits\.a_max\[1\] = -2.0 must be finite and > 0"):
         block_spec({"limits": {**base, "a_max": [2, -2, 1, 2]}})
     with pytest.raises(ConfigError, match="unknown key"):

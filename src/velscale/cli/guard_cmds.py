@@ -32,7 +32,8 @@ def register(subparsers: Any) -> None:
             "yaw_rate) scaled by the block with its arrival time as the sample time; every other "
             "message passes both ways unchanged. When no setpoint arrives for the limits file's "
             "timeout, the guard sends braking setpoints at --rate Hz that decelerate to zero at "
-            "the rate limits and then hold zero. SIGINT/SIGTERM stop it and print statistics."
+            "the deceleration limits (a_decel, default a_max) and then hold zero; a fresh setpoint "
+            "resumes from the current output. SIGINT/SIGTERM stop it and print statistics."
         ),
     )
     p.add_argument("--listen", required=True, metavar="udpin:HOST:PORT",
@@ -40,7 +41,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--autopilot", required=True, metavar="udpout:HOST:PORT",
                    help="where the autopilot listens (pymavlink syntax)")  # fmt: skip
     p.add_argument("--limits", required=True, type=in_file, metavar="FILE.toml",
-                   help="limits file: method, timeout, [limits] axes = vx,vy,vz,yaw_rate, nu_max, a_max")  # fmt: skip
+                   help="limits file: method, timeout, [limits] axes = vx,vy,vz,yaw_rate, nu_max, "
+                        "a_max, nu_min, a_decel, deadband (norm groups: not supported yet)")  # fmt: skip
     p.add_argument(
         "--rate", type=float, default=20.0, help="braking setpoint rate, Hz (default 20)"
     )
@@ -108,8 +110,7 @@ def _cmd_guard(args: argparse.Namespace) -> int:
         signal.set_wakeup_fd(old_fd)
         stats = guard.stats()
         guard.close()
-    stats["limits"] = {"axes": list(spec.axes), "nu_max": spec.nu_max.tolist(),
-                       "a_max": spec.a_max.tolist(), "method": spec.method,
+    stats["limits"] = {"axes": list(spec.axes), **spec.limit_table(), "method": spec.method,
                        "timeout": timeout, "rate": rate}  # fmt: skip
     if args.stats_json is not None:
         from velscale.io import atomic_write_text

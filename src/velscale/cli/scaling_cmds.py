@@ -67,13 +67,24 @@ def register(subparsers: Any) -> None:
                    help="time column (CSV/Parquet, s; default t), DataFlash µs field (default "
                         "TimeUS) or tlog ms field (default: the tlog's record time)")  # fmt: skip
     p.add_argument("--limits", type=in_file, default=None, metavar="FILE.toml",
-                   help="limits file (method, [limits] axes, units, nu_max, a_max); "
-                        "instead of --nu-max/--a-max")  # fmt: skip
+                   help="limits file (method, [limits] axes, units, nu_max, a_max, nu_min, "
+                        "a_decel, deadband); instead of the limit options")  # fmt: skip
     p.add_argument("--method", default=None, help="I, II, saturation or none (default: I)")
     p.add_argument("--nu-max", default=None, metavar="V",
                    help="amplitude limits: one value or one per field [m/s, rad/s]")  # fmt: skip
     p.add_argument("--a-max", default=None, metavar="A",
                    help="rate limits: one value or one per field [m/s^2, rad/s^2]")  # fmt: skip
+    p.add_argument("--nu-min", default=None, metavar="V",
+                   help="lower amplitude limits, <= 0 (e.g. climb 1, descend 2): one value or one "
+                        "per field (default -nu_max)")  # fmt: skip
+    p.add_argument("--a-decel", default=None, metavar="A",
+                   help="deceleration limits while a magnitude shrinks, > 0: one value or one per "
+                        "field (default a_max)")  # fmt: skip
+    p.add_argument("--deadband", default=None, metavar="V",
+                   help="commands with |c| <= deadband are taken as 0: one value or one per field "
+                        "(default 0)")  # fmt: skip
+    p.add_argument("--group", default=None, metavar="AXES:NU:A",
+                   help="a norm group (issue 8): not supported yet, refused with a message")  # fmt: skip
     p.add_argument("--dt", type=float, default=None, metavar="S",
                    help="constant sampling interval, s (instead of the t column; a t column "
                         "is then copied through unchanged)")  # fmt: skip
@@ -104,6 +115,10 @@ def register(subparsers: Any) -> None:
     f.add_argument("--a-max", default=None, metavar="U,P", help="rate limits (u, p)")
     f.add_argument("--dt", type=float, default=None, metavar="S", help="interval, s")
     f.set_defaults(func=_cmd_figure3)
+
+
+#: The limit options of ``scale`` (argparse names), in the order of `velscale.logs.block.OPTIONS`.
+_LIMIT_OPTIONS = ("nu_max", "a_max", "nu_min", "a_decel", "deadband")
 
 
 def _floats(option: str, text: str, sizes: tuple[int, ...]) -> list[float]:
@@ -139,12 +154,21 @@ def _cmd_scale(args: argparse.Namespace) -> int:
         fields = tuple(f.strip() for f in args.fields.split(","))
         if not all(fields):
             raise ValidationError(f"--fields = {args.fields!r}: a field name is empty")
+    if args.group is not None:
+        raise ValidationError(
+            f"--group = {args.group!r}: norm groups are not supported yet (the block has no "
+            "groups); limit each field with --nu-max/--a-max"
+        )
+    options = {o: getattr(args, o) for o in _LIMIT_OPTIONS}
     if args.limits is None and (args.nu_max is None or args.a_max is None):
         raise ValidationError("give --nu-max and --a-max, or --limits FILE.toml")
-    if args.limits is not None and (args.nu_max is not None or args.a_max is not None):
-        raise ValidationError("give either --limits FILE.toml or --nu-max/--a-max, not both")
-    nu_opt = None if args.nu_max is None else _floats("--nu-max", args.nu_max, ())
-    a_opt = None if args.a_max is None else _floats("--a-max", args.a_max, ())
+    if args.limits is not None and any(v is not None for v in options.values()):
+        given = ", ".join("--" + o.replace("_", "-") for o, v in options.items() if v is not None)
+        raise ValidationError(f"give either --limits FILE.toml or {given}, not both")
+    values = {
+        o: None if v is None else _floats("--" + o.replace("_", "-"), v, ())
+        for o, v in options.items()
+    }
     dt = finite_scalar("--dt", args.dt, unit="s", positive=True) if args.dt is not None else None
     max_gap = finite_scalar("--max-gap", args.max_gap, unit="s")
     if max_gap < 0:
@@ -172,14 +196,15 @@ def _cmd_scale(args: argparse.Namespace) -> int:
 
             spec = replace(spec, method=canonical_method(args.method))
     else:
+        nu_opt, a_opt = values.pop("nu_max"), values.pop("a_max")
         assert nu_opt is not None
         assert a_opt is not None
-        spec = spec_from_options(axes, nu_opt, a_opt, args.method or "I")
+        spec = spec_from_options(axes, nu_opt, a_opt, args.method or "I", **values)
     initial = None
     if args.initial is not None:
         initial = np.asarray(_floats("--initial", args.initial, (len(axes),)))
     if dt is not None:
-        rule = dt_message("--dt", dt, spec.limits.a_max)
+        rule = dt_message("--dt", dt, spec.limits.rate_floors)
         if rule:
             raise ValidationError(rule)
     progress = Progress(f"velscale scale {args.input.name}", stream.n)
@@ -232,6 +257,8 @@ def _where(stream: Any) -> Any:
 def _summary(
     args: argparse.Namespace, stream: Any, spec: Any, w: Any, axes: list[Any]
 ) -> dict[str, Any]:
+    from velscale.logs.whatif import limits_hold
+
     finite_dt = w.dt[np.isfinite(w.dt)]
     names = list(spec.axes)
     return {
@@ -247,8 +274,7 @@ def _summary(
         "dt_min": float(finite_dt.min()) if finite_dt.size else None,
         "dt_median": float(np.median(finite_dt)) if finite_dt.size else None,
         "dt_max": float(finite_dt.max()) if finite_dt.size else None,
-        "nu_max": spec.nu_max.tolist(),
-        "a_max": spec.a_max.tolist(),
+        **spec.limit_table(),
         "units": list(spec.units),
         "max_gap": args.max_gap or None,
         "missing_values_held": dict(zip(names, w.missing.astype(int).tolist(), strict=True)),
@@ -259,7 +285,7 @@ def _summary(
         "rate_limited_rows": int(np.count_nonzero(w.rate_mask)),
         "max_abs_nu_s": {a["axis"]: a["max_abs_after"] for a in axes},
         "max_rate": {a["axis"]: a["max_rate_after"] for a in axes},
-        "limits_hold": all(a["over_nu_max_after"] == a["over_a_max_after"] == 0 for a in axes),
+        "limits_hold": limits_hold(axes),
         "axes": axes,
     }
 

@@ -6,23 +6,26 @@ setpoint is one sample of the block at its arrival time t, so τ_s = t − t_pre
 interval (eq. 13, Remark 3). Times come in as arguments: the proxy passes a monotonic clock, tests
 pass scripted times.
 
-Stale commands: when no setpoint arrived for ``timeout`` s, the guard emits braking samples every
-1/``rate`` s (`due` says when), each a step of the block toward zero velocity at the rate limits
-(`velscale.logs.block.brake_step`), starting from the output the autopilot held over the silence
-(`velscale.logs.block.hold_until`), then holds zero; a fresh setpoint resumes from the current output
-(the block is never reset, so the output never jumps). The first setpoint is scaled from a zero output
-one braking period earlier (nothing was commanded before it).
+Stale commands: the block is made with the guard's ``timeout`` (`velscale.scaling.VelocityScaler`,
+issue 8 item 7). When no setpoint arrived for ``timeout`` s, the guard emits braking samples every
+1/``rate`` s (`due` says when), each ``block.tick(t)``: target zero velocity, braking at the
+deceleration limits a_decel, then holding zero. The first braking sample starts from the output the
+autopilot held over the silence (`velscale.logs.block.start_braking`), one period before it; a fresh
+setpoint resumes from the current output (the block is not reset then, so the output never jumps).
+The first setpoint is scaled from a zero output one braking period earlier (nothing was commanded
+before it).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from velscale._validate import FloatArray
-from velscale.logs.block import BlockSpec, brake_step, hold_until, make_block
+from velscale.logs.block import BlockSpec, make_block, start_braking
 
 __all__ = ["AXES", "GuardCore", "SetpointResult"]
 
@@ -74,7 +77,8 @@ class GuardCore:
     def setpoint(self, t: float, command: FloatArray) -> SetpointResult:
         """Scale the command (vx, vy, vz, yaw_rate) that arrived at time `t` (s, increasing)."""
         if self.block is None:
-            self.block = make_block(self.spec, t0=t - self.period)
+            timeout = math.inf if self.timeout is None else self.timeout
+            self.block = make_block(self.spec, t0=t - self.period, timeout=timeout)
         elif t <= self.block.t:  # two arrivals within the clock's resolution: no time passed
             t = float(np.nextafter(self.block.t, np.inf))
         res = self.block.step(float(t), command)
@@ -93,12 +97,14 @@ class GuardCore:
         """The braking sample at time `t` (call when ``t >= due()``)."""
         if self.block is None or self.next_brake is None:
             raise RuntimeError("brake() before a setpoint or without a timeout")
+        assert self.timeout is not None
         if not self.braking:  # the autopilot held the last setpoint until now: brake from it,
             self.braking = True  # one period per step (not one step over the whole silence)
             self.episodes += 1
-            hold_until(self.block, float(t) - self.period)
-        t = max(float(t), float(np.nextafter(self.block.t, np.inf)))
-        res = brake_step(self.block, t)
+            res = start_braking(self.block, float(t), self.period, self.timeout)
+        else:
+            t = max(float(t), float(np.nextafter(self.block.t, np.inf)))
+            res = self.block.tick(t)
         self.brake_samples += 1
         nxt = self.next_brake + self.period
         self.next_brake = nxt if nxt > t else t + self.period  # no burst after a stall

@@ -1,28 +1,29 @@
 """The seam between the log and link tools and the scaling block: limits from TOML, named axes.
 
 Everything in `velscale.logs` and `velscale.guard` that depends on what the block can do goes through
-this module, so that the richer block of issue 8 (asymmetric ``nu_min``, ``a_decel``, ``deadband``,
-norm ``groups``, named ``axes``/``units``, ``VelocityScaler.tick`` with a ``timeout``) replaces three
-functions here and nothing else:
+this module:
 
 - `load_block_toml` / `block_spec` build a `BlockSpec` from the limits file (the keys of issue 9);
-  keys that need issue 8 are refused with a message naming the key, unless they restate today's
-  behaviour (``nu_min = -nu_max``, ``a_decel = a_max``, ``deadband = 0``, no groups);
-- `make_block` builds today's 4-axis `velscale.scaling.VelocityScaler`; a stream with fewer axes is
+  the limit values are read by `velscale.scaling.limits_from_mapping`, the one reader of a limits
+  table (``nu_max``, ``a_max``, ``nu_min``, ``a_decel``, ``deadband``). This module only maps the
+  stream's named axes onto the block's and checks the counts; norm ``groups`` and more than 4 axes
+  are refused by name (the block does not have them yet);
+- `make_block` builds the 4-axis `velscale.scaling.VelocityScaler`; a stream with fewer axes is
   padded with zero commands (a zero command never constrains s_v (eq. 14) nor the step (eq. 16-19),
-  so the padding is exact);
-- `hold_until` holds the output over a silence and `brake_step` advances the block toward zero
-  velocity without a fresh command (the guard's stale-command braking, at the rate limits a_max of
-  eq. 10 today, at ``a_decel`` with issue 8).
+  and a padded axis has the symmetric box [-1, 1], so the padding is exact);
+- `restart` restarts a block at an output inside the (possibly asymmetric) box, and `start_braking`
+  / ``block.tick(t)`` advance it without a fresh command (the guard's stale-command braking at the
+  deceleration limits ``a_decel``, issue 8 item 7).
 
-The axis names and units live here, not in the block: today's block calls its axes u, p, q, r.
+The axis names and units live here, not in the block: the block calls its axes u, p, q, r.
 """
 
 from __future__ import annotations
 
 import math
+import re
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -31,19 +32,21 @@ import numpy as np
 from velscale._validate import FloatArray
 from velscale.errors import ConfigError, ValidationError
 from velscale.scaling import ScalingLimits, VelocityScaler, canonical_method
+from velscale.scaling.limits import limits_from_mapping
 from velscale.scaling.step import ScalingStep
 
 __all__ = [
     "BLOCK_AXES",
     "BlockSpec",
     "block_spec",
-    "brake_step",
-    "hold_until",
     "load_block_toml",
     "make_block",
+    "restart",
+    "spec_from_options",
+    "start_braking",
 ]
 
-#: Axes today's block scales (kernel order); a stream maps its fields onto the first k of them.
+#: Axes the block scales (kernel order); a stream maps its fields onto the first k of them.
 BLOCK_AXES = 4
 
 #: Units guessed from well-known field names (PX4 topics, MAVLink messages, the paper's axes).
@@ -54,8 +57,12 @@ KNOWN_UNITS = {
     "roll": "rad/s", "pitch": "rad/s", "yaw": "rad/s",
 }  # fmt: skip
 
-_LIMIT_KEYS = {"axes", "units", "nu_max", "a_max", "nu_min", "a_decel", "deadband", "groups"}
+#: The limit vectors of a table, with the value a padded axis gets (its command is always 0).
+LIMIT_FIELDS = {"nu_max": 1.0, "a_max": 1.0, "nu_min": -1.0, "a_decel": 1.0, "deadband": 0.0}
+_LIMIT_KEYS = {"axes", "units", "groups", *LIMIT_FIELDS}
 _TOP_KEYS = {"method", "timeout", "limits"}
+_ENTRY = re.compile(r"\b(nu_max|nu_min|a_max|a_decel|deadband)\[(\d+)\]")
+_UNIT = re.compile(r"\((m/s|rad/s)(\^2)?\)")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -65,30 +72,62 @@ class BlockSpec:
     Parameters
     ----------
     axes : tuple of str
-        Axis names, one per commanded field (at most 4 with today's block).
+        Axis names, one per commanded field (at most 4).
     units : tuple of str
         Unit of each axis (velocity units; the rate unit is that per second).
     nu_max, a_max : numpy.ndarray, shape (k,)
         Amplitude (eq. 9) and rate (eq. 10) limits per axis, in `units` and `units`/s.
+    nu_min : numpy.ndarray, shape (k,), optional
+        Lower amplitude limits (issue 8 item 2), <= 0; default -nu_max.
+    a_decel : numpy.ndarray, shape (k,), optional
+        Rate limits while a magnitude shrinks (issue 8 item 3); default a_max.
+    deadband : numpy.ndarray, shape (k,), optional
+        Commands with |c| <= deadband are taken as 0 (issue 8 item 5); default 0.
     method : str
         Canonical method name ("I", "II", "saturation", "none").
     timeout : float or None
         Seconds without a setpoint after which the guard brakes; None never.
+
+    Raises
+    ------
+    velscale.errors.ValidationError
+        Limits that `velscale.scaling.ScalingLimits` refuses (the message names the axis).
     """
 
     axes: tuple[str, ...]
     units: tuple[str, ...]
     nu_max: FloatArray
     a_max: FloatArray
+    nu_min: FloatArray | None = None
+    a_decel: FloatArray | None = None
+    deadband: FloatArray | None = None
     method: str = "I"
     timeout: float | None = None
+    _limits: ScalingLimits = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        given = {k: getattr(self, k) for k in LIMIT_FIELDS if getattr(self, k) is not None}
+        object.__setattr__(self, "_limits", _block_limits(given, self.axes, self.units, "limits"))
 
     @property
     def limits(self) -> ScalingLimits:
-        """Today's 4-axis limits; padded axes get limits of 1 (their command is always 0)."""
-        k = len(self.axes)
-        pad = np.ones(BLOCK_AXES - k)
-        return ScalingLimits(np.r_[self.nu_max, pad], np.r_[self.a_max, pad])
+        """The block's 4-axis limits; padded axes get the box [-1, 1] and rates 1 (command 0)."""
+        return self._limits
+
+    @property
+    def lower(self) -> FloatArray:
+        """nu_min per axis (k,), -nu_max when not given."""
+        return self._limits.nu_min[: len(self.axes)]
+
+    @property
+    def decel(self) -> FloatArray:
+        """a_decel per axis (k,), a_max when not given."""
+        return self._limits.a_decel[: len(self.axes)]
+
+    @property
+    def band(self) -> FloatArray:
+        """deadband per axis (k,), 0 when not given."""
+        return self._limits.deadband[: len(self.axes)]
 
     def pad(self, command: FloatArray) -> FloatArray:
         """A (..., k) command as the block's (..., 4), zero on the padded axes (C-contiguous)."""
@@ -99,8 +138,50 @@ class BlockSpec:
         out[..., :k] = command
         return out
 
+    def limit_table(self) -> dict[str, list[float]]:
+        """The limits per axis as a JSON-ready table (every field, defaults filled in)."""
+        k = len(self.axes)
+        lim = self._limits
+        return {key: getattr(lim, key)[:k].tolist() for key in LIMIT_FIELDS}
 
-def _vector(where: str, value: Any, k: int, axes: tuple[str, ...], unit: str) -> FloatArray:
+
+def _block_limits(
+    given: dict[str, Any],
+    axes: tuple[str, ...],
+    units: tuple[str, ...],
+    where: str,
+    error: type[ValidationError] = ValidationError,
+) -> ScalingLimits:
+    """The 4-axis `ScalingLimits` of per-axis vectors `given` (k entries each), read by
+    `limits_from_mapping`; padded axes get `LIMIT_FIELDS`' values. A message names the axis."""
+    k = len(axes)
+    table = {}
+    for key, value in given.items():
+        arr = np.asarray(value, dtype=np.float64).reshape(-1)
+        table[key] = [*arr.tolist(), *([LIMIT_FIELDS[key]] * (BLOCK_AXES - k))]
+    try:
+        return limits_from_mapping(table, where=where)
+    except ValidationError as exc:
+        raise error(_name_axis(str(exc), axes, units)) from None
+
+
+def _name_axis(message: str, axes: tuple[str, ...], units: tuple[str, ...]) -> str:
+    """`message` with the axis of its first ``key[i]`` named: the reader numbers the block's axes
+    u, p, q, r and quotes their SI units; the stream's name and unit replace them."""
+    m = _ENTRY.search(message)
+    if m is None or int(m.group(2)) >= len(axes):
+        return message
+    i = int(m.group(2))
+    u = _UNIT.search(message, m.end())
+    if u is None:
+        return f"{message} [axis {axes[i]}]"
+    unit = units[i] + ("/s" if u.group(2) else "")
+    return f"{message[: u.start()]}({axes[i]}, {unit}){message[u.end() :]}"
+
+
+def _vector(where: str, value: Any, k: int, axes: tuple[str, ...]) -> FloatArray:
+    """A number (broadcast) or a list of `k` numbers (no booleans); values are checked later by
+    `limits_from_mapping`."""
     if isinstance(value, bool) or (
         isinstance(value, list) and any(isinstance(v, bool) for v in value)
     ):
@@ -113,11 +194,7 @@ def _vector(where: str, value: Any, k: int, axes: tuple[str, ...], unit: str) ->
         raise ConfigError(
             f"{where} has {len(value)} value(s) but there are {k} axes ({', '.join(axes)})"
         )
-    arr = np.asarray(value, dtype=np.float64)
-    for i, v in enumerate(arr.tolist()):
-        if not (math.isfinite(v) and v > 0.0):
-            raise ConfigError(f"{where}[{i}] = {v!r} must be finite and > 0 ({axes[i]}, {unit})")
-    return arr
+    return np.asarray(value, dtype=np.float64)
 
 
 def block_spec(
@@ -131,7 +208,9 @@ def block_spec(
     Parameters
     ----------
     data : dict
-        The parsed TOML: ``method``, ``timeout`` and a ``[limits]`` table.
+        The parsed TOML: ``method``, ``timeout`` and a ``[limits]`` table with ``axes``, ``units``,
+        ``nu_max``, ``a_max`` and optionally ``nu_min``, ``a_decel``, ``deadband`` (a number or
+        one value per axis each).
     source : str
         Name of the file for messages.
     default_axes : tuple of str, optional
@@ -140,7 +219,8 @@ def block_spec(
     Raises
     ------
     velscale.errors.ConfigError
-        An unknown key, a bad value, or a key that needs the issue-8 block, each naming the key.
+        An unknown key, a bad value (naming the key, index and axis), norm groups or more than 4
+        axes (not supported yet).
     """
     unknown = sorted(set(data) - _TOP_KEYS)
     if unknown:
@@ -167,6 +247,11 @@ def block_spec(
             f"{source}: unknown key(s) limits.{', limits.'.join(unknown)} "
             f"(known: {', '.join(sorted(_LIMIT_KEYS))})"
         )
+    if lim.get("groups"):
+        raise ConfigError(
+            f"{source}: limits.groups: norm groups are not supported yet (a horizontal-speed "
+            "limit needs issue 8's norm groups); remove the [[limits.groups]] tables"
+        )
     axes_raw = lim.get("axes", list(default_axes) if default_axes else None)
     if axes_raw is None:
         raise ConfigError(f"{source}: limits.axes is missing (name the commanded fields)")
@@ -179,7 +264,7 @@ def block_spec(
     if not 1 <= k <= BLOCK_AXES:
         raise ConfigError(
             f"{source}: limits.axes has {k} names; today's block scales 1 to {BLOCK_AXES} axes "
-            "(more needs the any-axes block of issue 8)"
+            "(more than 4 axes are not supported yet: that needs the any-axes block of issue 8)"
         )
     units_raw = lim.get("units", [KNOWN_UNITS.get(a, "units") for a in axes])
     if (
@@ -194,42 +279,14 @@ def block_spec(
     for key in ("nu_max", "a_max"):
         if key not in lim:
             raise ConfigError(f"{source}: limits.{key} is missing")
-    nu_max = _vector(
-        f"{source}: limits.nu_max", lim["nu_max"], k, axes, "/".join(dict.fromkeys(units))
-    )
-    a_max = _vector(f"{source}: limits.a_max", lim["a_max"], k, axes, "per s")
-    # keys of the issue-8 block: accepted only where they restate today's behaviour
-    if "nu_min" in lim:
-        nu_min = _signed(f"{source}: limits.nu_min", lim["nu_min"], k)
-        if not np.array_equal(nu_min, -nu_max):
-            raise ConfigError(
-                f"{source}: limits.nu_min = {lim['nu_min']!r}: an asymmetric amplitude box needs the "
-                "issue-8 block (nu_min); today only nu_min = -nu_max is possible"
-            )
-    if "a_decel" in lim:
-        a_decel = _vector(f"{source}: limits.a_decel", lim["a_decel"], k, axes, "per s")
-        if not np.array_equal(a_decel, a_max):
-            raise ConfigError(
-                f"{source}: limits.a_decel = {lim['a_decel']!r}: a deceleration limit other than "
-                "a_max needs the issue-8 block (a_decel)"
-            )
-    if "deadband" in lim:
-        db = _signed(f"{source}: limits.deadband", lim["deadband"], k)
-        if np.any(db != 0.0):
-            raise ConfigError(
-                f"{source}: limits.deadband = {lim['deadband']!r}: a deadband needs the issue-8 "
-                "block (deadband)"
-            )
-    if lim.get("groups"):
-        raise ConfigError(
-            f"{source}: limits.groups: a norm group (e.g. a horizontal-speed limit) needs the "
-            "issue-8 block (groups)"
-        )
-    for a, v in zip(a_max.tolist(), nu_max.tolist(), strict=True):
-        if a < 1e-300 or v < 1e-300:
-            raise ConfigError(f"{source}: limits must be normal floats")
-    return BlockSpec(axes=axes, units=units, nu_max=_ro(nu_max), a_max=_ro(a_max), method=method,
-                     timeout=timeout)  # fmt: skip
+    given = {
+        key: _ro(_vector(f"{source}: limits.{key}", lim[key], k, axes))
+        for key in LIMIT_FIELDS
+        if key in lim
+    }
+    limits = _block_limits(given, axes, units, f"{source}: limits", ConfigError)
+    read = {key: _ro(getattr(limits, key)[:k]) for key in given}
+    return _make_spec(axes, units, method, timeout, read)
 
 
 def _signed(where: str, value: Any, k: int) -> FloatArray:
@@ -270,23 +327,44 @@ def load_block_toml(path: str | Path, *, default_axes: tuple[str, ...] | None = 
     return block_spec(data, source=str(p), default_axes=default_axes)
 
 
+#: The command-line options of the limit fields, with the rule of each entry and its unit suffix.
+OPTIONS = {
+    "nu_max": ("--nu-max", "must be finite and > 0", ""),
+    "a_max": ("--a-max", "must be finite and > 0", "/s"),
+    "nu_min": ("--nu-min", "must be finite and <= 0", ""),
+    "a_decel": ("--a-decel", "must be finite and > 0", "/s"),
+    "deadband": ("--deadband", "must be finite and >= 0", ""),
+}
+
+
 def spec_from_options(
-    axes: tuple[str, ...], nu_max: list[float], a_max: list[float], method: str
+    axes: tuple[str, ...],
+    nu_max: list[float],
+    a_max: list[float],
+    method: str,
+    *,
+    nu_min: list[float] | None = None,
+    a_decel: list[float] | None = None,
+    deadband: list[float] | None = None,
 ) -> BlockSpec:
-    """A `BlockSpec` from command-line values (``--nu-max``/``--a-max``: one value per axis, or one).
+    """A `BlockSpec` from command-line values (``--nu-max``, ``--a-max``, ``--nu-min``,
+    ``--a-decel``, ``--deadband``: one value per axis, or one for all).
 
     Raises
     ------
     velscale.errors.ValidationError
-        A count other than 1 or k, or a value that is not finite and > 0 (naming the option and axis).
+        A count other than 1 or k, a value that breaks its rule, or limits that do not fit together
+        (e.g. a deadband not below nu_max), naming the option and the field.
     """
     k = len(axes)
     units = tuple(KNOWN_UNITS.get(a, "units") for a in axes)
-    arrays = []
-    for option, key, values, per in (
-        ("--nu-max", "nu_max", nu_max, ""),
-        ("--a-max", "a_max", a_max, "/s"),
-    ):
+    given: dict[str, FloatArray] = {}
+    raw = {"nu_max": nu_max, "a_max": a_max, "nu_min": nu_min, "a_decel": a_decel,
+           "deadband": deadband}  # fmt: skip
+    for key, values in raw.items():
+        if values is None:
+            continue
+        option, rule, per = OPTIONS[key]
         if len(values) not in (1, k):
             raise ValidationError(
                 f"{option} = {','.join(f'{v:g}' for v in values)!r} must have 1 or {k} value(s), "
@@ -294,41 +372,109 @@ def spec_from_options(
             )
         arr = np.full(k, float(values[0])) if len(values) == 1 else np.asarray(values, float)
         for i, v in enumerate(arr.tolist()):
-            if not (math.isfinite(v) and v >= 1e-300):
+            ok = math.isfinite(v) and (
+                v >= 1e-300 if rule.endswith("> 0") else v <= 0.0 if "<=" in rule else v >= 0.0
+            )
+            if not ok:
                 raise ValidationError(
-                    f"{option}: {key}[{i}] = {v!r} must be finite and > 0 ({units[i]}{per}) "
-                    f"for field {axes[i]}"
+                    f"{option}: {key}[{i}] = {v!r} {rule} ({units[i]}{per}) for field {axes[i]}"
                 )
-        arrays.append(_ro(arr))
-    return BlockSpec(axes=axes, units=units, nu_max=arrays[0], a_max=arrays[1],
-                     method=canonical_method(method))  # fmt: skip
+        given[key] = _ro(arr)
+    try:
+        return _make_spec(axes, units, canonical_method(method), None, given)
+    except ValidationError as exc:  # a rule between fields, e.g. deadband < nu_max
+        msg = str(exc).removeprefix("limits.")
+        named = next((o for f, (o, _, _) in OPTIONS.items() if msg.startswith(f + "[")), None)
+        raise ValidationError(f"{named}: {msg}" if named else msg) from None
+
+
+def _make_spec(
+    axes: tuple[str, ...],
+    units: tuple[str, ...],
+    method: str,
+    timeout: float | None,
+    v: dict[str, FloatArray],
+) -> BlockSpec:
+    return BlockSpec(axes=axes, units=units, nu_max=v["nu_max"], a_max=v["a_max"],
+                     nu_min=v.get("nu_min"), a_decel=v.get("a_decel"), deadband=v.get("deadband"),
+                     method=method, timeout=timeout)  # fmt: skip
 
 
 def make_block(
-    spec: BlockSpec, *, t0: float = 0.0, initial: FloatArray | None = None, hold: bool = False
+    spec: BlockSpec,
+    *,
+    t0: float = 0.0,
+    initial: FloatArray | None = None,
+    hold: bool = False,
+    timeout: float | None = None,
 ) -> VelocityScaler:
-    """Today's `VelocityScaler` for `spec`, started at `t0` from `initial` (k values or None)."""
-    x0 = None if initial is None else spec.pad(np.asarray(initial, dtype=np.float64))
-    return VelocityScaler(
-        spec.limits, spec.method, on_invalid="hold" if hold else "raise", t0=t0, nubar_s0=x0
+    """The `VelocityScaler` for `spec`, started at `t0` from `initial` (k values or None).
+
+    Parameters
+    ----------
+    timeout : float, optional
+        The block's stale-command timeout, s (`VelocityScaler.tick`); None: no `tick`.
+
+    Raises
+    ------
+    velscale.errors.ValidationError
+        An initial output outside the amplitude box [nu_min, nu_max] (eq. 9, issue 8 item 2).
+    """
+    block = VelocityScaler(
+        spec.limits, spec.method, on_invalid="hold" if hold else "raise", t0=t0, timeout=timeout
     )
+    if initial is not None:
+        restart(block, t0, spec.pad(np.asarray(initial, dtype=np.float64)), label="initial")
+    return block
 
 
-def hold_until(block: VelocityScaler, t: float) -> None:
-    """Advance the block's clock to `t` with its output held (no command arrived meanwhile).
+def restart(block: VelocityScaler, t: float, x: FloatArray, *, label: str = "output") -> None:
+    """`block.reset(t, x)` for an output `x` (4,) inside the block's box [nu_min, nu_max] (eq. 9).
 
-    Today a `VelocityScaler.reset` at the held output; with the issue-8 block, ``block.tick(t)``
-    before the timeout (the target is still the last command).
+    `VelocityScaler.reset` checks |x_i| <= nu_max_i, the paper's symmetric box; an asymmetric box
+    (nu_min != -nu_max) is checked here, and the reset then goes through the symmetric hull of the
+    box (`set_limits` keeps the memory, so the block continues from `x` under its own limits).
+
+    Raises
+    ------
+    velscale.errors.ValidationError
+        Non-finite `x` or an entry outside [nu_min, nu_max], naming the entry.
     """
-    if t > block.t:
-        block.reset(float(t), block.nubar_s)
+    lim = block.limits
+    x = np.asarray(x, dtype=np.float64)
+    for i, v in enumerate(x.tolist()):
+        lo, hi = float(lim.nu_min[i]), float(lim.nu_max[i])
+        if not (math.isfinite(v) and lo <= v <= hi):
+            raise ValidationError(
+                f"{label}[{i}] = {v!r} must lie in the amplitude box [{lo!r}, {hi!r}] (eq. 9)"
+            )
+    if bool(np.all(np.abs(x) <= lim.nu_max)):
+        block.reset(float(t), x)
+        return
+    hull = ScalingLimits(np.maximum(lim.nu_max, -lim.nu_min), lim.a_max)
+    block.set_limits(hull)
+    try:
+        block.reset(float(t), x)
+    finally:
+        block.set_limits(lim)
 
 
-def brake_step(block: VelocityScaler, t: float) -> ScalingStep:
-    """Advance `block` to time `t` with target zero velocity (braking on a stale command).
+def start_braking(block: VelocityScaler, t: float, period: float, timeout: float) -> ScalingStep:
+    """The first braking sample at `t` of a block made with ``timeout`` whose output was held.
 
-    Today: a step with a zero command, which decelerates along the block's step at the rate limits
-    a_max (eq. 10, 16-19) and then holds zero. With the issue-8 block this becomes
-    ``block.tick(t)`` past the timeout (decelerating at ``a_decel``).
+    Over a silence the autopilot holds the last output, not the last command (the block may have
+    been rate-limited toward it). So the block restarts at its held output (`restart`), with its
+    clock set so that ``block.tick(t - period)`` falls before the timeout (the target is the held
+    output: the output stays) and ``block.tick(t)`` after it (target 0, braking at the deceleration
+    limits a_decel over one period, issue 8 item 7). Later samples are ``block.tick(t)``.
+
+    Returns
+    -------
+    ScalingStep
+        The record of ``block.tick(t)`` (``timed_out`` set).
     """
-    return block.step(float(t), np.zeros(BLOCK_AXES))
+    held = block.nubar_s
+    h = max(timeout - 0.5 * period, 0.5 * timeout)  # h < timeout <= h + period, with margins
+    restart(block, float(t) - period - h, held)
+    block.tick(float(t) - period)
+    return block.tick(float(t))

@@ -9,7 +9,8 @@ timing. Three irregularities are handled, counted and reported, never dropped si
 - **repeated timestamps** (τ_s = 0): no time passes, so the block cannot move; the row repeats the
   previous output (the rate is undefined there and such rows are left out of the rate statistics);
 - **gaps** longer than ``max_gap``: the block restarts at the row after the gap from the logged value
-  clipped into the amplitude box D_ν (eq. 9); the rate across the gap is not checked.
+  clipped into the amplitude box D_ν = [nu_min, nu_max] (eq. 9; 0 inside the deadband); the rate
+  across the gap is not checked.
 
 Timestamps that go backwards are an error naming the row. The report (`axis_report`) is computed
 from the arrays alone: per axis the samples over each limit before and after, the largest |ν| and
@@ -27,10 +28,10 @@ import numpy as np
 
 from velscale._validate import FloatArray
 from velscale.errors import ValidationError
-from velscale.logs.block import BLOCK_AXES, BlockSpec, make_block
+from velscale.logs.block import BLOCK_AXES, BlockSpec, make_block, restart
 from velscale.scaling.limits import TINY, dt_message
 
-__all__ = ["WhatIf", "run_whatif", "summary_table"]
+__all__ = ["WhatIf", "axis_report", "limits_hold", "rate_use", "run_whatif", "summary_table"]
 
 #: Rows per compiled call (between two progress updates).
 CHUNK = 1 << 17
@@ -193,7 +194,7 @@ def run_whatif(
     gap = intervals > max_gap if (max_gap is not None and dt is None) else np.zeros(n, bool)
     gap[0] = False
     stepped = ~repeated & ~gap
-    a4 = spec.limits.a_max
+    a4 = spec.limits.rate_floors  # min(a_max, a_decel): the interval rule's rates
     with np.errstate(over="ignore", invalid="ignore"):
         ok = np.isfinite(intervals) & (intervals >= TINY)
         ok &= intervals * float(a4.min()) >= TINY  # every a_i dt normal iff the smallest is
@@ -213,16 +214,18 @@ def run_whatif(
     restarts: list[dict[str, float]] = []
     starts = [0, *np.flatnonzero(gap).tolist(), n]
     done = 0
-    nu_max4 = spec.limits.nu_max
+    nu_max4, nu_min4 = spec.limits.nu_max, spec.limits.nu_min
     for a, b in itertools.pairwise(starts):
         if a == 0:
-            block.reset(t0, spec.pad(x0))
+            restart(block, t0, spec.pad(x0), label="initial")
             first_row = 0
-        else:  # restart after a gap from the logged value, clipped into D_ν (eq. 9)
-            x = np.clip(c4[a], -nu_max4, nu_max4)
-            block.reset(float(t_run[a]), x)
+        else:  # restart after a gap from the logged value, clipped into D_ν = [nu_min, nu_max]
+            x = np.clip(c4[a], nu_min4, nu_max4)  # (eq. 9; issue 8's asymmetric box)
+            x[np.abs(c4[a]) <= spec.limits.deadband] = 0.0  # as the block reads the command
+            restart(block, float(t_run[a]), x)
             out[a] = x
-            amp[a] = int(np.dot((np.abs(c4[a]) > nu_max4), 1 << np.arange(BLOCK_AXES)))
+            outside = (c4[a] > nu_max4) | (c4[a] < nu_min4)
+            amp[a] = int(np.dot(outside, 1 << np.arange(BLOCK_AXES)))
             restarts.append({
                 "row": a, "t_before": float(t_run[a - 1]), "t_after": float(t_run[a]),
                 "gap": float(intervals[a]),
@@ -279,32 +282,76 @@ def _rates(x: FloatArray, x0: float, dt: FloatArray, out: FloatArray) -> FloatAr
     return out
 
 
-def _stats(values: FloatArray, limit: float, mask: Any) -> tuple[int, float]:
-    """(entries over `limit`, largest entry) of `values` where `mask` (None: everywhere)."""
+def rate_use(x: FloatArray, x0: float, dt: FloatArray, a: float, d: float) -> tuple[Any, Any]:
+    """Time each step of one axis needs under the rate rule, over its interval; and which steps brake.
+
+    The rule of issue 8 item 3 for a step from p = x_(k−1) to n = x_k (x_(−1) = x0): same sign and
+    growing, |n − p| / a; same sign and shrinking, |p − n| / d; through zero, |p| / d + |n| / a
+    (brake to 0, then accelerate). A value > 1 breaks the rate limits (with d = a: |Δ/τ| > a,
+    eq. 12). NaN where τ is NaN.
+
+    Returns
+    -------
+    use : numpy.ndarray, shape (n,)
+        Needed time / τ_k.
+    braking : numpy.ndarray of bool, shape (n,)
+        Steps that shrink the magnitude or cross zero (the deceleration limit d acts).
+    """
+    p = np.concatenate([[x0], x[:-1]])
+    n = x
+    cross = p * n < 0.0
+    shrink = ~cross & (np.abs(n) < np.abs(p))
+    need = np.where(shrink, np.abs(p - n) / d, np.abs(n - p) / a)
+    need = np.where(cross, np.abs(p) / d + np.abs(n) / a, need)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return need / dt, shrink | cross
+
+
+def _count(flags: Any, mask: Any) -> int:
+    return int(np.count_nonzero(flags if mask is None else flags[mask]))
+
+
+def _max(values: FloatArray, mask: Any) -> float:
     v = values if mask is None else values[mask]
-    return int(np.count_nonzero(v > limit)), float(v.max()) if v.size else 0.0
+    return float(v.max()) if v.size else 0.0
 
 
 def axis_report(spec: BlockSpec, w: WhatIf) -> list[dict[str, Any]]:
     """Per-axis statistics of a `WhatIf` (see the module docstring), as JSON-ready dicts.
 
-    Rates are |ν_k − ν_(k−1)| / τ_s over the rows the block stepped (row 0 against the initial
-    output); repeated and restart rows carry no interval and are left out. The fractions of time
-    weight each stepped row with its interval.
+    The amplitude box is [nu_min, nu_max] (eq. 9; issue 8's asymmetric box): ``over_nu_max`` counts
+    samples above nu_max, ``under_nu_min`` samples below nu_min. The rate counts use the rule of
+    `rate_use` (a_max while a magnitude grows, a_decel while it shrinks, both through zero):
+    ``over_a_max`` counts every step that breaks it, ``over_a_decel`` those of them that brake or
+    cross zero. Rates |ν_k − ν_(k−1)| / τ_s are over the rows the block stepped (row 0 against the
+    initial output); repeated and restart rows carry no interval and are left out. The fractions of
+    time weight each stepped row with its interval. "After" counts allow a relative round-off of
+    `RTOL`.
     """
     stepped = np.isfinite(w.dt)
     sel = None if stepped.all() else stepped
     weights = np.where(stepped, w.dt, 0.0)
     total = float(weights.sum())
     buf = np.empty(w.t.shape[0])
+    lower, decel = spec.lower, spec.decel
     rows = []
     for i, (name, unit) in enumerate(zip(spec.axes, spec.units, strict=True)):
         vmax, amax = float(spec.nu_max[i]), float(spec.a_max[i])
+        vmin, dmax = float(lower[i]), float(decel[i])
         c, x, x0 = w.command[:, i], w.nu_s[:, i], float(w.initial[i])
-        over_v_b, max_v_b = _stats(np.abs(c, out=buf), vmax, None)
-        over_v_a, max_v_a = _stats(np.abs(x, out=buf), vmax * (1 + RTOL), None)
-        over_a_b, max_a_b = _stats(_rates(c, x0, w.dt, buf), amax, sel)
-        over_a_a, max_a_a = _stats(_rates(x, x0, w.dt, buf), amax * (1 + RTOL), sel)
+        slack = RTOL * max(vmax, -vmin)
+        counts = {}
+        for when, v, tol in (("before", c, 0.0), ("after", x, 1.0)):
+            counts[f"over_nu_max_{when}"] = int(np.count_nonzero(v > vmax + tol * slack))
+            counts[f"under_nu_min_{when}"] = int(np.count_nonzero(v < vmin - tol * slack))
+            use, braking = rate_use(v, x0, w.dt, amax, dmax)
+            over = use > 1.0 + tol * RTOL
+            counts[f"over_a_max_{when}"] = _count(over, sel)
+            counts[f"over_a_decel_{when}"] = _count(over & braking, sel)
+        max_v_b = float(np.abs(c).max())
+        max_v_a = float(np.abs(x).max())
+        max_a_b = _max(_rates(c, x0, w.dt, buf), sel)
+        max_a_a = _max(_rates(x, x0, w.dt, buf), sel)
         amp_i = ((w.amp_mask >> i) & 1).astype(bool)
         rate_i = ((w.rate_mask >> i) & 1).astype(bool)
         t_amp = float(weights[amp_i].sum())
@@ -313,9 +360,8 @@ def axis_report(spec: BlockSpec, w: WhatIf) -> list[dict[str, Any]]:
         amp_i &= stepped
         longest, start = _longest_run(amp_i, weights)
         rows.append({
-            "axis": name, "unit": unit, "nu_max": vmax, "a_max": amax,
-            "over_nu_max_before": over_v_b, "over_nu_max_after": over_v_a,
-            "over_a_max_before": over_a_b, "over_a_max_after": over_a_a,
+            "axis": name, "unit": unit, "nu_max": vmax, "nu_min": vmin, "a_max": amax,
+            "a_decel": dmax, "deadband": float(spec.band[i]), **counts,
             "max_abs_before": max_v_b, "max_abs_after": max_v_a,
             "max_rate_before": max_a_b, "max_rate_after": max_a_a,
             "time_amplitude_limited": t_amp / total if total else 0.0,
@@ -324,6 +370,12 @@ def axis_report(spec: BlockSpec, w: WhatIf) -> list[dict[str, Any]]:
             "longest_limited_from_t": float(w.t[start]) if start >= 0 else None,
         })  # fmt: skip
     return rows
+
+
+def limits_hold(axes: list[dict[str, Any]]) -> bool:
+    """True when no "after" count of `axis_report` rows is non-zero."""
+    keys = ("over_nu_max_after", "under_nu_min_after", "over_a_max_after")
+    return all(r[k] == 0 for r in axes for k in keys)
 
 
 def summary_table(axes: list[dict[str, Any]]) -> str:
@@ -335,9 +387,9 @@ def summary_table(axes: list[dict[str, Any]]) -> str:
     )
     lines = [head, "-" * len(head)]
     for r in axes:
-        lim = f"{r['nu_max']:g} / {r['a_max']:g}"
-        over_b = f"{r['over_nu_max_before']}+{r['over_a_max_before']}"
-        over_a = f"{r['over_nu_max_after']}+{r['over_a_max_after']}"
+        lim = _limit_text(r)
+        over_b = f"{r['over_nu_max_before'] + r['under_nu_min_before']}+{r['over_a_max_before']}"
+        over_a = f"{r['over_nu_max_after'] + r['under_nu_min_after']}+{r['over_a_max_after']}"
         lines.append(
             f"{r['axis']:<12} {lim:>15} {over_b:>12} {over_a:>11} {r['max_abs_before']:>15.4g} "
             f"{r['max_abs_after']:>9.4g} {r['max_rate_before']:>16.4g} {r['max_rate_after']:>9.4g} "
@@ -345,6 +397,13 @@ def summary_table(axes: list[dict[str, Any]]) -> str:
             f"{r['longest_limited_s']:>8.3g}s"
         )
     lines.append(
-        "limit = nu_max / a_max; over = samples over nu_max + over a_max (before/after scaling)"
+        "limit = nu_max / a_max (nu_min..nu_max / a_max, a_decel where asymmetric); over = samples "
+        "outside the box + steps over the rate limits (before/after scaling)"
     )
     return "\n".join(lines)
+
+
+def _limit_text(r: dict[str, Any]) -> str:
+    nu = f"{r['nu_max']:g}" if r["nu_min"] == -r["nu_max"] else f"{r['nu_min']:g}..{r['nu_max']:g}"
+    a = f"{r['a_max']:g}" if r["a_decel"] == r["a_max"] else f"{r['a_max']:g},{r['a_decel']:g}"
+    return f"{nu} / {a}"
