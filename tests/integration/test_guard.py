@@ -103,14 +103,14 @@ def _setpoint(mav: Any, v: np.ndarray, frame: int = 1, mask: int = VEL_MASK) -> 
 class Rig:
     """Sender, guard and scripted autopilot on 127.0.0.1."""
 
-    def __init__(self) -> None:
+    def __init__(self, spec: Any = None) -> None:
         self.clock = Clock()
         self.sender = _udp()
         self.ap = _udp()
         off = open_endpoint("udpin:127.0.0.1:0")
         apt = open_endpoint(f"udpout:127.0.0.1:{self.ap.getsockname()[1]}")
         self.guard = Guard(
-            GuardCore(_spec(), rate=RATE, timeout=TIMEOUT), off, apt, clock=self.clock
+            GuardCore(spec or _spec(), rate=RATE, timeout=TIMEOUT), off, apt, clock=self.clock
         )
         self.guard_addr = off.address
         self.mav = mavlink.MAVLink(None, srcSystem=42, srcComponent=191)
@@ -211,6 +211,51 @@ def test_guard_streams_10k_setpoints_with_jumps_bursts_and_a_silence() -> None:
         stats["offboard_to_autopilot_in"]["HEARTBEAT"]
         == stats["offboard_to_autopilot_out"]["HEARTBEAT"]
     )
+
+
+def test_guard_on_loopback_brakes_at_a_decel_within_the_asymmetric_box() -> None:
+    # issue 8's limits through the real sockets: climb at most 1 m/s (vz >= -1), braking at a_decel
+    nu_min = np.array([-3.0, -3.0, -1.0, -1.0])
+    a_decel = np.array([3.0, 3.0, 1.5, 3.0])
+    spec = block_spec({"method": "I", "timeout": TIMEOUT, "limits": {
+        "axes": ["vx", "vy", "vz", "yaw_rate"], "nu_max": NU_MAX.tolist(), "a_max": A_MAX.tolist(),
+        "nu_min": nu_min.tolist(), "a_decel": a_decel.tolist()}})  # fmt: skip
+    rig = Rig(spec)
+    arrivals: list[float] = []
+    try:
+        t = rig.clock.t
+        for _ in range(400):  # 8 s at 50 Hz toward a climbing, turning target beyond the box
+            rig.clock.t = t
+            rig.send(_setpoint(rig.mav, np.array([4.0, -4.0, -3.0, 2.0])))
+            arrivals.append(t)
+            t += 0.02
+        end = t + 3.0  # a 3-s silence
+        while rig.clock.t < end:
+            rig.clock.t = min(end, rig.clock.t + 1.0 / RATE / 7)
+            rig.guard.poll(0.0)
+            rig.collect()
+        rig.collect()
+    finally:
+        rig.close()
+    samples = [
+        (tt, m) for (tt, _, m) in rig.received if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED"
+    ]
+    times = np.array([tt for tt, _ in samples])
+    v = np.array([[m.vx, m.vy, m.vz, m.yaw_rate] for _, m in samples])
+    braking = np.array([m.type_mask == BRAKE_TYPE_MASK for _, m in samples])
+    assert len(samples) - int(braking.sum()) == len(arrivals)
+    assert np.all(v <= NU_MAX * (1 + F32))
+    assert np.all(v >= nu_min * (1 + F32))
+    assert v[:, 2].min() == pytest.approx(-1.0, rel=F32)  # the climb limit, not -nu_max = -2
+    b = np.flatnonzero(braking)
+    held = v[b[0] - 1]
+    assert 0.0 <= times[b[0]] - (times[b[0] - 1] + TIMEOUT) <= 1.0 / RATE + 1e-12
+    steps = np.abs(np.diff(np.vstack([held, v[b]]), axis=0))
+    assert np.all(steps <= a_decel / RATE * (1 + F32) + F32)
+    assert np.any(steps > A_MAX / RATE * (1 + 1e-3))  # faster than a_max: a_decel is used
+    assert np.all(v[b] * np.sign(held) >= -F32)  # never overshoots zero
+    assert np.all(np.abs(v[b][1:]) <= np.abs(v[b][:-1]) + F32)
+    np.testing.assert_array_equal(v[b[-5:]], 0.0)
 
 
 def test_guard_keeps_sender_ids_and_passes_telemetry_back_byte_for_byte() -> None:
