@@ -55,3 +55,55 @@ def test_limits_hold_on_every_stepped_row_and_repeats_hold(case: tuple) -> None:
         assert 0.0 <= ax["time_amplitude_limited"] <= 1.0
         assert 0.0 <= ax["longest_limited_s"] <= float(np.nansum(w.dt)) + 1e-12
         assert ax["max_abs_after"] <= nu_max[i] * (1 + 1e-12)
+
+
+def _need(p: np.ndarray, n: np.ndarray, a: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Issue 8 item 3's rule, elementwise, written out per case (not `whatif.rate_use`)."""
+    out = np.empty_like(n)
+    for idx in np.ndindex(n.shape):
+        pi, ni, ai, di = p[idx], n[idx], a[idx[-1]], d[idx[-1]]
+        if pi * ni < 0:
+            out[idx] = abs(pi) / di + abs(ni) / ai
+        elif abs(ni) >= abs(pi):
+            out[idx] = abs(ni - pi) / ai
+        else:
+            out[idx] = abs(pi - ni) / di
+    return out
+
+
+@settings(max_examples=100, deadline=None, derandomize=True)
+@given(logs(), st.booleans())
+def test_asymmetric_box_and_a_decel_hold_and_the_report_counts_them(  # type: ignore[type-arg]
+    case: tuple, deadband: bool
+) -> None:
+    t, cmd, method, max_gap = case
+    k = cmd.shape[1]
+    nu_max = np.linspace(0.5, 2.0, k)
+    nu_min = -np.linspace(1.5, 0.3, k)
+    a_max = np.linspace(1.0, 4.0, k)
+    a_decel = np.linspace(5.0, 2.0, k)
+    db = 0.2 * np.minimum(nu_max, -nu_min) if deadband else None
+    spec = spec_from_options(tuple("abcd")[:k], nu_max.tolist(), a_max.tolist(), method,
+                             nu_min=nu_min.tolist(), a_decel=a_decel.tolist(),
+                             deadband=None if db is None else db.tolist())  # fmt: skip
+    w = run_whatif(spec, t, cmd, where=str, max_gap=max_gap)
+    assert np.all(w.nu_s <= nu_max * (1 + 1e-12))
+    assert np.all(w.nu_s >= nu_min * (1 + 1e-12))
+    stepped = np.isfinite(w.dt)
+    prev = np.vstack([w.initial[None, :], w.nu_s[:-1]])
+    if method != "saturation":
+        use = _need(prev, w.nu_s, a_max, a_decel)[stepped] / w.dt[stepped, None]
+        assert np.all(use <= 1 + 1e-9)
+    rows = axis_report(spec, w)
+    for i, ax in enumerate(rows):
+        c = w.command[:, i]
+        assert ax["over_nu_max_before"] == int(np.count_nonzero(c > nu_max[i]))
+        assert ax["under_nu_min_before"] == int(np.count_nonzero(c < nu_min[i]))
+        assert ax["under_nu_min_after"] == ax["over_nu_max_after"] == 0
+        pc = np.r_[w.initial[i], c[:-1]]
+        need = _need(pc[:, None], c[:, None], a_max[i : i + 1], a_decel[i : i + 1])[:, 0]
+        with np.errstate(invalid="ignore"):
+            over = need / w.dt > 1.0
+        assert ax["over_a_max_before"] == int(np.count_nonzero(over[stepped]))
+        if method != "saturation":
+            assert ax["over_a_max_after"] == 0
