@@ -350,3 +350,19 @@ def test_guard_resumes_mid_braking_from_the_current_output() -> None:
     _, again = _brake_all(core, ts[-1] + 0.02 + TIMEOUT + 0.06)
     assert core.episodes == 2
     assert again[0, 0] == pytest.approx(resumed - 3.0 / RATE)
+
+
+def test_guard_brakes_from_a_held_output_inside_the_deadband() -> None:
+    # ramping down toward 0 the output passes 0.1, inside the deadband 0.2; the autopilot holds
+    # 0.1 over the silence, so braking starts there (the hold is not a command to zero)
+    core = GuardCore(_guard_spec(a_max=1.0, a_decel=1.0, deadband=0.2), rate=RATE, timeout=TIMEOUT)
+    t = 0.0
+    for _ in range(100):
+        t += 0.02
+        core.setpoint(t, np.array([0.5, 0.0, 0.0, 0.0]))
+    for _ in range(20):
+        t += 0.02
+        held = core.setpoint(t, np.zeros(4)).nu_s
+    assert held[0] == pytest.approx(0.1)
+    _, vs = _brake_all(core, t + TIMEOUT + 0.3)
+    np.testing.assert_allclose(vs[:3, 0], [0.05, 0.0, 0.0], atol=1e-12)

@@ -465,7 +465,7 @@ def start_braking(block: VelocityScaler, t: float, period: float, timeout: float
     Over a silence the autopilot holds the last output, not the last command (the block may have
     been rate-limited toward it). So the block restarts at its held output (`restart`), with its
     clock set so that ``block.tick(t - period)`` falls before the timeout (the target is the held
-    output: the output stays) and ``block.tick(t)`` after it (target 0, braking at the deceleration
+    output, read without the deadband: the output stays) and ``block.tick(t)`` after it (target 0, braking at the deceleration
     limits a_decel over one period, issue 8 item 7). Later samples are ``block.tick(t)``.
 
     Returns
@@ -476,5 +476,15 @@ def start_braking(block: VelocityScaler, t: float, period: float, timeout: float
     held = block.nubar_s
     h = max(timeout - 0.5 * period, 0.5 * timeout)  # h < timeout <= h + period, with margins
     restart(block, float(t) - period - h, held)
-    block.tick(float(t) - period)
+    lim = block.limits
+    if lim.deadband.any():  # the held output is the hold sample's target: not a command to zero
+        block.set_limits(
+            ScalingLimits(lim.nu_max, lim.a_max, nu_min=lim.nu_min, a_decel=lim.a_decel)
+        )
+        try:
+            block.tick(float(t) - period)
+        finally:
+            block.set_limits(lim)
+    else:
+        block.tick(float(t) - period)
     return block.tick(float(t))
