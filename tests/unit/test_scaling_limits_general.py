@@ -152,3 +152,31 @@ def test_limits_from_a_table_name_the_key() -> None:
             limits_from_mapping(data)
     with pytest.raises(ValidationError, match=r"^zone\.toml must be a table"):
         limits_from_mapping([1, 2], where="zone.toml")
+
+
+def test_reset_checks_the_asymmetric_box_not_its_symmetric_hull() -> None:
+    """Found in issue 9's limits file: reset tested |x| <= nu_max, refusing -1.5 in [-2, 1] and
+    accepting 1.5 outside it."""
+    lim = ScalingLimits([1.0, 1.0, 1.0, 1.0], [1.0, 1.0, 1.0, 1.0], nu_min=[-2.0, -1.0, -1.0, -1.0])
+    block = VelocityScaler(lim)
+    block.reset(0.0, [-1.5, 0.0, 0.0, 0.0])
+    with pytest.raises(
+        ValidationError, match=r"nubar_s0\[0\] = 1.5 must lie in the amplitude box \[-2.0, 1.0\]"
+    ):
+        block.reset(0.0, [1.5, 0.0, 0.0, 0.0])
+    with pytest.raises(ValidationError, match=r"\[-2.0, 1.0\]"):
+        scale_method_one(np.zeros(4), np.array([-2.5, 0.0, 0.0, 0.0]), lim, 0.1)
+
+
+def test_nu_min_zero_is_accepted_with_a_deadband_below_nu_max() -> None:
+    """nu_min = 0 (an axis that never goes negative) was refused: the deadband rule asked for
+    deadband < min(nu_max, -nu_min) = 0 even with the default deadband 0."""
+    lim = ScalingLimits([1.0, 1.0, 1.0, 1.0], [1.0] * 4, nu_min=[0.0, -1.0, -1.0, -1.0],
+                        deadband=[0.1, 0.0, 0.0, 0.0])  # fmt: skip
+    assert lim.nu_min[0] == 0.0
+    out = scale_saturation(np.array([-0.5, 0.2, 0.0, 0.0]), np.zeros(4), lim, 0.1)
+    assert out.nu_s[0] == 0.0 and out.nu_s[1] == 0.2
+    with pytest.raises(
+        ValidationError, match=r"deadband\[0\] = 1.0 must be >= 0 and < nu_max\[0\]"
+    ):
+        ScalingLimits([1.0] * 4, [1.0] * 4, nu_min=[0.0, -1.0, -1.0, -1.0], deadband=[1.0, 0, 0, 0])

@@ -80,11 +80,15 @@ def entry_message(name: str, arr: Any, batch_idx: Any, axis: int, six: bool) -> 
     return f"{label(name, (*row, comp))} = {v!r} must be finite ({names[comp]}, {units[comp]})"
 
 
-def box_message(name: str, batch_idx: Any, axis: int, six: bool, v: float, m: float) -> str:
-    """``name[idx] = v must lie in the amplitude box [-m, m] (axis, unit; eq. 9)``."""
+def box_message(
+    name: str, batch_idx: Any, axis: int, six: bool, v: float, m: float, lo: float | None = None
+) -> str:
+    """``name[idx] = v must lie in the amplitude box [lo, m] (axis, unit; eq. 9)``; lo = −m unless given
+    (the asymmetric box of ``nu_min``)."""
     comp = REDUCED_INDEX[axis] if six else axis
     where = label(name, (*(int(i) for i in batch_idx), comp))
+    low = f"-{m!r}" if lo is None or lo == -m else repr(lo)
     return (
-        f"{where} = {v!r} must lie in the amplitude box [-{m!r}, {m!r}] "
+        f"{where} = {v!r} must lie in the amplitude box [{low}, {m!r}] "
         f"({AXES[axis]}, {VELOCITY_UNITS[axis]}; eq. 9)"
     )

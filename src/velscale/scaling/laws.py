@@ -75,7 +75,7 @@ class Batch(NamedTuple):
         if kind < 2:
             return ValidationError(entry_message(name, self.raw[min(kind, 1)], src, i, six))
         v, m = float(arr[(*src, i)]), float(self.limits.nu_max[i])
-        return ValidationError(box_message(name, src, i, six, v, m))
+        return ValidationError(box_message(name, src, i, six, v, m, float(self.limits.nu_min[i])))
 
     def dt_out(self) -> Any:
         """dt for the record: a float for a scalar dt, else an array of the batch shape (...)."""

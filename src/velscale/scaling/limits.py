@@ -56,7 +56,8 @@ class ScalingLimits:
         Rate limits while |ν_is| shrinks (braking), > 0; default a_max. A step through zero first
         brakes to 0 at a_decel, then accelerates at a_max (`velscale.scaling._kernels.rate_interval`).
     deadband : float or array_like, shape (4,), optional
-        |ν_ic| ≤ deadband_i is taken as 0 before the limits, 0 ≤ deadband_i < min(nu_max_i, −nu_min_i);
+        |ν_ic| ≤ deadband_i is taken as 0 before the limits, 0 ≤ deadband_i < min(nu_max_i, −nu_min_i)
+        (< nu_max_i where nu_min_i = 0);
         default 0.
     j_max : float or array_like, shape (4,), optional
         Jerk bounds j_im > 0 of the law "I-jerk", |a_is(t) − a_is(t − τ_s)| ≤ j_im τ_s
@@ -126,10 +127,12 @@ class ScalingLimits:
             u = VELOCITY_UNITS[i]
             if not lo[i] <= 0.0:
                 raise ValidationError(f"nu_min[{i}] = {float(lo[i])!r} must be <= 0 ({u})")
-            if not (0.0 <= db[i] < min(nu[i], -lo[i])):
+            # below both walls of the box; a side closed at 0 (nu_min = 0) sets no bound
+            wall = float(nu[i] if lo[i] == 0.0 else min(nu[i], -lo[i]))
+            if not (0.0 <= db[i] < wall):
+                bound = f"nu_max[{i}]" if lo[i] == 0.0 else f"min(nu_max[{i}], -nu_min[{i}])"
                 raise ValidationError(
-                    f"deadband[{i}] = {float(db[i])!r} must be >= 0 and < min(nu_max[{i}], "
-                    f"-nu_min[{i}]) = {float(min(nu[i], -lo[i]))!r} ({u})"
+                    f"deadband[{i}] = {float(db[i])!r} must be >= 0 and < {bound} = {wall!r} ({u})"
                 )
         general = nu_min is not None and not np.array_equal(lo, -nu)
         general |= a_decel is not None and not np.array_equal(d, a)

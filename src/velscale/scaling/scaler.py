@@ -259,10 +259,11 @@ class VelocityScaler:
                 )
             for i in range(4):
                 v, m = float(x[i]), float(self._limits.nu_max[i])
+                lo = float(self._limits.nu_min[i])
                 if not np.isfinite(v):
                     raise ValidationError(entry_message("nubar_s0", nubar_s0, (), i, six))
-                if abs(v) > m:
-                    raise ValidationError(box_message("nubar_s0", (), i, six, v, m))
+                if not lo <= v <= m:  # the amplitude box D_ν, asymmetric with nu_min (eq. 9)
+                    raise ValidationError(box_message("nubar_s0", (), i, six, v, m, lo))
         r = self._reset_rate(x, rate0)
         self._state[0] = t
         self._state[1:5] = x
