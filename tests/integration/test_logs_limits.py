@@ -366,3 +366,33 @@ def test_guard_brakes_from_a_held_output_inside_the_deadband() -> None:
     assert held[0] == pytest.approx(0.1)
     _, vs = _brake_all(core, t + TIMEOUT + 0.3)
     np.testing.assert_allclose(vs[:3, 0], [0.05, 0.0, 0.0], atol=1e-12)
+
+
+def test_scale_with_the_jerk_law_equals_the_registered_block(tmp_path):
+    """``scale --method I-jerk --j-max`` (issue 11): the output is `VelocityScaler(method="I-jerk")`
+    run over the same log, and the jerk bound holds between consecutive rows."""
+    import numpy as np
+
+    from velscale.cli import main
+    from velscale.scaling import ScalingLimits, VelocityScaler
+
+    t = np.arange(200) * 0.01
+    u = np.where(t > 0.2, 1.0, 0.0)
+    r = np.where(t > 1.0, 0.5, 0.0)
+    rows = "\n".join(
+        f"{a!r},{b!r},0,0,{c!r}" for a, b, c in zip(t.tolist(), u.tolist(), r.tolist(), strict=True)
+    )
+    (tmp_path / "in.csv").write_text("t,u,p,q,r\n" + rows + "\n")
+    out = tmp_path / "out.csv"
+    args = ["scale", str(tmp_path / "in.csv"), "-o", str(out), "--method", "I-jerk",
+            "--nu-max", "1", "--a-max", "1", "--j-max", "2"]  # fmt: skip
+    assert main(args) == 0
+    got = np.loadtxt(out, delimiter=",", skiprows=1)[:, 1:5]
+    lim = ScalingLimits(1.0, 1.0, j_max=2.0)
+    block = VelocityScaler(lim, method="I-jerk")
+    block.reset(t[0] - 0.01)  # the block starts one interval before the first row
+    want = block.run(t, np.column_stack([u, 0 * u, 0 * u, r])).nu_s
+    np.testing.assert_array_equal(got, want)
+    acc = np.diff(np.vstack([np.zeros(4), got]), axis=0) / 0.01
+    assert np.all(np.abs(np.diff(acc, axis=0)) <= 2.0 * 0.01 * (1 + 1e-9))
+    assert main([*args[:-2]]) == 2  # I-jerk without --j-max: a one-line error

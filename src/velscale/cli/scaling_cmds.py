@@ -69,7 +69,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--limits", type=in_file, default=None, metavar="FILE.toml",
                    help="limits file (method, [limits] axes, units, nu_max, a_max, nu_min, "
                         "a_decel, deadband); instead of the limit options")  # fmt: skip
-    p.add_argument("--method", default=None, help="I, II, saturation or none (default: I)")
+    p.add_argument("--method", default=None,
+                   help="I, II, saturation, none or I-jerk (needs --j-max) (default: I)")  # fmt: skip
     p.add_argument("--nu-max", default=None, metavar="V",
                    help="amplitude limits: one value or one per field [m/s, rad/s]")  # fmt: skip
     p.add_argument("--a-max", default=None, metavar="A",
@@ -83,6 +84,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--deadband", default=None, metavar="V",
                    help="commands with |c| <= deadband are taken as 0: one value or one per field "
                         "(default 0)")  # fmt: skip
+    p.add_argument("--j-max", default=None, metavar="J",
+                   help="jerk bounds for --method I-jerk, > 0: one value or one per field "
+                        "[m/s^3, rad/s^3]")  # fmt: skip
     p.add_argument("--group", default=None, metavar="AXES:NU:A",
                    help="a norm group (issue 8): not supported yet, refused with a message")  # fmt: skip
     p.add_argument("--dt", type=float, default=None, metavar="S",
@@ -118,7 +122,7 @@ def register(subparsers: Any) -> None:
 
 
 #: The limit options of ``scale`` (argparse names), in the order of `velscale.logs.block.OPTIONS`.
-_LIMIT_OPTIONS = ("nu_max", "a_max", "nu_min", "a_decel", "deadband")
+_LIMIT_OPTIONS = ("nu_max", "a_max", "nu_min", "a_decel", "deadband", "j_max")
 
 
 def _floats(option: str, text: str, sizes: tuple[int, ...]) -> list[float]:

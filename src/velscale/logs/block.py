@@ -58,10 +58,12 @@ KNOWN_UNITS = {
 }  # fmt: skip
 
 #: The limit vectors of a table, with the value a padded axis gets (its command is always 0).
-LIMIT_FIELDS = {"nu_max": 1.0, "a_max": 1.0, "nu_min": -1.0, "a_decel": 1.0, "deadband": 0.0}
+LIMIT_FIELDS = {
+    "nu_max": 1.0, "a_max": 1.0, "nu_min": -1.0, "a_decel": 1.0, "deadband": 0.0, "j_max": 1.0,
+}
 _LIMIT_KEYS = {"axes", "units", "groups", *LIMIT_FIELDS}
 _TOP_KEYS = {"method", "timeout", "limits"}
-_ENTRY = re.compile(r"\b(nu_max|nu_min|a_max|a_decel|deadband)\[(\d+)\]")
+_ENTRY = re.compile(r"\b(nu_max|nu_min|a_max|a_decel|deadband|j_max)\[(\d+)\]")
 _UNIT = re.compile(r"\((m/s|rad/s)(\^2)?\)")
 
 
@@ -83,6 +85,8 @@ class BlockSpec:
         Rate limits while a magnitude shrinks (issue 8 item 3); default a_max.
     deadband : numpy.ndarray, shape (k,), optional
         Commands with |c| <= deadband are taken as 0 (issue 8 item 5); default 0.
+    j_max : numpy.ndarray, shape (k,), optional
+        Jerk bounds per axis, `units`/s² (method "I-jerk", issue 11); default none.
     method : str
         Canonical method name ("I", "II", "saturation", "none").
     timeout : float or None
@@ -101,6 +105,7 @@ class BlockSpec:
     nu_min: FloatArray | None = None
     a_decel: FloatArray | None = None
     deadband: FloatArray | None = None
+    j_max: FloatArray | None = None
     method: str = "I"
     timeout: float | None = None
     _limits: ScalingLimits = field(init=False, repr=False)
@@ -334,6 +339,7 @@ OPTIONS = {
     "nu_min": ("--nu-min", "must be finite and <= 0", ""),
     "a_decel": ("--a-decel", "must be finite and > 0", "/s"),
     "deadband": ("--deadband", "must be finite and >= 0", ""),
+    "j_max": ("--j-max", "must be finite and > 0", "/s^2"),
 }
 
 
@@ -346,6 +352,7 @@ def spec_from_options(
     nu_min: list[float] | None = None,
     a_decel: list[float] | None = None,
     deadband: list[float] | None = None,
+    j_max: list[float] | None = None,
 ) -> BlockSpec:
     """A `BlockSpec` from command-line values (``--nu-max``, ``--a-max``, ``--nu-min``,
     ``--a-decel``, ``--deadband``: one value per axis, or one for all).
@@ -360,7 +367,7 @@ def spec_from_options(
     units = tuple(KNOWN_UNITS.get(a, "units") for a in axes)
     given: dict[str, FloatArray] = {}
     raw = {"nu_max": nu_max, "a_max": a_max, "nu_min": nu_min, "a_decel": a_decel,
-           "deadband": deadband}  # fmt: skip
+           "deadband": deadband, "j_max": j_max}  # fmt: skip
     for key, values in raw.items():
         if values is None:
             continue
@@ -397,7 +404,7 @@ def _make_spec(
 ) -> BlockSpec:
     return BlockSpec(axes=axes, units=units, nu_max=v["nu_max"], a_max=v["a_max"],
                      nu_min=v.get("nu_min"), a_decel=v.get("a_decel"), deadband=v.get("deadband"),
-                     method=method, timeout=timeout)  # fmt: skip
+                     j_max=v.get("j_max"), method=method, timeout=timeout)  # fmt: skip
 
 
 def make_block(
