@@ -175,7 +175,8 @@ def test_nu_min_zero_is_accepted_with_a_deadband_below_nu_max() -> None:
                         deadband=[0.1, 0.0, 0.0, 0.0])  # fmt: skip
     assert lim.nu_min[0] == 0.0
     out = scale_saturation(np.array([-0.5, 0.2, 0.0, 0.0]), np.zeros(4), lim, 0.1)
-    assert out.nu_s[0] == 0.0 and out.nu_s[1] == 0.2
+    assert out.nu_s[0] == 0.0
+    assert out.nu_s[1] == 0.2
     with pytest.raises(
         ValidationError, match=r"deadband\[0\] = 1.0 must be >= 0 and < nu_max\[0\]"
     ):
