@@ -38,10 +38,32 @@ def test_no_module_over_500_lines() -> None:
     assert not big
 
 
+def _reads_law_code(path: Path) -> bool:
+    """True when the module reads ``.code`` of a registry `Law` (``get_law(...).code``, ``law.code``)."""
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Attribute) and node.attr == "code":
+            v = node.value
+            if isinstance(v, ast.Name) and "law" in v.id.lower():
+                return True
+            if (
+                isinstance(v, ast.Call)
+                and getattr(v.func, "id", getattr(v.func, "attr", "")) == "get_law"
+            ):
+                return True
+    return False
+
+
 def test_one_call_of_the_scaling_kernel_in_the_compiled_cascade() -> None:
     text = (SRC / "control" / "_kernels.py").read_text(encoding="utf-8")
-    assert len(re.findall(r"\bscale_row\(", text)) == 1
+    assert len(re.findall(r"\bapply_law\(", text)) == 1
+    assert "scale_row" not in text
     assert "saturation_row" not in text
-    # a method name becomes a kernel code in at most one place outside the scaling package
-    codes = [p for p in MODULES if "METHOD_CODES[" in p.read_text(encoding="utf-8")]
-    assert len(codes) <= 1, [str(p.relative_to(SRC)) for p in codes]
+    # a method name becomes a law's code (``get_law(name).code``) in at most one place outside the
+    # scaling package
+    codes = [str(p.relative_to(SRC)) for p in MODULES if _reads_law_code(p)]
+    assert len(codes) <= 1, codes
+    # and no table of integer method codes is left anywhere (the registry holds them)
+    every = list(SRC.rglob("*.py"))
+    pattern = re.compile(r"METHOD_(CODES|NONE|ONE|TWO|SATURATION)\b")
+    tables = [str(p.relative_to(SRC)) for p in every if pattern.search(p.read_text("utf-8"))]
+    assert not tables, tables

@@ -18,12 +18,19 @@ from velscale.control import (
 from velscale.control import _kernels as K
 from velscale.control._records import Reference
 from velscale.errors import ValidationError
+from velscale.scaling import ScalingLimits, get_law
 from velscale.scaling import _kernels as SK
 from velscale.vehicle import SIM
 from velscale.vehicle import _kernels as VK
 
 DT = 0.01
 W = math.pi / 25
+UNIT = ScalingLimits(1.0, 1.0).kernel  # the paper's box (§4): ν_m = 1, a_m = 1
+
+
+def _law(method: str, c: np.ndarray, prev: np.ndarray, dt: float, out: np.ndarray) -> tuple:
+    """The registry's seam, as the compiled cascade calls it (`apply_law` with the law's code)."""
+    return SK.apply_law(get_law(method).code, c, prev, UNIT, dt, out)
 
 
 def _ref(t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -57,7 +64,8 @@ ETA0 = [-1.0, -1.0, -0.5, 0.0, 0.0, 0.3]
 def test_kernel_record_layout_and_live_outputs() -> None:
     ctrl = CascadeController(SIM)
     rec = ctrl.kernel_record()
-    assert rec.scaler.code == SK.METHOD_ONE
+    assert rec.scaler.code == get_law("I").code
+    np.testing.assert_array_equal(rec.scaler.limits, ScalingLimits(1.0, 1.0).packed)
     assert rec.scaler.bumpless is False
     assert rec.t_start == 5.0
     assert rec.dt_nominal == 0.01
@@ -106,7 +114,7 @@ def test_step_equals_the_compiled_kernel() -> None:
 
 @pytest.mark.parametrize("bumpless", [False, True])
 def test_cascade_equals_calling_the_stages(bumpless: bool) -> None:
-    """CascadeController.step ≡ ADRController.estimate → VFOController.step → scale_row → ADR.step."""
+    """CascadeController.step ≡ ADRController.estimate → VFOController.step → apply_law → ADR.step."""
     T_start = 1.0
     heavy = SIM.replace(B_f=0.8 * SIM.W)  # sinks while dormant, so the bumpless start matters
     ctrl = CascadeController(heavy, method="I", T_start=T_start, bumpless=bumpless)
@@ -116,7 +124,7 @@ def test_cascade_equals_calling_the_stages(bumpless: bool) -> None:
     ctrl.reset(0.0, eta)
     vfo.reset(0.0, eta)
     adr.reset(0.0, eta)
-    nu_max, a_max = np.ones(4), np.ones(4)
+    nu_max = np.ones(4)
     memory = np.zeros(4)
     started = False
     args, dist = heavy.kernel_record(), np.zeros(6)
@@ -135,7 +143,7 @@ def test_cascade_equals_calling_the_stages(bumpless: bool) -> None:
                 memory = np.clip(nu_hat[[0, 3, 4, 5]], -nu_max, nu_max) if bumpless else np.zeros(4)
             nubar_s = np.empty(4)
             dt = t - (k - 1) * DT  # the measured interval (eq. 13)
-            SK.scale_row(SK.METHOD_ONE, np.array(v.nubar_c), memory, nu_max, a_max, dt, nubar_s)
+            _law("I", np.array(v.nubar_c), memory, dt, nubar_s)
             memory = nubar_s
         s = adr.step(t, eta, nubar_s)
         # --- identical, bit for bit: the same kernels in the same order
@@ -156,7 +164,7 @@ def test_custom_scaler_equals_the_built_in_law() -> None:
     def scaler(c: np.ndarray, prev: np.ndarray, dt: float) -> np.ndarray:
         calls.append(dt)
         out = np.empty(4)
-        SK.scale_row(SK.METHOD_TWO, c, prev, np.ones(4), np.ones(4), dt, out)
+        _law("II", c, prev, dt, out)
         return out
 
     a = _closed_loop(CascadeController(SIM, method="II", T_start=1.0), ETA0, 2.0)
@@ -249,8 +257,8 @@ def test_reset_restarts_identically() -> None:
 def test_inputs_and_options_are_checked() -> None:
     with pytest.raises(ValidationError, match="method"):
         CascadeController(SIM, method="III")
-    assert method_code("sat") == SK.METHOD_SATURATION
-    assert method_code("ii") == SK.METHOD_TWO
+    assert method_code("sat") == get_law("saturation").code
+    assert method_code("ii") == get_law("II").code
     with pytest.raises(ValidationError, match=r"a_max\[2\]"):
         CascadeController(SIM, a_max=[1, 1, -0.4, 1])
     with pytest.raises(ValidationError, match="omega_o"):
@@ -289,9 +297,9 @@ def test_qp_scaler_between_the_stages_matches_the_closed_form() -> None:
 
 
 @pytest.mark.parametrize("method", ["I", "II", "saturation"])
-def test_zero_start_first_scaled_command_is_scale_row_from_zero(method: str) -> None:
+def test_zero_start_first_scaled_command_is_the_law_from_zero(method: str) -> None:
     # bumpless=False (spec §3): at the first active sample the memory is exactly 0, even though the
-    # vehicle moves (ν̂ ≠ 0): ν̄_s = scale_row(method, ν̄_c, prev = 0, ν_max, a_max, dt)
+    # vehicle moves (ν̂ ≠ 0): ν̄_s = apply_law(method, ν̄_c, prev = 0, limits, dt)
     ctrl = CascadeController(SIM, method=method, T_start=0.3, bumpless=False)
     run = _closed_loop(ctrl, ETA0, 0.4, nu0=[0.8, 0, 0, 0, 0, 2.0])
     k = next(i for i, (s, _, _) in enumerate(run) if s.active)
@@ -300,9 +308,7 @@ def test_zero_start_first_scaled_command_is_scale_row_from_zero(method: str) -> 
     dt = st.t - run[k - 1][0].t  # the measured interval (eq. 13), not exactly DT in floats
     assert st.dt == dt
     want = np.empty(4)
-    res = SK.scale_row(
-        method_code(method), np.array(st.nubar_c), np.zeros(4), np.ones(4), np.ones(4), dt, want
-    )
+    res = _law(method, np.array(st.nubar_c), np.zeros(4), dt, want)
     np.testing.assert_array_equal(st.nubar_s, want)
     assert (st.s_v, st.s_a, st.amp_mask, st.rate_mask) == res
 
@@ -365,7 +371,7 @@ def test_compiled_and_composed_samples_can_be_mixed() -> None:
 
     def scaler(c: np.ndarray, prev: np.ndarray, dt: float) -> np.ndarray:
         out = np.empty(4)
-        SK.scale_row(SK.METHOD_ONE, c, prev, np.ones(4), np.ones(4), dt, out)
+        _law("I", c, prev, dt, out)
         return out
 
     a = CascadeController(SIM, T_start=0.5, bumpless=True)

@@ -111,11 +111,11 @@ def _write(tmp_path: Path, text: str) -> Path:
         ),
         (
             'base = "paper-simulation"\n[limits]\na_max = [1, 1, -1, 1]',
-            r"limits\.a_max\[2\] = -1 must be > 0 \(rad/s\^2\)",
+            r"limits\.a_max\[2\] = -1\.0 must be finite and > 0 \(rad/s\^2\)",
         ),
         (
             'base = "paper-simulation"\n[limits]\nnu_max = [1, 1, 1]',
-            r"limits\.nu_max must have 4 entries",
+            r"limits\.nu_max must be a scalar or have length 4, got shape \(3,\)",
         ),
         (
             'base = "paper-simulation"\n[initial]\neta0 = [0, 0, 0]',

@@ -16,7 +16,6 @@ same way (the readable reference path)::
 
 from velscale.control.adr import ADRController, ADRStep, StateFeedbackADR
 from velscale.control.cascade import (
-    METHODS,
     CascadeBuffers,
     CascadeController,
     CascadeStep,
@@ -44,7 +43,6 @@ from velscale.control.vfo import VFOController, VFOStep
 __all__ = [
     "ADR_AIRSHIP",
     "ADR_SIM",
-    "METHODS",
     "VFO_AIRSHIP",
     "VFO_SIM",
     "ADRController",

@@ -26,7 +26,7 @@ from velscale.control._records import (
     VFOGuide,
     VFOState,
 )
-from velscale.scaling._kernels import scale_row
+from velscale.scaling._kernels import apply_law, unpack_limits
 from velscale.vehicle._kernels import (
     body_to_global,
     euler_rates_to_body,
@@ -289,16 +289,17 @@ def sf_adr_step(t, nu_m, nu_s_cmd, active, sf, nu_s, tau, work):
 @njit
 def start_scaler(scaler, nu_hat):
     """Reset the scaling memory at T_start (spec §3 start-up): ν̄_s(T_start − τ_s) = 0, or with
-    ``scaler.bumpless`` clip(ν̂[[0, 3, 4, 5]], ±ν_max) (the vehicle's estimated velocity in D_ν)."""
+    ``scaler.bumpless`` clip(ν̂[[0, 3, 4, 5]], [nu_min, nu_max]) (the vehicle's estimated velocity in
+    D_ν; nu_min = −nu_max for the paper's box)."""
     mem = scaler.memory
     scaler.started[0] = 1.0
     if scaler.bumpless:
+        lim = unpack_limits(scaler.limits)
         mem[0] = nu_hat[0]
         for i in range(1, 4):
             mem[i] = nu_hat[2 + i]
         for i in range(4):
-            m = scaler.nu_max[i]
-            mem[i] = min(max(mem[i], -m), m)
+            mem[i] = min(max(mem[i], lim.nu_min[i]), lim.nu_max[i])
     else:
         for i in range(4):
             mem[i] = 0.0
@@ -318,9 +319,12 @@ def scale(scaler, nubar_c, dt, nubar_s):
     """ν̄_s = Scale(ν̄_c, ν̄_s(t − τ_s), dt) with the scaler's law and limits (spec §5, eq. 13-22);
     the memory becomes ν̄_s. Returns (s_v, s_a, amp_mask, rate_mask).
 
-    The only call of the scaling kernels in the compiled cascade.
+    The only call of the scaling kernels in the compiled cascade: the law registry's seam
+    `velscale.scaling._kernels.apply_law`, with the limits record rebuilt here from the packed array
+    (passing a NamedTuple from Python would cost more than the law).
     """
-    res = scale_row(scaler.code, nubar_c, scaler.memory, scaler.nu_max, scaler.a_max, dt, nubar_s)
+    lim = unpack_limits(scaler.limits)
+    res = apply_law(scaler.code, nubar_c, scaler.memory, lim, dt, nubar_s)
     for i in range(4):
         scaler.memory[i] = nubar_s[i]
     return res

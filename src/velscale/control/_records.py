@@ -93,14 +93,15 @@ class SFADRState(NamedTuple):
 class ScalerState(NamedTuple):
     """The velocity-scaling block inside the cascade (spec §5): its law, limits and memory.
 
-    ``code`` is the kernel code of the law (from `velscale.scaling.METHOD_CODES`, looked up once, by
-    `velscale.control.cascade.method_code`); ``memory`` is ν̄_s(t − τ_s).
+    ``code`` is the built-in law's code (`velscale.scaling.get_law(name).code`, looked up once by
+    `velscale.control.cascade.method_code`); ``limits`` is `ScalingLimits.packed`, which the compiled
+    stage turns into the laws' `KernelLimits` record (`velscale.scaling._kernels.unpack_limits`);
+    ``memory`` is ν̄_s(t − τ_s).
     """
 
-    code: int  #: scaling-law code of `velscale.scaling._kernels.scale_row`
+    code: int  #: law code of `velscale.scaling._kernels.apply_law`
     bumpless: bool  #: at T_start the memory starts from clip(ν̄̂, D_ν) instead of 0 (spec §3)
-    nu_max: FloatArray  #: (4,) ν_im, m/s and rad/s
-    a_max: FloatArray  #: (4,) a_im, m/s² and rad/s²
+    limits: FloatArray  #: (8, 4) `ScalingLimits.packed` (rows: nu_max, a_max, ..., see PACKED_ROWS)
     memory: FloatArray  #: (4,) ν̄_s of the previous sample
     started: FloatArray  #: (1,) 1 once the memory was reset at T_start, 0 while dormant
 

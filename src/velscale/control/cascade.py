@@ -13,8 +13,9 @@ One sample at time t_k (spec §3; `velscale.control._kernels.cascade_step`):
 
 The scaling stage has one call site, `velscale.control._kernels.scale`, reading the scaler's law and
 limits from one record (`ScalerState`, built by `scaler_state`); `method_code` is the one place that
-turns a method name into a kernel code. To insert a different scaler (e.g. the DAQP QP for Table 3),
-pass ``scaler=`` to `CascadeController.step`: the sample then runs through
+turns a method name into a law's code (`velscale.scaling.get_law(name).code`). To insert a different
+scaler (e.g. the DAQP QP for Table 3, or a law added with `velscale.scaling.register_law`), pass
+``scaler=`` to `CascadeController.step`: the sample then runs through
 `velscale.control.composition.cascade_sample`, the composition of the public blocks, on this
 controller's own state.
 """
@@ -48,11 +49,10 @@ from velscale.control.composition import (
 from velscale.control.gains import ADR_SIM, VFO_SIM, ADRGains, VFOGains
 from velscale.control.vfo import VFOController, check_sigma
 from velscale.errors import ValidationError
-from velscale.scaling.methods import METHOD_CODES, canonical_method
+from velscale.scaling import ScalingLimits, get_law
 from velscale.vehicle.model import RigidBody
 
 __all__ = [
-    "METHODS",
     "CascadeBuffers",
     "CascadeController",
     "CascadeStep",
@@ -61,26 +61,56 @@ __all__ = [
     "scaler_state",
 ]
 
-#: Kernel code of each canonical method name (the one table lives in `velscale.scaling.methods`).
-METHODS: dict[str, int] = METHOD_CODES
-
 
 def method_code(method: Any) -> int:
-    """The kernel code of a method name or alias (`velscale.scaling.canonical_method`)."""
-    return METHOD_CODES[canonical_method(method)]
+    """The compiled code of a built-in law's name or alias (`velscale.scaling.get_law`).
+
+    Raises
+    ------
+    velscale.errors.ValidationError
+        An unknown name, or a law added with `velscale.scaling.register_law` (it has no code: it runs
+        through ``CascadeController.step(scaler=...)``, the Python composition of the blocks).
+    """
+    law = get_law(method)
+    if law.code is None:
+        raise ValidationError(
+            f"method = {law.name!r} is a user-registered law, which the compiled cascade cannot run: "
+            "pass it as CascadeController.step(..., scaler=...) or simulate the scenario through "
+            "velscale.sim.simulate_stepwise(sc, blocks=True) (the Python composition of the blocks)"
+        )
+    return int(law.code)
 
 
-def scaler_state(code: int, nu_max: FloatArray, a_max: FloatArray, bumpless: bool) -> ScalerState:
-    """The compiled cascade's scaling record: the law's code (`method_code`), limits (4,) and a zero
-    memory (spec §5)."""
-    return ScalerState(
-        int(code),
-        bool(bumpless),
-        np.array(nu_max, dtype=np.float64),
-        np.array(a_max, dtype=np.float64),
-        np.zeros(4),
-        np.zeros(1),
+def scaler_state(code: int, limits: ScalingLimits, bumpless: bool) -> ScalerState:
+    """The compiled cascade's scaling record: the law's code (`method_code`), a copy of the packed
+    limits (`ScalingLimits.packed`; `CascadeController.set_limits` writes into it) and a zero memory
+    (spec §5)."""
+    packed = np.array(limits.packed, dtype=np.float64, order="C")
+    return ScalerState(int(code), bool(bumpless), packed, np.zeros(4), np.zeros(1))
+
+
+def _limits_of(box: dict[str, Any], limits: ScalingLimits | None) -> ScalingLimits:
+    """The controller's `ScalingLimits`: `limits`, or the paper's box from the keywords ``nu_max``,
+    ``a_max`` (default 1 each)."""
+    unknown = sorted(set(box) - {"nu_max", "a_max"})
+    if unknown:
+        raise ValidationError(
+            f"CascadeController got an unexpected keyword {unknown[0]!r} "
+            "(limits are limits=ScalingLimits(...) or nu_max=, a_max=)"
+        )
+    if limits is not None:
+        if box:
+            raise ValidationError("give either limits or nu_max/a_max, not both")
+        if not isinstance(limits, ScalingLimits):
+            raise ValidationError(f"limits must be a ScalingLimits, got {type(limits).__name__}")
+        return limits
+    nu_m = positive_vector(
+        "nu_max", box.get("nu_max", 1.0), size=4, unit=("m/s", "rad/s", "rad/s", "rad/s")
     )
+    a_m = positive_vector(
+        "a_max", box.get("a_max", 1.0), size=4, unit=("m/s^2", "rad/s^2", "rad/s^2", "rad/s^2")
+    )
+    return ScalingLimits(nu_m, a_m)
 
 
 class CascadeController:
@@ -94,11 +124,15 @@ class CascadeController:
         Default `VFO_SIM` (k_p = 1, k_a = k_φ = 2).
     adr_gains : ADRGains
         Default `ADR_SIM` (ω_c = 7, ω_o = 35).
-    nu_max, a_max : float or array_like, shape (4,)
+    limits : velscale.scaling.ScalingLimits, optional
+        The limits of the scaling block, with issue 8's nu_min, a_decel, deadband (change them in
+        flight with `set_limits`). Or give the paper's box by keyword:
+    nu_max, a_max : float or array_like, shape (4,), keyword only
         Limits ν_im (m/s, rad/s ×3) and a_im (m/s², rad/s² ×3) of the reduced axes [u, p, q, r]
-        (paper eq. 9-10); default 1 (paper §4).
+        (paper eq. 9-10); default 1 (paper §4). Not together with `limits`.
     method : {"I", "II", "saturation", "none"}
-        Scaling law (spec §5).
+        Scaling law (spec §5): a built-in law of `velscale.scaling.get_law` (a user-registered law
+        runs through ``step(..., scaler=...)``).
     dt : float
         Nominal sampling period τ_s, s (the interval of the very first sample). ESO check:
         ω_o τ_s < 2 required, > 0.35 a warning; measured intervals are checked against 2 only. The
@@ -143,6 +177,7 @@ class CascadeController:
         "T_start",
         "_adr",
         "_bufs",
+        "_limits",
         "_plain",
         "_scaler",
         "_state",
@@ -165,14 +200,14 @@ class CascadeController:
         vfo_gains: VFOGains = VFO_SIM,
         adr_gains: ADRGains = ADR_SIM,
         *,
-        nu_max: Any = 1.0,
-        a_max: Any = 1.0,
+        limits: ScalingLimits | None = None,
         method: str = "I",
         dt: float = 0.01,
         T_start: float = 5.0,
         sigma: int = 1,
         bumpless: bool = False,
         mass_scale: float = 1.0,
+        **box: Any,
     ) -> None:
         if not isinstance(vfo_gains, VFOGains):
             raise ValidationError(f"vfo_gains must be a VFOGains, got {type(vfo_gains).__name__}")
@@ -189,11 +224,7 @@ class CascadeController:
         self.bumpless = bool(bumpless)
         self.mass_scale = finite_scalar("mass_scale", mass_scale, positive=True)
         check_eso_dt(adr_gains.omega_o, self.dt, where="CascadeController")
-        units4 = ("m/s", "rad/s", "rad/s", "rad/s")
-        nu_m = positive_vector("nu_max", nu_max, size=4, unit=units4)
-        a_m = positive_vector(
-            "a_max", a_max, size=4, unit=("m/s^2", "rad/s^2", "rad/s^2", "rad/s^2")
-        )
+        self._limits = _limits_of(box, limits)
         # the blocks of Fig. 2; the compiled record below shares their arrays
         self._vfo = VFOController(vfo_gains, sigma=self.sigma)
         self._vfo._warned = True  # this controller warns about |θ| > θ_max itself, once
@@ -207,7 +238,7 @@ class CascadeController:
                 mass_scale=self.mass_scale,
             )
         self.B_hat, self.B_pinv = self._adr.B_hat, self._adr.B_pinv
-        self._scaler = scaler_state(self.method, nu_m, a_m, self.bumpless)
+        self._scaler = scaler_state(self.method, self._limits, self.bumpless)
         v, d = self._vfo, self._adr
         self._bufs = CascadeBuffers(np.zeros(4), np.zeros(4), v._nu_c, d._nu_s, d._tau, d._nu_hat)
         self._state = CascadeState(
@@ -221,14 +252,32 @@ class CascadeController:
 
     # ------------------------------------------------------------------ state
     @property
+    def limits(self) -> ScalingLimits:
+        """The scaling block's limits (`set_limits` changes them)."""
+        return self._limits
+
+    @property
     def nu_max(self) -> FloatArray:
         """ν_im, shape (4,) (copy)."""
-        return self._scaler.nu_max.copy()
+        return self._limits.nu_max.copy()
 
     @property
     def a_max(self) -> FloatArray:
         """a_im, shape (4,) (copy)."""
-        return self._scaler.a_max.copy()
+        return self._limits.a_max.copy()
+
+    def set_limits(self, limits: ScalingLimits) -> None:
+        """Change the scaling block's limits in flight (issue 8 item 6); the memory is kept.
+
+        Used from the next sample on, by the compiled step and by ``step(scaler=...)``'s start-up
+        box alike. From a previous output outside the new box the law ramps toward it at the rate
+        limits, as `velscale.scaling.VelocityScaler.set_limits` does (the same kernels,
+        `velscale.scaling._kernels._into_box`).
+        """
+        if not isinstance(limits, ScalingLimits):
+            raise ValidationError(f"limits must be a ScalingLimits, got {type(limits).__name__}")
+        self._limits = limits
+        self._scaler.limits[:] = limits.packed  # the compiled record keeps its (writable) array
 
     @property
     def outputs(self) -> CascadeBuffers:
@@ -335,9 +384,10 @@ class CascadeController:
             self._vfo,
             FunctionScaler(scaler, sc.memory, self._adr.t_prev),
             self._adr,
-            sc.nu_max,
+            self._limits.nu_max,
             self.bumpless,
             sc.started,
+            self._limits.nu_min,
         )
         out = cascade_sample(tf, e, a, b, c, blocks)
         self._bufs.nubar_c[:] = out.nubar_c

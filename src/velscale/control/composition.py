@@ -152,6 +152,8 @@ class CascadeBlocks:
         Reset the memory to clip(ν̂[[0, 3, 4, 5]], D_ν) instead of 0 at T_start (spec §3).
     started : numpy.ndarray, shape (1,)
         1 once the scaler's memory was reset at T_start, 0 while dormant.
+    nu_min : numpy.ndarray, shape (4,), optional
+        The lower side of D_ν for the bumpless start (issue 8's asymmetric box); default −nu_max.
     """
 
     vfo: VFOController
@@ -160,13 +162,18 @@ class CascadeBlocks:
     nu_max: FloatArray
     bumpless: bool = False
     started: FloatArray = field(default_factory=lambda: np.zeros(1))
+    nu_min: FloatArray | None = None
 
 
-def start_memory(nu_hat: FloatArray, nu_max: FloatArray, bumpless: bool) -> FloatArray:
-    """The scaling memory at T_start (spec §3): 0, or clip(ν̂[[0, 3, 4, 5]], ±ν_max) if `bumpless`."""
+def start_memory(
+    nu_hat: FloatArray, nu_max: FloatArray, bumpless: bool, nu_min: FloatArray | None = None
+) -> FloatArray:
+    """The scaling memory at T_start (spec §3): 0, or with `bumpless` clip(ν̂[[0, 3, 4, 5]], D_ν),
+    D_ν = [nu_min, nu_max] (nu_min default −nu_max, the paper's box)."""
     if not bumpless:
         return np.zeros(4)
-    return np.minimum(np.maximum(nu_hat[[0, 3, 4, 5]], -nu_max), nu_max)
+    lo = -nu_max if nu_min is None else nu_min
+    return np.minimum(np.maximum(nu_hat[[0, 3, 4, 5]], lo), nu_max)
 
 
 def scaled_command(out: Any) -> FloatArray:
@@ -219,7 +226,7 @@ def cascade_sample(
             blocks.started[0] = 1.0
             scaler.reset(
                 t_prev if t > t_prev else t - adr.dt,
-                start_memory(nu_hat, blocks.nu_max, blocks.bumpless),
+                start_memory(nu_hat, blocks.nu_max, blocks.bumpless, blocks.nu_min),
             )
         out = scaler.step(t, v.nubar_c)  # 3. scale (spec §5)
         nubar_s = scaled_command(out)

@@ -433,37 +433,3 @@ def status(checks, c, prev, lim, dt):
     if checks != COMMAND and not dt_ok(lim, dt):
         return BAD_DT
     return OK
-
-
-# --------------------------------------------------------------------------------------------------
-# The previous seam of the compiled cascade (`velscale.control._kernels`), kept until it calls
-# `apply_law(code, c, prev, limits.kernel, dt, out)`; remove then (with `velscale.scaling.methods`).
-# --------------------------------------------------------------------------------------------------
-METHOD_NONE, METHOD_SATURATION, METHOD_ONE, METHOD_TWO = _NONE, _SAT, _ONE, _TWO
-
-
-@_kernel
-def _arrays_limits(nu_max, a_max):
-    return KernelLimits(
-        nu_max,
-        a_max,
-        (1.0 / nu_max[0], 1.0 / nu_max[1], 1.0 / nu_max[2], 1.0 / nu_max[3]),
-        (1.0 / a_max[0], 1.0 / a_max[1], 1.0 / a_max[2], 1.0 / a_max[3]),
-        (-nu_max[0], -nu_max[1], -nu_max[2], -nu_max[3]),
-        a_max,
-        (0.0, 0.0, 0.0, 0.0),
-        min(1.0, a_max[0], a_max[1], a_max[2], a_max[3]),
-        False,
-    )
-
-
-@_kernel
-def scale_row(method, c, prev, nu_max, a_max, dt, out):
-    """Deprecated seam: `apply_law` with the limits as two arrays."""
-    return apply_law(method, c, prev, _arrays_limits(nu_max, a_max), dt, out)
-
-
-@_kernel
-def saturation_row(c, prev, nu_max, a_max, dt, out):
-    """Deprecated seam: `saturation` with the limits as two arrays."""
-    return saturation(c, prev, _arrays_limits(nu_max, a_max), dt, out)

@@ -17,8 +17,7 @@ import numpy as np
 
 from velscale.control.gains import ADRGains, VFOGains
 from velscale.errors import ConfigError, ValidationError
-from velscale.scaling.limits import RATE_UNITS, VELOCITY_UNITS, ScalingLimits
-from velscale.scaling.methods import canonical_method
+from velscale.scaling import ScalingLimits, canonical_method, limits_from_mapping
 from velscale.sim import _config as cfg
 from velscale.sim.paper import paper_experiment, paper_simulation
 from velscale.sim.scenario import (
@@ -195,6 +194,7 @@ def _wrap(fn: Any, where: str) -> Any:
 
 #: TOML key of each `Scenario` field whose key is not the field name itself.
 _FIELD_KEYS = {
+    "limit_schedule": "limits.schedule",
     "t_start": "controller.t_start",
     "sigma": "controller.sigma",
     "bumpless": "controller.bumpless",
@@ -294,25 +294,55 @@ def _controller_from(data: dict[str, Any]) -> dict[str, Any]:
 
 
 def _limits_from(data: dict[str, Any], base: Scenario | None) -> dict[str, Any]:
+    """``limits`` (and ``limit_schedule``) from the ``[limits]`` table, read by the one reader of a
+    limits table, `velscale.scaling.limits_from_mapping`; with a base, ``nu_max``/``a_max`` default
+    to the base's."""
     if "limits" not in data:
         if base is None:
             raise ConfigError("limits is missing (add [limits] with nu_max and a_max)")
         return {}
-    lim = cfg.table(data, "limits", where="")
-    cfg.check_keys(lim, ("nu_max", "a_max"), where="limits")
-    cur: dict[str, Any] = {"nu_max": None, "a_max": None}
+    lim = dict(cfg.table(data, "limits", where=""))
+    schedule = lim.pop("schedule", None)
+    table: dict[str, Any] = {}
     if base is not None:
-        cur = {"nu_max": base.limits.nu_max, "a_max": base.limits.a_max}
-    for key, units in (("nu_max", VELOCITY_UNITS), ("a_max", RATE_UNITS)):
-        if key in lim:
-            cur[key] = cfg.vector(
-                lim[key], f"limits.{key}", size=4, unit=units, positive=True, broadcast=True
-            )
-        elif cur[key] is None:
-            raise ConfigError(f"limits.{key} is missing")
-    return {
-        "limits": _wrap(lambda: ScalingLimits(nu_max=cur["nu_max"], a_max=cur["a_max"]), "limits")
-    }
+        table = {"nu_max": base.limits.nu_max.tolist(), "a_max": base.limits.a_max.tolist()}
+    table.update(lim)
+    out: dict[str, Any] = {"limits": _read_limits(table, "limits")}
+    if schedule is not None:
+        out["limit_schedule"] = _schedule_from(schedule, table)
+    return out
+
+
+def _read_limits(table: dict[str, Any], where: str) -> ScalingLimits:
+    try:
+        return limits_from_mapping(table, where=where)
+    except ValidationError as exc:
+        raise ConfigError(str(exc)) from None
+
+
+def _schedule_from(schedule: Any, table: dict[str, Any]) -> tuple[tuple[float, ScalingLimits], ...]:
+    """``[[limits.schedule]]``: entries ``t = ...`` and limit keys; each entry's limits are those of
+    the entry before it (the first: ``[limits]``) with the keys it gives replaced (issue 8 item 6)."""
+    if not isinstance(schedule, list):
+        raise ConfigError(
+            f"limits.schedule must be an array of tables ([[limits.schedule]]), got "
+            f"{type(schedule).__name__}"
+        )
+    out = []
+    cur = dict(table)
+    for i, entry in enumerate(schedule):
+        where = f"limits.schedule[{i}]"
+        if not isinstance(entry, dict):
+            raise ConfigError(f"{where} must be a table, got {type(entry).__name__}")
+        entry = dict(entry)
+        if "t" not in entry:
+            raise ConfigError(f"{where}.t is missing (the time, s, from which the limits apply)")
+        t = cfg.scalar(entry.pop("t"), f"{where}.t", unit="s", nonnegative=True)
+        if not entry:
+            raise ConfigError(f"{where} changes no limit (give nu_max, a_max, nu_min, ...)")
+        cur.update(entry)
+        out.append((t, _read_limits(cur, where)))
+    return tuple(out)
 
 
 def _initial_time_from(data: dict[str, Any]) -> dict[str, Any]:

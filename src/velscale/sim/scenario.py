@@ -28,8 +28,9 @@ from velscale._validate import finite_array, positive_int, readonly
 from velscale.control.gains import ADR_SIM, VFO_SIM, ADRGains, VFOGains
 from velscale.errors import ValidationError
 from velscale.scaling.limits import ScalingLimits
-from velscale.scaling.methods import METHOD_NAMES, canonical_method
+from velscale.scaling.registry import canonical_method, law_names
 from velscale.sim._config import number
+from velscale.sim._limits import check_schedule, limits_dict
 from velscale.sim.trajectories import (
     Trajectory,
 )
@@ -46,8 +47,9 @@ __all__ = [
     "load_scenario",
 ]
 
-#: Canonical scaling-method names (spec §5); aliases are those of `velscale.scaling.canonical_method`.
-METHODS = METHOD_NAMES
+#: Names of the built-in scaling laws (spec §5; `velscale.scaling.registry`, registered at import);
+#: aliases are those of `velscale.scaling.canonical_method`.
+METHODS = law_names()
 
 #: Vehicle presets by name (TOML ``vehicle.preset``).
 PRESETS: dict[str, RigidBody] = {"SIM": SIM, "AIRSHIP": AIRSHIP}
@@ -181,7 +183,13 @@ class Scenario:
     vehicle : RigidBody
         The simulated plant (spec §2); `velscale.vehicle.SIM` or `AIRSHIP`, or your own.
     limits : ScalingLimits
-        Amplitude ν_im and rate a_im limits of ν̄ = [u, p, q, r] (eq. 9-10).
+        Amplitude ν_im and rate a_im limits of ν̄ = [u, p, q, r] (eq. 9-10), with issue 8's nu_min,
+        a_decel and deadband; the limits from t = 0.
+    limit_schedule : sequence of (float, ScalingLimits)
+        Limits changed in flight (issue 8 item 6, e.g. a slow zone): ``(t_i, limits_i)`` with t_i (s)
+        strictly increasing in [0, t_end]; limits_i apply from the first control sample with
+        t ≥ t_i. From an output outside the new box the law ramps toward it at the rate limits
+        (`velscale.scaling.VelocityScaler.set_limits`). Default: none.
     trajectory : Trajectory
         Reference position p_d(t) with analytic derivatives (eq. 24, eq. 32).
     method : {"I", "II", "saturation", "none"}
@@ -235,6 +243,7 @@ class Scenario:
     vehicle: RigidBody
     limits: ScalingLimits
     trajectory: Trajectory
+    limit_schedule: tuple[tuple[float, ScalingLimits], ...] = ()
     method: str = "I"
     vfo_gains: VFOGains = VFO_SIM
     adr_gains: ADRGains = ADR_SIM
@@ -321,6 +330,7 @@ class Scenario:
             raise ValidationError(f"bumpless = {self.bumpless!r} must be true or false")
         s(self, "bumpless", bool(self.bumpless))
         s(self, "name", _check_name(self.name))
+        s(self, "limit_schedule", check_schedule(self.limit_schedule, t_end))
 
     # ------------------------------------------------------------------ helpers
     def replace(self, **changes: Any) -> Scenario:
@@ -351,7 +361,7 @@ class Scenario:
                 "nominal_mass_scale": self.nominal_mass_scale,
             },
             "gains": _gains_dict(self.vfo_gains, self.adr_gains),
-            "limits": {"nu_max": self.limits.nu_max.tolist(), "a_max": self.limits.a_max.tolist()},
+            "limits": limits_dict(self.limits, self.limit_schedule),
             "trajectory": self.trajectory.to_dict(),
             "initial": {"eta0": self.eta0.tolist(), "nu0": self.nu0.tolist()},
             "time": {"t_end": self.t_end, "dt": self.dt, "n_sub": self.n_sub},
@@ -388,7 +398,11 @@ class Scenario:
             [controller]    t_start (s), sigma (±1), bumpless (bool), nominal_mass_scale
             [gains]         k_p, k_a, k_phi (1/s), theta_max (rad), eps_h (m/s),
                             omega_c, omega_o (rad/s)
-            [limits]        nu_max, a_max: a number or 4 numbers for [u, p, q, r]
+            [limits]        nu_max, a_max (required without base), nu_min, a_decel, deadband:
+                            a number or 4 numbers for [u, p, q, r] (read by
+                            `velscale.scaling.limits_from_mapping`)
+            [[limits.schedule]]  t (s), then the limit keys that change from that time on
+                            (the rest as before), e.g. t = 30.0, nu_max = [0.5, 1, 1, 1]
             [trajectory]    kind = "eq24" | "eq32" | "helix" | "waypoints" | "table" (or a
                             kind registered with `register_trajectory`), then its parameters:
                             helix: radius, w, phase, center_x, center_y, z0, v_z;

@@ -5,12 +5,16 @@ seeded `numpy.random.Generator`), the reference p_d, ṗ_d, p̈_d at t_k (eq. 24
 noise, the disturbance and the desired angles used only for e_o (eq. 25-27 corrected, spec §7). Then
 the compiled loop (`velscale.sim._loop.run_chunk`, a function of records) runs, per sample, the
 controller kernel `velscale.control._kernels.cascade_step` and the plant kernel
-`velscale.vehicle._kernels.plant_step_rk4` (RK4, `n_sub` substeps, τ held), writing preallocated logs. A non-finite state or |θ| at the guard
-(paper Remark 1) raises `velscale.errors.DivergenceError` with the partial result.
+`velscale.vehicle._kernels.plant_step_rk4` (RK4, `n_sub` substeps, τ held), writing preallocated
+logs. A limit schedule (`Scenario.limit_schedule`) splits the loop at the samples where the limits
+change; there the controller's packed limits are replaced (`CascadeController.set_limits`) and the
+next compiled call runs with them. A non-finite state or |θ| at the guard (paper Remark 1) raises
+`velscale.errors.DivergenceError` with the partial result.
 """
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable
 
 import numpy as np
@@ -19,6 +23,7 @@ from numpy.typing import NDArray
 from velscale._memory import check_fits
 from velscale.control import CascadeController
 from velscale.errors import DivergenceError
+from velscale.scaling import ScalingLimits
 from velscale.sim import _loop
 from velscale.sim.results import SimResult
 from velscale.sim.scenario import BYTES_PER_SAMPLE, Scenario
@@ -27,7 +32,14 @@ from velscale.vehicle import THETA_GUARD
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["ProgressCallback", "controller_for", "disturbance_at", "sample_times", "simulate"]
+__all__ = [
+    "ProgressCallback",
+    "controller_for",
+    "disturbance_at",
+    "sample_times",
+    "schedule_samples",
+    "simulate",
+]
 
 #: ``progress(done_samples, total_samples)``, called between chunks of about one simulated second.
 ProgressCallback = Callable[[int, int], None]
@@ -91,8 +103,7 @@ def controller_for(sc: Scenario) -> CascadeController:
         sc.vehicle if sc.nominal_vehicle is None else sc.nominal_vehicle,
         sc.vfo_gains,
         sc.adr_gains,
-        nu_max=sc.limits.nu_max,
-        a_max=sc.limits.a_max,
+        limits=sc.limits,
         method=sc.method,
         dt=sc.dt,
         T_start=sc.t_start,
@@ -143,18 +154,34 @@ def simulate(scenario: Scenario, progress: ProgressCallback | None = None) -> Si
         np.array(sc.eta0, dtype=np.float64), np.array(sc.nu0, dtype=np.float64), np.empty(6)
     )
     plant = sc.vehicle.kernel_record()
-    ctrl = controller_for(sc).kernel_record()
+    controller = controller_for(sc)
+    ctrl = controller.kernel_record()
+    changes = schedule_samples(sc, inputs.t)
 
     chunk = n if progress is None else max(1, round(1.0 / sc.dt))
+    bounds = sorted({*range(0, n, chunk), *changes, n})
     status = _loop.OK
-    for k0 in range(0, n, chunk):
-        k1 = min(n, k0 + chunk)
+    for k0, k1 in itertools.pairwise(bounds):
+        for lim in changes.get(k0, ()):  # limits changed in flight: from sample k0 on
+            controller.set_limits(lim)
         status = _loop.run_chunk(k0, k1, inputs, plant, state, ctrl, logs)
-        if progress is not None:
+        if progress is not None and (k1 == n or k1 % chunk == 0 or status != _loop.OK):
             progress(k1 if status == _loop.OK else status, n)
         if status != _loop.OK:
             break
     return finish(sc, inputs.t, dt_log, eta_d, logs, state, status)
+
+
+def schedule_samples(sc: Scenario, t: FloatArray) -> dict[int, list[ScalingLimits]]:
+    """Where `Scenario.limit_schedule` acts: the index of the first sample with t_k ≥ t_i, mapped to
+    the limits that take effect there, in schedule order (an entry after the last sample is
+    dropped)."""
+    out: dict[int, list[ScalingLimits]] = {}
+    for ti, lim in sc.limit_schedule:
+        k = int(np.searchsorted(t, ti, side="left"))
+        if k < t.size:
+            out.setdefault(k, []).append(lim)
+    return out
 
 
 def loop_inputs(sc: Scenario) -> tuple[_loop.LoopInputs, FloatArray, FloatArray]:

@@ -28,7 +28,13 @@ from velscale.control import (
 from velscale.sim import _loop
 from velscale.sim.results import SimResult
 from velscale.sim.scenario import Scenario
-from velscale.sim.simulate import controller_for, empty_logs, finish, loop_inputs
+from velscale.sim.simulate import (
+    controller_for,
+    empty_logs,
+    finish,
+    loop_inputs,
+    schedule_samples,
+)
 from velscale.vehicle import THETA_GUARD
 from velscale.vehicle._kernels import plant_step_rk4
 from velscale.vehicle.model import RigidBody
@@ -70,7 +76,7 @@ class Plant:
 def blocks_for(sc: Scenario) -> CascadeBlocks:
     """The public blocks of the scenario's cascade (the same gains, limits and start-up as
     `controller_for`), reset to t = 0 at η₀: `VFOController`, `VelocityScaler`, `ADRController`."""
-    from velscale.scaling import ScalingLimits, VelocityScaler
+    from velscale.scaling import VelocityScaler
 
     vfo = VFOController(sc.vfo_gains, sigma=sc.sigma)
     adr = ADRController(
@@ -80,11 +86,13 @@ def blocks_for(sc: Scenario) -> CascadeBlocks:
         T_start=sc.t_start,
         mass_scale=sc.nominal_mass_scale,
     )
-    limits = ScalingLimits(nu_max=sc.limits.nu_max, a_max=sc.limits.a_max)
-    scaler = VelocityScaler(limits, sc.method)
+    scaler = VelocityScaler(sc.limits, sc.method)
     vfo.reset(0.0, sc.eta0)
     adr.reset(0.0, sc.eta0)
-    return CascadeBlocks(vfo, scaler, adr, np.array(sc.limits.nu_max), sc.bumpless)
+    lim = sc.limits
+    return CascadeBlocks(
+        vfo, scaler, adr, np.array(lim.nu_max), sc.bumpless, nu_min=np.array(lim.nu_min)
+    )
 
 
 def simulate_stepwise(
@@ -113,19 +121,32 @@ def simulate_stepwise(
     logs = empty_logs(n)
     plant = Plant(sc.vehicle, sc.eta0, sc.nu0, sc.n_sub)
     control: Callable[..., Any]
+    set_limits: Callable[[Any], None]
     if blocks:
         b = blocks_for(sc)
 
         def control(tk: float, e: FloatArray, p: Any, dp: Any, ddp: Any) -> Any:
             return cascade_sample(tk, e, p, dp, ddp, b)
+
+        def set_limits(lim: Any) -> None:
+            from velscale.scaling import VelocityScaler
+
+            assert isinstance(b.scaler, VelocityScaler)  # made by `blocks_for`
+            b.scaler.set_limits(lim)
+            b.nu_max, b.nu_min = np.array(lim.nu_max), np.array(lim.nu_min)
     else:
         ctrl = controller_for(sc)
 
         def control(tk: float, e: FloatArray, p: Any, dp: Any, ddp: Any) -> Any:
             return ctrl.step(tk, e, p, dp, ddp, scaler=scaler)
 
+        set_limits = ctrl.set_limits
+
+    changes = schedule_samples(sc, t)
     status = _loop.OK
     for k in range(n):
+        for lim in changes.get(k, ()):  # the limit schedule, as in `simulate`
+            set_limits(lim)
         eta_m = plant.eta + inputs.noise[k]
         st = control(float(t[k]), eta_m, inputs.p_d[k], inputs.dp_d[k], inputs.ddp_d[k])
         logs.eta[k] = plant.eta

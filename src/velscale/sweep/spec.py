@@ -268,7 +268,7 @@ def parse_spec(data: Mapping[str, Any], *, where: Path | None = None) -> SweepSp
         An unknown key or path (with the nearest valid one), bad distribution parameters, an empty
         list, grid or method set; the message names the key.
     """
-    from velscale.scaling.methods import canonical_method
+    from velscale.scaling import canonical_method
     from velscale.sim._config import check_keys
 
     if not isinstance(data, Mapping):
