@@ -414,8 +414,8 @@ def cascade_step_plain(t, eta_m, p_d, dp_d, ddp_d, c):
     return (r.dt, r.active, r.s_v, r.s_a, r.amp_mask, r.rate_mask, r.theta_a, r.psi_a, r.vfo_flags)
 
 
-# These kernels call the scaling and vehicle kernels of other files: keep their on-disk cache in
-# step with those files (see `velscale._jit.refresh_stale_cache`).
+# These kernels call the scaling and vehicle kernels and build the records of other files: keep
+# their on-disk cache in step with those files (see `velscale._jit.refresh_stale_cache`).
 refresh_stale_cache(
     [
         f
@@ -423,5 +423,10 @@ refresh_stale_cache(
         if getattr(f, "_cache", None) is not None
         and getattr(getattr(f, "py_func", None), "__module__", None) == __name__
     ],
-    ("velscale.scaling._kernels", "velscale.vehicle._kernels", "velscale._jit"),
+    (
+        "velscale.control._records",
+        "velscale.scaling._kernels",
+        "velscale.vehicle._kernels",
+        "velscale._jit",
+    ),
 )

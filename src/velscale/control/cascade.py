@@ -215,7 +215,8 @@ class CascadeController:
             raise ValidationError(f"adr_gains must be an ADRGains, got {type(adr_gains).__name__}")
         self.vfo_gains = vfo_gains
         self.adr_gains = adr_gains
-        self.method = method_code(method)
+        code = method_code(method)  # a built-in law (the compiled cascade dispatches on its code)
+        self.method = get_law(method).name  #: the canonical name of the scaling law
         self.dt = finite_scalar("dt", dt, unit="s", positive=True)
         self.T_start = finite_scalar("T_start", T_start, unit="s")
         self.sigma = check_sigma(sigma)
@@ -238,7 +239,7 @@ class CascadeController:
                 mass_scale=self.mass_scale,
             )
         self.B_hat, self.B_pinv = self._adr.B_hat, self._adr.B_pinv
-        self._scaler = scaler_state(self.method, self._limits, self.bumpless)
+        self._scaler = scaler_state(code, self._limits, self.bumpless)
         v, d = self._vfo, self._adr
         self._bufs = CascadeBuffers(np.zeros(4), np.zeros(4), v._nu_c, d._nu_s, d._tau, d._nu_hat)
         self._state = CascadeState(
