@@ -3,7 +3,10 @@
 One implementation of each law; the Python blocks in `velscale.control` call these kernels on their own
 records (`velscale.control._records`), and `cascade_step` composes the same kernels — observe → VFO →
 scale → ADR, one call each, as in the paper's Fig. 2 — so that the simulator can run the whole
-controller from a compiled loop. Nothing here checks its inputs or allocates memory.
+controller from a compiled loop. Nothing here checks its inputs or allocates memory. The laws and
+stages that `cascade_step` composes are inlined into it (``inline="always"``: the same operations in
+the same order, bit for bit a call's results; `benchmarks/bench_fast_runs.py` measures the gain);
+`cascade_step` itself and the scaling call `scale` stay ordinary calls.
 """
 
 from __future__ import annotations
@@ -37,7 +40,7 @@ from velscale.vehicle._kernels import (
 _TWO_PI = 2.0 * math.pi
 
 
-@njit
+@njit(inline="always")
 def wrap_pi(a):
     """Wrap an angle to (−π, π] (rad)."""
     r = a - _TWO_PI * math.floor((a + math.pi) / _TWO_PI)
@@ -46,13 +49,13 @@ def wrap_pi(a):
     return r
 
 
-@njit
+@njit(inline="always")
 def atan2c(y, x, prev):
     """Continuous atan2 (src:S1 ``Atan2c``): prev + wrap(atan2(y, x) − prev), the branch nearest `prev`."""
     return prev + wrap_pi(math.atan2(y, x) - prev)
 
 
-@njit
+@njit(inline="always")
 def vfo_core(eta, nu_hat, ref, vfo, nu_c):
     """One sample of the 3D VFO tracking law [reconstructed, spec §4]; writes ν_c (6,), returns a `VFOGuide`.
 
@@ -143,7 +146,7 @@ def vfo_core(eta, nu_hat, ref, vfo, nu_c):
     return VFOGuide(theta_a, psi_a, dtheta_a, dpsi_a, hn, rho, u_c, flags)
 
 
-@njit
+@njit(inline="always")
 def eso_update(xi, b, omega_o, dt, z):
     """Advance the six decoupled 3rd-order Luenberger ESOs over `dt` by forward Euler (spec §6).
 
@@ -179,7 +182,7 @@ def eso2_update(y, b, omega_o, dt, z):
         z[1, i] = z1
 
 
-@njit
+@njit(inline="always")
 def adr_observe(t, eta_m, obs, nu_s, tau, nu_hat, work):
     """Advance the ESO and η_ν from the previous sample to `t`, then ν̂ (spec §3 steps 2 and 7, §6).
 
@@ -216,7 +219,7 @@ def adr_observe(t, eta_m, obs, nu_s, tau, nu_hat, work):
     return dt
 
 
-@njit
+@njit(inline="always")
 def adr_control(active, eta_m, nu_cmd, law, z, nu_s, tau, work):
     """Error-based ADR law τ = B̂⁺ J⁻¹(η)(ω_c ẑ₂ + ẑ₃) [reconstructed, spec §6]; dormant: ν_s = τ = 0.
 
@@ -286,7 +289,7 @@ def sf_adr_step(t, nu_m, nu_s_cmd, active, sf, nu_s, tau, work):
 
 
 # ------------------------------------------------------------------ the scaling block (spec §3, §5)
-@njit
+@njit(inline="always")
 def start_scaler(scaler, nu_hat):
     """Reset the scaling memory at T_start (spec §3 start-up): ν̄_s(T_start − τ_s) = 0, or with
     ``scaler.bumpless`` clip(ν̂[[0, 3, 4, 5]], ±ν_max) (the vehicle's estimated velocity in D_ν)."""
@@ -304,7 +307,7 @@ def start_scaler(scaler, nu_hat):
             mem[i] = 0.0
 
 
-@njit
+@njit(inline="always")
 def stop_scaler(scaler, nubar_s):
     """Dormant (t < T_start): ν̄_s = 0 and the memory is 0 until the next `start_scaler` (spec §3)."""
     scaler.started[0] = 0.0
@@ -327,7 +330,7 @@ def scale(scaler, nubar_c, dt, nubar_s):
 
 
 # ------------------------------------------------------------------ one sample of Fig. 2
-@njit
+@njit(inline="always")
 def observe(t, eta_m, c):
     """ESO and η_ν up to `t`, then ν̂ (spec §3 steps 7 (deferred) and 2, §6); returns the interval
     dt = t − t_prev used by the observer and the scaling (`dt_nominal` at the very first sample)."""
@@ -336,7 +339,7 @@ def observe(t, eta_m, c):
     return dt if dt > 0.0 else c.dt_nominal
 
 
-@njit
+@njit(inline="always")
 def vfo_stage(eta_m, ref, c):
     """VFO (spec §4) → ν_c and ν̄_c = ν_c[[0, 3, 4, 5]] (spec §3 step 4); returns the `VFOGuide`."""
     o = c.out
@@ -348,7 +351,7 @@ def vfo_stage(eta_m, ref, c):
     return guide
 
 
-@njit
+@njit(inline="always")
 def adr_stage(active, eta_m, c):
     """ADR (spec §6) on ν_s = [ū_s, 0, 0, p̄_s, q̄_s, r̄_s] (paper eq. 8; spec §3 step 5) → τ."""
     o = c.out

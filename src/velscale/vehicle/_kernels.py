@@ -14,7 +14,10 @@ g(η) = [(W−B)sθ, −(W−B)cθsφ, −(W−B)cθcφ, BG·B·cθsφ, BG·B·s
 
 These kernels check nothing and never allocate on the hot path: `plant_rhs` and `plant_step_rk4`
 read the vehicle from one `PlantModel` record (`velscale.vehicle.RigidBody.kernel_record`), which also
-carries their scratch array ``work``.
+carries their scratch array ``work``. The kernels of the RK4 hot path (`plant_rhs`, the kinematics
+parts) are inlined into their compiled callers (``inline="always"``, Numba IR inlining): the same
+operations in the same order, so results are bit for bit those of a call, and a 50-s run's plant
+costs ≈3.5× less (`benchmarks/bench_fast_runs.py`). Called from Python they behave as before.
 """
 
 from __future__ import annotations
@@ -99,7 +102,7 @@ def euler_rate_matrix_inv(phi, theta):
     return Ti
 
 
-@njit
+@njit(inline="always")
 def rotate_body_to_global3(sf, cf, st, ct, sp, cp, u, v, w):
     """R(φ, θ, ψ)[u, v, w] (paper eq. 3) from the sines and cosines of φ, θ, ψ; returns (x, y, z)."""
     x = cp * ct * u + (cp * sf * st - cf * sp) * v + (cp * cf * st + sf * sp) * w
@@ -108,7 +111,7 @@ def rotate_body_to_global3(sf, cf, st, ct, sp, cp, u, v, w):
     return x, y, z
 
 
-@njit
+@njit(inline="always")
 def euler_rates_to_body(sf, cf, st, ct, dphi, dtheta, dpsi):
     """T⁻¹(φ, θ)[φ̇, θ̇, ψ̇] = [p, q, r] (spec §1) from the sines and cosines of φ, θ; a tuple."""
     p = dphi - st * dpsi
@@ -117,7 +120,7 @@ def euler_rates_to_body(sf, cf, st, ct, dphi, dtheta, dpsi):
     return p, q, r
 
 
-@njit
+@njit(inline="always")
 def body_to_global(eta, nu, out):
     """out = J(η)ν (paper eq. 2): [R ν₁, T ν₂]. `out` must not alias `nu`."""
     sf, cf = math.sin(eta[3]), math.cos(eta[3])
@@ -131,7 +134,7 @@ def body_to_global(eta, nu, out):
     out[5] = (sf * q + cf * r) / ct
 
 
-@njit
+@njit(inline="always")
 def global_to_body(eta, v, out):
     """out = J⁻¹(η)v = [Rᵀ v₁, T⁻¹ v₂] (spec §1). `out` must not alias `v`."""
     sf, cf = math.sin(eta[3]), math.cos(eta[3])
@@ -144,7 +147,7 @@ def global_to_body(eta, v, out):
     out[3], out[4], out[5] = euler_rates_to_body(sf, cf, st, ct, a, b, c)
 
 
-@njit
+@njit(inline="always")
 def plant_rhs(eta, nu, tau, tau_dist, deta, dnu, plant):
     """deta = J(η)ν (eq. 2), dnu = M⁻¹(S_act τ + τ_dist − C(ν)ν − D(ν)ν − g(η)) (spec §2, eq. 5).
 
