@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from velscale._jit import njit
+from velscale._jit import njit, refresh_stale_cache
 from velscale.control._kernels import cascade_step
 from velscale.control._records import Reference
 from velscale.sim import _loop, controller_for, paper_simulation, simulate
@@ -41,6 +41,15 @@ def _controller_only(inp, ctrl, eta_meas):  # type: ignore[no-untyped-def]
                          ctrl)  # fmt: skip
         acc += r.s_v
     return acc
+
+
+# These cached loops contain the kernels of other files: without this their on-disk cache would keep
+# the machine code of the kernels as they were when first compiled (a stale, wrong profile).
+refresh_stale_cache(
+    [_plant_only, _controller_only],
+    ("velscale.control._kernels", "velscale.control._records", "velscale.vehicle._kernels",
+     "velscale.scaling._kernels", "velscale._jit"),
+)  # fmt: skip
 
 
 def _best(fn, repeats: int) -> float:  # type: ignore[no-untyped-def]

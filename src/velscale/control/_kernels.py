@@ -31,7 +31,7 @@ from velscale.control._records import (
 )
 from velscale.scaling._kernels import scale_row
 from velscale.vehicle._kernels import (
-    body_to_global,
+    body_to_global_sc,
     euler_rates_to_body,
     global_to_body,
     rotate_body_to_global3,
@@ -203,9 +203,13 @@ def adr_observe(t, eta_m, obs, nu_s, tau, nu_hat, work):
             for j in range(6):
                 acc += B_hat[i, j] * tau[j]
             tmp[i] = acc
-        body_to_global(eta_prev, tmp, b)
+        # J(η_k), its sines and cosines once for both products
+        sf, cf = math.sin(eta_prev[3]), math.cos(eta_prev[3])
+        st, ct = math.sin(eta_prev[4]), math.cos(eta_prev[4])
+        sp, cp = math.sin(eta_prev[5]), math.cos(eta_prev[5])
+        body_to_global_sc(sf, cf, st, ct, sp, cp, tmp, b)
         eso_update(xi, b, obs.omega_o, dt, z)
-        body_to_global(eta_prev, nu_s, tmp)
+        body_to_global_sc(sf, cf, st, ct, sp, cp, nu_s, tmp)
         for i in range(6):
             eta_v[i] += dt * tmp[i]
         obs.dt_last[0] = dt

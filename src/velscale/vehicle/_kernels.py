@@ -121,17 +121,27 @@ def euler_rates_to_body(sf, cf, st, ct, dphi, dtheta, dpsi):
 
 
 @njit(inline="always")
+def body_rates_to_euler(sf, cf, st, ct, p, q, r):
+    """T(φ, θ)[p, q, r] = [φ̇, θ̇, ψ̇] (paper eq. 4) from the sines and cosines of φ, θ; a tuple."""
+    tt = st / ct
+    return p + sf * tt * q + cf * tt * r, cf * q - sf * r, (sf * q + cf * r) / ct
+
+
+@njit(inline="always")
+def body_to_global_sc(sf, cf, st, ct, sp, cp, nu, out):
+    """out = J(η)ν (paper eq. 2) from the sines and cosines of φ, θ, ψ (a caller that needs them
+    for more than J computes them once). `out` must not alias `nu`."""
+    out[0], out[1], out[2] = rotate_body_to_global3(sf, cf, st, ct, sp, cp, nu[0], nu[1], nu[2])
+    out[3], out[4], out[5] = body_rates_to_euler(sf, cf, st, ct, nu[3], nu[4], nu[5])
+
+
+@njit(inline="always")
 def body_to_global(eta, nu, out):
     """out = J(η)ν (paper eq. 2): [R ν₁, T ν₂]. `out` must not alias `nu`."""
     sf, cf = math.sin(eta[3]), math.cos(eta[3])
     st, ct = math.sin(eta[4]), math.cos(eta[4])
     sp, cp = math.sin(eta[5]), math.cos(eta[5])
-    p, q, r = nu[3], nu[4], nu[5]
-    out[0], out[1], out[2] = rotate_body_to_global3(sf, cf, st, ct, sp, cp, nu[0], nu[1], nu[2])
-    tt = st / ct
-    out[3] = p + sf * tt * q + cf * tt * r
-    out[4] = cf * q - sf * r
-    out[5] = (sf * q + cf * r) / ct
+    body_to_global_sc(sf, cf, st, ct, sp, cp, nu, out)
 
 
 @njit(inline="always")
@@ -156,7 +166,11 @@ def plant_rhs(eta, nu, tau, tau_dist, deta, dnu, plant):
     """
     M, M_inv, S_act, d_l, d_q = plant.M, plant.M_inv, plant.S_act, plant.d_l, plant.d_q
     W, B_f, BG, work = plant.W, plant.B_f, plant.BG, plant.work
-    body_to_global(eta, nu, deta)
+    # the sines and cosines of φ, θ, ψ, once for J(η) and g(η)
+    sf, cf = math.sin(eta[3]), math.cos(eta[3])
+    st, ct = math.sin(eta[4]), math.cos(eta[4])
+    sp, cp = math.sin(eta[5]), math.cos(eta[5])
+    body_to_global_sc(sf, cf, st, ct, sp, cp, nu, deta)
     # a = M ν, split as a₁ (linear) and a₂ (angular) momentum.
     a1x = 0.0
     a1y = 0.0
@@ -189,8 +203,6 @@ def plant_rhs(eta, nu, tau, tau_dist, deta, dnu, plant):
             acc += S_act[i, j] * tau[j]
         f[i] = acc
     # − g(η)
-    sf, cf = math.sin(eta[3]), math.cos(eta[3])
-    st, ct = math.sin(eta[4]), math.cos(eta[4])
     wb = W - B_f
     f[0] -= wb * st
     f[1] += wb * ct * sf
