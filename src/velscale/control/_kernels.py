@@ -31,9 +31,10 @@ from velscale.control._records import (
 )
 from velscale.scaling._kernels import scale_row
 from velscale.vehicle._kernels import (
-    body_to_global_sc,
+    attitude,
+    body_to_global_at,
     euler_rates_to_body,
-    global_to_body,
+    global_to_body_at,
     rotate_body_to_global3,
 )
 
@@ -57,9 +58,16 @@ def atan2c(y, x, prev):
 
 @njit(inline="always")
 def vfo_core(eta, nu_hat, ref, vfo, nu_c):
+    """One sample of the 3D VFO tracking law (`vfo_core_at` at the attitude of `eta`); a `VFOGuide`."""
+    return vfo_core_at(eta, attitude(eta), nu_hat, ref, vfo, nu_c)
+
+
+@njit(inline="always")
+def vfo_core_at(eta, a, nu_hat, ref, vfo, nu_c):
     """One sample of the 3D VFO tracking law [reconstructed, spec §4]; writes ν_c (6,), returns a `VFOGuide`.
 
-    `ref` is a `Reference` (p_d, ṗ_d, p̈_d), `vfo` a `VFOState` (gains, and ψ_a, θ_a updated here).
+    `ref` is a `Reference` (p_d, ṗ_d, p̈_d), `vfo` a `VFOState` (gains, and ψ_a, θ_a updated here),
+    `a` the `Attitude` (sines and cosines) of `eta`.
 
     h = k_p e_p + ṗ_d, ḣ = k_p(ṗ_d − ṗ) + p̈_d with ṗ = R(η)ν̂₁          (spec §4.1)
     ψ_a = Atan2c(σh_y, σh_x; ψ_a,prev), θ_a = atan(−σh_z/ρ), ρ = ‖h_xy‖  (spec §4.2, eq. 26-27 on h)
@@ -77,9 +85,7 @@ def vfo_core(eta, nu_hat, ref, vfo, nu_c):
     theta_max, eps_h = vfo.theta_max, vfo.eps_h
     p_d, dp_d, ddp_d = ref.p, ref.dp, ref.ddp
     phi, theta, psi = eta[3], eta[4], eta[5]
-    sf, cf = math.sin(phi), math.cos(phi)
-    st, ct = math.sin(theta), math.cos(theta)
-    sp, cp = math.sin(psi), math.cos(psi)
+    sf, cf, st, ct, sp, cp = a.sf, a.cf, a.st, a.ct, a.sp, a.cp
     # ṗ = R(η) ν̂[0:3] (paper eq. 2-3)
     pdx, pdy, pdz = rotate_body_to_global3(sf, cf, st, ct, sp, cp, nu_hat[0], nu_hat[1], nu_hat[2])
     # convergence field and its rate (spec §4.1)
@@ -184,11 +190,18 @@ def eso2_update(y, b, omega_o, dt, z):
 
 @njit(inline="always")
 def adr_observe(t, eta_m, obs, nu_s, tau, nu_hat, work):
+    """`adr_observe_at` at the attitude of `eta_m`; returns dt."""
+    return adr_observe_at(t, eta_m, attitude(eta_m), obs, nu_s, tau, nu_hat, work)
+
+
+@njit(inline="always")
+def adr_observe_at(t, eta_m, a_m, obs, nu_s, tau, nu_hat, work):
     """Advance the ESO and η_ν from the previous sample to `t`, then ν̂ (spec §3 steps 2 and 7, §6).
 
     Over dt = t − t_prev (skipped when dt ≤ 0), with the previous sample's η_k, ν_s,k and τ_k:
     ξ_k = η_ν,k − η_k; b_k = J(η_k)B̂τ_k; ESO update (`eso_update`); η_ν += dt J(η_k)ν_s,k.
-    Then η_prev ← η_m, t_prev ← t and ν̂ = ν_s,k − J⁻¹(η_m) ẑ₂. `obs` is an `ObserverState`.
+    Then η_prev ← η_m, t_prev ← t and ν̂ = ν_s,k − J⁻¹(η_m) ẑ₂ (`a_m`: the `Attitude` of η_m).
+    `obs` is an `ObserverState`.
     Returns dt. Uses work rows 0-2.
     """
     z, eta_v, eta_prev, B_hat = obs.z, obs.eta_v, obs.eta_prev, obs.B_hat
@@ -203,13 +216,10 @@ def adr_observe(t, eta_m, obs, nu_s, tau, nu_hat, work):
             for j in range(6):
                 acc += B_hat[i, j] * tau[j]
             tmp[i] = acc
-        # J(η_k), its sines and cosines once for both products
-        sf, cf = math.sin(eta_prev[3]), math.cos(eta_prev[3])
-        st, ct = math.sin(eta_prev[4]), math.cos(eta_prev[4])
-        sp, cp = math.sin(eta_prev[5]), math.cos(eta_prev[5])
-        body_to_global_sc(sf, cf, st, ct, sp, cp, tmp, b)
+        a_k = attitude(eta_prev)  # J(η_k) of both products
+        body_to_global_at(a_k, tmp, b)
         eso_update(xi, b, obs.omega_o, dt, z)
-        body_to_global_sc(sf, cf, st, ct, sp, cp, nu_s, tmp)
+        body_to_global_at(a_k, nu_s, tmp)
         for i in range(6):
             eta_v[i] += dt * tmp[i]
         obs.dt_last[0] = dt
@@ -217,7 +227,7 @@ def adr_observe(t, eta_m, obs, nu_s, tau, nu_hat, work):
     for i in range(6):
         eta_prev[i] = eta_m[i]
     tmp = work[2]
-    global_to_body(eta_m, z[1], tmp)
+    global_to_body_at(a_m, z[1], tmp)
     for i in range(6):
         nu_hat[i] = nu_s[i] - tmp[i]
     return dt
@@ -225,9 +235,15 @@ def adr_observe(t, eta_m, obs, nu_s, tau, nu_hat, work):
 
 @njit(inline="always")
 def adr_control(active, eta_m, nu_cmd, law, z, nu_s, tau, work):
+    """`adr_control_at` at the attitude of `eta_m`."""
+    adr_control_at(active, attitude(eta_m), nu_cmd, law, z, nu_s, tau, work)
+
+
+@njit(inline="always")
+def adr_control_at(active, a_m, nu_cmd, law, z, nu_s, tau, work):
     """Error-based ADR law τ = B̂⁺ J⁻¹(η)(ω_c ẑ₂ + ẑ₃) [reconstructed, spec §6]; dormant: ν_s = τ = 0.
 
-    `nu_cmd` (6,) is the command, `law` an `ADRLaw`, `z` the ESO state. Stores the applied ν_s and τ
+    `a_m` is the `Attitude` of η_m, `nu_cmd` (6,) the command, `law` an `ADRLaw`, `z` the ESO state. Stores the applied ν_s and τ
     (they feed the next observer update). Uses work rows 3-4.
     """
     if not active:
@@ -240,7 +256,7 @@ def adr_control(active, eta_m, nu_cmd, law, z, nu_s, tau, work):
     for i in range(6):
         nu_s[i] = nu_cmd[i]
         v[i] = law.omega_c * z[1, i] + z[2, i]
-    global_to_body(eta_m, v, wb)
+    global_to_body_at(a_m, v, wb)
     B_pinv = law.B_pinv
     for i in range(6):
         acc = 0.0
@@ -335,19 +351,19 @@ def scale(scaler, nubar_c, dt, nubar_s):
 
 # ------------------------------------------------------------------ one sample of Fig. 2
 @njit(inline="always")
-def observe(t, eta_m, c):
+def observe(t, eta_m, a_m, c):
     """ESO and η_ν up to `t`, then ν̂ (spec §3 steps 7 (deferred) and 2, §6); returns the interval
     dt = t − t_prev used by the observer and the scaling (`dt_nominal` at the very first sample)."""
     o = c.out
-    dt = adr_observe(t, eta_m, c.observer, o.nu_s, o.tau, o.nu_hat, c.work)
+    dt = adr_observe_at(t, eta_m, a_m, c.observer, o.nu_s, o.tau, o.nu_hat, c.work)
     return dt if dt > 0.0 else c.dt_nominal
 
 
 @njit(inline="always")
-def vfo_stage(eta_m, ref, c):
+def vfo_stage(eta_m, a_m, ref, c):
     """VFO (spec §4) → ν_c and ν̄_c = ν_c[[0, 3, 4, 5]] (spec §3 step 4); returns the `VFOGuide`."""
     o = c.out
-    guide = vfo_core(eta_m, o.nu_hat, ref, c.vfo, o.nu_c)
+    guide = vfo_core_at(eta_m, a_m, o.nu_hat, ref, c.vfo, o.nu_c)
     o.nubar_c[0] = o.nu_c[0]
     o.nubar_c[1] = o.nu_c[3]
     o.nubar_c[2] = o.nu_c[4]
@@ -356,7 +372,7 @@ def vfo_stage(eta_m, ref, c):
 
 
 @njit(inline="always")
-def adr_stage(active, eta_m, c):
+def adr_stage(active, a_m, c):
     """ADR (spec §6) on ν_s = [ū_s, 0, 0, p̄_s, q̄_s, r̄_s] (paper eq. 8; spec §3 step 5) → τ."""
     o = c.out
     cmd = c.work[5]
@@ -366,7 +382,7 @@ def adr_stage(active, eta_m, c):
     cmd[3] = o.nubar_s[1]
     cmd[4] = o.nubar_s[2]
     cmd[5] = o.nubar_s[3]
-    adr_control(active, eta_m, cmd, c.adr, c.observer.z, o.nu_s, o.tau, c.work)
+    adr_control_at(active, a_m, cmd, c.adr, c.observer.z, o.nu_s, o.tau, c.work)
 
 
 @njit
@@ -379,8 +395,9 @@ def cascade_step(t, eta_m, ref, c):
     is reset at the first active sample (`start_scaler`). Returns a `CascadeSample`.
     """
     o = c.out
-    dt = observe(t, eta_m, c)
-    guide = vfo_stage(eta_m, ref, c)
+    a_m = attitude(eta_m)  # sines and cosines of the measured attitude, for every block
+    dt = observe(t, eta_m, a_m, c)
+    guide = vfo_stage(eta_m, a_m, ref, c)
     active = t >= c.t_start
     if not active:
         stop_scaler(c.scaler, o.nubar_s)
@@ -389,7 +406,7 @@ def cascade_step(t, eta_m, ref, c):
         if c.scaler.started[0] == 0.0:
             start_scaler(c.scaler, o.nu_hat)
         s_v, s_a, amp, rate = scale(c.scaler, o.nubar_c, dt, o.nubar_s)
-    adr_stage(active, eta_m, c)
+    adr_stage(active, a_m, c)
     return CascadeSample(dt, active, s_v, s_a, amp, rate, guide.theta_a, guide.psi_a, guide.flags)
 
 

@@ -47,6 +47,29 @@ class PlantModel(NamedTuple):
     ]  #: (8, 6) scratch of `plant_rhs` / `plant_step_rk4` (one loop at a time)
 
 
+class Attitude(NamedTuple):
+    """The sines and cosines of φ, θ, ψ (`attitude`): what J(η), J⁻¹(η) and g(η) read of η[3:6].
+
+    A kernel that applies several of them at one η computes this once and passes it on.
+    """
+
+    sf: float  #: sin φ
+    cf: float  #: cos φ
+    st: float  #: sin θ
+    ct: float  #: cos θ
+    sp: float  #: sin ψ
+    cp: float  #: cos ψ
+
+
+@njit(inline="always")
+def attitude(eta):
+    """The `Attitude` (sin, cos of φ, θ, ψ) of the configuration `eta` (6,)."""
+    return Attitude(
+        math.sin(eta[3]), math.cos(eta[3]), math.sin(eta[4]), math.cos(eta[4]),
+        math.sin(eta[5]), math.cos(eta[5]),
+    )  # fmt: skip
+
+
 @njit
 def rotation_matrix(phi, theta, psi):
     """R(φ, θ, ψ) (paper eq. 3): maps body-frame vectors to {G}; a new (3, 3) array."""
@@ -128,9 +151,9 @@ def body_rates_to_euler(sf, cf, st, ct, p, q, r):
 
 
 @njit(inline="always")
-def body_to_global_sc(sf, cf, st, ct, sp, cp, nu, out):
-    """out = J(η)ν (paper eq. 2) from the sines and cosines of φ, θ, ψ (a caller that needs them
-    for more than J computes them once). `out` must not alias `nu`."""
+def body_to_global_at(a, nu, out):
+    """out = J(η)ν (paper eq. 2) at the `Attitude` `a` of η. `out` must not alias `nu`."""
+    sf, cf, st, ct, sp, cp = a.sf, a.cf, a.st, a.ct, a.sp, a.cp
     out[0], out[1], out[2] = rotate_body_to_global3(sf, cf, st, ct, sp, cp, nu[0], nu[1], nu[2])
     out[3], out[4], out[5] = body_rates_to_euler(sf, cf, st, ct, nu[3], nu[4], nu[5])
 
@@ -138,18 +161,19 @@ def body_to_global_sc(sf, cf, st, ct, sp, cp, nu, out):
 @njit(inline="always")
 def body_to_global(eta, nu, out):
     """out = J(η)ν (paper eq. 2): [R ν₁, T ν₂]. `out` must not alias `nu`."""
-    sf, cf = math.sin(eta[3]), math.cos(eta[3])
-    st, ct = math.sin(eta[4]), math.cos(eta[4])
-    sp, cp = math.sin(eta[5]), math.cos(eta[5])
-    body_to_global_sc(sf, cf, st, ct, sp, cp, nu, out)
+    body_to_global_at(attitude(eta), nu, out)
 
 
 @njit(inline="always")
 def global_to_body(eta, v, out):
     """out = J⁻¹(η)v = [Rᵀ v₁, T⁻¹ v₂] (spec §1). `out` must not alias `v`."""
-    sf, cf = math.sin(eta[3]), math.cos(eta[3])
-    st, ct = math.sin(eta[4]), math.cos(eta[4])
-    sp, cp = math.sin(eta[5]), math.cos(eta[5])
+    global_to_body_at(attitude(eta), v, out)
+
+
+@njit(inline="always")
+def global_to_body_at(a, v, out):
+    """out = J⁻¹(η)v (spec §1) at the `Attitude` `a` of η. `out` must not alias `v`."""
+    sf, cf, st, ct, sp, cp = a.sf, a.cf, a.st, a.ct, a.sp, a.cp
     x, y, z, a, b, c = v[0], v[1], v[2], v[3], v[4], v[5]
     out[0] = cp * ct * x + sp * ct * y - st * z
     out[1] = (cp * sf * st - cf * sp) * x + (sp * sf * st + cf * cp) * y + sf * ct * z
@@ -166,11 +190,8 @@ def plant_rhs(eta, nu, tau, tau_dist, deta, dnu, plant):
     """
     M, M_inv, S_act, d_l, d_q = plant.M, plant.M_inv, plant.S_act, plant.d_l, plant.d_q
     W, B_f, BG, work = plant.W, plant.B_f, plant.BG, plant.work
-    # the sines and cosines of φ, θ, ψ, once for J(η) and g(η)
-    sf, cf = math.sin(eta[3]), math.cos(eta[3])
-    st, ct = math.sin(eta[4]), math.cos(eta[4])
-    sp, cp = math.sin(eta[5]), math.cos(eta[5])
-    body_to_global_sc(sf, cf, st, ct, sp, cp, nu, deta)
+    att = attitude(eta)  # once for J(η) and g(η)
+    body_to_global_at(att, nu, deta)
     # a = M ν, split as a₁ (linear) and a₂ (angular) momentum.
     a1x = 0.0
     a1y = 0.0
@@ -203,6 +224,7 @@ def plant_rhs(eta, nu, tau, tau_dist, deta, dnu, plant):
             acc += S_act[i, j] * tau[j]
         f[i] = acc
     # − g(η)
+    sf, cf, st, ct = att.sf, att.cf, att.st, att.ct
     wb = W - B_f
     f[0] -= wb * st
     f[1] += wb * ct * sf
