@@ -336,7 +336,7 @@ def stop_scaler(scaler, nubar_s):
         scaler.memory[i] = 0.0
 
 
-@njit
+@njit(inline="always")
 def scale(scaler, nubar_c, dt, nubar_s):
     """ν̄_s = Scale(ν̄_c, ν̄_s(t − τ_s), dt) with the scaler's law and limits (spec §5, eq. 13-22);
     the memory becomes ν̄_s. Returns (s_v, s_a, amp_mask, rate_mask).
