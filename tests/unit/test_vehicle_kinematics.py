@@ -87,6 +87,25 @@ def test_compiled_transforms_match_the_matrices() -> None:
     np.testing.assert_allclose(back, nu, rtol=1e-13, atol=1e-13)
 
 
+def test_maps_at_an_attitude_are_the_maps_at_eta_bit_for_bit() -> None:
+    # the *_at kernels take the sines and cosines once (issue 10, fast runs); same results exactly
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        eta = rng.uniform(-1.2, 1.2, size=6)
+        v = rng.normal(size=6)
+        a = VK.attitude(eta)
+        assert a == (math.sin(eta[3]), math.cos(eta[3]), math.sin(eta[4]), math.cos(eta[4]),
+                     math.sin(eta[5]), math.cos(eta[5]))  # fmt: skip
+        x, y = np.empty(6), np.empty(6)
+        VK.body_to_global(eta, v, x)
+        VK.body_to_global_at(a, v, y)
+        assert np.array_equal(x, y)
+        VK.global_to_body(eta, v, x)
+        VK.global_to_body_at(a, v, y)
+        assert np.array_equal(x, y)
+        np.testing.assert_allclose(x, jacobian_inv(eta) @ v, rtol=1e-13, atol=1e-13)
+
+
 @pytest.mark.parametrize("theta", [math.pi / 2, -math.pi / 2, THETA_GUARD, -THETA_GUARD, 2.0])
 def test_singularity_error_at_the_guard(theta: float) -> None:
     eta = [0.0, 0.0, 0.0, 0.1, theta, 0.0]
