@@ -16,7 +16,9 @@ counts). Per checkout it prints the best and the median over the rounds, and the
 - the cold JIT: ``velscale table1`` as a process with an empty ``NUMBA_CACHE_DIR`` (compiles every
   kernel it uses), minus the same command with the cache filled, s (one per round).
 
-Target (issue 10): one 50-s paper run ≤ 15 ms. Timings only; nothing here gates CI.
+Target (issue 10): one 50-s paper run ≤ 15 ms. ``--quick`` without ``--base`` (the CI smoke, a few
+seconds) times this checkout alone (the run and the controller sample). Timings only; nothing here
+gates CI.
 """
 
 from __future__ import annotations
@@ -130,6 +132,8 @@ def main() -> int:
     rounds = args.rounds or (1 if args.quick else 5)
     trees = {"base": args.base.resolve(), "new": HERE}
     whats = ["simulate", "plant", "controller", "row"]
+    if args.quick and trees["base"] == HERE:  # a smoke run of this checkout alone
+        whats = ["simulate", "controller"]
     if not (args.quick or args.no_cold):
         whats.append("cold")
     units = {"simulate": "ms per 50-s run", "plant": "µs per RK4 substep",
@@ -138,6 +142,8 @@ def main() -> int:
     print(f"# fast runs side by side — {platform.machine()}, Python {platform.python_version()}, "
           f"numpy {np.__version__}; base = {trees['base']}, {rounds} rounds; load average "
           f"{', '.join(f'{x:.2f}' for x in os.getloadavg())}")  # fmt: skip
+    if trees["base"] == HERE:
+        del trees["base"]
     for tree in trees.values():  # fill both Numba caches before timing
         _child(tree, "simulate")
     res: dict[tuple[str, str], list[float]] = {}
@@ -148,15 +154,19 @@ def main() -> int:
                 res.setdefault((what, name), []).append(v)
         print(f"  round {r + 1} done", file=sys.stderr)
     print(f"- load average at end: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
-    print("\n| figure | base best | base median | new best | new median | new / base (medians) |")
-    print("|---|---:|---:|---:|---:|---:|")
+    print("\n| figure | base best | base median | new best | new median | new / base (medians) "
+          "| new / base (best) |")  # fmt: skip
+    print("|---|---:|---:|---:|---:|---:|---:|")
     for what in whats:
-        b, n = np.array(res[(what, "base")]), np.array(res[(what, "new")])
+        n = np.array(res[(what, "new")])
+        b = np.array(res.get((what, "base"), n))
         print(f"| {what} ({units[what]}) | {b.min():.3f} | {np.median(b):.3f} | {n.min():.3f} | "
-              f"{np.median(n):.3f} | {np.median(n) / np.median(b):.3f} |")  # fmt: skip
+              f"{np.median(n):.3f} | {np.median(n) / np.median(b):.3f} | {n.min() / b.min():.3f} |")  # fmt: skip
     sim = float(np.median(res[("simulate", "new")]))
-    print(f"\n- one 50-s paper run: {sim:.2f} ms (median; target ≤ 15 ms: "
-          f"{'met' if sim <= 15.0 else 'not met'})")  # fmt: skip
+    best = float(np.min(res[("simulate", "new")]))
+    print(f"\n- one 50-s paper run: {sim:.2f} ms median, {best:.2f} ms best (target ≤ 15 ms: "
+          f"{'met' if sim <= 15.0 else 'not met'} on the median; on a loaded machine compare the "
+          "ratios)")  # fmt: skip
     return 0
 
 
