@@ -3,7 +3,10 @@
 One implementation of each law; the Python blocks in `velscale.control` call these kernels on their own
 records (`velscale.control._records`), and `cascade_step` composes the same kernels — observe → VFO →
 scale → ADR, one call each, as in the paper's Fig. 2 — so that the simulator can run the whole
-controller from a compiled loop. Nothing here checks its inputs or allocates memory.
+controller from a compiled loop. Nothing here checks its inputs or allocates memory. The laws and
+stages that `cascade_step` composes are inlined into it (``inline="always"``: the same operations in
+the same order, bit for bit a call's results; `benchmarks/bench_fast_runs.py` measures the gain);
+`cascade_step` itself and the scaling call `scale` stay ordinary calls.
 """
 
 from __future__ import annotations
@@ -28,16 +31,17 @@ from velscale.control._records import (
 )
 from velscale.scaling._kernels import apply_law, unpack_limits
 from velscale.vehicle._kernels import (
-    body_to_global,
+    attitude,
+    body_to_global_at,
     euler_rates_to_body,
-    global_to_body,
+    global_to_body_at,
     rotate_body_to_global3,
 )
 
 _TWO_PI = 2.0 * math.pi
 
 
-@njit
+@njit(inline="always")
 def wrap_pi(a):
     """Wrap an angle to (−π, π] (rad)."""
     r = a - _TWO_PI * math.floor((a + math.pi) / _TWO_PI)
@@ -46,17 +50,24 @@ def wrap_pi(a):
     return r
 
 
-@njit
+@njit(inline="always")
 def atan2c(y, x, prev):
     """Continuous atan2 (src:S1 ``Atan2c``): prev + wrap(atan2(y, x) − prev), the branch nearest `prev`."""
     return prev + wrap_pi(math.atan2(y, x) - prev)
 
 
-@njit
+@njit(inline="always")
 def vfo_core(eta, nu_hat, ref, vfo, nu_c):
+    """One sample of the 3D VFO tracking law (`vfo_core_at` at the attitude of `eta`); a `VFOGuide`."""
+    return vfo_core_at(eta, attitude(eta), nu_hat, ref, vfo, nu_c)
+
+
+@njit(inline="always")
+def vfo_core_at(eta, a, nu_hat, ref, vfo, nu_c):
     """One sample of the 3D VFO tracking law [reconstructed, spec §4]; writes ν_c (6,), returns a `VFOGuide`.
 
-    `ref` is a `Reference` (p_d, ṗ_d, p̈_d), `vfo` a `VFOState` (gains, and ψ_a, θ_a updated here).
+    `ref` is a `Reference` (p_d, ṗ_d, p̈_d), `vfo` a `VFOState` (gains, and ψ_a, θ_a updated here),
+    `a` the `Attitude` (sines and cosines) of `eta`.
 
     h = k_p e_p + ṗ_d, ḣ = k_p(ṗ_d − ṗ) + p̈_d with ṗ = R(η)ν̂₁          (spec §4.1)
     ψ_a = Atan2c(σh_y, σh_x; ψ_a,prev), θ_a = atan(−σh_z/ρ), ρ = ‖h_xy‖  (spec §4.2, eq. 26-27 on h)
@@ -74,9 +85,7 @@ def vfo_core(eta, nu_hat, ref, vfo, nu_c):
     theta_max, eps_h = vfo.theta_max, vfo.eps_h
     p_d, dp_d, ddp_d = ref.p, ref.dp, ref.ddp
     phi, theta, psi = eta[3], eta[4], eta[5]
-    sf, cf = math.sin(phi), math.cos(phi)
-    st, ct = math.sin(theta), math.cos(theta)
-    sp, cp = math.sin(psi), math.cos(psi)
+    sf, cf, st, ct, sp, cp = a.sf, a.cf, a.st, a.ct, a.sp, a.cp
     # ṗ = R(η) ν̂[0:3] (paper eq. 2-3)
     pdx, pdy, pdz = rotate_body_to_global3(sf, cf, st, ct, sp, cp, nu_hat[0], nu_hat[1], nu_hat[2])
     # convergence field and its rate (spec §4.1)
@@ -143,7 +152,7 @@ def vfo_core(eta, nu_hat, ref, vfo, nu_c):
     return VFOGuide(theta_a, psi_a, dtheta_a, dpsi_a, hn, rho, u_c, flags)
 
 
-@njit
+@njit(inline="always")
 def eso_update(xi, b, omega_o, dt, z):
     """Advance the six decoupled 3rd-order Luenberger ESOs over `dt` by forward Euler (spec §6).
 
@@ -179,13 +188,20 @@ def eso2_update(y, b, omega_o, dt, z):
         z[1, i] = z1
 
 
-@njit
+@njit(inline="always")
 def adr_observe(t, eta_m, obs, nu_s, tau, nu_hat, work):
+    """`adr_observe_at` at the attitude of `eta_m`; returns dt."""
+    return adr_observe_at(t, eta_m, attitude(eta_m), obs, nu_s, tau, nu_hat, work)
+
+
+@njit(inline="always")
+def adr_observe_at(t, eta_m, a_m, obs, nu_s, tau, nu_hat, work):
     """Advance the ESO and η_ν from the previous sample to `t`, then ν̂ (spec §3 steps 2 and 7, §6).
 
     Over dt = t − t_prev (skipped when dt ≤ 0), with the previous sample's η_k, ν_s,k and τ_k:
     ξ_k = η_ν,k − η_k; b_k = J(η_k)B̂τ_k; ESO update (`eso_update`); η_ν += dt J(η_k)ν_s,k.
-    Then η_prev ← η_m, t_prev ← t and ν̂ = ν_s,k − J⁻¹(η_m) ẑ₂. `obs` is an `ObserverState`.
+    Then η_prev ← η_m, t_prev ← t and ν̂ = ν_s,k − J⁻¹(η_m) ẑ₂ (`a_m`: the `Attitude` of η_m).
+    `obs` is an `ObserverState`.
     Returns dt. Uses work rows 0-2.
     """
     z, eta_v, eta_prev, B_hat = obs.z, obs.eta_v, obs.eta_prev, obs.B_hat
@@ -200,9 +216,10 @@ def adr_observe(t, eta_m, obs, nu_s, tau, nu_hat, work):
             for j in range(6):
                 acc += B_hat[i, j] * tau[j]
             tmp[i] = acc
-        body_to_global(eta_prev, tmp, b)
+        a_k = attitude(eta_prev)  # J(η_k) of both products
+        body_to_global_at(a_k, tmp, b)
         eso_update(xi, b, obs.omega_o, dt, z)
-        body_to_global(eta_prev, nu_s, tmp)
+        body_to_global_at(a_k, nu_s, tmp)
         for i in range(6):
             eta_v[i] += dt * tmp[i]
         obs.dt_last[0] = dt
@@ -210,17 +227,23 @@ def adr_observe(t, eta_m, obs, nu_s, tau, nu_hat, work):
     for i in range(6):
         eta_prev[i] = eta_m[i]
     tmp = work[2]
-    global_to_body(eta_m, z[1], tmp)
+    global_to_body_at(a_m, z[1], tmp)
     for i in range(6):
         nu_hat[i] = nu_s[i] - tmp[i]
     return dt
 
 
-@njit
+@njit(inline="always")
 def adr_control(active, eta_m, nu_cmd, law, z, nu_s, tau, work):
+    """`adr_control_at` at the attitude of `eta_m`."""
+    adr_control_at(active, attitude(eta_m), nu_cmd, law, z, nu_s, tau, work)
+
+
+@njit(inline="always")
+def adr_control_at(active, a_m, nu_cmd, law, z, nu_s, tau, work):
     """Error-based ADR law τ = B̂⁺ J⁻¹(η)(ω_c ẑ₂ + ẑ₃) [reconstructed, spec §6]; dormant: ν_s = τ = 0.
 
-    `nu_cmd` (6,) is the command, `law` an `ADRLaw`, `z` the ESO state. Stores the applied ν_s and τ
+    `a_m` is the `Attitude` of η_m, `nu_cmd` (6,) the command, `law` an `ADRLaw`, `z` the ESO state. Stores the applied ν_s and τ
     (they feed the next observer update). Uses work rows 3-4.
     """
     if not active:
@@ -233,7 +256,7 @@ def adr_control(active, eta_m, nu_cmd, law, z, nu_s, tau, work):
     for i in range(6):
         nu_s[i] = nu_cmd[i]
         v[i] = law.omega_c * z[1, i] + z[2, i]
-    global_to_body(eta_m, v, wb)
+    global_to_body_at(a_m, v, wb)
     B_pinv = law.B_pinv
     for i in range(6):
         acc = 0.0
@@ -286,7 +309,7 @@ def sf_adr_step(t, nu_m, nu_s_cmd, active, sf, nu_s, tau, work):
 
 
 # ------------------------------------------------------------------ the scaling block (spec §3, §5)
-@njit
+@njit(inline="always")
 def start_scaler(scaler, nu_hat):
     """Reset the scaling memory at T_start (spec §3 start-up): ν̄_s(T_start − τ_s) = 0, or with
     ``scaler.bumpless`` clip(ν̂[[0, 3, 4, 5]], [nu_min, nu_max]) (the vehicle's estimated velocity in
@@ -305,7 +328,7 @@ def start_scaler(scaler, nu_hat):
             mem[i] = 0.0
 
 
-@njit
+@njit(inline="always")
 def stop_scaler(scaler, nubar_s):
     """Dormant (t < T_start): ν̄_s = 0 and the memory is 0 until the next `start_scaler` (spec §3)."""
     scaler.started[0] = 0.0
@@ -314,7 +337,7 @@ def stop_scaler(scaler, nubar_s):
         scaler.memory[i] = 0.0
 
 
-@njit
+@njit(inline="always")
 def scale(scaler, nubar_c, dt, nubar_s):
     """ν̄_s = Scale(ν̄_c, ν̄_s(t − τ_s), dt) with the scaler's law and limits (spec §5, eq. 13-22);
     the memory becomes ν̄_s. Returns (s_v, s_a, amp_mask, rate_mask).
@@ -331,20 +354,20 @@ def scale(scaler, nubar_c, dt, nubar_s):
 
 
 # ------------------------------------------------------------------ one sample of Fig. 2
-@njit
-def observe(t, eta_m, c):
+@njit(inline="always")
+def observe(t, eta_m, a_m, c):
     """ESO and η_ν up to `t`, then ν̂ (spec §3 steps 7 (deferred) and 2, §6); returns the interval
     dt = t − t_prev used by the observer and the scaling (`dt_nominal` at the very first sample)."""
     o = c.out
-    dt = adr_observe(t, eta_m, c.observer, o.nu_s, o.tau, o.nu_hat, c.work)
+    dt = adr_observe_at(t, eta_m, a_m, c.observer, o.nu_s, o.tau, o.nu_hat, c.work)
     return dt if dt > 0.0 else c.dt_nominal
 
 
-@njit
-def vfo_stage(eta_m, ref, c):
+@njit(inline="always")
+def vfo_stage(eta_m, a_m, ref, c):
     """VFO (spec §4) → ν_c and ν̄_c = ν_c[[0, 3, 4, 5]] (spec §3 step 4); returns the `VFOGuide`."""
     o = c.out
-    guide = vfo_core(eta_m, o.nu_hat, ref, c.vfo, o.nu_c)
+    guide = vfo_core_at(eta_m, a_m, o.nu_hat, ref, c.vfo, o.nu_c)
     o.nubar_c[0] = o.nu_c[0]
     o.nubar_c[1] = o.nu_c[3]
     o.nubar_c[2] = o.nu_c[4]
@@ -352,8 +375,8 @@ def vfo_stage(eta_m, ref, c):
     return guide
 
 
-@njit
-def adr_stage(active, eta_m, c):
+@njit(inline="always")
+def adr_stage(active, a_m, c):
     """ADR (spec §6) on ν_s = [ū_s, 0, 0, p̄_s, q̄_s, r̄_s] (paper eq. 8; spec §3 step 5) → τ."""
     o = c.out
     cmd = c.work[5]
@@ -363,7 +386,7 @@ def adr_stage(active, eta_m, c):
     cmd[3] = o.nubar_s[1]
     cmd[4] = o.nubar_s[2]
     cmd[5] = o.nubar_s[3]
-    adr_control(active, eta_m, cmd, c.adr, c.observer.z, o.nu_s, o.tau, c.work)
+    adr_control_at(active, a_m, cmd, c.adr, c.observer.z, o.nu_s, o.tau, c.work)
 
 
 @njit
@@ -376,8 +399,9 @@ def cascade_step(t, eta_m, ref, c):
     is reset at the first active sample (`start_scaler`). Returns a `CascadeSample`.
     """
     o = c.out
-    dt = observe(t, eta_m, c)
-    guide = vfo_stage(eta_m, ref, c)
+    a_m = attitude(eta_m)  # sines and cosines of the measured attitude, for every block
+    dt = observe(t, eta_m, a_m, c)
+    guide = vfo_stage(eta_m, a_m, ref, c)
     active = t >= c.t_start
     if not active:
         stop_scaler(c.scaler, o.nubar_s)
@@ -386,7 +410,7 @@ def cascade_step(t, eta_m, ref, c):
         if c.scaler.started[0] == 0.0:
             start_scaler(c.scaler, o.nu_hat)
         s_v, s_a, amp, rate = scale(c.scaler, o.nubar_c, dt, o.nubar_s)
-    adr_stage(active, eta_m, c)
+    adr_stage(active, a_m, c)
     return CascadeSample(dt, active, s_v, s_a, amp, rate, guide.theta_a, guide.psi_a, guide.flags)
 
 

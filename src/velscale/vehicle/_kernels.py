@@ -14,7 +14,10 @@ g(η) = [(W−B)sθ, −(W−B)cθsφ, −(W−B)cθcφ, BG·B·cθsφ, BG·B·s
 
 These kernels check nothing and never allocate on the hot path: `plant_rhs` and `plant_step_rk4`
 read the vehicle from one `PlantModel` record (`velscale.vehicle.RigidBody.kernel_record`), which also
-carries their scratch array ``work``.
+carries their scratch array ``work``. The kernels of the RK4 hot path (`plant_rhs`, the kinematics
+parts) are inlined into their compiled callers (``inline="always"``, Numba IR inlining): the same
+operations in the same order, so results are bit for bit those of a call, and a 50-s run's plant
+costs ≈3.5× less (`benchmarks/bench_fast_runs.py`). Called from Python they behave as before.
 """
 
 from __future__ import annotations
@@ -42,6 +45,29 @@ class PlantModel(NamedTuple):
     work: NDArray[
         np.float64
     ]  #: (8, 6) scratch of `plant_rhs` / `plant_step_rk4` (one loop at a time)
+
+
+class Attitude(NamedTuple):
+    """The sines and cosines of φ, θ, ψ (`attitude`): what J(η), J⁻¹(η) and g(η) read of η[3:6].
+
+    A kernel that applies several of them at one η computes this once and passes it on.
+    """
+
+    sf: float  #: sin φ
+    cf: float  #: cos φ
+    st: float  #: sin θ
+    ct: float  #: cos θ
+    sp: float  #: sin ψ
+    cp: float  #: cos ψ
+
+
+@njit(inline="always")
+def attitude(eta):
+    """The `Attitude` (sin, cos of φ, θ, ψ) of the configuration `eta` (6,)."""
+    return Attitude(
+        math.sin(eta[3]), math.cos(eta[3]), math.sin(eta[4]), math.cos(eta[4]),
+        math.sin(eta[5]), math.cos(eta[5]),
+    )  # fmt: skip
 
 
 @njit
@@ -99,7 +125,7 @@ def euler_rate_matrix_inv(phi, theta):
     return Ti
 
 
-@njit
+@njit(inline="always")
 def rotate_body_to_global3(sf, cf, st, ct, sp, cp, u, v, w):
     """R(φ, θ, ψ)[u, v, w] (paper eq. 3) from the sines and cosines of φ, θ, ψ; returns (x, y, z)."""
     x = cp * ct * u + (cp * sf * st - cf * sp) * v + (cp * cf * st + sf * sp) * w
@@ -108,7 +134,7 @@ def rotate_body_to_global3(sf, cf, st, ct, sp, cp, u, v, w):
     return x, y, z
 
 
-@njit
+@njit(inline="always")
 def euler_rates_to_body(sf, cf, st, ct, dphi, dtheta, dpsi):
     """T⁻¹(φ, θ)[φ̇, θ̇, ψ̇] = [p, q, r] (spec §1) from the sines and cosines of φ, θ; a tuple."""
     p = dphi - st * dpsi
@@ -117,26 +143,37 @@ def euler_rates_to_body(sf, cf, st, ct, dphi, dtheta, dpsi):
     return p, q, r
 
 
-@njit
+@njit(inline="always")
+def body_rates_to_euler(sf, cf, st, ct, p, q, r):
+    """T(φ, θ)[p, q, r] = [φ̇, θ̇, ψ̇] (paper eq. 4) from the sines and cosines of φ, θ; a tuple."""
+    tt = st / ct
+    return p + sf * tt * q + cf * tt * r, cf * q - sf * r, (sf * q + cf * r) / ct
+
+
+@njit(inline="always")
+def body_to_global_at(a, nu, out):
+    """out = J(η)ν (paper eq. 2) at the `Attitude` `a` of η. `out` must not alias `nu`."""
+    sf, cf, st, ct, sp, cp = a.sf, a.cf, a.st, a.ct, a.sp, a.cp
+    out[0], out[1], out[2] = rotate_body_to_global3(sf, cf, st, ct, sp, cp, nu[0], nu[1], nu[2])
+    out[3], out[4], out[5] = body_rates_to_euler(sf, cf, st, ct, nu[3], nu[4], nu[5])
+
+
+@njit(inline="always")
 def body_to_global(eta, nu, out):
     """out = J(η)ν (paper eq. 2): [R ν₁, T ν₂]. `out` must not alias `nu`."""
-    sf, cf = math.sin(eta[3]), math.cos(eta[3])
-    st, ct = math.sin(eta[4]), math.cos(eta[4])
-    sp, cp = math.sin(eta[5]), math.cos(eta[5])
-    p, q, r = nu[3], nu[4], nu[5]
-    out[0], out[1], out[2] = rotate_body_to_global3(sf, cf, st, ct, sp, cp, nu[0], nu[1], nu[2])
-    tt = st / ct
-    out[3] = p + sf * tt * q + cf * tt * r
-    out[4] = cf * q - sf * r
-    out[5] = (sf * q + cf * r) / ct
+    body_to_global_at(attitude(eta), nu, out)
 
 
-@njit
+@njit(inline="always")
 def global_to_body(eta, v, out):
     """out = J⁻¹(η)v = [Rᵀ v₁, T⁻¹ v₂] (spec §1). `out` must not alias `v`."""
-    sf, cf = math.sin(eta[3]), math.cos(eta[3])
-    st, ct = math.sin(eta[4]), math.cos(eta[4])
-    sp, cp = math.sin(eta[5]), math.cos(eta[5])
+    global_to_body_at(attitude(eta), v, out)
+
+
+@njit(inline="always")
+def global_to_body_at(a, v, out):
+    """out = J⁻¹(η)v (spec §1) at the `Attitude` `a` of η. `out` must not alias `v`."""
+    sf, cf, st, ct, sp, cp = a.sf, a.cf, a.st, a.ct, a.sp, a.cp
     x, y, z, a, b, c = v[0], v[1], v[2], v[3], v[4], v[5]
     out[0] = cp * ct * x + sp * ct * y - st * z
     out[1] = (cp * sf * st - cf * sp) * x + (sp * sf * st + cf * cp) * y + sf * ct * z
@@ -144,7 +181,7 @@ def global_to_body(eta, v, out):
     out[3], out[4], out[5] = euler_rates_to_body(sf, cf, st, ct, a, b, c)
 
 
-@njit
+@njit(inline="always")
 def plant_rhs(eta, nu, tau, tau_dist, deta, dnu, plant):
     """deta = J(η)ν (eq. 2), dnu = M⁻¹(S_act τ + τ_dist − C(ν)ν − D(ν)ν − g(η)) (spec §2, eq. 5).
 
@@ -153,7 +190,8 @@ def plant_rhs(eta, nu, tau, tau_dist, deta, dnu, plant):
     """
     M, M_inv, S_act, d_l, d_q = plant.M, plant.M_inv, plant.S_act, plant.d_l, plant.d_q
     W, B_f, BG, work = plant.W, plant.B_f, plant.BG, plant.work
-    body_to_global(eta, nu, deta)
+    att = attitude(eta)  # once for J(η) and g(η)
+    body_to_global_at(att, nu, deta)
     # a = M ν, split as a₁ (linear) and a₂ (angular) momentum.
     a1x = 0.0
     a1y = 0.0
@@ -186,8 +224,7 @@ def plant_rhs(eta, nu, tau, tau_dist, deta, dnu, plant):
             acc += S_act[i, j] * tau[j]
         f[i] = acc
     # − g(η)
-    sf, cf = math.sin(eta[3]), math.cos(eta[3])
-    st, ct = math.sin(eta[4]), math.cos(eta[4])
+    sf, cf, st, ct = att.sf, att.cf, att.st, att.ct
     wb = W - B_f
     f[0] -= wb * st
     f[1] += wb * ct * sf
