@@ -144,10 +144,13 @@ class BlockSpec:
         return out
 
     def limit_table(self) -> dict[str, list[float]]:
-        """The limits per axis as a JSON-ready table (every field, defaults filled in)."""
+        """The limits per axis as a JSON-ready table (every field given or defaulted; j_max only
+        when given, since only the jerk law has one)."""
         k = len(self.axes)
         lim = self._limits
-        return {key: getattr(lim, key)[:k].tolist() for key in LIMIT_FIELDS}
+        return {
+            key: v[:k].tolist() for key in LIMIT_FIELDS if (v := getattr(lim, key)) is not None
+        }
 
 
 def _block_limits(
