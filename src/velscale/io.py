@@ -34,9 +34,11 @@ import json
 import os
 import re
 import shutil
+import signal
 import stat
 import sys
 import tempfile
+import threading
 import warnings
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
@@ -351,12 +353,17 @@ def atomic_path(path: str | os.PathLike[str], *, suffix: str | None = None) -> I
         folder = str(dest.parent)
     else:
         folder = tempfile.gettempdir()
+    # SIGINT/SIGTERM wait while the temporary file is created and until the clean-up below guards it
+    # (an interrupt in between would leave it behind); the handler then runs inside the `try`
+    blocked = _block_interrupts()
     try:
         tfd, tmp_name = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=tmp_suffix, dir=folder)
     except OSError as exc:  # the error names the temporary file: name the destination instead
+        _unblock(blocked)
         raise type(exc)(exc.errno, exc.strerror, shown) from None
     tmp = Path(tmp_name)
     try:
+        _unblock(blocked)
         try:
             mode = stat.S_IMODE(os.stat(dest).st_mode) if kind == "file" else None
         except FileNotFoundError:
@@ -384,6 +391,25 @@ def atomic_path(path: str | os.PathLike[str], *, suffix: str | None = None) -> I
                 tmp.unlink()
     for guard in guards:
         guard.after_write(dest, shown)
+
+
+_INTERRUPTS = {signal.SIGINT, signal.SIGTERM}
+
+
+def _block_interrupts() -> set[int] | None:
+    """Block SIGINT and SIGTERM in this (main) thread; the previous mask, or None where unsupported."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    try:
+        return set(signal.pthread_sigmask(signal.SIG_BLOCK, _INTERRUPTS))
+    except (AttributeError, OSError, ValueError):  # a platform without pthread_sigmask
+        return None
+
+
+def _unblock(previous: set[int] | None) -> None:
+    """Restore the mask of `_block_interrupts`; a signal that arrived meanwhile is handled now."""
+    if previous is not None:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def _copy_in_place(tmp: Path, shown: str, dest: Path, fd: int | None) -> None:
