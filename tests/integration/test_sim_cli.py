@@ -185,3 +185,33 @@ def test_table1_full_horizon_uses_the_paper_windows():
     assert "J_p^{5,50}" in text
     assert "J_o^{30,50}" in text
     assert "short horizon" not in text
+
+
+def test_table1_fit_setup_is_labelled_inferred_and_reads_e_o_against_the_aim(capsys):
+    from velscale.sim import paper_simulation, simulate
+    from velscale.sim.paper import TABLE1_FIT
+
+    assert main(["table1", "--setup", "table1-fit", "--json", "--t-end", "6"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["setup"] == "table1-fit"
+    assert data["inferred"] is True
+    assert data["orientation"] == "aim"
+    assert data["setup_parameters"] == TABLE1_FIT
+    assert data["scenario"] == "paper-simulation-table1-fit"
+    r = simulate(paper_simulation("saturation", setup="table1-fit", t_end=6.0))
+    assert data["methods"]["saturation"]["J_o_5_50"] == r.metrics(5.0, 6.0, orientation="aim").J_o
+    assert main(["table1", "--setup", "table1-fit", "--t-end", "6"]) == 0
+    assert "INFERRED, not stated by the paper" in capsys.readouterr().out
+
+
+def test_table1_spec_setup_keeps_the_tangent_reading(capsys):
+    assert main(["table1", "--json", "--t-end", "6"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["setup"] == "spec"
+    assert data["inferred"] is False
+    assert data["orientation"] == "tangent"
+    assert "setup_parameters" not in data
+    assert main(["table1", "--json", "--t-end", "6", "--orientation", "aim"]) == 0
+    aim = json.loads(capsys.readouterr().out)
+    assert aim["methods"]["I"]["J_p_5_50"] == data["methods"]["I"]["J_p_5_50"]
+    assert aim["methods"]["I"]["J_o_5_50"] != data["methods"]["I"]["J_o_5_50"]

@@ -7,7 +7,9 @@ II and saturation, prints Table 1 beside the paper's values with the peak ‖τ�
 writes ``table1.json``, ``table1_comparison.png`` and the Fig. 4-like ``table1_method_I.png``.
 Nothing is written without ``--out``. The JSON names the windows it used (``"windows"``): [5, 50] and
 [30, 50] for the paper's 50 s; a shorter ``--t-end`` (smoke tests) uses those of `table1_windows`,
-and the printed table shows them in its header.
+and the printed table shows them in its header. ``--setup table1-fit`` runs the inferred setup of
+`velscale.sim.paper.table1_fit_scenario` instead of spec §9's, with J_o read against the VFO's aim
+(``orientation="aim"``); the output says that it is inferred.
 """
 
 from __future__ import annotations
@@ -107,6 +109,21 @@ def register(subparsers: Any) -> None:
         metavar="S",
         help="horizon override, s (Table 1 needs 50; a shorter run reports the windows "
         "it used, for smoke tests)",
+    )
+    q.add_argument(
+        "--setup",
+        choices=("spec", "table1-fit"),
+        default="spec",
+        help="spec: the settings of controller spec §9 (default); table1-fit: a setup INFERRED by a "
+        "search to match Table 1's absolute numbers (tau_s = 1 ms, net weight, J_o read against "
+        "the VFO's aim; not stated by the paper; about 10x slower)",
+    )
+    q.add_argument(
+        "--orientation",
+        choices=("tangent", "aim"),
+        default=None,
+        help="reading of e_o in J_o: tangent of eq. 25-27 or the VFO's aim direction of h "
+        "(default: tangent for spec, aim for table1-fit)",
     )
     q.set_defaults(func=_cmd_table1)
 
@@ -238,12 +255,13 @@ def table1_windows(t_start: float, t_last: float) -> dict[str, tuple[float, floa
 
 
 def table1_rows(
-    results: dict[str, Any], walls: dict[str, float]
+    results: dict[str, Any], walls: dict[str, float], *, orientation: str = "tangent"
 ) -> tuple[dict[str, dict[str, float]], dict[str, tuple[float, float]]]:
     """The Table 1 entries (plus tau_peak, wall_s) per method, and the windows they were taken over.
 
     The keys stay ``J_p_5_50`` etc.; the windows are [5, 50] and [30, 50] for runs of 50 s or more,
     and those of `table1_windows` for shorter runs (every result must have the same horizon).
+    `orientation` is the reading of e_o in J_o (`velscale.sim.metrics.ORIENTATION_READINGS`).
     """
     ends = {float(r.t[-1]) for r in results.values()}
     if len(ends) != 1:
@@ -254,8 +272,8 @@ def table1_rows(
     windows = table1_windows(first.scenario.t_start, ends.pop())
     rows: dict[str, dict[str, float]] = {}
     for name, r in results.items():
-        a = r.metrics(*windows["5_50"])
-        b = r.metrics(*windows["30_50"])
+        a = r.metrics(*windows["5_50"], orientation=orientation)
+        b = r.metrics(*windows["30_50"], orientation=orientation)
         rows[name] = {
             "J_p_5_50": a.J_p,
             "J_o_5_50": a.J_o,
@@ -298,15 +316,25 @@ def format_table1(
     return "\n".join(lines)
 
 
+_FIT_NOTE = (
+    "setup table1-fit: INFERRED, not stated by the paper — found by a search over the unknowns "
+    "(examples/sweeps/table1_fit_search.py) to match Table 1's absolute numbers; tau_s = 1 ms, "
+    "J_o read against the VFO's aim direction of h (velscale.sim.paper.table1_fit_scenario)"
+)
+
+
 def _fmt(v: float) -> str:
     return f"{v:.4g}" if abs(v) >= 1e-3 else f"{v:.3g}"
 
 
 def _cmd_table1(args: argparse.Namespace) -> int:
     from velscale.sim import paper_simulation
+    from velscale.sim.paper import TABLE1_FIT, TABLE1_FIT_ORIENTATION
 
     t_start_wall = time.perf_counter()
-    scenarios = {name: paper_simulation(name) for name in TABLE1_METHODS}
+    fit = args.setup == "table1-fit"
+    orientation = args.orientation or (TABLE1_FIT_ORIENTATION if fit else "tangent")
+    scenarios = {name: paper_simulation(name, setup=args.setup) for name in TABLE1_METHODS}
     if args.t_end is not None:
         for name, sc in scenarios.items():
             shortest = sc.t_start + 2 * sc.dt
@@ -320,11 +348,15 @@ def _cmd_table1(args: argparse.Namespace) -> int:
     walls: dict[str, float] = {}
     for name, sc in scenarios.items():
         results[name], walls[name] = _run(sc, f"table1: method {name}")
-    rows, windows = table1_rows(results, walls)
+    rows, windows = table1_rows(results, walls, orientation=orientation)
     payload: dict[str, Any] = {
         "methods": rows,
         "paper": PAPER_TABLE1,
-        "scenario": "paper-simulation",
+        "scenario": results["I"].scenario.name,
+        "setup": args.setup,
+        "inferred": fit,
+        "orientation": orientation,
+        **({"setup_parameters": dict(TABLE1_FIT)} if fit else {}),
         "t_end": float(results["I"].t[-1]),
         "windows": {k: list(v) for k, v in windows.items()},
         "paper_windows": windows == PAPER_WINDOWS,
@@ -348,6 +380,10 @@ def _cmd_table1(args: argparse.Namespace) -> int:
         print(json.dumps(payload, indent=2))
     else:
         print("Table 1 (paper §4): performance indices, velscale vs the paper")
+        if fit:
+            print(_FIT_NOTE)
+        elif orientation != "tangent":
+            print(f"(J_o read against the VFO's aim direction of h: orientation = {orientation!r})")
         print(format_table1(rows, windows))
         print(f"wall: {payload['wall_total_s']:.2f} s for 3 runs of {payload['t_end']:g} s")
         if args.out is not None:

@@ -1,5 +1,10 @@
 """The paper's two scenarios as `Scenario` records: the §4 simulation study and the §5 airship
 experiment, with the settings the spec reconstructs (spec §2, §9).
+
+The simulation study has two setups (`SIMULATION_SETUPS`): ``"spec"``, the settings of spec §9 (the
+default), and ``"table1-fit"``, an *inferred* alternative found by a search (issue 10 study 2,
+``examples/sweeps/table1_fit_search.py``) whose absolute J_p, J_o (read against the VFO's aim,
+``orientation="aim"``) and J_τ come close to the paper's Table 1. Neither is stated by the paper.
 """
 
 from __future__ import annotations
@@ -15,11 +20,103 @@ from velscale.sim.scenario import MeasurementNoise, SamplingJitter, Scenario
 from velscale.sim.trajectories import ExperimentTrajectory, SimulationTrajectory
 from velscale.vehicle import AIRSHIP, SIM
 
-__all__ = ["paper_experiment", "paper_simulation"]
+__all__ = [
+    "SIMULATION_SETUPS",
+    "TABLE1_FIT",
+    "TABLE1_FIT_ORIENTATION",
+    "paper_experiment",
+    "paper_simulation",
+    "table1_fit_scenario",
+]
+
+#: The setups of `paper_simulation`: spec §9 (default) and the inferred Table 1 fit.
+SIMULATION_SETUPS = ("spec", "table1-fit")
+
+#: The e_o reading under which "table1-fit" matches Table 1 (`velscale.sim.metrics`).
+TABLE1_FIT_ORIENTATION = "aim"
+
+#: Parameters of the inferred "table1-fit" setup (`table1_fit_scenario`; found by
+#: examples/sweeps/table1_fit_search.py, inferred, not from the paper).
+TABLE1_FIT: dict[str, Any] = {
+    "d": 12.0,
+    "beta": 0.0,
+    "dz": 0.0,
+    "dpsi": 1.5,
+    "net": 9.8,
+    "I_py": 2.0,
+    "M_A": 1.0,
+    "k_p": 1.3,
+    "omega_o": 100.0,
+    "omega_c": 10.0,
+    "bumpless": False,
+}
+
+#: Sampling interval of the "table1-fit" setup, s (spec §10: a 0.0002 steady state needs ω_o ≈ 100
+#: rad/s, which the forward-Euler ESO wants at τ_s ≈ 1 ms).
+TABLE1_FIT_DT = 0.001
 
 
-def paper_simulation(method: str = "I", **overrides: Any) -> Scenario:
+def table1_fit_scenario(method: str = "I", **params: Any) -> Scenario:
+    """The simulation study with the search parameters of the Table 1 fit (spec §10; inferred).
+
+    The spec §9 scenario (`paper_simulation`) with τ_s = 1 ms and:
+
+    - η₀ = [p_d(5) − d·(cos β, sin β, 0) − (0, 0, dz), 0, 0, β + δψ]: `d` m from the reference's
+      position at T_start = 5 s along the bearing β, `dz` m higher (NED z down: −dz), heading β + δψ;
+    - the net weight W − B_f = `net` N (B_f = W − net), the vehicle free while dormant;
+    - pitch and yaw rigid-body inertia times `I_py`, added mass times `M_A` (the controller's model
+      follows the plant);
+    - k_p = `k_p` with k_a = k_φ = 2 k_p (spec §4.5), ω_o = `omega_o`, ω_c = `omega_c` (spec §6);
+    - `bumpless` start (spec §3).
+
+    Parameters
+    ----------
+    method : {"I", "II", "saturation", "none"}
+        Scaling method.
+    **params
+        The keys of `TABLE1_FIT` (any missing one takes its `TABLE1_FIT` value): d (m), beta (rad),
+        dz (m), dpsi (rad), net (N), I_py, M_A (dimensionless), k_p (1/s), omega_o, omega_c (rad/s),
+        bumpless (bool).
+
+    Returns
+    -------
+    Scenario
+        Named ``"paper-simulation-table1-fit"``.
+    """
+    from velscale.control.gains import ADRGains, VFOGains
+    from velscale.errors import ValidationError
+
+    unknown = sorted(set(params) - set(TABLE1_FIT))
+    if unknown:
+        raise ValidationError(
+            f"table1_fit_scenario: unknown parameter {unknown[0]!r}; use {sorted(TABLE1_FIT)}"
+        )
+    p = {**TABLE1_FIT, **params}
+    d, beta, dz, dpsi = (float(p[k]) for k in ("d", "beta", "dz", "dpsi"))
+    p5 = SimulationTrajectory()(np.array([5.0])).p[0]
+    eta0 = np.array([p5[0] - d * math.cos(beta), p5[1] - d * math.sin(beta), p5[2] - dz,
+                     0.0, 0.0, beta + dpsi])  # fmt: skip
+    inertia = SIM.I_b * np.array([1.0, float(p["I_py"]), float(p["I_py"])])
+    vehicle = SIM.replace(B_f=SIM.W - float(p["net"]), I_b=inertia, M_A=SIM.M_A * float(p["M_A"]))
+    k_p = float(p["k_p"])
+    return paper_simulation(
+        method,
+        name="paper-simulation-table1-fit",
+        vehicle=vehicle,
+        eta0=eta0,
+        dt=TABLE1_FIT_DT,
+        vfo_gains=VFOGains(k_p=k_p, k_a=2.0 * k_p, k_phi=2.0 * k_p),
+        adr_gains=ADRGains(omega_c=float(p["omega_c"]), omega_o=float(p["omega_o"])),
+        bumpless=bool(p["bumpless"]),
+    )
+
+
+def paper_simulation(method: str = "I", setup: str = "spec", **overrides: Any) -> Scenario:
     """The paper's simulation study (§4, Table 1, Fig. 4) with the settings of spec §9.
+
+    With ``setup="table1-fit"``, the inferred alternative `table1_fit_scenario` (`TABLE1_FIT`; module
+    docstring) instead: it matches Table 1's absolute numbers when J_o is read against the VFO's aim
+    (``SimResult.metrics(orientation="aim")``). It is inferred from Table 1, not stated by the paper.
 
     SIM vehicle (spec §2, S_act = I₆), reference eq. 24, ν_im = a_im = 1 (i = 1..4), gains k_p = 1,
     k_a = k_φ = 2, ω_c = 7, ω_o = 35, τ_s = 0.01 s with RK4 in 5 substeps, T_start = 5 s, 50 s,
@@ -29,6 +126,8 @@ def paper_simulation(method: str = "I", **overrides: Any) -> Scenario:
     ----------
     method : {"I", "II", "saturation", "none"}
         Scaling method.
+    setup : {"spec", "table1-fit"}
+        Spec §9's settings (default) or the inferred Table 1 fit.
     **overrides
         Any `Scenario` field, e.g. ``nominal_mass_scale=0.7`` or ``tau_dist=[1, 0.5, 0, 0, 0, 0.2]``.
 
@@ -37,6 +136,16 @@ def paper_simulation(method: str = "I", **overrides: Any) -> Scenario:
     Reconstructed, not from the paper: the vehicle parameters (spec §2 SIM), the gains (spec §4.5, §6)
     and η₀ (spec §9); the paper states the trajectory, the limits, T_start and the horizon.
     """
+    if setup not in SIMULATION_SETUPS:
+        from velscale.errors import ValidationError
+
+        raise ValidationError(
+            f"setup = {setup!r} is not a setup of the simulation study; use one of "
+            f"{', '.join(repr(s) for s in SIMULATION_SETUPS)}"
+        )
+    if setup == "table1-fit":
+        sc = table1_fit_scenario(method)
+        return sc.replace(**overrides) if overrides else sc
     sc = Scenario(
         name="paper-simulation",
         vehicle=SIM,

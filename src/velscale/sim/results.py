@@ -23,7 +23,13 @@ from numpy.typing import NDArray
 from velscale import __version__
 from velscale.errors import ValidationError
 from velscale.io import atomic_path, warn_if_incomplete
-from velscale.sim.metrics import Metrics, performance_indices, tracking_errors
+from velscale.sim.metrics import (
+    Metrics,
+    aim_angles,
+    orientation_reading,
+    performance_indices,
+    tracking_errors,
+)
 from velscale.sim.scenario import Scenario
 from velscale.sim.trajectories import TRAJECTORY_KINDS
 
@@ -119,9 +125,31 @@ class SimResult:
         """(N,) mask of the samples with the dynamic controller active (t_k ≥ T_start)."""
         return np.asarray(self.t >= self.scenario.t_start)
 
-    def errors(self) -> tuple[FloatArray, FloatArray]:
-        """e_p (N, 3), m, and e_o (N, 3), rad, of eq. 28 (angle differences wrapped, spec §7)."""
-        return tracking_errors(self.eta, self.eta_d)
+    def errors(self, orientation: str = "tangent") -> tuple[FloatArray, FloatArray]:
+        """e_p (N, 3), m, and e_o (N, 3), rad, of eq. 28 (angle differences wrapped, spec §7).
+
+        `orientation` is the reading of e_o (`velscale.sim.metrics.ORIENTATION_READINGS`):
+        ``"tangent"`` (eq. 25-27, the default) or ``"aim"`` (against `aim_angles`; inferred).
+        """
+        e_p, e_o = tracking_errors(self.eta, self.eta_d)
+        if orientation_reading(orientation) == "aim":
+            from velscale.sim.trajectories import wrap_angle
+
+            e_o = wrap_angle(self.aim_angles() - self.eta[:, 3:])
+        return e_p, e_o
+
+    def aim_angles(self) -> FloatArray:
+        """The VFO's aim orientation [0, θ_a, ψ_a] (N, 3), rad, recomputed from the logs.
+
+        From the measured configuration, the reference (p_d logged in ``eta_d``, ṗ_d from the
+        scenario's trajectory at ``t``), k_p, σ and the guards of the scenario (spec §4.1-4.2, §4.6;
+        `velscale.sim.metrics.aim_angles`). It equals the VFO's own (θ_a, ψ_a) to rounding.
+        """
+        sc = self.scenario
+        _, dp_d, _ = sc.trajectory.evaluate(np.asarray(self.t, dtype=np.float64))
+        g = sc.vfo_gains
+        return aim_angles(self.eta_meas, self.eta_d[:, :3], dp_d, k_p=g.k_p, sigma=sc.sigma,
+                          theta_max=g.theta_max, eps_h=g.eps_h)  # fmt: skip
 
     @property
     def tau_norm(self) -> FloatArray:
@@ -133,10 +161,19 @@ class SimResult:
         """max_k ‖τ_k‖ (the paper's "maximal forces reached"), N."""
         return float(self.tau_norm.max()) if self.n else float("nan")
 
-    def metrics(self, T1: float | None = None, T2: float | None = None) -> Metrics:
-        """J_p, J_o, J_τ of eq. 29-31 over [T1, T2] (defaults: T_start and the last sample), s."""
+    def metrics(
+        self, T1: float | None = None, T2: float | None = None, *, orientation: str = "tangent"
+    ) -> Metrics:
+        """J_p, J_o, J_τ of eq. 29-31 over [T1, T2] (defaults: T_start and the last sample), s.
+
+        `orientation` is the reading of e_o in J_o: ``"tangent"`` (eq. 25-27, spec §7; the default)
+        or ``"aim"`` (against the VFO's aim direction of h, `aim_angles`; an inferred reading).
+        """
         lo = self.scenario.t_start if T1 is None else T1
         hi = float(self.t[-1]) if T2 is None else T2
+        if orientation_reading(orientation) == "aim":
+            return performance_indices(self.t, self.eta, self.eta_d, self.tau, lo, hi,
+                                       eta_od=self.aim_angles())  # fmt: skip
         return performance_indices(self.t, self.eta, self.eta_d, self.tau, lo, hi)
 
     def truncated(self, n: int, *, status: str, message: str) -> SimResult:
