@@ -56,3 +56,19 @@ def test_closest_to_table1_needs_the_papers_windows():
     del cols["J_p_30_50"]
     with pytest.raises(ValueError, match=r"windows \[5, 50\] and \[30, 50\]"):
         closest_to_table1(cols)
+
+
+def test_ratio_quantiles_against_a_direct_computation():
+    from velscale.sweep.report import ratio_quantiles
+
+    cols = columns([1.0, 2.0, 0.5, 3.0])
+    cols["tau_peak"][2::3] = [100.0, 50.0, 80.0, 120.0]  # saturation's peak per setup; I, II: 10
+    cols["status"][3] = "error"  # setup s1 (method I) failed: left out
+    r = ratio_quantiles(cols, [[5.0, 50.0], [30.0, 50.0]])
+    assert r["tau_peak Sat/I"]["n"] == 3
+    assert r["tau_peak Sat/I"]["q0.5"] == pytest.approx(float(np.median([10.0, 8.0, 12.0])))
+    sat_i = PAPER_TABLE1["saturation"]["J_p_5_50"] / PAPER_TABLE1["I"]["J_p_5_50"]
+    assert r["J_p Sat/I"]["q0.05"] == pytest.approx(sat_i, rel=1e-12)  # the factor cancels
+    assert r["J_tau Sat/I"]["q0.95"] == pytest.approx(
+        PAPER_TABLE1["saturation"]["J_tau_5_50"] / PAPER_TABLE1["I"]["J_tau_5_50"], rel=1e-12
+    )

@@ -11,7 +11,9 @@ setups in which it holds. A setup counts when all of I, II and saturation ran ``
 - ``J_tau: Sat > I, II`` (first window) and ``tau_peak: Sat > I, II``: saturation costs more.
 
 Quantiles (5, 25, 50, 75, 95 %, linear interpolation as `numpy.quantile`) are over the ``ok`` runs of
-each method; NaN values (e.g. a convergence time never reached) are left out and counted.
+each method; NaN values (e.g. a convergence time never reached) are left out and counted. How large
+the effects are, per setup (`ratio_quantiles`): J_p, J_o Sat/I and II/I, J_τ Sat/I and the peak force
+Sat/I, with the same quantiles over the setups compared.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ __all__ = [
     "closest_to_table1",
     "load_columns",
     "quantile_table",
+    "ratio_quantiles",
     "relations",
     "write_report",
 ]
@@ -130,6 +133,35 @@ def relations(
     }
 
 
+def ratio_quantiles(
+    cols: dict[str, np.ndarray], windows: list[list[float]], qs: tuple[float, ...] = QUANTILES
+) -> dict[str, dict[str, float]]:
+    """Quantiles over the setups of the per-setup ratios of the paper's relations (module docstring).
+
+    Returns
+    -------
+    dict
+        ``{"J_p Sat/I": {"n": setups, "q0.05": …}, …}`` over the first window (and ``tau_peak``);
+        setups where a ratio is not finite (e.g. a zero denominator) are left out of that ratio.
+    """
+    first = window_label(windows[0])
+    pairs = {"J_p Sat/I": (f"J_p_{first}", 2), "J_p II/I": (f"J_p_{first}", 1),
+             "J_o Sat/I": (f"J_o_{first}", 2), "J_o II/I": (f"J_o_{first}", 1),
+             "J_tau Sat/I": (f"J_tau_{first}", 2), "tau_peak Sat/I": ("tau_peak", 2)}  # fmt: skip
+    v = _by_setup(cols, sorted({c for c, _ in pairs.values()}))
+    out: dict[str, dict[str, float]] = {}
+    for name, (col, j) in pairs.items():
+        x = v[col]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = x[:, j] / x[:, 0]
+        r = r[np.isfinite(r)]
+        row: dict[str, float] = {"n": int(r.size)}
+        for q in qs:
+            row[f"q{q:g}"] = float(np.quantile(r, q)) if r.size else math.nan
+        out[name] = row
+    return out
+
+
 #: The columns compared with the paper's Table 1 by `closest_to_table1` (its five values per method).
 _TABLE1_KEYS = {"J_p_5_50": "J_p_5_50", "J_o_5_50": "J_o_5_50", "J_p_30_50": "J_p_30_50",
                 "J_o_30_50": "J_o_30_50", "J_tau_5_50": "J_tau_5_50"}  # fmt: skip
@@ -190,7 +222,7 @@ def _fmt(x: float) -> str:
 
 def _markdown(
     name: str, quant: dict[str, Any], rel: dict[str, Any], status: dict[str, dict[str, int]],
-    windows: list[list[float]],
+    windows: list[list[float]], ratios: dict[str, Any] | None = None,
 ) -> str:  # fmt: skip
     lines = [f"# Sweep report: {name}", ""]
     lines += ["| method | " + " | ".join(sorted({s for d in status.values() for s in d})) + " |"]
@@ -204,6 +236,11 @@ def _markdown(
     for r, d in rel.items():
         lines.append(f"| {r} | {d['holds']} | {d['n']} | {_fmt(100 * d['share'])} % |")
     qn = [f"q{q:g}" for q in QUANTILES]
+    if ratios:
+        lines += ["", "Ratios per setup (first window; quantiles over the setups):", "",
+                  "| ratio | setups | " + " | ".join(qn) + " |", "|---|---:|" + "---:|" * len(qn)]  # fmt: skip
+        for r, row in ratios.items():
+            lines.append(f"| {r} | {row['n']} | " + " | ".join(_fmt(row[q]) for q in qn) + " |")
     for m, table in quant.items():
         lines += ["", f"Quantiles, method {m} (ok runs):", "",
                   "| metric | n | " + " | ".join(qn) + " |", "|---|---:|" + "---:|" * len(qn)]  # fmt: skip
@@ -240,13 +277,14 @@ def write_report(
     quant = quantile_table(cols, metrics)
     has_all = set(_PAPER_METHODS) <= set(cols["method"].tolist())
     rel = relations(cols, windows, ss_rtol=ss_rtol, ss_atol=ss_atol) if has_all else {}
+    ratios = ratio_quantiles(cols, windows) if has_all else {}
     status: dict[str, dict[str, int]] = {}
     for m, s in zip(cols["method"].tolist(), cols["status"].tolist(), strict=True):
         status.setdefault(m, {})
         status[m][s] = status[m].get(s, 0) + 1
     order = {m: i for i, m in enumerate((*_PAPER_METHODS, "none"))}
     status = dict(sorted(status.items(), key=lambda kv: (order.get(kv[0], 99), kv[0])))
-    md = _markdown(spec["name"], quant, rel, status, windows)
+    md = _markdown(spec["name"], quant, rel, status, windows, ratios)
     ranked: list[dict[str, Any]] = []
     if closest > 0:
         params = tuple(v["path"] for v in spec["vary"])
@@ -263,7 +301,8 @@ def write_report(
     files = [dest / "report.md", dest / "report.json", dest / "quantiles.csv"]
     atomic_write_text(files[0], md)
     payload = {"name": spec["name"], "spec_hash": manifest["spec_hash"], "n_rows": len(cols["run_id"]),
-               "windows": windows, "status": status, "relations": rel, "quantiles": quant,
+               "windows": windows, "status": status, "relations": rel, "ratios": ratios,
+               "quantiles": quant,
                "ss_rtol": ss_rtol, "ss_atol": ss_atol,
                **({"closest_to_table1": ranked} if closest > 0 else {})}  # fmt: skip
     atomic_write_text(files[1], json.dumps(payload, indent=1, allow_nan=True) + "\n")
