@@ -38,16 +38,16 @@ TABLE1_FIT_ORIENTATION = "aim"
 #: Parameters of the inferred "table1-fit" setup (`table1_fit_scenario`; found by
 #: examples/sweeps/table1_fit_search.py, inferred, not from the paper).
 TABLE1_FIT: dict[str, Any] = {
-    "d": 12.0,
-    "beta": 0.0,
-    "dz": 0.0,
-    "dpsi": 1.5,
-    "net": 9.8,
-    "I_py": 2.0,
-    "M_A": 1.0,
-    "k_p": 1.3,
-    "omega_o": 100.0,
-    "omega_c": 10.0,
+    "d": 8.219,
+    "beta": -2.866,
+    "dz": -2.206,
+    "dpsi": 2.926,
+    "net": 9.424,
+    "I_py": 0.8,
+    "M_A": 0.4,
+    "k_p": 2.0,
+    "omega_o": 72.88,
+    "omega_c": 9.514,
     "bumpless": False,
 }
 
