@@ -125,3 +125,32 @@ def test_table1_fit_initial_pose_is_d_from_the_reference_at_T_start():
     assert math.hypot(off[0], off[1]) == pytest.approx(10.0)
     assert math.atan2(off[1], off[0]) == pytest.approx(0.3)
     assert sc.eta0[5] == pytest.approx(-0.2)
+
+
+def _search_module():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[2] / "examples" / "sweeps" / "table1_fit_search.py"
+    spec = importlib.util.spec_from_file_location("table1_fit_search", path)
+    assert spec is not None
+    assert spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_search_objective_counts_violated_relations_and_peaks():
+    from velscale.cli.simulation_cmds import PAPER_TABLE1
+
+    mod = _search_module()
+    assert set(mod.START) == set(TABLE1_FIT)
+    assert set(mod.BOX) | {"bumpless"} == set(TABLE1_FIT)
+    paper = {m: {**PAPER_TABLE1[m], "tau_peak": mod.PAPER_PEAKS[m]} for m in PAPER_TABLE1}
+    mod.PENALTY, mod.PEAK_WEIGHT = 1.0, 0.5
+    assert mod.objective(0.0, paper) == 0.0  # the paper itself keeps every relation
+    swapped = {**paper, "II": {**paper["II"], "J_p_5_50": 3.0}}  # II above I in J_p
+    assert mod.objective(0.0, swapped) == 1.0
+    louder = {**paper, "I": {**paper["I"], "tau_peak": 10.0 * math.e**3}}
+    assert mod.objective(0.25, louder) == pytest.approx(0.25 + 0.5 * 3.0 / 3.0)
+    assert mod.objective(math.inf, paper) == math.inf
