@@ -111,7 +111,7 @@ def table1_fit_scenario(method: str = "I", **params: Any) -> Scenario:
     )
 
 
-def paper_simulation(method: str = "I", setup: str = "spec", **overrides: Any) -> Scenario:
+def paper_simulation(method: str = "I", *, setup: str = "spec", **overrides: Any) -> Scenario:
     """The paper's simulation study (§4, Table 1, Fig. 4) with the settings of spec §9.
 
     With ``setup="table1-fit"``, the inferred alternative `table1_fit_scenario` (`TABLE1_FIT`; module
