@@ -58,9 +58,7 @@ KNOWN_UNITS = {
 }  # fmt: skip
 
 #: The limit vectors of a table, with the value a padded axis gets (its command is always 0).
-LIMIT_FIELDS = {
-    "nu_max": 1.0, "a_max": 1.0, "nu_min": -1.0, "a_decel": 1.0, "deadband": 0.0, "j_max": 1.0,
-}
+LIMIT_FIELDS = dict(nu_max=1.0, a_max=1.0, nu_min=-1.0, a_decel=1.0, deadband=0.0, j_max=1.0)
 _LIMIT_KEYS = {"axes", "units", "groups", *LIMIT_FIELDS}
 _TOP_KEYS = {"method", "timeout", "limits"}
 _ENTRY = re.compile(r"\b(nu_max|nu_min|a_max|a_decel|deadband|j_max)\[(\d+)\]")
@@ -148,9 +146,7 @@ class BlockSpec:
         when given, since only the jerk law has one)."""
         k = len(self.axes)
         lim = self._limits
-        return {
-            key: v[:k].tolist() for key in LIMIT_FIELDS if (v := getattr(lim, key)) is not None
-        }
+        return {key: v[:k].tolist() for key in LIMIT_FIELDS if (v := getattr(lim, key)) is not None}
 
 
 def _block_limits(
