@@ -201,8 +201,8 @@ def _cmd_scale(args: argparse.Namespace) -> int:
             spec = replace(spec, method=canonical_method(args.method))
     else:
         nu_opt, a_opt = values.pop("nu_max"), values.pop("a_max")
-        assert nu_opt is not None
-        assert a_opt is not None
+        if nu_opt is None or a_opt is None:  # checked above; restated for the type checker
+            raise ValidationError("give --nu-max and --a-max, or --limits FILE.toml")
         spec = spec_from_options(axes, nu_opt, a_opt, args.method or "I", **values)
     initial = None
     if args.initial is not None:
