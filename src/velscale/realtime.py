@@ -207,8 +207,9 @@ def run_fixed_rate(
         gc.disable()
     try:
         start = clock()
-        overruns, skipped, interrupted = _ticks(step, clock, sleep, spin, start, period, n_ticks,
-                                                releases, step_times, on_start)  # fmt: skip
+        overruns, skipped, interrupted = _ticks(
+            step, clock, sleep, spin, start, period, n_ticks, releases, step_times, on_start
+        )
     finally:
         if pause_gc and gc_was_enabled:
             gc.enable()
@@ -216,9 +217,20 @@ def run_fixed_rate(
     rel = np.asarray(releases[: len(step_times)])  # an interrupted step does not count
     if rel.size == 0:  # interrupted before the first step ended
         nan = float("nan")
-        return LoopReport(rate_hz=f, duration_s=T, steps=0, achieved_hz=nan, period_mean_s=nan,
-                          jitter_s=nan, max_release_delay_s=nan, step_mean_s=nan, step_max_s=nan,
-                          overruns=overruns, skipped_ticks=skipped, interrupted=True)  # fmt: skip
+        return LoopReport(
+            rate_hz=f,
+            duration_s=T,
+            steps=0,
+            achieved_hz=nan,
+            period_mean_s=nan,
+            jitter_s=nan,
+            max_release_delay_s=nan,
+            step_mean_s=nan,
+            step_max_s=nan,
+            overruns=overruns,
+            skipped_ticks=skipped,
+            interrupted=True,
+        )
     periods = np.diff(rel) if rel.size > 1 else np.array([period])
     delays = rel - (start + period * np.round((rel - start) / period))
     st = np.asarray(step_times)

@@ -170,8 +170,11 @@ class _Journal:
                     f"velscale-run.json says the run was interrupted)"
                 )
         in_folders = {os.path.join(rd.shown, f) for rd in self.folders for f in rd.files}
-        others = [w for w in self.written if os.path.normpath(w) not in
-                  {os.path.normpath(x) for x in in_folders}]  # fmt: skip
+        others = [
+            w
+            for w in self.written
+            if os.path.normpath(w) not in {os.path.normpath(x) for x in in_folders}
+        ]
         if others:
             parts.append("wrote " + ", ".join(others))
         if not parts:
@@ -250,8 +253,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             sys.stdout.flush()  # inside the try: a closed stdout is reported here, not at exit
             signum = _signals.received()
             if signum is not None:
-                _say(prefix, f"interrupted by {_signal_name(signum)}; the report above covers "
-                             f"the run until then; {journal.kept()}")  # fmt: skip
+                _say(
+                    prefix,
+                    f"interrupted by {_signal_name(signum)}; the report above covers "
+                    f"the run until then; {journal.kept()}",
+                )
                 return _signals.exit_code(signum)
             return code
         except BrokenPipeError:

@@ -106,10 +106,18 @@ def figure3(
         def arrow(a: np.ndarray, b: np.ndarray, color: str, lw: float, ls: str = "-") -> None:
             ax.add_patch(
                 FancyArrowPatch(
-                    tuple(a), tuple(b), arrowstyle="-|>", mutation_scale=10, color=color, lw=lw,
-                    ls=ls, shrinkA=0, shrinkB=2, zorder=4,
+                    tuple(a),
+                    tuple(b),
+                    arrowstyle="-|>",
+                    mutation_scale=10,
+                    color=color,
+                    lw=lw,
+                    ls=ls,
+                    shrinkA=0,
+                    shrinkB=2,
+                    zorder=4,
                 )
-            )  # fmt: skip
+            )
 
         arrow(p2, star, "0.35", 0.8, "--")  # Δ* (16)
         arrow(p2, x1, METHOD_COLORS["I"], 1.6)
@@ -129,13 +137,20 @@ def figure3(
 
         ax.text(-m2[0] + 0.03, m2[1] - 0.03, r"$\mathcal{D}_\nu$", va="top", fontsize=11)
         ax.text(
-            p2[0] - half[0] + 0.015, p2[1] - half[1] + 0.015,
-            r"$\bar{\nu}_s(t-\tau_s) + \mathcal{D}_a$", fontsize=7.5, va="bottom",
-        )  # fmt: skip
+            p2[0] - half[0] + 0.015,
+            p2[1] - half[1] + 0.015,
+            r"$\bar{\nu}_s(t-\tau_s) + \mathcal{D}_a$",
+            fontsize=7.5,
+            va="bottom",
+        )
         ax.annotate(
-            r"$\Delta^*$", (p2 + star) / 2, xytext=(-14, 4), textcoords="offset points",
-            fontsize=9, color="0.3",
-        )  # fmt: skip
+            r"$\Delta^*$",
+            (p2 + star) / 2,
+            xytext=(-14, 4),
+            textcoords="offset points",
+            fontsize=9,
+            color="0.3",
+        )
         ax.set_xlabel(r"$\nu_1 = u$  (m/s)")
         ax.set_ylabel(r"$\nu_2 = p$  (rad/s)")
         lo_v = np.minimum(np.minimum(c2, -m2), p2 - half)
@@ -155,9 +170,15 @@ def figure3(
             "(per-axis clip)"
         )
         ax.text(
-            0.99, 0.01, note, transform=ax.transAxes, ha="right", va="bottom", fontsize=7,
+            0.99,
+            0.01,
+            note,
+            transform=ax.transAxes,
+            ha="right",
+            va="bottom",
+            fontsize=7,
             bbox={"boxstyle": "round,pad=0.3", "fc": "white", "ec": "0.7", "lw": 0.5},
-        )  # fmt: skip
+        )
     return fig
 
 

@@ -35,8 +35,14 @@ def _lines(ax: Any, t: Any, y: Any, labels: tuple[str, ...], **kw: Any) -> None:
 def _off_scale(ax: Any, y: Any, lim: float, unit: str) -> None:
     big = float(np.nanmax(np.abs(y))) if np.size(y) else 0.0
     if big > lim:
-        ax.text(0.01, 0.02, f"commanded up to {big:.3g} {unit} (off scale)", transform=ax.transAxes,
-                fontsize=6.5, color="0.3")  # fmt: skip
+        ax.text(
+            0.01,
+            0.02,
+            f"commanded up to {big:.3g} {unit} (off scale)",
+            transform=ax.transAxes,
+            fontsize=6.5,
+            color="0.3",
+        )
 
 
 def plot_run(result: Any, path: str | os.PathLike[str], *, title: str | None = None) -> None:
@@ -64,8 +70,15 @@ def _plot_run(result: Any, path: str | os.PathLike[str], title: str | None) -> N
     # velocities: commanded dashed (clipped view), scaled solid, limits dotted
     nu_max = sc.limits.nu_max
     a = ax[1, 0]
-    a.plot(t, r.nubar_c[:, 0], color=COMPONENT_COLORS[0], linestyle="--", linewidth=0.8, alpha=0.6,
-           label="$u_c$")  # fmt: skip
+    a.plot(
+        t,
+        r.nubar_c[:, 0],
+        color=COMPONENT_COLORS[0],
+        linestyle="--",
+        linewidth=0.8,
+        alpha=0.6,
+        label="$u_c$",
+    )
     a.plot(t, r.nubar_s[:, 0], color=COMPONENT_COLORS[0], label="$u_s$")
     for s in (1, -1):
         a.axhline(s * nu_max[0], color="0.3", linestyle=":", linewidth=0.7)
@@ -76,8 +89,15 @@ def _plot_run(result: Any, path: str | os.PathLike[str], title: str | None) -> N
     names = ("p", "q", "r")
     for i in range(3):
         col = COMPONENT_COLORS[i + 1]
-        a.plot(t, r.nubar_c[:, i + 1], color=col, linestyle="--", linewidth=0.8, alpha=0.6,
-               label=f"${names[i]}_c$")  # fmt: skip
+        a.plot(
+            t,
+            r.nubar_c[:, i + 1],
+            color=col,
+            linestyle="--",
+            linewidth=0.8,
+            alpha=0.6,
+            label=f"${names[i]}_c$",
+        )
         a.plot(t, r.nubar_s[:, i + 1], color=col, label=f"${names[i]}_s$")
     m = float(nu_max[1:].max())
     for s in (1, -1):
@@ -93,8 +113,7 @@ def _plot_run(result: Any, path: str | os.PathLike[str], title: str | None) -> N
     a.set_ylabel("torques [N m]")
     for a in ax.flat:
         _mark(a, sc.t_start)
-        a.legend(loc="upper right", ncol=3, frameon=False,
-                 handlelength=1.6, columnspacing=0.8)  # fmt: skip
+        a.legend(loc="upper right", ncol=3, frameon=False, handlelength=1.6, columnspacing=0.8)
         a.set_xlim(float(t[0]), float(t[-1]))
     for a in ax[-1]:
         a.set_xlabel("t [s]")
@@ -163,8 +182,13 @@ def _plot_comparison(
     ins.tick_params(labelsize=6)
     ins.grid(alpha=0.3, linewidth=0.4)
     if peak > top:
-        ax[1, 1].annotate(f"peak {peak:.3g} (see zoom)", xy=(t_start, top), xytext=(t_start + 1.5, 0.9 * top),
-                          fontsize=6.5, arrowprops={"arrowstyle": "->", "linewidth": 0.6})  # fmt: skip
+        ax[1, 1].annotate(
+            f"peak {peak:.3g} (see zoom)",
+            xy=(t_start, top),
+            xytext=(t_start + 1.5, 0.9 * top),
+            fontsize=6.5,
+            arrowprops={"arrowstyle": "->", "linewidth": 0.6},
+        )
     fig.suptitle(title or "Scaling methods compared (paper Table 1)", fontsize=9)
     fig.subplots_adjust(left=0.085, right=0.985, bottom=0.075, top=0.93, wspace=0.28, hspace=0.12)
     finish(fig, path)

@@ -148,8 +148,15 @@ class SimResult:
         sc = self.scenario
         _, dp_d, _ = sc.trajectory.evaluate(np.asarray(self.t, dtype=np.float64))
         g = sc.vfo_gains
-        return aim_angles(self.eta_meas, self.eta_d[:, :3], dp_d, k_p=g.k_p, sigma=sc.sigma,
-                          theta_max=g.theta_max, eps_h=g.eps_h)  # fmt: skip
+        return aim_angles(
+            self.eta_meas,
+            self.eta_d[:, :3],
+            dp_d,
+            k_p=g.k_p,
+            sigma=sc.sigma,
+            theta_max=g.theta_max,
+            eps_h=g.eps_h,
+        )
 
     @property
     def tau_norm(self) -> FloatArray:
@@ -172,8 +179,9 @@ class SimResult:
         lo = self.scenario.t_start if T1 is None else T1
         hi = float(self.t[-1]) if T2 is None else T2
         if orientation_reading(orientation) == "aim":
-            return performance_indices(self.t, self.eta, self.eta_d, self.tau, lo, hi,
-                                       eta_od=self.aim_angles())  # fmt: skip
+            return performance_indices(
+                self.t, self.eta, self.eta_d, self.tau, lo, hi, eta_od=self.aim_angles()
+            )
         return performance_indices(self.t, self.eta, self.eta_d, self.tau, lo, hi)
 
     def truncated(self, n: int, *, status: str, message: str) -> SimResult:

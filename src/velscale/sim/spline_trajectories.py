@@ -102,8 +102,12 @@ class WaypointsTrajectory(Trajectory):
 
     def to_dict(self) -> dict[str, Any]:
         """``{"kind": "waypoints", "t": [...], "points": [[x, y, z], ...], "bc": ...}``."""
-        return {"kind": self.kind, "t": self.t.tolist(), "points": self.points.tolist(),
-                "bc": self.bc}  # fmt: skip
+        return {
+            "kind": self.kind,
+            "t": self.t.tolist(),
+            "points": self.points.tolist(),
+            "bc": self.bc,
+        }
 
     @classmethod
     def from_config(cls, params: dict[str, Any], *, where: str) -> WaypointsTrajectory:
@@ -149,8 +153,9 @@ class TableTrajectory(WaypointsTrajectory):
             )
         bc = params.get("bc", "clamped")
         if "t" in params or "points" in params:
-            return _wrap(lambda: cls(t=params.get("t"), points=params.get("points"), bc=bc,
-                                     path=path), where)  # fmt: skip
+            return _wrap(
+                lambda: cls(t=params.get("t"), points=params.get("points"), bc=bc, path=path), where
+            )
         try:
             return cls.from_csv(path, bc=bc)
         except OSError as exc:
@@ -195,8 +200,9 @@ def read_waypoints_csv(path: str | os.PathLike[str]) -> tuple[FloatArray, FloatA
             except (IndexError, ValueError):
                 cell = cells[c] if c < len(cells) else "<missing>"
                 name = "txyz"[j]
-                raise ValidationError(f"{where}: line {line_no}, column {name} = {cell!r} "
-                                      "must be a number") from None  # fmt: skip
+                raise ValidationError(
+                    f"{where}: line {line_no}, column {name} = {cell!r} must be a number"
+                ) from None
     return _times(f"{where}: t", data[:, 0]), _points(
         f"{where}: x, y, z", data[:, 1:], len(rows), "m"
     )
@@ -256,8 +262,14 @@ class SampledTrajectory(Trajectory):
 
     def to_dict(self) -> dict[str, Any]:
         """All samples as lists (JSON)."""
-        return {"kind": self.kind, "t": self.t.tolist(), "p": self.p.tolist(),
-                "dp": self.dp.tolist(), "ddp": self.ddp.tolist(), "source": self.source}  # fmt: skip
+        return {
+            "kind": self.kind,
+            "t": self.t.tolist(),
+            "p": self.p.tolist(),
+            "dp": self.dp.tolist(),
+            "ddp": self.ddp.tolist(),
+            "source": self.source,
+        }
 
     @classmethod
     def from_config(cls, params: dict[str, Any], *, where: str) -> SampledTrajectory:
