@@ -143,9 +143,12 @@ def test_limits_from_a_table_name_the_key() -> None:
             r"^limits\.a_decel\[2\] = 0.0 must be",
         ),
         ({"nu_max": "1", "a_max": 1}, r"^limits\.nu_max = '1' is not numeric"),
-        ({"nu_max": 1, "a_max": 1, "axes": ["vx", "vy", "wz"]}, r"^limits\.axes = \['vx'"),
-        ({"nu_max": 1, "a_max": 1, "groups": [{"axes": ["u"]}]}, r"^limits\.groups: norm groups"),
-        ({"nu_max": 1, "a_max": 1, "units": ["m/s"] * 4}, r"^limits\.units = .* must be"),
+        ({"nu_max": 1, "a_max": 1, "axes": ["vx", "vx"]}, r"^limits\.axes\[1\] = 'vx' is rep"),
+        (
+            {"nu_max": 1, "a_max": 1, "groups": [{"axes": ["u"]}]},
+            r"^limits\.groups\[0\]\.nu_max is",
+        ),
+        ({"nu_max": 1, "a_max": 1, "units": ["m/s"] * 4}, r"^limits\.units = .* needs axes"),
     ]
     for data, message in cases:
         with pytest.raises(ValidationError, match=message):

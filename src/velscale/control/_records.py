@@ -101,7 +101,9 @@ class ScalerState(NamedTuple):
 
     code: int  #: law code of `velscale.scaling._kernels.apply_law`
     bumpless: bool  #: at T_start the memory starts from clip(ν̄̂, D_ν) instead of 0 (spec §3)
-    limits: FloatArray  #: (8, 4) `ScalingLimits.packed` (rows: nu_max, a_max, ..., see PACKED_ROWS)
+    limits: (
+        FloatArray  #: (11, 4) `ScalingLimits.packed` (rows: nu_max, a_max, ..., see PACKED_ROWS)
+    )
     memory: FloatArray  #: (4,) ν̄_s of the previous sample
     started: FloatArray  #: (1,) 1 once the memory was reset at T_start, 0 while dormant
 

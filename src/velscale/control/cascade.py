@@ -81,10 +81,21 @@ def method_code(method: Any) -> int:
     return int(law.code)
 
 
+def check_cascade_axes(limits: ScalingLimits, where: str = "limits") -> None:
+    """The cascade scales the reduced axes [u, p, q, r] (paper eq. 6-8): `limits` must have those 4
+    axes (``axes`` None or exactly ("u", "p", "q", "r")); norm groups on them are allowed."""
+    if limits.axes != ("u", "p", "q", "r"):
+        raise ValidationError(
+            f"{where}.axes = {list(limits.axes)!r}: the cascade scales the reduced axes "
+            "['u', 'p', 'q', 'r'] (axes None or exactly those; norm groups on them are allowed)"
+        )
+
+
 def scaler_state(code: int, limits: ScalingLimits, bumpless: bool) -> ScalerState:
     """The compiled cascade's scaling record: the law's code (`method_code`), a copy of the packed
     limits (`ScalingLimits.packed`; `CascadeController.set_limits` writes into it) and a zero memory
     (spec §5)."""
+    check_cascade_axes(limits)
     packed = np.array(limits.packed, dtype=np.float64, order="C")
     return ScalerState(int(code), bool(bumpless), packed, np.zeros(4), np.zeros(1))
 
@@ -277,6 +288,7 @@ class CascadeController:
         """
         if not isinstance(limits, ScalingLimits):
             raise ValidationError(f"limits must be a ScalingLimits, got {type(limits).__name__}")
+        check_cascade_axes(limits)
         self._limits = limits
         self._scaler.limits[:] = limits.packed  # the compiled record keeps its (writable) array
 

@@ -18,8 +18,9 @@ each axis to D_ν and ignores the rate (the paper's baseline).
 
 API
 ---
-`ScalingLimits`
-    Validated, frozen ν_m and a_m.
+`ScalingLimits`, `NormGroup`
+    Validated, frozen ν_m and a_m; with issue 8's options (asymmetric box, deceleration limit,
+    deadband), norm groups (balls on sets of axes) and any named axes (``axes=``, n entries).
 `scale_saturation`, `scale_method_one`, `scale_method_two`, `scale_method_two_qp`
     Pure laws ``law(nubar_c, nubar_s_prev, limits, dt) -> ScalingStep``; batches of shape (..., 4).
 `VelocityScaler`
@@ -41,7 +42,7 @@ here calls it. This package imports nothing from the rest of velscale except err
 """
 
 from velscale.scaling.laws import scale_law, scale_method_one, scale_method_two, scale_saturation
-from velscale.scaling.limits import ScalingLimits, limits_from_mapping
+from velscale.scaling.limits import NormGroup, ScalingLimits, limits_from_mapping
 from velscale.scaling.qp import scale_method_two_qp
 from velscale.scaling.registry import (
     Law,
@@ -60,6 +61,7 @@ __all__ = [
     "JerkLimits",
     "Law",
     "LawBlock",
+    "NormGroup",
     "ScalingLimits",
     "ScalingStep",
     "VelocityScaler",

@@ -29,6 +29,7 @@ from velscale.scaling._kernels import (
     _common,
     _wide,
     apply_law,
+    axis_status,
     dt_ok,
     status,
     unpack_limits,
@@ -42,10 +43,11 @@ class ScalerMemory(NamedTuple):
     """The memory of the stateful block: views of its state vector (`STATE_SIZE` entries)."""
 
     t: Any  #: (1,) time of the previous sample, s
-    nu_s: Any  #: (4,) previous output ν̄_s, m/s and rad/s
+    nu_s: Any  #: (n,) previous output ν̄_s, m/s and rad/s (n = 4 for the paper's axes)
 
 
-#: Length of the state vector behind `ScalerMemory`: [t, ν̄_s (4)].
+#: Length of the state vector behind `ScalerMemory` for the paper's axes: [t, ν̄_s (4)]; 1 + n for
+#: n axes.
 STATE_SIZE = 5
 
 
@@ -60,7 +62,7 @@ class RowDiagnostics(NamedTuple):
 
 @_kernel
 def _memory(state):
-    return ScalerMemory(state[:1], state[1:5])
+    return ScalerMemory(state[:1], state[1:])
 
 
 @_kernel
@@ -81,6 +83,9 @@ def _registers(lim):
         _t4(lim.deadband),
         lim.a_floor,
         lim.general,
+        lim.group,
+        lim.g_nu_max,
+        lim.g_a_max,
     )
 
 
@@ -97,6 +102,9 @@ def _registers_packed(p):
         (p[6, 0], p[6, 1], p[6, 2], p[6, 3]),
         p[7, 0],
         p[7, 1] != 0.0,
+        p[8],
+        p[9],
+        p[10],
     )
 
 
@@ -136,22 +144,23 @@ def _bodies(call: Any) -> tuple[Any, Any, Any]:
         time_ok = np.isfinite(t) and dt > 0.0
         dt_good = time_ok and dt_ok(lim, dt)
         st = OK
-        for i in range(4):
+        n = len(lim.nu_max)  # 4 (a constant) for the paper's limits in registers
+        for i in range(n):
             if not np.isfinite(c[i]):
-                st = 1 + i
+                st = axis_status(0, i)
                 break
         if st == OK and not dt_good:
             st = BAD_TIME if not time_ok else BAD_DT
         if st != OK:
             if hold:
-                for i in range(4):
+                for i in range(n):
                     out[i] = mem.nu_s[i]
                 if dt_good:
                     mem.t[0] = t
             return st, 1.0, 1.0, 0, 0, dt
         s_v, s_a, amp, rate = call(law, c, mem.nu_s, lim, dt, out)
         mem.t[0] = t
-        for i in range(4):
+        for i in range(n):
             mem.nu_s[i] = out[i]
         return OK, s_v, s_a, amp, rate, dt
 
@@ -180,6 +189,8 @@ _row_user, _step_user, _run_user = _bodies(_call_row)
 @njit
 def law_row(code, checks, c, prev, packed, dt, out):
     """`_row` for a built-in law, limits as `ScalingLimits.packed` (the cheapest call from Python)."""
+    if packed.shape[1] != 4:  # n axes: views of the rows (`_kernels._general`)
+        return _row(code, checks, c, prev, unpack_limits(packed), dt, out)
     return _row(code, checks, c, prev, _registers_packed(packed), dt, out)
 
 
@@ -230,7 +241,7 @@ def _batch_general(code, checks, c, prev, lim, dt, out, diag):
 @njit
 def law_batch(code, checks, c, prev, lim, dt, out, diag):
     """`_batch` over a built-in law; the code is fixed outside the row loop (so that it vectorises)."""
-    if lim.general and code != _NONE:
+    if lim.general and (code != _NONE or len(lim.nu_max) != 4):
         return _batch_general(code, checks, c, prev, lim, dt, out, diag)
     if code == _ONE:
         if checks == MEMORY:
@@ -271,6 +282,8 @@ def check_batch(checks, c, prev, lim, dt):
 def scaler_step(code, packed, state, c, t, hold, out):
     """`_step` from Python for a built-in law: `packed` is `ScalingLimits.packed`, `state` the
     block's vector [t_prev, ν̄_s(t_prev)]."""
+    if packed.shape[1] != 4:  # n axes: views of the rows (`_kernels._general`)
+        return _step(code, unpack_limits(packed), _memory(state), c, t, hold, out)
     return _step(code, _registers_packed(packed), _memory(state), c, t, hold, out)
 
 
@@ -283,6 +296,8 @@ def scaler_step_with(row, packed, state, c, t, hold, out):
 @njit
 def scaler_run(code, packed, state, c, t, hold, out, diag, st, dt):
     """`scaler_step` over a time-major sequence (see `_bodies`)."""
+    if packed.shape[1] != 4:  # n axes: views of the rows (`_kernels._general`)
+        return _run(code, unpack_limits(packed), _memory(state), c, t, hold, out, diag, st, dt)
     lim = _registers_packed(packed)
     return _run(code, lim, _memory(state), c, t, hold, out, diag, st, dt)
 

@@ -184,6 +184,12 @@ def block_limits(limits: ScalingLimits) -> FloatArray:
             "method = 'I-jerk' needs a jerk bound: ScalingLimits(..., j_max=...) "
             "(m/s^3, rad/s^3; j_max > 0 per axis u, p, q, r)"
         )
+    if limits.custom or limits.groups:
+        what = "norm groups" if limits.groups else f"the axes {list(limits.axes)!r}"
+        raise ValidationError(
+            f"method = 'I-jerk' works on the paper's axes [u, p, q, r] without norm groups; the "
+            f"limits have {what} (use method I or II, or drop them)"
+        )
     if limits.kernel.general:
         for name, value, default in (
             ("nu_min", limits.nu_min, -limits.nu_max),
