@@ -20,7 +20,7 @@ from velscale._validate import FloatArray
 from velscale.errors import ValidationError
 from velscale.scaling import _entries as E
 from velscale.scaling import _kernels as K
-from velscale.scaling._axes import box_message, entry_message, expand, label, reduced
+from velscale.scaling._axes import ball_message, box_message, entry_message, expand, label, reduced
 from velscale.scaling.limits import ScalingLimits, dt_error, real_array
 from velscale.scaling.registry import Law, get_law
 from velscale.scaling.step import ScalingStep
@@ -55,27 +55,34 @@ class Batch(NamedTuple):
     six: tuple[bool, bool]
 
     def flat(self) -> tuple[int, FloatArray, FloatArray, FloatArray]:
-        """(n, c (n, 4), p (n, 4), dt (n,)) as views broadcast to the batch (copies only if needed)."""
-        n = int(np.prod(self.shape))
-        c = np.broadcast_to(self.c, (*self.shape, 4)).reshape(n, 4)
-        p = np.broadcast_to(self.p, (*self.shape, 4)).reshape(n, 4)
-        return n, c, p, np.broadcast_to(self.d, self.shape).reshape(n)
+        """(k, c (k, n), p (k, n), dt (k,)) as views broadcast to the batch (copies only if needed);
+        n = 4 for the paper's axes, limits.n for named ones."""
+        k = int(np.prod(self.shape))
+        n = self.c.shape[-1]
+        c = np.broadcast_to(self.c, (*self.shape, n)).reshape(k, n)
+        p = np.broadcast_to(self.p, (*self.shape, n)).reshape(k, n)
+        return k, c, p, np.broadcast_to(self.d, self.shape).reshape(k)
 
     def error(self, status: int, k: int) -> ValidationError:
         """The message for the kernel status code of the (flat) row `k`."""
         idx = tuple(int(i) for i in np.unravel_index(k, self.shape)) if self.shape else ()
+        lim = self.limits
         if status == K.BAD_DT:
             where = _source_index(idx, self.d.shape)
-            return dt_error(label("dt", where), float(self.d[where]), self.limits.rate_floors)
-        kind, i = divmod(status - 1, 4)  # 0: c not finite, 1: prev not finite, 2: prev outside D_ν
+            d = float(self.d[where])
+            return dt_error(label("dt", where), d, lim.rate_floors, lim.units)
+        # kind 0: c not finite, 1: prev not finite, 2: prev outside D_ν, 3: outside a group's ball
+        kind, i = K.decode_status(status)
         name = "nubar_c" if kind == 0 else "nubar_s_prev"
         arr = self.c if kind == 0 else self.p
         src = _source_index(idx, arr.shape[:-1])
         six = self.six[min(kind, 1)]
         if kind < 2:
-            return ValidationError(entry_message(name, self.raw[min(kind, 1)], src, i, six))
-        v, m = float(arr[(*src, i)]), float(self.limits.nu_max[i])
-        return ValidationError(box_message(name, src, i, six, v, m, float(self.limits.nu_min[i])))
+            return ValidationError(entry_message(name, self.raw[min(kind, 1)], src, i, six, lim))
+        if kind == K.PREV_BALL:
+            return ValidationError(ball_message(name, src, i, six, arr[src], lim))
+        v, m = float(arr[(*src, i)]), float(lim.nu_max[i])
+        return ValidationError(box_message(name, src, i, six, v, m, float(lim.nu_min[i]), lim))
 
     def dt_out(self) -> Any:
         """dt for the record: a float for a scalar dt, else an array of the batch shape (...)."""
@@ -92,11 +99,16 @@ def prepare(law: Law, nubar_c: Any, nubar_s_prev: Any, limits: Any, dt: Any) -> 
     `nubar_c`. Values are checked in the compiled call (`velscale.scaling._kernels.status`).
     """
     limits = check_limits(limits)
-    c, six_c = reduced("nubar_c", nubar_c)
+    if law.code is None and limits.n != 4:
+        raise ValidationError(
+            f"method = {law.name!r} is a user-registered law, whose row kernel takes 4 axes; the "
+            f"limits have {limits.n} ({', '.join(limits.axes)}): use a built-in law"
+        )
+    c, six_c = reduced("nubar_c", nubar_c, limits=limits)
     if nubar_s_prev is None and not law.memory:
         p, six_p = c, six_c
     else:
-        p, six_p = reduced("nubar_s_prev", nubar_s_prev)
+        p, six_p = reduced("nubar_s_prev", nubar_s_prev, limits=limits)
     d = np.ones(()) if dt is None and not law.memory else real_array("dt", dt, "s")
     shape: tuple[int, ...] | None = None
     try:
@@ -119,6 +131,11 @@ def prepare(law: Law, nubar_c: Any, nubar_s_prev: Any, limits: Any, dt: Any) -> 
             f"{d.shape} to one batch shape{hint}"
         )
     return Batch(limits, c, p, d, shape, (nubar_c, nubar_s_prev), (six_c, six_p))
+
+
+def mask_dtype(n: int) -> type:
+    """dtype of a batch of masks (bit i = axis i): uint8 for n ≤ 8 axes, uint64 beyond."""
+    return np.uint8 if n <= 8 else np.uint64
 
 
 def _checks(law: Law, nubar_s_prev: Any, dt: Any, ramp: bool = False) -> int:
@@ -183,8 +200,9 @@ def _scale(
     b = prepare(law, nubar_c, nubar_s_prev, limits, dt)
     checks = _checks(law, nubar_s_prev, dt, bool(ramp))
     dt_rec = None if dt is None and not law.memory else b.dt_out()
+    n = b.c.shape[-1]
     if b.shape == ():
-        out = np.empty(4)
+        out = np.empty(n)
         d1 = float(b.d)
         if law.code is None:
             args = (law.row, checks, b.c, b.p, b.limits.packed, d1, out)
@@ -195,20 +213,21 @@ def _scale(
         if st:
             raise b.error(st, 0)
         return ScalingStep(expand(out, b.six[0]), s_v, s_a, amp, rate, dt_rec, False, 0)
-    n, c, p, d = b.flat()
-    out = np.empty((*b.shape, 4))
+    rows, c, p, d = b.flat()
+    out = np.empty((*b.shape, n))
+    mask = mask_dtype(n)
     diag = E.RowDiagnostics(
         np.empty(b.shape),
         np.empty(b.shape),
-        np.empty(b.shape, np.uint8),
-        np.empty(b.shape, np.uint8),
+        np.empty(b.shape, mask),
+        np.empty(b.shape, mask),
     )
-    flat = E.RowDiagnostics(*(a.reshape(n) for a in diag))
+    flat = E.RowDiagnostics(*(a.reshape(rows) for a in diag))
     lim = b.limits.kernel
     if law.code is None:
-        k, st = E.law_batch_with(law.row, checks, c, p, lim, d, out.reshape(n, 4), flat)
+        k, st = E.law_batch_with(law.row, checks, c, p, lim, d, out.reshape(rows, n), flat)
     else:
-        k, st = E.law_batch(law.code, checks, c, p, lim, d, out.reshape(n, 4), flat)
+        k, st = E.law_batch(law.code, checks, c, p, lim, d, out.reshape(rows, n), flat)
     if st:
         raise b.error(st, k)
     return ScalingStep(expand(out, b.six[0]), *diag, dt_rec, False, 0)

@@ -17,8 +17,15 @@ from velscale._validate import FloatArray, finite_scalar
 from velscale.errors import ValidationError
 from velscale.scaling import _entries as E
 from velscale.scaling import _kernels as K
-from velscale.scaling._axes import REDUCED_INDEX, box_message, entry_message, expand, reduced
-from velscale.scaling.laws import check_limits
+from velscale.scaling._axes import (
+    REDUCED_INDEX,
+    ball_message,
+    box_message,
+    entry_message,
+    expand,
+    reduced,
+)
+from velscale.scaling.laws import check_limits, mask_dtype
 from velscale.scaling.limits import AXES, RATE_UNITS, ScalingLimits, dt_message, real_array
 from velscale.scaling.registry import get_law
 from velscale.scaling.step import ScalingStep
@@ -131,6 +138,12 @@ class VelocityScaler:
     ) -> None:
         self._limits = check_limits(limits)
         self._law = law = get_law(method)
+        if law.code is None and law.block is None and self._limits.n != 4:
+            raise ValidationError(
+                f"method = {law.name!r} is a user-registered law, whose row kernel takes 4 axes; "
+                f"the limits have {self._limits.n} ({', '.join(self._limits.axes)}): use a "
+                "built-in law"
+            )
         if law.block is None:
             self._row = law.kernel_arg  # what the compiled step takes for this law
             builtin = law.code is not None
@@ -145,7 +158,8 @@ class VelocityScaler:
             raise ValidationError(f"on_invalid = {on_invalid!r} must be 'raise' or 'hold'")
         self._hold = on_invalid == "hold"
         # the memory: [t_prev, *law.memory_fields] (`_entries.ScalerMemory` for ("nu_s",))
-        self._state = np.zeros(law.state_size)
+        n = self._limits.n if law.block is None else 4
+        self._state = np.zeros(1 + n if law.block is None else law.state_size)
         self._timeout = None if timeout is None else _timeout(timeout)
         self._faults = 0
         self.reset(t0, nubar_s0, rate0)
@@ -180,6 +194,11 @@ class VelocityScaler:
             Not a `ScalingLimits`; for "I-jerk", limits the law cannot use or a memory they reject.
         """
         limits = check_limits(limits)
+        if limits.axes != self._limits.axes:
+            raise ValidationError(
+                f"limits.axes = {list(limits.axes)!r} must be the block's axes "
+                f"{list(self._limits.axes)!r} (the memory has one entry per axis)"
+            )
         block = self._law.block
         if block is None:
             packed = limits.packed
@@ -205,8 +224,13 @@ class VelocityScaler:
 
     @property
     def nubar_s(self) -> FloatArray:
-        """A copy of the last output ν̄_s = [u, p, q, r], [m/s, rad/s]."""
-        return self._state[1:5].copy()
+        """A copy of the last output ν̄_s = [u, p, q, r], [m/s, rad/s] (n entries for named axes)."""
+        return self._state[1 : 1 + self._n].copy()
+
+    @property
+    def _n(self) -> int:
+        """Number of axes of the memory (4 for "I-jerk")."""
+        return self._limits.n if self._law.block is None else 4
 
     @property
     def rate_s(self) -> FloatArray | None:
@@ -250,23 +274,29 @@ class VelocityScaler:
             for a law without a rate memory or one the law cannot continue from.
         """
         t = finite_scalar("t0", t0, unit="s")
-        x = np.zeros(4)
+        lim = self._limits
+        n = self._n
+        x = np.zeros(n)
         if nubar_s0 is not None:
-            x, six = reduced("nubar_s0", nubar_s0)
-            if x.shape != (4,):
+            x, six = reduced("nubar_s0", nubar_s0, limits=lim)
+            if x.shape != (n,):
+                shapes = f"({n},)" if lim.custom else "(4,) or (6,)"
                 raise ValidationError(
-                    f"nubar_s0 must have shape (4,) or (6,), got {np.shape(nubar_s0)}"
+                    f"nubar_s0 must have shape {shapes}, got {np.shape(nubar_s0)}"
                 )
-            for i in range(4):
-                v, m = float(x[i]), float(self._limits.nu_max[i])
-                lo = float(self._limits.nu_min[i])
+            for i in range(n):
+                v, m = float(x[i]), float(lim.nu_max[i])
+                lo = float(lim.nu_min[i])
                 if not np.isfinite(v):
-                    raise ValidationError(entry_message("nubar_s0", nubar_s0, (), i, six))
+                    raise ValidationError(entry_message("nubar_s0", nubar_s0, (), i, six, lim))
                 if not lo <= v <= m:  # the amplitude box D_ν, asymmetric with nu_min (eq. 9)
-                    raise ValidationError(box_message("nubar_s0", (), i, six, v, m, lo))
+                    raise ValidationError(box_message("nubar_s0", (), i, six, v, m, lo, lim))
+            for g in lim.groups:  # and the groups' amplitude balls (issue 8 item 4)
+                if float(np.sqrt(np.sum(x[list(g.index)] ** 2))) > g.nu_max * (1.0 + K.BALL_RTOL):
+                    raise ValidationError(ball_message("nubar_s0", (), g.index[0], six, x, lim))
         r = self._reset_rate(x, rate0)
         self._state[0] = t
-        self._state[1:5] = x
+        self._state[1 : 1 + n] = x
         if r is not None:
             self._state[5:9] = r
         self._faults = 0
@@ -336,7 +366,8 @@ class VelocityScaler:
         return self._step_general(t, nubar_c)
 
     def _step_general(self, t: Any, nubar_c: Any) -> ScalingStep:
-        six = np.shape(nubar_c)[-1:] == (6,)
+        lim = self._limits
+        six = np.shape(nubar_c)[-1:] == (6,) and not lim.custom
         try:
             if isinstance(t, complex | np.complexfloating | bool | np.bool_):
                 raise TypeError
@@ -345,16 +376,22 @@ class VelocityScaler:
             return self._reject(f"t = {t!r} is not a number (s)", six)
         try:
             arr = real_array("nubar_c", nubar_c)
-            if arr.shape not in ((4,), (6,)):
+            if lim.custom:
+                if arr.shape != (lim.n,):
+                    raise ValidationError(
+                        f"nubar_c must have shape ({lim.n},) [{', '.join(lim.axes)}] (the limits' "
+                        f"axes), got {arr.shape}"
+                    )
+            elif arr.shape not in ((4,), (6,)):
                 raise ValidationError(
                     f"nubar_c must have shape (4,) [u, p, q, r] or (6,) [u, v, w, p, q, r], "
                     f"got {arr.shape}"
                 )
-            c, six = reduced("nubar_c", arr, vw="poison")
+            c, six = reduced("nubar_c", arr, vw="poison", limits=lim)
         except ValidationError as exc:
             return self._reject(str(exc), six)
         c = np.ascontiguousarray(c)
-        out = np.empty(4)
+        out = np.empty(self._n)
         st, s_v, s_a, amp, rate, dt = self._step(
             self._row, self._packed, self._state, c, tf, self._hold, out
         )
@@ -379,12 +416,14 @@ class VelocityScaler:
         if status == K.BAD_DT:
             block = self._law.block
             if block is None:
-                rule = dt_message("dt = t - t_prev", dt, self._limits.rate_floors)
+                lim = self._limits
+                rule = dt_message("dt = t - t_prev", dt, lim.rate_floors, lim.units)
             else:
                 rule = block.dt_message("dt = t - t_prev", dt, self._limits)
             return f"t = {t!r} (previous sample t = {t_prev!r}): {rule}"
         # a bad v or w poisoned u: report the first non-finite entry of the 6-vector
-        return entry_message("nubar_c", arr, (), 4 if six else status - 1, six)
+        axis = K.decode_status(status)[1]
+        return entry_message("nubar_c", arr, (), 4 if six else axis, six, self._limits)
 
     def _invalid(
         self, status: int, t: float, arr: Any, out: FloatArray, dt: float, six: bool
@@ -392,7 +431,7 @@ class VelocityScaler:
         if not self._hold:
             raise ValidationError(self._message(status, t, arr, dt, six))
         self._faults += 1
-        d = dt if status < K.BAD_DT else float("nan")
+        d = float("nan") if status in (K.BAD_DT, K.BAD_TIME) else dt
         return ScalingStep(expand(out, six), 1.0, 1.0, 0, 0, d, True, self._faults)
 
     def _reject(self, message: str, six: bool) -> ScalingStep:
@@ -400,7 +439,7 @@ class VelocityScaler:
         if not self._hold:
             raise ValidationError(message)
         self._faults += 1
-        out = self._state[1:5].copy()
+        out = self._state[1 : 1 + self._n].copy()
         return ScalingStep(expand(out, six), 1.0, 1.0, 0, 0, float("nan"), True, self._faults)
 
     def tick(self, t: float) -> ScalingStep:
@@ -428,7 +467,7 @@ class VelocityScaler:
         fresh = self._fresh  # a tick is not a fresh command
         stale = float(t) - fresh[0] >= self._timeout
         try:
-            st = self.step(t, np.zeros(4) if stale else fresh[1])
+            st = self.step(t, np.zeros(self._n) if stale else fresh[1])
         finally:
             self._fresh = fresh
         return st._replace(timed_out=True) if stale else st
@@ -461,17 +500,18 @@ class VelocityScaler:
         tt = real_array("t", t, "s")
         if tt.ndim != 1:
             raise ValidationError(f"t must have shape (n,), got {tt.shape}")
-        c, six = reduced("nubar_c", nubar_c, vw="poison")
+        c, six = reduced("nubar_c", nubar_c, vw="poison", limits=self._limits)
         n = tt.shape[0]
-        if c.shape != (n, 4):
+        axes = self._n
+        if c.shape != (n, axes):
+            shapes = f"({n}, {axes})" if self._limits.custom else f"({n}, 4) or ({n}, 6)"
             raise ValidationError(
-                f"nubar_c must have shape ({n}, 4) or ({n}, 6) to match t, got {np.shape(nubar_c)}"
+                f"nubar_c must have shape {shapes} to match t, got {np.shape(nubar_c)}"
             )
         c = np.ascontiguousarray(c)
-        out = np.empty((n, 4))
-        diag = E.RowDiagnostics(
-            np.empty(n), np.empty(n), np.empty(n, np.uint8), np.empty(n, np.uint8)
-        )
+        out = np.empty((n, axes))
+        mask = mask_dtype(axes)
+        diag = E.RowDiagnostics(np.empty(n), np.empty(n), np.empty(n, mask), np.empty(n, mask))
         status = np.zeros(n, dtype=np.int64)
         dt = np.empty(n)
         saved = self._state.copy()
@@ -488,5 +528,6 @@ class VelocityScaler:
         if self._timeout is not None and (~held).any():
             last = int(np.flatnonzero(~held)[-1])
             self._fresh = (float(tt[last]), c[last].copy())
-        dt[held & (status >= K.BAD_DT)] = np.nan  # the time (or its interval) was invalid
+        # the time (or its interval) was invalid
+        dt[held & ((status == K.BAD_DT) | (status == K.BAD_TIME))] = np.nan
         return ScalingStep(expand(out, six), *diag, dt, held, self._faults)

@@ -9,12 +9,16 @@ from numpy.typing import NDArray
 
 from velscale._validate import FloatArray
 
-_BITS = np.arange(4, dtype=np.uint8)
+
+def _decode(mask: Any, n: int = 4) -> NDArray[np.bool_]:
+    m = np.asarray(mask).astype(np.uint64)
+    return ((m[..., None] >> np.arange(n, dtype=np.uint64)) & np.uint64(1)).astype(bool)
 
 
-def _decode(mask: Any) -> NDArray[np.bool_]:
-    m = np.asarray(mask, dtype=np.uint8)
-    return ((m[..., None] >> _BITS) & 1).astype(bool)
+def _axes_of(nu_s: Any) -> int:
+    """Axes the masks cover: 4 for [u, p, q, r] and its 6-vector form, else the output's length."""
+    n = int(np.shape(nu_s)[-1]) if np.ndim(nu_s) else 4
+    return 4 if n in (4, 6) else n
 
 
 class ScalingStep(NamedTuple):
@@ -66,13 +70,15 @@ class ScalingStep(NamedTuple):
 
     @property
     def amp_active(self) -> NDArray[np.bool_]:
-        """Per reduced axis [u, p, q, r]: did the amplitude limit (9) act? Shape (..., 4)."""
-        return _decode(self.amp_mask)
+        """Per reduced axis [u, p, q, r]: did the amplitude limit (9) act? Shape (..., 4); (..., n)
+        for n named axes (n ≠ 6; with 6 named axes decode ``amp_mask`` bits 0-5 directly)."""
+        return _decode(self.amp_mask, _axes_of(self.nu_s))
 
     @property
     def rate_active(self) -> NDArray[np.bool_]:
-        """Per reduced axis [u, p, q, r]: did the rate limit (12) act? Shape (..., 4)."""
-        return _decode(self.rate_mask)
+        """Per reduced axis [u, p, q, r]: did the rate limit (12) act? Shape (..., 4); (..., n) as
+        `amp_active`."""
+        return _decode(self.rate_mask, _axes_of(self.nu_s))
 
     @property
     def limited(self) -> Any:
