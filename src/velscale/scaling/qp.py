@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from velscale.errors import MissingExtraError, VelscaleError
+from velscale.errors import ValidationError, MissingExtraError, VelscaleError
 from velscale.scaling import _entries as E
 from velscale.scaling import _kernels as K
 from velscale.scaling._axes import expand
@@ -115,6 +115,12 @@ def scale_method_two_qp(
     """
     daqp = _daqp()
     law = get_law("II")
+    if isinstance(limits, ScalingLimits) and (limits.groups or limits.custom):
+        raise ValidationError(
+            "scale_method_two_qp solves the paper's QP on [u, p, q, r] (a box and one rate bound "
+            "per axis); limits with named axes or norm groups (balls: not a QP) need "
+            "scale_method_two, the exact projection"
+        )
     b = prepare(law, nubar_c, nubar_s_prev, limits, dt)
     _, c, p, d = b.flat()
     lim = b.limits
