@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from velscale.errors import ValidationError, MissingExtraError, VelscaleError
+from velscale.errors import MissingExtraError, ValidationError, VelscaleError
 from velscale.scaling import _entries as E
 from velscale.scaling import _kernels as K
 from velscale.scaling._axes import expand
