@@ -40,6 +40,12 @@ from velscale.scaling import (
 )
 
 LIMITS = ScalingLimits(nu_max=[1.0, 0.5, 0.5, 0.5], a_max=[1.0, 2.0, 2.0, 2.0])
+#: LIMITS with an asymmetric box, a deceleration limit and a norm group on the angular rates
+RICH = ScalingLimits(
+    nu_max=LIMITS.nu_max, a_max=LIMITS.a_max, nu_min=[-0.8, -0.5, -0.4, -0.5],
+    a_decel=[1.5, 2.5, 2.5, 2.5], groups=[{"axes": ["p", "q", "r"], "nu_max": 0.6, "a_max": 2.5}],
+)  # fmt: skip
+RICH_NAME = "VelocityScaler.step, method I, asym + decel + group"
 
 
 def _optional(name: str) -> Any:
@@ -163,6 +169,10 @@ def per_call_cases(s: dict[str, Any]) -> dict[str, Callable[[int], Any]]:
     cases["VelocityScaler.step, method II"] = lambda k: b2.step(t[k], c[k])
     RESETS["VelocityScaler.step, method I"] = lambda: b1.reset(0.0)
     RESETS["VelocityScaler.step, method II"] = lambda: b2.reset(0.0)
+    # issue 8: asymmetric box, deceleration limit and one norm group (the general kernel)
+    b3 = VelocityScaler(RICH, "I")
+    cases[RICH_NAME] = lambda k: b3.step(t[k], c[k])
+    RESETS[RICH_NAME] = lambda: b3.reset(0.0)
 
     daqp = _optional("daqp")
     n = len(c)
@@ -351,6 +361,8 @@ def main(argv: list[str] | None = None) -> int:
     d = med.get("method II via DAQP (daqp.solve, bounds precomputed)")
     if d is not None:
         checks.append(("step(II) ≥ 1.5× faster than DAQP", d / step2 >= 1.5, f"{d / step2:.1f}×"))
+    rich = med[RICH_NAME] / step1  # issue 8: ≤ 1.5× the plain method-I step
+    checks.append(("step(I) asym + decel + group ≤ 1.5× step(I)", rich <= 1.5, f"{rich:.2f}×"))
     ruck = med.get("Ruckig velocity update (otg.update, input prepared)")
     if ruck is not None:  # issue 8
         checks.append(("step(I) ≤ 0.9× Ruckig's velocity update", step1 / ruck <= 0.9,

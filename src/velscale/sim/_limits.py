@@ -14,7 +14,7 @@ from velscale.errors import ValidationError
 from velscale.scaling.limits import ScalingLimits
 from velscale.sim._config import number
 
-__all__ = ["check_schedule", "limits_dict"]
+__all__ = ["check_reduced", "check_schedule", "limits_dict"]
 
 
 def limits_dict(
@@ -31,12 +31,28 @@ def limits_dict(
             out["a_decel"] = lim.a_decel.tolist()
         if lim.deadband.any():
             out["deadband"] = lim.deadband.tolist()
+        if lim.custom:
+            out["axes"], out["units"] = list(lim.axes), list(lim.units)
+        if lim.groups:  # [[limits.groups]] (issue 8 item 4)
+            out["groups"] = [
+                {"axes": list(g.axes), "nu_max": g.nu_max, "a_max": g.a_max} for g in lim.groups
+            ]
         return out
 
     out = table(limits)
     if schedule:
         out["schedule"] = [{"t": t, **table(lim)} for t, lim in schedule]
     return out
+
+
+def check_reduced(limits: ScalingLimits, where: str) -> None:
+    """The closed loop scales the reduced axes [u, p, q, r] (paper eq. 6-8): `limits` must have them
+    (``axes`` None or exactly those); norm groups on them are allowed."""
+    if limits.axes != ("u", "p", "q", "r"):
+        raise ValidationError(
+            f"{where}.axes = {list(limits.axes)!r}: a scenario's limits are on the reduced axes "
+            "['u', 'p', 'q', 'r'] (axes None or exactly those; norm groups on them are allowed)"
+        )
 
 
 def check_schedule(schedule: Any, t_end: float) -> tuple[tuple[float, ScalingLimits], ...]:
@@ -61,5 +77,6 @@ def check_schedule(schedule: Any, t_end: float) -> tuple[tuple[float, ScalingLim
         if not isinstance(entry[1], ScalingLimits):
             got = type(entry[1]).__name__
             raise ValidationError(f"limit_schedule[{i}].limits must be a ScalingLimits, got {got}")
+        check_reduced(entry[1], f"limit_schedule[{i}].limits")
         out.append((t, entry[1]))
     return tuple(out)

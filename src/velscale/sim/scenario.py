@@ -30,7 +30,7 @@ from velscale.errors import ValidationError
 from velscale.scaling.limits import ScalingLimits
 from velscale.scaling.registry import canonical_method, law_names
 from velscale.sim._config import number
-from velscale.sim._limits import check_schedule, limits_dict
+from velscale.sim._limits import check_reduced, check_schedule, limits_dict
 from velscale.sim.trajectories import (
     Trajectory,
 )
@@ -330,6 +330,7 @@ class Scenario:
             raise ValidationError(f"bumpless = {self.bumpless!r} must be true or false")
         s(self, "bumpless", bool(self.bumpless))
         s(self, "name", _check_name(self.name))
+        check_reduced(self.limits, "limits")
         s(self, "limit_schedule", check_schedule(self.limit_schedule, t_end))
 
     # ------------------------------------------------------------------ helpers
