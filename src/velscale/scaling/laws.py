@@ -6,8 +6,12 @@ compiled row kernels of `velscale.scaling._kernels`; `scale_law` validates, broa
 compiled call for a row or a whole batch, for any law of `velscale.scaling.registry`.
 
 Shapes: ``nubar_c`` and ``nubar_s_prev`` are (..., 4) in the order [u, p, q, r], or (..., 6) in the
-order [u, v, w, p, q, r] (see `velscale.scaling._axes`). ``dt`` is a scalar or broadcastable to the
-batch shape (...). Results are identical, bit for bit, to calling the law row by row.
+order [u, v, w, p, q, r] (see `velscale.scaling._axes`); with limits of named axes
+(``ScalingLimits(axes=...)``, issue 8) exactly (..., n), n = limits.n. ``dt`` is a scalar or
+broadcastable to the batch shape (...). Results are identical, bit for bit, to calling the law row by
+row. With norm groups (``ScalingLimits(groups=...)``) method I folds the balls into s_v and s_a,
+method II is the exact projection onto boxes ∩ balls ∩ rate constraints and saturation scales each
+group onto its ball (`velscale.scaling._kernels._general`; docs/limits.md).
 """
 
 from __future__ import annotations
