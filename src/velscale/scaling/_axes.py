@@ -147,6 +147,6 @@ def ball_message(
     units = ", ".join(dict.fromkeys(limits.units[j] for j in g.index if limits.units[j]))
     return (
         f"{where}[{', '.join(map(str, comps))}] has norm {norm!r} > groups[{k}].nu_max = "
-        f"{g.nu_max!r}: it must lie in the group's amplitude ball ({', '.join(g.axes)}"
+        f"{g.nu_max!r}: it must lie in the group's amplitude ball ({', '.join(map(str, g.axes))}"
         f"{'; ' + units if units else ''})"
     )

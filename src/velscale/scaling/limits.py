@@ -355,12 +355,12 @@ class ScalingLimits:
                 raise ValidationError(
                     f"deadband[{i}] = {float(db[i])!r} must be >= 0 and < {bound} = {wall!r} ({u})"
                 )
-        bound = _groups(groups, names, vel)
+        bound_groups = _groups(groups, names, vel)
         general = nu_min is not None and not np.array_equal(lo, -nu)
         general |= a_decel is not None and not np.array_equal(d, a)
-        general |= bool(db.any()) or bool(bound) or n != 4
+        general |= bool(db.any()) or bool(bound_groups) or n != 4
         g_id, g_nu, g_a = np.full(n, -1.0), np.full(n, np.inf), np.full(n, np.inf)
-        for k, g in enumerate(bound):
+        for k, g in enumerate(bound_groups):
             for j in g.index:
                 g_id[j], g_nu[j], g_a[j] = float(k), g.nu_max, g.a_max
         floor = min(1.0, float(a.min()), float(d.min()), float(g_a.min()))
@@ -383,7 +383,7 @@ class ScalingLimits:
         )
         for name in ("nu_max", "a_max", "nu_min", "a_decel", "deadband"):
             object.__setattr__(self, name, getattr(kernel, name))
-        object.__setattr__(self, "groups", bound)
+        object.__setattr__(self, "groups", bound_groups)
         object.__setattr__(self, "axes", names)
         object.__setattr__(self, "units", vel)
         object.__setattr__(self, "custom", custom)
