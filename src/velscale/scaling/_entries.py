@@ -102,9 +102,9 @@ def _registers_packed(p):
         (p[6, 0], p[6, 1], p[6, 2], p[6, 3]),
         p[7, 0],
         p[7, 1] != 0.0,
-        p[8],
-        p[9],
-        p[10],
+        (p[8, 0], p[8, 1], p[8, 2], p[8, 3]),  # values, not views (a view costs a reference count)
+        (p[9, 0], p[9, 1], p[9, 2], p[9, 3]),
+        (p[10, 0], p[10, 1], p[10, 2], p[10, 3]),
     )
 
 
@@ -189,9 +189,13 @@ _row_user, _step_user, _run_user = _bodies(_call_row)
 @njit
 def law_row(code, checks, c, prev, packed, dt, out):
     """`_row` for a built-in law, limits as `ScalingLimits.packed` (the cheapest call from Python)."""
-    if packed.shape[1] != 4:  # n axes: views of the rows (`_kernels._general`)
-        return _row(code, checks, c, prev, unpack_limits(packed), dt, out)
     return _row(code, checks, c, prev, _registers_packed(packed), dt, out)
+
+
+@njit
+def law_row_n(code, checks, c, prev, packed, dt, out):
+    """`law_row` for limits on n ≠ 4 axes (issue 8): views of the rows of `packed` (`_general`)."""
+    return _row(code, checks, c, prev, unpack_limits(packed), dt, out)
 
 
 @njit
@@ -282,9 +286,14 @@ def check_batch(checks, c, prev, lim, dt):
 def scaler_step(code, packed, state, c, t, hold, out):
     """`_step` from Python for a built-in law: `packed` is `ScalingLimits.packed`, `state` the
     block's vector [t_prev, ν̄_s(t_prev)]."""
-    if packed.shape[1] != 4:  # n axes: views of the rows (`_kernels._general`)
-        return _step(code, unpack_limits(packed), _memory(state), c, t, hold, out)
     return _step(code, _registers_packed(packed), _memory(state), c, t, hold, out)
+
+
+@njit
+def scaler_step_n(code, packed, state, c, t, hold, out):
+    """`scaler_step` for limits on n ≠ 4 axes (issue 8): views of the rows of `packed`, state
+    [t_prev, ν̄_s (n)]."""
+    return _step(code, unpack_limits(packed), _memory(state), c, t, hold, out)
 
 
 @njit
@@ -296,10 +305,14 @@ def scaler_step_with(row, packed, state, c, t, hold, out):
 @njit
 def scaler_run(code, packed, state, c, t, hold, out, diag, st, dt):
     """`scaler_step` over a time-major sequence (see `_bodies`)."""
-    if packed.shape[1] != 4:  # n axes: views of the rows (`_kernels._general`)
-        return _run(code, unpack_limits(packed), _memory(state), c, t, hold, out, diag, st, dt)
     lim = _registers_packed(packed)
     return _run(code, lim, _memory(state), c, t, hold, out, diag, st, dt)
+
+
+@njit
+def scaler_run_n(code, packed, state, c, t, hold, out, diag, st, dt):
+    """`scaler_run` for limits on n ≠ 4 axes (issue 8)."""
+    return _run(code, unpack_limits(packed), _memory(state), c, t, hold, out, diag, st, dt)
 
 
 @njit
@@ -311,6 +324,15 @@ def scaler_run_with(row, packed, state, c, t, hold, out, diag, st, dt):
 # These kernels call those of `velscale.scaling._kernels`: keep their on-disk cache in step with
 # that file (see `velscale._jit.refresh_stale_cache`).
 refresh_stale_cache(
-    [law_row, law_batch, check_batch, scaler_step, scaler_run],
+    [
+        law_row,
+        law_row_n,
+        law_batch,
+        check_batch,
+        scaler_step,
+        scaler_step_n,
+        scaler_run,
+        scaler_run_n,
+    ],
     ("velscale.scaling._kernels", "velscale._jit"),
 )

@@ -213,7 +213,7 @@ def _scale(
             st, s_v, s_a, amp, rate = E.law_row_with(*args)
         else:
             args = (law.code, checks, b.c, b.p, b.limits.packed, d1, out)
-            st, s_v, s_a, amp, rate = E.law_row(*args)
+            st, s_v, s_a, amp, rate = (E.law_row if n == 4 else E.law_row_n)(*args)
         if st:
             raise b.error(st, 0)
         return ScalingStep(expand(out, b.six[0]), s_v, s_a, amp, rate, dt_rec, False, 0)

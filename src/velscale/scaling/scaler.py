@@ -149,6 +149,8 @@ class VelocityScaler:
             builtin = law.code is not None
             self._step = E.scaler_step if builtin else E.scaler_step_with
             self._run = E.scaler_run if builtin else E.scaler_run_with
+            if self._limits.n != 4:  # n axes (issue 8): the entries that read views of the rows
+                self._step, self._run = E.scaler_step_n, E.scaler_run_n
             self._packed = self._limits.packed
         else:  # a law with its own entries (memory beyond ν̄_s): same argument list
             self._row = 0
