@@ -249,3 +249,43 @@ def test_one_axis_and_many_axes():
     assert st.amp_mask.dtype == np.uint64
     assert int(st.amp_mask[0]) == (1 << 12) - 1
     assert st.amp_active.shape == (2, 12)
+
+
+@pytest.mark.parametrize("method", ["I", "II"])
+def test_a_group_on_the_angular_rates_holds_in_the_closed_loop(method):
+    from velscale.sim import paper_simulation, simulate
+
+    lim = ScalingLimits(1.0, 1.0, groups=[NormGroup(("p", "q", "r"), 0.6, 0.8)])
+    res = simulate(paper_simulation(method, t_end=12.0).replace(limits=lim))
+    nu = np.asarray(res.nubar_s)
+    dt = np.diff(np.asarray(res.t))
+    assert np.linalg.norm(nu[:, 1:], axis=1).max() <= 0.6 * (1 + 1e-12)
+    steps = np.linalg.norm(np.diff(nu[:, 1:], axis=0), axis=1)
+    assert np.all(steps <= 0.8 * dt + 1e-9)
+    assert np.abs(nu).max() > 0.1  # it moved
+
+
+def test_scenario_toml_takes_groups_and_refuses_other_axes():
+    import tomllib
+
+    from velscale.errors import ConfigError
+    from velscale.sim import Scenario
+
+    text = """
+base = "paper-simulation"
+[limits]
+nu_max = [1.0, 1.0, 1.0, 1.0]
+[[limits.groups]]
+axes = ["p", "q", "r"]
+nu_max = 0.6
+a_max = 0.8
+"""
+    sc = Scenario.from_dict(tomllib.loads(text))
+    assert sc.limits.groups[0].index == (1, 2, 3)
+    back = Scenario.from_dict(sc.to_dict())
+    np.testing.assert_array_equal(back.limits.packed, sc.limits.packed)
+    bad = text.replace("[limits]\n", '[limits]\naxes = ["vx", "vy", "vz", "wz"]\n').replace(
+        '["p", "q", "r"]', '["vx", "vy"]'
+    )
+    with pytest.raises((ConfigError, ValidationError), match=r"limits\.axes = \['vx'"):
+        Scenario.from_dict(tomllib.loads(bad))
