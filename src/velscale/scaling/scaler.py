@@ -97,6 +97,11 @@ class VelocityScaler:
     ν̄ = [u, p, q, r]; the record then carries a 6-vector with v = w = 0 (the vehicle is not commanded
     in sway and heave, paper eq. 6-8). Internally the state is always the reduced 4-vector.
 
+    *Named axes and norm groups (issue 8).* With ``ScalingLimits(axes=...)`` commands, `nubar_s0`
+    and the state have exactly n = ``limits.n`` entries (no 6-vector convention); norm groups are
+    kept by methods I and II as by the pure laws (docs/limits.md). `set_limits` takes limits on the
+    same axes only. "I-jerk" and user-registered laws (4-axis row kernels) refuse n ≠ 4 or groups.
+
     *"I-jerk".* ``ScalingStep.s_a`` is then the planned progress σ' τ_s along Δ* and ``rate_mask``
     marks the axes that did not reach ν̄*_c (`velscale.scaling.jerk.JerkStep`); the rate is
     `rate_s`. Row by row the block equals `velscale.scaling.jerk.scale_jerk` bit for bit.
