@@ -410,8 +410,9 @@ class ScalingLimits:
 
     @property
     def rate_floors(self) -> FloatArray:
-        """min(a_max, a_decel) per axis: the rates the interval rule (`dt_message`) applies to."""
-        return np.minimum(self.a_max, self.a_decel)
+        """min(a_max, a_decel, its group's a_max) per axis: the rates the interval rule
+        (`dt_message`) applies to."""
+        return np.minimum(np.minimum(self.a_max, self.a_decel), self.packed[10])
 
     def rate_bound(self, dt: Any) -> FloatArray:
         """ν̃ = a_m dt, the largest admissible change over one interval (eq. 13).
