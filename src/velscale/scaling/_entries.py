@@ -29,6 +29,7 @@ from velscale.scaling._kernels import (
     _common,
     _wide,
     apply_law,
+    axis_status,
     dt_ok,
     status,
     unpack_limits,
@@ -42,10 +43,11 @@ class ScalerMemory(NamedTuple):
     """The memory of the stateful block: views of its state vector (`STATE_SIZE` entries)."""
 
     t: Any  #: (1,) time of the previous sample, s
-    nu_s: Any  #: (4,) previous output ν̄_s, m/s and rad/s
+    nu_s: Any  #: (n,) previous output ν̄_s, m/s and rad/s (n = 4 for the paper's axes)
 
 
-#: Length of the state vector behind `ScalerMemory`: [t, ν̄_s (4)].
+#: Length of the state vector behind `ScalerMemory` for the paper's axes: [t, ν̄_s (4)]; 1 + n for
+#: n axes.
 STATE_SIZE = 5
 
 
@@ -60,7 +62,7 @@ class RowDiagnostics(NamedTuple):
 
 @_kernel
 def _memory(state):
-    return ScalerMemory(state[:1], state[1:5])
+    return ScalerMemory(state[:1], state[1:])
 
 
 @_kernel
@@ -81,6 +83,9 @@ def _registers(lim):
         _t4(lim.deadband),
         lim.a_floor,
         lim.general,
+        lim.group,
+        lim.g_nu_max,
+        lim.g_a_max,
     )
 
 
@@ -97,6 +102,9 @@ def _registers_packed(p):
         (p[6, 0], p[6, 1], p[6, 2], p[6, 3]),
         p[7, 0],
         p[7, 1] != 0.0,
+        (p[8, 0], p[8, 1], p[8, 2], p[8, 3]),  # values, not views (a view costs a reference count)
+        (p[9, 0], p[9, 1], p[9, 2], p[9, 3]),
+        (p[10, 0], p[10, 1], p[10, 2], p[10, 3]),
     )
 
 
@@ -136,22 +144,23 @@ def _bodies(call: Any) -> tuple[Any, Any, Any]:
         time_ok = np.isfinite(t) and dt > 0.0
         dt_good = time_ok and dt_ok(lim, dt)
         st = OK
-        for i in range(4):
+        n = len(lim.nu_max)  # 4 (a constant) for the paper's limits in registers
+        for i in range(n):
             if not np.isfinite(c[i]):
-                st = 1 + i
+                st = axis_status(0, i)
                 break
         if st == OK and not dt_good:
             st = BAD_TIME if not time_ok else BAD_DT
         if st != OK:
             if hold:
-                for i in range(4):
+                for i in range(n):
                     out[i] = mem.nu_s[i]
                 if dt_good:
                     mem.t[0] = t
             return st, 1.0, 1.0, 0, 0, dt
         s_v, s_a, amp, rate = call(law, c, mem.nu_s, lim, dt, out)
         mem.t[0] = t
-        for i in range(4):
+        for i in range(n):
             mem.nu_s[i] = out[i]
         return OK, s_v, s_a, amp, rate, dt
 
@@ -181,6 +190,12 @@ _row_user, _step_user, _run_user = _bodies(_call_row)
 def law_row(code, checks, c, prev, packed, dt, out):
     """`_row` for a built-in law, limits as `ScalingLimits.packed` (the cheapest call from Python)."""
     return _row(code, checks, c, prev, _registers_packed(packed), dt, out)
+
+
+@njit
+def law_row_n(code, checks, c, prev, packed, dt, out):
+    """`law_row` for limits on n ≠ 4 axes (issue 8): views of the rows of `packed` (`_general`)."""
+    return _row(code, checks, c, prev, unpack_limits(packed), dt, out)
 
 
 @njit
@@ -230,7 +245,7 @@ def _batch_general(code, checks, c, prev, lim, dt, out, diag):
 @njit
 def law_batch(code, checks, c, prev, lim, dt, out, diag):
     """`_batch` over a built-in law; the code is fixed outside the row loop (so that it vectorises)."""
-    if lim.general and code != _NONE:
+    if lim.general and (code != _NONE or len(lim.nu_max) != 4):
         return _batch_general(code, checks, c, prev, lim, dt, out, diag)
     if code == _ONE:
         if checks == MEMORY:
@@ -275,6 +290,13 @@ def scaler_step(code, packed, state, c, t, hold, out):
 
 
 @njit
+def scaler_step_n(code, packed, state, c, t, hold, out):
+    """`scaler_step` for limits on n ≠ 4 axes (issue 8): views of the rows of `packed`, state
+    [t_prev, ν̄_s (n)]."""
+    return _step(code, unpack_limits(packed), _memory(state), c, t, hold, out)
+
+
+@njit
 def scaler_step_with(row, packed, state, c, t, hold, out):
     """`scaler_step` for a user's row kernel (compiled once per process)."""
     return _step_user(row, unpack_limits(packed), _memory(state), c, t, hold, out)
@@ -288,6 +310,12 @@ def scaler_run(code, packed, state, c, t, hold, out, diag, st, dt):
 
 
 @njit
+def scaler_run_n(code, packed, state, c, t, hold, out, diag, st, dt):
+    """`scaler_run` for limits on n ≠ 4 axes (issue 8)."""
+    return _run(code, unpack_limits(packed), _memory(state), c, t, hold, out, diag, st, dt)
+
+
+@njit
 def scaler_run_with(row, packed, state, c, t, hold, out, diag, st, dt):
     """`scaler_run` for a user's row kernel (compiled once per process)."""
     return _run_user(row, unpack_limits(packed), _memory(state), c, t, hold, out, diag, st, dt)
@@ -296,6 +324,15 @@ def scaler_run_with(row, packed, state, c, t, hold, out, diag, st, dt):
 # These kernels call those of `velscale.scaling._kernels`: keep their on-disk cache in step with
 # that file (see `velscale._jit.refresh_stale_cache`).
 refresh_stale_cache(
-    [law_row, law_batch, check_batch, scaler_step, scaler_run],
+    [
+        law_row,
+        law_row_n,
+        law_batch,
+        check_batch,
+        scaler_step,
+        scaler_step_n,
+        scaler_run,
+        scaler_run_n,
+    ],
     ("velscale.scaling._kernels", "velscale._jit"),
 )
