@@ -29,6 +29,8 @@ from velscale.control._records import (
     VFOGuide,
     VFOState,
 )
+from velscale.scaling._jerk import CASCADE_CODE as JERK_CODE
+from velscale.scaling._jerk import cascade_scale
 from velscale.scaling._kernels import apply_law, unpack_limits
 from velscale.vehicle._kernels import (
     attitude,
@@ -313,9 +315,18 @@ def sf_adr_step(t, nu_m, nu_s_cmd, active, sf, nu_s, tau, work):
 def start_scaler(scaler, nu_hat):
     """Reset the scaling memory at T_start (spec §3 start-up): ν̄_s(T_start − τ_s) = 0, or with
     ``scaler.bumpless`` clip(ν̂[[0, 3, 4, 5]], [nu_min, nu_max]) (the vehicle's estimated velocity in
-    D_ν; nu_min = −nu_max for the paper's box)."""
+    D_ν; nu_min = −nu_max for the paper's box).
+
+    The rate memory of "I-jerk" starts at a_s = 0 in both cases: the command was 0 while dormant, so
+    its rate was 0; ν̂ is the ESO's velocity, and an acceleration would have to come from ẑ₃, the
+    ESO's noisiest state, which would put that noise into the first samples' jerk (and a rate must
+    also be stoppable before the walls, `velscale.scaling.jerk.check_memory`). The composition's
+    `VelocityScaler.reset(t, nubar_s0)` does the same (rate0 defaults to 0).
+    """
     mem = scaler.memory
     scaler.started[0] = 1.0
+    for i in range(4):
+        scaler.rate[i] = 0.0
     if scaler.bumpless:
         lim = unpack_limits(scaler.limits)
         mem[0] = nu_hat[0]
@@ -335,6 +346,7 @@ def stop_scaler(scaler, nubar_s):
     for i in range(4):
         nubar_s[i] = 0.0
         scaler.memory[i] = 0.0
+        scaler.rate[i] = 0.0
 
 
 @njit(inline="always")
@@ -344,8 +356,11 @@ def scale(scaler, nubar_c, dt, nubar_s):
 
     The only call of the scaling kernels in the compiled cascade: the law registry's seam
     `velscale.scaling._kernels.apply_law`, with the limits record rebuilt here from the packed array
-    (passing a NamedTuple from Python would cost more than the law).
+    (passing a NamedTuple from Python would cost more than the law); or, for "I-jerk" (issue 11),
+    its stage `velscale.scaling._jerk.cascade_scale`, which also advances the rate memory.
     """
+    if scaler.code == JERK_CODE:
+        return cascade_scale(scaler.jerk_limits, scaler.memory, scaler.rate, nubar_c, dt, nubar_s)
     lim = unpack_limits(scaler.limits)
     res = apply_law(scaler.code, nubar_c, scaler.memory, lim, dt, nubar_s)
     for i in range(4):
@@ -450,6 +465,7 @@ refresh_stale_cache(
     (
         "velscale.control._records",
         "velscale.scaling._kernels",
+        "velscale.scaling._jerk",
         "velscale.vehicle._kernels",
         "velscale._jit",
     ),

@@ -93,17 +93,21 @@ class SFADRState(NamedTuple):
 class ScalerState(NamedTuple):
     """The velocity-scaling block inside the cascade (spec §5): its law, limits and memory.
 
-    ``code`` is the built-in law's code (`velscale.scaling.get_law(name).code`, looked up once by
-    `velscale.control.cascade.method_code`); ``limits`` is `ScalingLimits.packed`, which the compiled
-    stage turns into the laws' `KernelLimits` record (`velscale.scaling._kernels.unpack_limits`);
-    ``memory`` is ν̄_s(t − τ_s).
+    ``code`` is the law's code (`velscale.scaling.get_law(name).code` of a built-in law, or the
+    `LawBlock.cascade_code` of "I-jerk"; looked up once by `velscale.control.cascade.method_code`);
+    ``limits`` is `ScalingLimits.packed`, which the compiled stage turns into the laws' `KernelLimits`
+    record (`velscale.scaling._kernels.unpack_limits`); ``memory`` is ν̄_s(t − τ_s). "I-jerk"
+    (issue 11) also keeps its previous rate in ``rate`` and reads ``jerk_limits``
+    (`ScalingLimits.jerk_packed`); for the other laws both stay zero and are not read.
     """
 
-    code: int  #: law code of `velscale.scaling._kernels.apply_law`
+    code: int  #: law code of `velscale.scaling._kernels.apply_law`, or `_jerk.CASCADE_CODE`
     bumpless: bool  #: at T_start the memory starts from clip(ν̄̂, D_ν) instead of 0 (spec §3)
     limits: FloatArray  #: (8, 4) `ScalingLimits.packed` (rows: nu_max, a_max, ..., see PACKED_ROWS)
     memory: FloatArray  #: (4,) ν̄_s of the previous sample
     started: FloatArray  #: (1,) 1 once the memory was reset at T_start, 0 while dormant
+    rate: FloatArray  #: (4,) a_s of the previous sample ("I-jerk"; 0 at T_start and while dormant)
+    jerk_limits: FloatArray  #: (3, 4) [ν_m; a_m; j_m] of "I-jerk" (`ScalingLimits.jerk_packed`)
 
 
 class CascadeBuffers(NamedTuple):

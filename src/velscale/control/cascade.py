@@ -13,7 +13,8 @@ One sample at time t_k (spec §3; `velscale.control._kernels.cascade_step`):
 
 The scaling stage has one call site, `velscale.control._kernels.scale`, reading the scaler's law and
 limits from one record (`ScalerState`, built by `scaler_state`); `method_code` is the one place that
-turns a method name into a law's code (`velscale.scaling.get_law(name).code`). To insert a different
+turns a method name into a law's code (`velscale.scaling.get_law(name).code`, or for "I-jerk", whose
+memory is (ν̄_s, a_s), its `LawBlock.cascade_code`). To insert a different
 scaler (e.g. the DAQP QP for Table 3, or a law added with `velscale.scaling.register_law`), pass
 ``scaler=`` to `CascadeController.step`: the sample then runs through
 `velscale.control.composition.cascade_sample`, the composition of the public blocks, on this
@@ -50,6 +51,8 @@ from velscale.control.gains import ADR_SIM, VFO_SIM, ADRGains, VFOGains
 from velscale.control.vfo import VFOController, check_sigma
 from velscale.errors import ValidationError
 from velscale.scaling import ScalingLimits, get_law
+from velscale.scaling._jerk import CASCADE_CODE as JERK_CODE
+from velscale.scaling._jerk_support import block_limits, check_memory
 from velscale.vehicle.model import RigidBody
 
 __all__ = [
@@ -63,7 +66,8 @@ __all__ = [
 
 
 def method_code(method: Any) -> int:
-    """The compiled code of a built-in law's name or alias (`velscale.scaling.get_law`).
+    """The compiled cascade's code of a law's name or alias (`velscale.scaling.get_law`): a built-in
+    law's `Law.code`, or the `LawBlock.cascade_code` of a law with its own memory ("I-jerk").
 
     Raises
     ------
@@ -72,6 +76,8 @@ def method_code(method: Any) -> int:
         through ``CascadeController.step(scaler=...)``, the Python composition of the blocks).
     """
     law = get_law(method)
+    if law.code is None and law.block is not None and law.block.cascade_code is not None:
+        return int(law.block.cascade_code)
     if law.code is None:
         raise ValidationError(
             f"method = {law.name!r} is a user-registered law, which the compiled cascade cannot run: "
@@ -82,11 +88,29 @@ def method_code(method: Any) -> int:
 
 
 def scaler_state(code: int, limits: ScalingLimits, bumpless: bool) -> ScalerState:
-    """The compiled cascade's scaling record: the law's code (`method_code`), a copy of the packed
-    limits (`ScalingLimits.packed`; `CascadeController.set_limits` writes into it) and a zero memory
-    (spec §5)."""
+    """The compiled cascade's scaling record: the law's code (`method_code`), copies of the packed
+    limits (`ScalingLimits.packed`, and `jerk_packed` for "I-jerk"; `CascadeController.set_limits`
+    writes into them) and a zero memory (spec §5).
+
+    Raises
+    ------
+    velscale.errors.ValidationError
+        "I-jerk" with limits it cannot use (no ``j_max``, or issue 8's fields; `jerk_limits`).
+    """
     packed = np.array(limits.packed, dtype=np.float64, order="C")
-    return ScalerState(int(code), bool(bumpless), packed, np.zeros(4), np.zeros(1))
+    jerk = np.array(jerk_limits(code, limits), dtype=np.float64, order="C")
+    return ScalerState(
+        int(code), bool(bumpless), packed, np.zeros(4), np.zeros(1), np.zeros(4), jerk
+    )
+
+
+def jerk_limits(code: int, limits: ScalingLimits) -> FloatArray:
+    """The (3, 4) ``ScalerState.jerk_limits`` of `limits`: for "I-jerk" its checked
+    `ScalingLimits.jerk_packed` (`velscale.scaling._jerk_support.block_limits`), zeros for the
+    other laws (which do not read it)."""
+    if code == JERK_CODE:
+        return block_limits(limits)
+    return np.zeros((3, 4))
 
 
 def _limits_of(box: dict[str, Any], limits: ScalingLimits | None) -> ScalingLimits:
@@ -130,9 +154,11 @@ class CascadeController:
     nu_max, a_max : float or array_like, shape (4,), keyword only
         Limits ν_im (m/s, rad/s ×3) and a_im (m/s², rad/s² ×3) of the reduced axes [u, p, q, r]
         (paper eq. 9-10); default 1 (paper §4). Not together with `limits`.
-    method : {"I", "II", "saturation", "none"}
-        Scaling law (spec §5): a built-in law of `velscale.scaling.get_law` (a user-registered law
-        runs through ``step(..., scaler=...)``).
+    method : {"I", "II", "saturation", "none", "I-jerk"}
+        Scaling law (spec §5): a built-in law of `velscale.scaling.get_law`, or "I-jerk" (issue 11;
+        needs ``limits`` with ``j_max``; memory (ν̄_s, a_s), a_s = 0 at T_start, see
+        `velscale.control._kernels.start_scaler`). A user-registered law runs through
+        ``step(..., scaler=...)``.
     dt : float
         Nominal sampling period τ_s, s (the interval of the very first sample). ESO check:
         ω_o τ_s < 2 required, > 0.35 a warning; measured intervals are checked against 2 only. The
@@ -273,12 +299,19 @@ class CascadeController:
         Used from the next sample on, by the compiled step and by ``step(scaler=...)``'s start-up
         box alike. From a previous output outside the new box the law ramps toward it at the rate
         limits, as `velscale.scaling.VelocityScaler.set_limits` does (the same kernels,
-        `velscale.scaling._kernels._into_box`).
+        `velscale.scaling._kernels._into_box`). For "I-jerk" the limits need ``j_max`` and the
+        memory (ν̄_s, a_s) must satisfy them (`velscale.scaling.jerk.check_memory`), as in
+        `VelocityScaler.set_limits`; otherwise nothing changes and the error says why.
         """
         if not isinstance(limits, ScalingLimits):
             raise ValidationError(f"limits must be a ScalingLimits, got {type(limits).__name__}")
+        sc = self._scaler
+        jerk = jerk_limits(sc.code, limits)
+        if sc.code == JERK_CODE:  # as `VelocityScaler.set_limits`: the memory must suit them
+            check_memory(limits, sc.memory, sc.rate, ("nubar_s", "rate_s"))
         self._limits = limits
-        self._scaler.limits[:] = limits.packed  # the compiled record keeps its (writable) array
+        sc.limits[:] = limits.packed  # the compiled record keeps its (writable) arrays
+        sc.jerk_limits[:] = jerk
 
     @property
     def outputs(self) -> CascadeBuffers:
@@ -295,6 +328,7 @@ class CascadeController:
         self._vfo.reset(self._t0, e)
         self._adr.reset(self._t0, e)
         self._scaler.memory[:] = 0.0
+        self._scaler.rate[:] = 0.0
         self._scaler.started[0] = 0.0
         self._state.work[:] = 0.0
         for buf in self._bufs:

@@ -296,6 +296,31 @@ def _block_step(lim3, state, c, t, hold, out):  # type: ignore[no-untyped-def]
     return STATUS_OK, s_v, s_a, amp, rate, dt
 
 
+# ---------------------------------------------------------------------------------------------------
+# The scale stage of the compiled cascade (`velscale.control._kernels.scale`).
+# ---------------------------------------------------------------------------------------------------
+
+#: The code of "I-jerk" in the compiled cascade's `ScalerState.code` (the registry's
+#: `LawBlock.cascade_code`); distinct from every code of `velscale.scaling._kernels.BUILTIN_CODES`.
+CASCADE_CODE = 64
+
+
+@njit(error_model="numpy")
+def cascade_scale(lim3, nu_mem, rate_mem, c, dt, out):  # type: ignore[no-untyped-def]
+    """The cascade's scale stage for "I-jerk": `jerk_row` on the memory (ν̄_s, a_s) = (`nu_mem`,
+    `rate_mem`), both (4,) and advanced in place; ν̄_s(t) into `out`. Returns ``(s_v, s_a, amp,
+    rate)``. `lim3` is `ScalingLimits.jerk_packed`; dt is not checked (the cascade's interval).
+
+    The new rate is written over the old one: `jerk_row` reads all of a_s(t − τ_s) in (J2) before
+    its per-axis loop, which reads a_is(t − τ_s) before it writes a_is(t), so the result is that of
+    separate arrays (`_block_step`), bit for bit. Not inlined: the other laws' path stays small.
+    """
+    s_v, s_a, amp, rate = jerk_row(c, nu_mem, rate_mem, kernel_limits(lim3), dt, out, rate_mem)
+    for i in range(4):
+        nu_mem[i] = out[i]
+    return s_v, s_a, amp, rate
+
+
 @njit(error_model="numpy")
 def block_step(law, lim3, state, c, t, hold, out):  # type: ignore[no-untyped-def]
     """`_block_step` with the argument list of `velscale.scaling._entries.scaler_step` (`law` is

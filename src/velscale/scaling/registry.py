@@ -20,8 +20,8 @@ the row signature above, ``("nu_s", "a_s")`` for "I-jerk", which also keeps the 
 (issue 11). The block's state vector is [t_prev, *fields] (``1 + 4 len(memory_fields)`` floats). A
 law whose memory is more than ν̄_s cannot use the common row signature: it brings its own compiled
 block entries (`LawBlock`) and is not available through the pure `scale_law` (it has its own pure
-form, e.g. `velscale.scaling.jerk.scale_jerk`). Such a law has no `code`: the compiled cascade's
-`apply_law` does not know it.
+form, e.g. `velscale.scaling.jerk.scale_jerk`). Such a law has no `code` (`apply_law` does not know
+it); the compiled cascade runs it when its block has a `LawBlock.cascade_code` ("I-jerk").
 """
 
 from __future__ import annotations
@@ -63,6 +63,10 @@ class LawBlock(NamedTuple):
         ``dt_message(label, dt, scaling_limits) -> str | None``: the interval rule's message.
     pure : str
         The law's own pure form (``scale_law`` cannot take the memory), for messages.
+    cascade_code : int or None
+        The law's code in the compiled cascade's scale stage (`velscale.control._kernels.scale`,
+        which then keeps the memory and reads ``limits(scaling_limits)``); None: the cascade
+        cannot run the law.
     """
 
     step: Any
@@ -71,6 +75,7 @@ class LawBlock(NamedTuple):
     check_memory: Callable[..., None]
     dt_message: Callable[[str, float, Any], str | None]
     pure: str
+    cascade_code: int | None = None
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -274,6 +279,7 @@ _add(
             check_memory=JS.check_memory,
             dt_message=JS.dt_message,
             pure="velscale.scaling.scale_jerk",
+            cascade_code=JK.CASCADE_CODE,
         ),
     )
 )

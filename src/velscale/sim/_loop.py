@@ -123,6 +123,7 @@ _DEPENDENCIES = (
     "velscale.control._records",
     "velscale.vehicle._kernels",
     "velscale.scaling._kernels",
+    "velscale.scaling._jerk",
     "velscale._jit",
 )
 
