@@ -159,7 +159,14 @@ def test_experiment_command_compare_writes_files(tmp_path, capsys) -> None:  # t
     out = tmp_path / "exp"
     assert main(["experiment", "--compare", "--t-end", "10", "--out", str(out), "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
-    assert set(data["methods"]) == {"I", "II", "saturation"}
+    assert set(data["methods"]) == {"I", "II", "saturation", "I-jerk"}
+    rows = data["against_I"]["laws"]  # issue 11: each law against method I
+    assert set(rows) == {"I", "II", "saturation", "I-jerk"}
+    assert rows["I"]["J_p_ratio"] == 1.0
+    assert rows["I"]["hf_rms_tau_ratio"] == [1.0, 1.0, 1.0]
+    # with the paper's noise the jerk bound removes most of the commanded rates' HF content
+    assert rows["I-jerk"]["hf_rms_rate_ratio_mean"] < 0.5
+    assert rows["saturation"]["hf_rms_rate_ratio_mean"] > 1.0
     rec = data["methods"]["I"]
     assert {"ramp_slope", "time_at_limit", "max_rate", "hf_rms_nu_s", "hf_rms_tau", "J_p", "J_o",
             "J_tau", "max_abs_tau_u"} <= set(rec)  # fmt: skip

@@ -153,3 +153,38 @@ def test_set_limits_refuses_a_memory_the_new_limits_reject() -> None:
     with pytest.raises(ValidationError, match=r"rate_s\[0\] = .* must lie in"):
         ctrl.set_limits(small)
     np.testing.assert_array_equal(sc.jerk_limits, before)
+
+
+def test_paper_scenarios_give_i_jerk_a_jerk_bound_of_omega_c_times_a_max() -> None:
+    sc = paper_experiment("jerk")
+    assert sc.method == "I-jerk"
+    np.testing.assert_array_equal(sc.limits.j_max, sc.adr_gains.omega_c * sc.limits.a_max)
+    sim = paper_simulation("I-jerk")
+    np.testing.assert_array_equal(sim.limits.j_max, sim.adr_gains.omega_c * sim.limits.a_max)
+    assert paper_experiment("I").limits.j_max is None  # the other laws' limits are the paper's
+
+
+def test_scenario_with_i_jerk_needs_j_max_and_round_trips_it() -> None:
+    from velscale.sim import Scenario
+
+    sc = paper_experiment("I-jerk", t_end=8.0)
+    back = Scenario.from_dict(sc.to_dict())
+    np.testing.assert_array_equal(back.limits.j_max, sc.limits.j_max)
+    assert back.method == "I-jerk"
+    with pytest.raises(ValidationError, match=r"method = 'I-jerk' needs a jerk bound"):
+        sc.replace(limits=ScalingLimits(sc.limits.nu_max, sc.limits.a_max))
+    with pytest.raises(ValidationError, match=r"method = 'I-jerk' needs a jerk bound"):
+        sc.replace(limit_schedule=[(6.0, ScalingLimits(sc.limits.nu_max, sc.limits.a_max))])
+
+
+def test_experiment_rates_of_i_jerk_respect_the_jerk_bound() -> None:
+    from velscale.cli.experiment_cmds import start_memory
+
+    sc = paper_experiment("I-jerk", t_end=15.0)
+    r = simulate(sc)
+    k0 = int(np.argmax(r.t >= sc.t_start))
+    prev = np.vstack([start_memory(r), r.nubar_s[k0:-1]])
+    rate = np.vstack([np.zeros(4), (r.nubar_s[k0:] - prev) / r.dt[k0:, None]])  # a_s = 0 at start
+    jerk = np.abs(np.diff(rate, axis=0))
+    assert np.all(jerk <= sc.limits.j_max * r.dt[k0:, None] * (1 + 1e-9) + 1e-15)
+    assert np.all(np.abs(rate) <= sc.limits.a_max * (1 + 1e-9))

@@ -5,8 +5,9 @@ AIRSHIP, motion-capture noise and sampling jitter unless ``--no-noise``) and wri
 ``--out DIR``: ``experiment_<method>.npz``, a Fig. 6-like ``experiment_<method>.png`` and
 ``experiment.json`` with, per method, the features of `velscale.analysis.experiment_summary` (ramp
 slope of u_s, time at ν_1m, max |Δν_is/τ_s| per axis, high-frequency RMS of ν_s and τ, max |τ_u|) and
-J_p, J_o, J_τ over [T_start, t_end]. ``--compare`` runs I, II and saturation and adds one comparison
-figure.
+J_p, J_o, J_τ over [T_start, t_end]. ``--compare`` runs I, II, saturation and the jerk-limited "I-jerk"
+(issue 11; j_max = ω_c a_max, `velscale.sim.paper.paper_limits`), adds one comparison figure and a table of each law against
+method I (`compare_to_method_one`): J_p and the high-frequency RMS of τ and of the commanded rates.
 
 ``table3`` measures the achievable control-loop frequency (paper Table 3): the whole controller step
 (VFO + scaling + ADR, `velscale.control.CascadeController.step`) back to back on one vehicle, the
@@ -33,14 +34,16 @@ from velscale.cli._args import out_dir
 from velscale.cli.simulation_cmds import _run, _write_json
 from velscale.errors import DivergenceError, ValidationError
 from velscale.realtime import LoopReport, StepTiming, run_fixed_rate, time_interleaved
-from velscale.scaling import canonical_method
+from velscale.scaling import canonical_method, get_law
 
 #: The paper's Table 3: loop frequency f (Hz) and std of the sampling time σ_s (s).
 PAPER_TABLE3: dict[str, dict[str, float]] = {
     "I": {"f_hz": 164.52, "sigma_s": 0.0003},
     "II": {"f_hz": 84.57, "sigma_s": 0.0023},
 }
-EXPERIMENT_METHODS = ("I", "II", "saturation")
+EXPERIMENT_METHODS = ("I", "II", "saturation", "I-jerk")
+#: The actuated axes of τ on the airship (surge X, moments M, N; no sway force, roll passive).
+TAU_ACTUATED = (0, 4, 5)
 #: Table 3's variants. "I-blocks" is method I through the same composition of the public blocks as
 #: "II-qp" (a hooked scaler, `CascadeController.step(scaler=...)`), so II-qp / I-blocks is the cost of
 #: the QP alone; I and II run the compiled sample.
@@ -58,11 +61,11 @@ def register(subparsers: Any) -> None:
             "time at the speed limit, max velocity rates, noise RMS, J_p/J_o/J_tau, max |tau_u|)."
         ),
     )
-    p.add_argument("--method", default="I", help="scaling method: I, II, saturation, none")
+    p.add_argument("--method", default="I", help="scaling method: I, II, saturation, none, I-jerk")
     p.add_argument(
         "--compare",
         action="store_true",
-        help="run I, II and saturation and write one comparison figure",
+        help="run I, II, saturation and I-jerk, write one comparison figure and a table against I",
     )
     p.add_argument("--out", type=out_dir, required=True, metavar="DIR", help="output folder")
     p.add_argument(
@@ -121,12 +124,12 @@ def register(subparsers: Any) -> None:
 def start_memory(result: Any) -> Any:
     """The scaler's previous output at the first active sample of `result` (spec §3).
 
-    clip(ν̂ reduced, D_ν) for a bumpless start of a method with memory (I, II); otherwise 0 (a zero
-    start, or saturation / none, whose last applied command before T_start was 0).
+    clip(ν̂ reduced, D_ν) for a bumpless start of a method with memory (I, II, I-jerk); otherwise 0
+    (a zero start, or saturation / none, whose last applied command before T_start was 0).
     """
     sc = result.scenario
     active = np.flatnonzero(result.t >= sc.t_start)
-    if not (sc.bumpless and sc.method in ("I", "II")) or active.size == 0:
+    if not (sc.bumpless and get_law(sc.method).memory) or active.size == 0:
         return np.zeros(4)
     nu_hat = result.nu_hat[active[0], [0, 3, 4, 5]]
     return np.clip(nu_hat, -sc.limits.nu_max, sc.limits.nu_max)
@@ -159,6 +162,67 @@ def experiment_record(result: Any, wall_s: float) -> dict[str, Any]:
         }
     )
     return rec
+
+
+def _hf_rms(t: Any, x: Any, window: float) -> Any:
+    """RMS per column of x minus its centred moving average over `window` s (the definition of
+    `velscale.analysis.experiment_summary`'s ``hf_rms_tau``)."""
+    from velscale.analysis import moving_average
+
+    n = max(round(window / float(np.median(np.diff(t)))), 1)
+    return np.sqrt(np.mean((x - moving_average(x, n)) ** 2, axis=0))
+
+
+def compare_to_method_one(results: dict[str, Any], hf_window: float = 0.5) -> dict[str, Any]:
+    """Each law of `results` against method I over [T_start, t_end] (issue 11).
+
+    Per law: J_p (eq. 29); the high-frequency RMS of τ on the actuated axes X, M, N and of the
+    commanded rates a_s,k = (ν̄_s,k − ν̄_s,k−1)/τ_s,k (the first from the scaler's memory at T_start,
+    `start_memory`) on u, p, q, r; HF = the signal minus its centred moving average over
+    `hf_window` s, as ``hf_rms_tau`` of `velscale.analysis.experiment_summary`. Ratios to method I
+    are per axis and their mean. Empty without a method-I run.
+    """
+    if "I" not in results:
+        return {}
+    rows: dict[str, Any] = {}
+    for name, r in results.items():
+        sc = r.scenario
+        k0 = int(np.argmax(r.t >= sc.t_start))
+        t = r.t[k0:]
+        prev = np.vstack([start_memory(r), r.nubar_s[k0:-1]])
+        rate = (r.nubar_s[k0:] - prev) / r.dt[k0:, None]
+        rows[name] = {
+            "J_p": r.metrics(sc.t_start, float(r.t[-1])).J_p,
+            "hf_rms_tau": _hf_rms(t, r.tau[k0:][:, TAU_ACTUATED], hf_window).tolist(),
+            "hf_rms_rate": _hf_rms(t, rate, hf_window).tolist(),
+        }
+    base = rows["I"]
+    for row in rows.values():
+        row["J_p_ratio"] = row["J_p"] / base["J_p"]
+        for key in ("hf_rms_tau", "hf_rms_rate"):
+            ratios = np.divide(row[key], base[key])
+            row[key + "_ratio"] = ratios.tolist()
+            row[key + "_ratio_mean"] = float(np.mean(ratios))
+    return {"hf_window_s": hf_window, "tau_axes": ["X", "M", "N"], "laws": rows}
+
+
+def format_comparison(comparison: dict[str, Any]) -> str:
+    """A markdown table of `compare_to_method_one`."""
+    lines = [
+        f"Against method I (HF = residual of a {comparison['hf_window_s']:g}-s moving average, RMS "
+        "over [T_start, t_end])",
+        "| method | J_p [m] | J_p / I | HF RMS τ X, M, N | HF τ / I (mean) | "
+        "HF RMS a_s u, p, q, r | HF a_s / I (mean) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name, r in comparison["laws"].items():
+        tau = ", ".join(f"{v:.3g}" for v in r["hf_rms_tau"])
+        rate = ", ".join(f"{v:.3g}" for v in r["hf_rms_rate"])
+        lines.append(
+            f"| {name} | {r['J_p']:.4f} | {r['J_p_ratio']:.3f} | {tau} | "
+            f"{r['hf_rms_tau_ratio_mean']:.3f} | {rate} | {r['hf_rms_rate_ratio_mean']:.3f} |"
+        )
+    return "\n".join(lines)
 
 
 def _cmd_experiment(args: argparse.Namespace) -> int:
@@ -202,11 +266,14 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
             out / "experiment_comparison.png",
             title="Airship experiment (simulated): scaling methods compared",
         )
+        summary["against_I"] = compare_to_method_one(results)
     _write_json(out / "experiment.json", summary)
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
         print(format_experiment(summary))
+        if summary.get("against_I"):
+            print(format_comparison(summary["against_I"]))
         print(f"written to {out}/")
     return 0
 

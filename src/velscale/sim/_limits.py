@@ -31,6 +31,8 @@ def limits_dict(
             out["a_decel"] = lim.a_decel.tolist()
         if lim.deadband.any():
             out["deadband"] = lim.deadband.tolist()
+        if lim.j_max is not None:  # the jerk bound of "I-jerk" (issue 11)
+            out["j_max"] = lim.j_max.tolist()
         return out
 
     out = table(limits)

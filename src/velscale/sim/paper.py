@@ -16,6 +16,7 @@ import numpy as np
 
 from velscale.control.gains import ADR_AIRSHIP, ADR_SIM, VFO_AIRSHIP, VFO_SIM
 from velscale.scaling.limits import ScalingLimits
+from velscale.scaling.registry import canonical_method
 from velscale.sim.scenario import MeasurementNoise, SamplingJitter, Scenario
 from velscale.sim.trajectories import ExperimentTrajectory, SimulationTrajectory
 from velscale.vehicle import AIRSHIP, SIM
@@ -111,6 +112,17 @@ def table1_fit_scenario(method: str = "I", **params: Any) -> Scenario:
     )
 
 
+def paper_limits(nu_max: Any, a_max: Any, method: str, omega_c: float) -> ScalingLimits:
+    """The paper's limits ν_im, a_im (eq. 9-10); for "I-jerk" (issue 11, not in the paper) also the
+    jerk bound j_im = ω_c a_im [this project's choice]: the rate then ramps to a_im in 1/ω_c, the
+    time constant of the ADR loop (ω_c its controller bandwidth, rad/s), which follows a change of
+    the commanded acceleration on about that scale; faster changes it cannot follow anyway. Chosen
+    from the loop, not from the experiment's figures (override with ``limits=``)."""
+    if canonical_method(method) != "I-jerk":
+        return ScalingLimits(nu_max=nu_max, a_max=a_max)
+    return ScalingLimits(nu_max=nu_max, a_max=a_max, j_max=omega_c * np.asarray(a_max))
+
+
 def paper_simulation(method: str = "I", *, setup: str = "spec", **overrides: Any) -> Scenario:
     """The paper's simulation study (§4, Table 1, Fig. 4) with the settings of spec §9.
 
@@ -124,8 +136,8 @@ def paper_simulation(method: str = "I", *, setup: str = "spec", **overrides: Any
 
     Parameters
     ----------
-    method : {"I", "II", "saturation", "none"}
-        Scaling method.
+    method : {"I", "II", "saturation", "none", "I-jerk"}
+        Scaling method ("I-jerk": j_max of `paper_limits`).
     setup : {"spec", "table1-fit"}
         Spec §9's settings (default) or the inferred Table 1 fit.
     **overrides
@@ -149,7 +161,7 @@ def paper_simulation(method: str = "I", *, setup: str = "spec", **overrides: Any
     sc = Scenario(
         name="paper-simulation",
         vehicle=SIM,
-        limits=ScalingLimits(nu_max=np.full(4, 1.0), a_max=np.full(4, 1.0)),
+        limits=paper_limits(np.full(4, 1.0), np.full(4, 1.0), method, ADR_SIM.omega_c),
         trajectory=SimulationTrajectory(),
         method=method,
         vfo_gains=VFO_SIM,
@@ -179,8 +191,8 @@ def paper_experiment(
 
     Parameters
     ----------
-    method : {"I", "II", "saturation", "none"}
-        Scaling method.
+    method : {"I", "II", "saturation", "none", "I-jerk"}
+        Scaling method ("I-jerk": j_max of `paper_limits`).
     noise : bool
         Measurement noise and sampling jitter on (True) or both off.
     seed : int
@@ -197,8 +209,11 @@ def paper_experiment(
     sc = Scenario(
         name="paper-experiment",
         vehicle=AIRSHIP,
-        limits=ScalingLimits(
-            nu_max=np.array([0.25, 0.2, 0.2, 0.2]), a_max=np.array([0.1, 0.4, 0.4, 0.4])
+        limits=paper_limits(
+            np.array([0.25, 0.2, 0.2, 0.2]),
+            np.array([0.1, 0.4, 0.4, 0.4]),
+            method,
+            ADR_AIRSHIP.omega_c,
         ),
         trajectory=ExperimentTrajectory(),
         method=method,

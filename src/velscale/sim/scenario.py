@@ -28,7 +28,7 @@ from velscale._validate import finite_array, positive_int, readonly
 from velscale.control.gains import ADR_SIM, VFO_SIM, ADRGains, VFOGains
 from velscale.errors import ValidationError
 from velscale.scaling.limits import ScalingLimits
-from velscale.scaling.registry import canonical_method, law_names
+from velscale.scaling.registry import canonical_method, get_law, law_names
 from velscale.sim._config import number
 from velscale.sim._limits import check_schedule, limits_dict
 from velscale.sim.trajectories import (
@@ -192,8 +192,9 @@ class Scenario:
         (`velscale.scaling.VelocityScaler.set_limits`). Default: none.
     trajectory : Trajectory
         Reference position p_d(t) with analytic derivatives (eq. 24, eq. 32).
-    method : {"I", "II", "saturation", "none"}
-        Scaling method (spec §5); aliases such as "sat" or "1" are accepted.
+    method : {"I", "II", "saturation", "none", "I-jerk"}
+        Scaling method (spec §5); aliases such as "sat" or "1" are accepted. "I-jerk" (issue 11)
+        needs ``j_max`` in `limits` (and in every schedule entry).
     vfo_gains : velscale.control.gains.VFOGains
         VFO gains k_p, k_a, k_φ and guards θ_max, ε_h (spec §4.5-4.6).
     adr_gains : velscale.control.gains.ADRGains
@@ -331,6 +332,10 @@ class Scenario:
         s(self, "bumpless", bool(self.bumpless))
         s(self, "name", _check_name(self.name))
         s(self, "limit_schedule", check_schedule(self.limit_schedule, t_end))
+        block = get_law(self.method).block  # "I-jerk": its limits need j_max (issue 11)
+        if block is not None:
+            for lim in (self.limits, *(entry for _, entry in self.limit_schedule)):
+                block.limits(lim)
 
     # ------------------------------------------------------------------ helpers
     def replace(self, **changes: Any) -> Scenario:
@@ -389,7 +394,7 @@ class Scenario:
                                        # Without base, vehicle.preset or all vehicle parameters,
                                        # limits and trajectory are required.
             name = "my-run"
-            method = "I"               # "I", "II", "saturation", "none"
+            method = "I"               # "I", "II", "saturation", "none", "I-jerk" (needs j_max)
             seed = 0
             [vehicle]       preset = "SIM" | "AIRSHIP", then RigidBody parameters to override:
                             m, I_b, M_A, d_l, d_q, B_f, BG, S_act, g
