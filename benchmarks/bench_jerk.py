@@ -1,8 +1,8 @@
 """Benchmark of the jerk-limited law "I-jerk" (issue 11), side by side with method I and Ruckig.
 
 1. Per call (seeded samples, each call timed on its own, contenders interleaved in ten rounds, as in
-   `bench_scaling.py`): `VelocityScaler.step` with method "I-jerk" (the registered law) and the
-   standalone `JerkScaler.step` against `VelocityScaler.step` (method I), `scale_jerk`
+   `bench_scaling.py`): `VelocityScaler.step` with method "I-jerk" (the registered law, the one
+   block of the law) against `VelocityScaler.step` (method I), `scale_jerk`
    against `scale_method_one`, and Ruckig's velocity-interface `update` with the same jerk limits for
    context. Target: a step ≤ 2× method I's step.
 2. Time to reach a constant target from rest: seeded random limits and targets, the block sampled at
@@ -26,7 +26,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_scaling import machine, timed_interleaved
 from velscale.scaling import ScalingLimits, VelocityScaler, scale_method_one
-from velscale.scaling.jerk import JerkLimits, JerkScaler, scale_jerk
+from velscale.scaling.jerk import JerkLimits, scale_jerk
 
 LIMITS = JerkLimits(nu_max=[1.0, 0.5, 0.5, 0.5], a_max=[1.0, 2.0, 2.0, 2.0], j_max=20.0)
 REACHED = 1e-6
@@ -52,7 +52,6 @@ def per_call(n: int) -> dict[str, dict[str, float]]:
     lim1 = ScalingLimits(LIMITS.nu_max, LIMITS.a_max)
     dts = [float(d) for d in dt]
     b1 = VelocityScaler(lim1, "I")
-    bj = JerkScaler(LIMITS)
     bv = VelocityScaler(ScalingLimits(LIMITS.nu_max, LIMITS.a_max, j_max=LIMITS.j_max), "I-jerk")
     cases: dict[str, Any] = {
         "VelocityScaler.step, method I": (lambda k: b1.step(t[k], c[k]), lambda: b1.reset(0.0)),
@@ -60,7 +59,6 @@ def per_call(n: int) -> dict[str, dict[str, float]]:
             lambda k: bv.step(t[k], c[k]),
             lambda: bv.reset(0.0),
         ),
-        "JerkScaler.step (I-jerk)": (lambda k: bj.step(t[k], c[k]), lambda: bj.reset(0.0)),
         "scale_method_one (pure law)": (
             lambda k: scale_method_one(c[k], prev[k], lim1, dts[k]),
             None,
@@ -130,9 +128,16 @@ def phase_optimum(nu0: Any, target: Any, lim: JerkLimits) -> float:
     return 1.0 / a + a / j if a * a / j <= 1.0 else 2.0 * float(np.sqrt(1.0 / j))
 
 
+def jerk_block(lim: JerkLimits, nu0: Any) -> VelocityScaler:
+    """The block of "I-jerk" on `lim`, from rest at `nu0`."""
+    return VelocityScaler(
+        ScalingLimits(lim.nu_max, lim.a_max, j_max=lim.j_max), "I-jerk", nubar_s0=nu0
+    )
+
+
 def our_time(nu0: Any, target: Any, lim: JerkLimits, dts: Any) -> float:
     t = np.cumsum(dts)
-    r = JerkScaler(lim, nubar_s0=nu0).run(t, np.tile(target, (len(t), 1)))
+    r = jerk_block(lim, nu0).run(t, np.tile(target, (len(t), 1)))
     err = np.max(np.abs(r.nu_s - target) / lim.nu_max, axis=1)
     hit = np.flatnonzero(err <= REACHED)
     return float(t[hit[0]]) if hit.size else float("inf")
@@ -213,11 +218,12 @@ def draw_figure(path: str) -> None:
     with style():
         fig, ax = figure(3, 2, width=7.2, height=6.0)
         for col, (title, nu0, target) in enumerate(cases):
-            vj = JerkScaler(lim, nubar_s0=nu0).run(t, np.tile(target, (n, 1)))
+            vj = jerk_block(lim, nu0).run(t, np.tile(target, (n, 1))).nu_s
+            aj = np.diff(np.vstack([nu0, vj]), axis=0) / dt
             b1 = VelocityScaler(lim1, "I", nubar_s0=nu0)
             v1 = b1.run(t, np.tile(target, (n, 1))).nu_s
             a1 = np.diff(np.vstack([nu0, v1]), axis=0) / dt
-            curves = [("method I", v1, a1, "-."), ("I-jerk", vj.nu_s, vj.a_s, "-")]
+            curves = [("method I", v1, a1, "-."), ("I-jerk", vj, aj, "-")]
             if ruckig is not None:
                 vr, ar = ruckig_samples(ruckig, nu0, target, lim, t)
                 curves.append(("Ruckig (Phase requested)", vr, ar, ":"))
@@ -271,7 +277,6 @@ def main(argv: list[str] | None = None) -> int:
             f"{st['p99']:.2f} | {st['max']:.1f} | {st['median'] / base:.2f} |"
         )
     step_ratio = stats["VelocityScaler.step, method I-jerk"]["median"] / base
-    standalone = stats["JerkScaler.step (I-jerk)"]["median"] / base
     law_ratio = stats["scale_jerk (pure law, rest memory)"]["median"] / base_law
 
     print("\n### time to reach a constant target (sampled at 1 ms; jitter = ±dt fraction)\n")
@@ -298,8 +303,6 @@ def main(argv: list[str] | None = None) -> int:
     print("\n### targets (issue 11)\n")
     checks = [
         ("VelocityScaler.step I-jerk ≤ 2× method I", step_ratio <= 2.0, f"{step_ratio:.2f}×"),
-        ("JerkScaler.step ≤ 2× VelocityScaler.step (method I)", standalone <= 2.0,
-         f"{standalone:.2f}×"),
         ("scale_jerk ≤ 2× scale_method_one (pure laws)", law_ratio <= 2.0, f"{law_ratio:.2f}×"),
         ("time to target ≤ 1.1× Ruckig phase-synchronised (worst case)",
          0.0 < worst_phase <= 1.1, f"{worst_phase:.4f}×"),

@@ -54,7 +54,8 @@ class Worker:
         )  # fmt: skip
 
     def times(self, method: str, n: int) -> list[float]:
-        assert self.proc.stdin is not None and self.proc.stdout is not None
+        assert self.proc.stdin is not None
+        assert self.proc.stdout is not None
         self.proc.stdin.write(f"{method} {n}\n")
         self.proc.stdin.flush()
         return [float(v) for v in self.proc.stdout.readline().split()]

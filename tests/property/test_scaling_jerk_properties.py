@@ -11,7 +11,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from velscale.scaling.jerk import JerkLimits, JerkScaler, scale_jerk
+from velscale.scaling import ScalingLimits, VelocityScaler
+from velscale.scaling.jerk import JerkLimits, scale_jerk
 
 REL = 1e-9
 PROFILE = settings(max_examples=200, deadline=None, derandomize=True)
@@ -67,11 +68,17 @@ def sequences(draw, constant_from=None):  # type: ignore[no-untyped-def]
 
 
 def _run(lim, nu0, a0, t, c):  # type: ignore[no-untyped-def]
-    block = JerkScaler(lim, nubar_s0=nu0, rate0=a0)
-    r = block.run(t, c)
-    nu = np.vstack([nu0, r.nu_s])
-    a = np.vstack([a0, r.a_s])
-    return r, nu, a
+    """The block `VelocityScaler(method="I-jerk")` from the memory (nu0, a0) over (t, c): its
+    `run` record, and ν̄_s, a_s with the memory's rows first (a_s read after each `step` of a twin
+    block; `run` and `step` are the same kernel, `tests/unit/test_scaling_jerk_registered.py`)."""
+    lim_s = ScalingLimits(lim.nu_max, lim.a_max, j_max=lim.j_max)
+    r = VelocityScaler(lim_s, "I-jerk", nubar_s0=nu0, rate0=a0).run(t, c)
+    twin = VelocityScaler(lim_s, "I-jerk", nubar_s0=nu0, rate0=a0)
+    a = [a0]
+    for tk, ck in zip(t, c, strict=True):
+        twin.step(float(tk), np.ascontiguousarray(ck))
+        a.append(twin.rate_s)
+    return r, np.vstack([nu0, r.nu_s]), np.array(a)
 
 
 @PROFILE
@@ -180,11 +187,11 @@ def test_batch_equals_rows_and_block_equals_law(case) -> None:  # type: ignore[n
     dts = r.dt
     batch = scale_jerk(c, nu[:-1], a[:-1], lim, dts)  # the law on the block's own memory
     assert np.array_equal(batch.nu_s, r.nu_s)
-    assert np.array_equal(batch.a_s, r.a_s)
+    assert np.array_equal(batch.a_s, a[1:])
     assert np.array_equal(batch.s_a, r.s_a)
     for k in (0, len(t) - 1):
         row = scale_jerk(c[k], nu[k], a[k], lim, float(dts[k]))
         assert np.array_equal(row.nu_s, r.nu_s[k])
-        assert np.array_equal(row.a_s, r.a_s[k])
+        assert np.array_equal(row.a_s, a[k + 1])
         assert row.amp_mask == r.amp_mask[k]
         assert row.rate_mask == r.rate_mask[k]

@@ -15,7 +15,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from velscale.scaling.jerk import JerkLimits, JerkScaler
+from velscale.scaling import ScalingLimits, VelocityScaler
+from velscale.scaling.jerk import JerkLimits
 
 ruckig = pytest.importorskip("ruckig")
 
@@ -50,7 +51,8 @@ def ruckig_profile(nu0, target, lim):  # type: ignore[no-untyped-def]
 
 def velscale_time(nu0, target, lim, dts):  # type: ignore[no-untyped-def]
     """Time of the first sample at which the block has reached `target` from rest at `nu0`."""
-    block = JerkScaler(lim, nubar_s0=nu0)
+    block = VelocityScaler(ScalingLimits(lim.nu_max, lim.a_max, j_max=lim.j_max), "I-jerk",
+                           nubar_s0=nu0)  # fmt: skip
     t = np.cumsum(dts)
     r = block.run(t, np.tile(target, (len(t), 1)))
     err = np.max(np.abs(r.nu_s - target) / lim.nu_max, axis=1)

@@ -8,18 +8,32 @@ import numpy as np
 import pytest
 
 from velscale.errors import ValidationError
-from velscale.scaling import ScalingLimits, scale_method_one
-from velscale.scaling._jerk import brake_rate, jerk_row_memory
-from velscale.scaling.jerk import JerkLimits, JerkScaler, scale_jerk
+from velscale.scaling import ScalingLimits, VelocityScaler, scale_method_one
+from velscale.scaling._jerk import brake_rate
+from velscale.scaling.jerk import JerkLimits, JerkStep, scale_jerk
 
 LIM = JerkLimits(nu_max=[1.0, 0.5, 0.5, 0.5], a_max=[1.0, 2.0, 2.0, 2.0], j_max=10.0)
 U = np.array([1.0, 0.0, 0.0, 0.0])
 
 
+def _block(lim, **kw):  # type: ignore[no-untyped-def]
+    """The block of the law: `VelocityScaler(method="I-jerk")` on the limits of `lim`."""
+    return VelocityScaler(ScalingLimits(lim.nu_max, lim.a_max, j_max=lim.j_max), "I-jerk", **kw)
+
+
+def _steps(block, t, c):  # type: ignore[no-untyped-def]
+    """`block.step` over the samples (t, c), stacked, with the rate memory a_s after each."""
+    s, a = [], []
+    for tk, ck in zip(t, c, strict=True):
+        s.append(block.step(float(tk), np.ascontiguousarray(ck, dtype=float)))
+        a.append(block.rate_s)
+    col = [np.array([getattr(x, f) for x in s]) for f in ("s_v", "s_a", "amp_mask", "rate_mask")]
+    return JerkStep(np.array([x.nu_s for x in s]), np.array(a), *col, np.array([x.dt for x in s]))
+
+
 def _run(lim, c, dt, n, nu0=None, a0=None):  # type: ignore[no-untyped-def]
-    block = JerkScaler(lim, nubar_s0=nu0, rate0=a0)
     t = np.cumsum(np.full(n, dt))
-    return block.run(t, np.tile(c, (n, 1)))
+    return _steps(_block(lim, nubar_s0=nu0, rate0=a0), t, np.tile(c, (n, 1)))
 
 
 # ------------------------------------------------------------------------------------------------
@@ -123,8 +137,7 @@ def test_control_toolbox_240_noisy_command_does_not_oscillate() -> None:
     n = 2000
     c = np.zeros((n, 4))
     c[:, 0] = 0.5 + 0.01 * rng.standard_normal(n)
-    block = JerkScaler(lim, nubar_s0=[0.5, 0, 0, 0])
-    r = block.run(np.cumsum(np.full(n, 0.01)), c)
+    r = _steps(_block(lim, nubar_s0=[0.5, 0, 0, 0]), np.cumsum(np.full(n, 0.01)), c)
     u = r.nu_s[:, 0]
     assert c[:, 0].min() <= u.min()
     assert u.max() <= c[:, 0].max()
@@ -142,8 +155,7 @@ def test_command_change_mid_motion_keeps_the_jerk_bound() -> None:
     c[:100, 0] = 1.0
     c[100:200, 1] = -0.5
     c[200:, :2] = [0.3, 0.4]
-    block = JerkScaler(LIM)
-    r = block.run(np.cumsum(np.full(n, 0.01)), c)
+    r = _steps(_block(LIM), np.cumsum(np.full(n, 0.01)), c)
     a = np.vstack([np.zeros(4), r.a_s])
     assert np.all(np.abs(np.diff(a, axis=0)) <= LIM.j_max * 0.01 * (1 + 1e-12))
     assert np.all(np.abs(r.a_s) <= LIM.a_max)
@@ -166,7 +178,7 @@ def test_rate_across_the_step_is_braked_and_the_limits_hold() -> None:
 
 def test_block_steps_equal_the_law_chained_by_hand() -> None:
     rng = np.random.default_rng(1)
-    block = JerkScaler(LIM, t0=1.0)
+    block = _block(LIM, t0=1.0)
     nu, a, t = np.zeros(4), np.zeros(4), 1.0
     for _ in range(50):
         dt = float(rng.uniform(0.001, 0.05))
@@ -175,7 +187,7 @@ def test_block_steps_equal_the_law_chained_by_hand() -> None:
         got = block.step(t, c)
         want = scale_jerk(c, nu, a, LIM, got.dt)  # dt = t − t_prev as the block forms it
         assert np.array_equal(got.nu_s, want.nu_s)
-        assert np.array_equal(got.a_s, want.a_s)
+        assert np.array_equal(block.rate_s, want.a_s)
         assert got.dt == pytest.approx(dt)
         nu, a = want.nu_s, want.a_s
     assert np.array_equal(block.nubar_s, nu)
@@ -186,14 +198,14 @@ def test_run_equals_steps() -> None:
     rng = np.random.default_rng(2)
     t = np.cumsum(rng.uniform(0.001, 0.05, 40))
     c = rng.uniform(-1.5, 1.5, (40, 4))
-    one, many = JerkScaler(LIM), JerkScaler(LIM)
+    one, many = _block(LIM), _block(LIM)
     r = many.run(t, c)
     for k in range(40):
         s = one.step(float(t[k]), c[k])
         assert np.array_equal(s.nu_s, r.nu_s[k])
-        assert np.array_equal(s.a_s, r.a_s[k])
         assert s.rate_mask == r.rate_mask[k]
     assert many.t == one.t
+    assert np.array_equal(many.rate_s, one.rate_s)
 
 
 def test_batch_broadcasts_and_equals_rows() -> None:
@@ -210,11 +222,12 @@ def test_batch_broadcasts_and_equals_rows() -> None:
 
 
 def test_bumpless_start_continues_from_the_estimated_rate() -> None:
-    block = JerkScaler(LIM)
+    block = _block(LIM)
     block.reset(2.0, nubar_s0=[0.5, 0, 0, 0], rate0=[0.8, 0, 0, 0])
-    s = block.step(2.01, np.array([1.0, 0, 0, 0]))
-    assert abs(s.a_s[0] - 0.8) <= 10.0 * 0.01 + 1e-15
-    assert s.a_s[0] > 0.5  # no dip to zero rate at the start
+    block.step(2.01, np.array([1.0, 0, 0, 0]))
+    a = block.rate_s
+    assert abs(a[0] - 0.8) <= 10.0 * 0.01 + 1e-15
+    assert a[0] > 0.5  # no dip to zero rate at the start
 
 
 def test_jerk_limits_from_scaling_limits() -> None:
@@ -286,7 +299,7 @@ def test_bad_command_shape_and_value() -> None:
 
 
 def test_block_errors_leave_the_state_untouched() -> None:
-    block = JerkScaler(LIM)
+    block = _block(LIM)
     block.step(0.1, U)
     before = (block.t, block.nubar_s, block.rate_s)
     with pytest.raises(ValidationError, match=r"t = 0.1 must be later than the previous sample"):
@@ -300,16 +313,3 @@ def test_block_errors_leave_the_state_untouched() -> None:
     with pytest.raises(ValidationError, match=r"rate0\[0\] = 1.5 must lie in"):
         block.reset(0.0, rate0=[1.5, 0, 0, 0])
     assert (block.t, *block.nubar_s, *block.rate_s) == (before[0], *before[1], *before[2])
-
-
-def test_flat_memory_kernel_equals_the_law() -> None:
-    """The registry form (memory (8,) = [ν̄_s, a_s]) gives the law's numbers bit for bit."""
-    nu0 = np.array([0.3, -0.1, 0.2, 0.0])
-    a0 = np.array([0.2, 0.5, -0.4, 0.0])
-    c = np.array([-0.5, 0.4, 0.1, 0.3])
-    out = np.empty(8)
-    s_v, s_a, amp, rate = jerk_row_memory(c, np.concatenate([nu0, a0]), LIM.kernel, 0.02, out)
-    want = scale_jerk(c, nu0, a0, LIM, 0.02)
-    assert np.array_equal(out[:4], want.nu_s)
-    assert np.array_equal(out[4:], want.a_s)
-    assert (s_v, s_a, amp, rate) == (want.s_v, want.s_a, want.amp_mask, want.rate_mask)

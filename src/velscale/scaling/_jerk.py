@@ -130,33 +130,12 @@ def jerk_row(c, prev, prev_rate, lim, dt, out, out_rate):  # type: ignore[no-unt
 
 
 @_kernel
-def jerk_row_memory(c, mem, lim, dt, out_mem):  # type: ignore[no-untyped-def]
-    """`jerk_row` with the memory as one (8,) array [ν̄_s, a_s] in and out (for a law registry whose
-    entries keep one flat memory per law); returns ``(s_v, s_a, amp, rate)``."""
-    return jerk_row(c, mem[0:4], mem[4:8], lim, dt, out_mem[0:4], out_mem[4:8])
-
-
-@_kernel
 def jerk_batch(c, prev, prev_rate, lim, dt, out, out_rate, s_v, s_a, amp, rate):  # type: ignore[no-untyped-def]
     """`jerk_row` over the rows of (n, 4) `c`, `prev`, `prev_rate` and (n,) `dt` (inputs validated)."""
     for k in range(c.shape[0]):
         s_v[k], s_a[k], amp[k], rate[k] = jerk_row(
             c[k], prev[k], prev_rate[k], lim, dt[k], out[k], out_rate[k]
         )
-
-
-@_kernel
-def jerk_run(c, dt, lim, state, out, out_rate, s_v, s_a, amp, rate):  # type: ignore[no-untyped-def]
-    """The stateful block over a validated sequence: `state` (8,) = [ν̄_s, a_s] is advanced in place."""
-    prev = state[0:4]
-    prev_rate = state[4:8]
-    for k in range(c.shape[0]):
-        s_v[k], s_a[k], amp[k], rate[k] = jerk_row(
-            c[k], prev, prev_rate, lim, dt[k], out[k], out_rate[k]
-        )
-        for i in range(4):
-            prev[i] = out[k, i]
-            prev_rate[i] = out_rate[k, i]
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -186,30 +165,6 @@ def dt_ok(lim3, dt):  # type: ignore[no-untyped-def]
 def kernel_limits(lim3):  # type: ignore[no-untyped-def]
     """`JerkKernelLimits` of the rows of a (3, 4) array [ν_m; a_m; j_m] (views, no copy)."""
     return JerkKernelLimits(lim3[0], lim3[1], lim3[2])
-
-
-@_kernel
-def jerk_step(lim3, state, c, t, out):  # type: ignore[no-untyped-def]
-    """One sample of the stateful block: ``(status, s_v, s_a, amp, rate, dt)``.
-
-    `state` (9,) = [t_prev, ν̄_s (4), a_s (4)]; `out` (8,) gets [ν̄_s(t), a_s(t)] and the state
-    advances, unless the sample is invalid (status ≠ 0: the state is untouched).
-    """
-    dt = t - state[0]
-    for i in range(4):
-        if not np.isfinite(c[i]):
-            return 1 + i, 1.0, 1.0, 0, 0, dt
-    if not (np.isfinite(t) and dt > 0.0):
-        return STATUS_BAD_TIME, 1.0, 1.0, 0, 0, dt
-    if not dt_ok(lim3, dt):
-        return STATUS_BAD_DT, 1.0, 1.0, 0, 0, dt
-    s_v, s_a, amp, rate = jerk_row(
-        c, state[1:5], state[5:9], kernel_limits(lim3), dt, out[0:4], out[4:8]
-    )
-    state[0] = t
-    for i in range(8):
-        state[1 + i] = out[i]
-    return STATUS_OK, s_v, s_a, amp, rate, dt
 
 
 # 5 + i  : prev[i] not finite;   9 + i : prev[i] outside [-ν_im, ν_im]

@@ -73,47 +73,43 @@ API
 `scale_jerk`
     The pure law ``scale_jerk(nubar_c, nubar_s_prev, rate_prev, limits, dt) -> JerkStep``; batches
     (..., 4) give the same results as rows.
-`JerkScaler`
-    The stateful block: ``reset(t0, nubar_s0, rate0)``, ``step(t, nubar_c)`` with absolute time.
+The stateful block is `velscale.scaling.VelocityScaler` with ``method="I-jerk"`` (the registered law:
+memory (ν̄_s, a_s), ``reset(t0, nubar_s0, rate0)``, ``step``, ``run``, ``on_invalid``), and the
+compiled cascade runs the same kernel (`velscale.control._kernels.scale`).
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from velscale._validate import FloatArray, finite_scalar, positive_vector
+from velscale._validate import FloatArray, positive_vector
 from velscale.errors import ValidationError
 from velscale.scaling import _jerk as JK
 from velscale.scaling._jerk_support import (
     JerkStep,
     _check_dt,
-    _dt_message,
-    _real,
     _reject_bool,
     _vec4,
     block_limits,
     check_memory,
 )
 from velscale.scaling.limits import (
-    AXES,
     JERK_UNITS,
     RATE_UNITS,
     VELOCITY_UNITS,
     ScalingLimits,
 )
 
-__all__ = ["JerkLimits", "JerkScaler", "JerkStep", "check_memory", "scale_jerk"]
+__all__ = ["JerkLimits", "JerkStep", "check_memory", "scale_jerk"]
 
 _ndarray = np.ndarray
 _F64 = np.dtype(np.float64)
 _SHAPE4 = (4,)
 _empty = np.empty
 _new = tuple.__new__
-_step_kernel = JK.jerk_step
 _law_row = JK.law_row
 
 
@@ -322,168 +318,3 @@ def scale_jerk(
         rate.astype(np.uint8).reshape(shape),
         df.reshape(shape),
     )
-
-
-# --------------------------------------------------------------------------------------------------
-# the stateful block
-# --------------------------------------------------------------------------------------------------
-
-
-class JerkScaler:
-    """The stateful "I-jerk" block: absolute time in, τ_s = t − t_prev derived (eq. 13).
-
-    Parameters
-    ----------
-    limits : JerkLimits
-    t0 : float
-        Time of the initial memory, s.
-    nubar_s0 : array_like, shape (4,), optional
-        Initial output ν̄_s(t0), default zeros (rest).
-    rate0 : array_like, shape (4,), optional
-        Initial rate a_s(t0), default zeros; a bumpless start passes an estimate of the vehicle's
-        acceleration here (it must satisfy `check_memory`).
-
-    Examples
-    --------
-    >>> block = JerkScaler(JerkLimits(nu_max=1.0, a_max=1.0, j_max=10.0))
-    >>> block.step(0.01, np.array([1.0, 0.0, 0.0, 0.0])).nu_s
-    array([0.001, 0.   , 0.   , 0.   ])
-    """
-
-    __slots__ = ("_lim3", "_limits", "_state")
-
-    def __init__(
-        self, limits: JerkLimits, *, t0: float = 0.0, nubar_s0: Any = None, rate0: Any = None
-    ) -> None:
-        self._limits = _check_limits(limits)
-        self._lim3 = limits._lim3
-        self._state = np.zeros(9)  # [t_prev, ν̄_s (4), a_s (4)]
-        self.reset(t0, nubar_s0, rate0)
-
-    @property
-    def limits(self) -> JerkLimits:
-        """The limits."""
-        return self._limits
-
-    @property
-    def t(self) -> float:
-        """Time of the last sample (or of the reset), s."""
-        return float(self._state[0])
-
-    @property
-    def nubar_s(self) -> FloatArray:
-        """A copy of the last output ν̄_s, [m/s, rad/s]."""
-        return self._state[1:5].copy()
-
-    @property
-    def rate_s(self) -> FloatArray:
-        """A copy of the last rate a_s, [m/s², rad/s²]."""
-        return self._state[5:9].copy()
-
-    def __repr__(self) -> str:
-        return (
-            f"JerkScaler({self._limits!r}, t={self.t!r}, nubar_s={self.nubar_s.tolist()}, "
-            f"rate_s={self.rate_s.tolist()})"
-        )
-
-    def reset(self, t0: float, nubar_s0: Any = None, rate0: Any = None) -> None:
-        """Restart at time `t0` with memory (`nubar_s0`, `rate0`) (defaults: rest at 0).
-
-        Raises
-        ------
-        velscale.errors.ValidationError
-            Non-finite `t0`; a wrong shape or a non-finite entry; a memory outside `check_memory`.
-        """
-        t = finite_scalar("t0", t0, unit="s")
-        x = np.zeros(4) if nubar_s0 is None else _vec4("nubar_s0", nubar_s0, "m/s, rad/s")
-        r = np.zeros(4) if rate0 is None else _vec4("rate0", rate0, "m/s^2, rad/s^2")
-        if x.shape != _SHAPE4 or r.shape != _SHAPE4:
-            raise ValidationError(
-                f"nubar_s0 and rate0 must have shape (4,), got {x.shape} and {r.shape}"
-            )
-        check_memory(self._limits, x, r, ("nubar_s0", "rate0"))
-        self._state[0] = t
-        self._state[1:5] = x
-        self._state[5:9] = r
-
-    def step(self, t: float, nubar_c: Any) -> JerkStep:
-        """Scale the command of the sample at absolute time `t` (must be later than the last one).
-
-        Parameters
-        ----------
-        t : float
-            Sample time, s.
-        nubar_c : array_like, shape (4,)
-            ν̄_c(t) = [u, p, q, r], [m/s, rad/s].
-
-        Returns
-        -------
-        JerkStep
-
-        Raises
-        ------
-        velscale.errors.ValidationError
-            A non-finite command, a wrong shape, a time not later than the last sample, a bad dt;
-            the state is then unchanged.
-        """
-        if not (type(nubar_c) is _ndarray and nubar_c.shape == _SHAPE4 and nubar_c.dtype is _F64):
-            nubar_c = np.ascontiguousarray(_real("nubar_c", nubar_c, "m/s, rad/s"))
-            if nubar_c.shape != _SHAPE4:
-                raise ValidationError(f"nubar_c must have shape (4,), got {nubar_c.shape}")
-        if type(t) is not float:
-            t = finite_scalar("t", t, unit="s")
-        out = _empty(8)
-        st, s_v, s_a, amp, rate, dt = _step_kernel(self._lim3, self._state, nubar_c, t, out)
-        if st:
-            raise ValidationError(self._message(st, t, nubar_c, dt))
-        return _new(JerkStep, (out[:4], out[4:], s_v, s_a, amp, rate, dt))
-
-    def _message(self, status: int, t: float, c: FloatArray, dt: float) -> str:
-        if status == JK.STATUS_BAD_TIME:
-            if not math.isfinite(t):
-                return f"t = {t!r} must be finite (s)"
-            return (
-                f"t = {t!r} must be later than the previous sample t = {self.t!r} "
-                f"(time must increase; dt = {dt!r} s)"
-            )
-        if status == JK.STATUS_BAD_DT:
-            rule = _dt_message("dt = t - t_prev", dt, self._limits)
-            return f"t = {t!r} (previous sample t = {self.t!r}): {rule}"
-        i = status - 1
-        return f"nubar_c[{i}] = {float(c[i])!r} must be finite ({AXES[i]}, {VELOCITY_UNITS[i]})"
-
-    def run(self, t: Any, nubar_c: Any) -> JerkStep:
-        """`step` over a time-major sequence: `t` (n,), `nubar_c` (n, 4); one compiled loop.
-
-        Equal to ``[self.step(t[k], nubar_c[k]) for k in range(n)]`` stacked; continues from the
-        current state. On an invalid sample nothing is computed and the state is unchanged.
-        """
-        tt = _real("t", t, "s")
-        if tt.ndim != 1:
-            raise ValidationError(f"t must have shape (n,), got {tt.shape}")
-        c = np.ascontiguousarray(_vec4("nubar_c", nubar_c, "m/s, rad/s"))
-        n = tt.shape[0]
-        if c.shape != (n, 4):
-            raise ValidationError(f"nubar_c must have shape ({n}, 4) to match t, got {c.shape}")
-        dt = np.diff(np.concatenate(([self._state[0]], tt)))
-        for k in range(n):
-            t_prev = float(self._state[0]) if k == 0 else float(tt[k - 1])
-            if not dt[k] > 0.0:
-                raise ValidationError(
-                    f"sample {k}: t = {float(tt[k])!r} must be later than the previous sample "
-                    f"t = {t_prev!r} (time must increase; dt = {float(dt[k])!r} s)"
-                )
-            msg = _dt_message("dt = t - t_prev", float(dt[k]), self._limits)
-            if msg is not None:
-                raise ValidationError(f"sample {k}: t = {float(tt[k])!r}: {msg}")
-        out = _empty((n, 4))
-        out_rate = _empty((n, 4))
-        s_v = _empty(n)
-        s_a = _empty(n)
-        amp = _empty(n, dtype=np.int64)
-        rate = _empty(n, dtype=np.int64)
-        mem = self._state[1:9].copy()
-        JK.jerk_run(c, dt, self._limits.kernel, mem, out, out_rate, s_v, s_a, amp, rate)
-        self._state[0] = tt[-1] if n else self._state[0]
-        self._state[1:9] = mem
-        return JerkStep(out, out_rate, s_v, s_a, amp.astype(np.uint8), rate.astype(np.uint8), dt)
