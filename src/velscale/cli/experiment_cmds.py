@@ -6,8 +6,9 @@ AIRSHIP, motion-capture noise and sampling jitter unless ``--no-noise``) and wri
 ``experiment.json`` with, per method, the features of `velscale.analysis.experiment_summary` (ramp
 slope of u_s, time at ν_1m, max |Δν_is/τ_s| per axis, high-frequency RMS of ν_s and τ, max |τ_u|) and
 J_p, J_o, J_τ over [T_start, t_end]. ``--compare`` runs I, II, saturation and the jerk-limited "I-jerk"
-(issue 11; j_max = ω_c a_max, `velscale.sim.paper.paper_limits`), adds one comparison figure and a table of each law against
-method I (`compare_to_method_one`): J_p and the high-frequency RMS of τ and of the commanded rates.
+(issue 11; j_max = ω_c a_max, `velscale.sim.paper.paper_limits`), adds one comparison figure and a
+table of each law against method I (`velscale.cli._compare`): J_p and the high-frequency RMS of τ
+and of the commanded rates.
 
 ``table3`` measures the achievable control-loop frequency (paper Table 3): the whole controller step
 (VFO + scaling + ADR, `velscale.control.CascadeController.step`) back to back on one vehicle, the
@@ -31,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from velscale.cli._args import out_dir
+from velscale.cli._compare import compare_to_method_one, format_comparison
 from velscale.cli.simulation_cmds import _run, _write_json
 from velscale.errors import DivergenceError, ValidationError
 from velscale.realtime import LoopReport, StepTiming, run_fixed_rate, time_interleaved
@@ -42,8 +44,6 @@ PAPER_TABLE3: dict[str, dict[str, float]] = {
     "II": {"f_hz": 84.57, "sigma_s": 0.0023},
 }
 EXPERIMENT_METHODS = ("I", "II", "saturation", "I-jerk")
-#: The actuated axes of τ on the airship (surge X, moments M, N; no sway force, roll passive).
-TAU_ACTUATED = (0, 4, 5)
 #: Table 3's variants. "I-blocks" is method I through the same composition of the public blocks as
 #: "II-qp" (a hooked scaler, `CascadeController.step(scaler=...)`), so II-qp / I-blocks is the cost of
 #: the QP alone; I and II run the compiled sample.
@@ -164,67 +164,6 @@ def experiment_record(result: Any, wall_s: float) -> dict[str, Any]:
     return rec
 
 
-def _hf_rms(t: Any, x: Any, window: float) -> Any:
-    """RMS per column of x minus its centred moving average over `window` s (the definition of
-    `velscale.analysis.experiment_summary`'s ``hf_rms_tau``)."""
-    from velscale.analysis import moving_average
-
-    n = max(round(window / float(np.median(np.diff(t)))), 1)
-    return np.sqrt(np.mean((x - moving_average(x, n)) ** 2, axis=0))
-
-
-def compare_to_method_one(results: dict[str, Any], hf_window: float = 0.5) -> dict[str, Any]:
-    """Each law of `results` against method I over [T_start, t_end] (issue 11).
-
-    Per law: J_p (eq. 29); the high-frequency RMS of τ on the actuated axes X, M, N and of the
-    commanded rates a_s,k = (ν̄_s,k − ν̄_s,k−1)/τ_s,k (the first from the scaler's memory at T_start,
-    `start_memory`) on u, p, q, r; HF = the signal minus its centred moving average over
-    `hf_window` s, as ``hf_rms_tau`` of `velscale.analysis.experiment_summary`. Ratios to method I
-    are per axis and their mean. Empty without a method-I run.
-    """
-    if "I" not in results:
-        return {}
-    rows: dict[str, Any] = {}
-    for name, r in results.items():
-        sc = r.scenario
-        k0 = int(np.argmax(r.t >= sc.t_start))
-        t = r.t[k0:]
-        prev = np.vstack([start_memory(r), r.nubar_s[k0:-1]])
-        rate = (r.nubar_s[k0:] - prev) / r.dt[k0:, None]
-        rows[name] = {
-            "J_p": r.metrics(sc.t_start, float(r.t[-1])).J_p,
-            "hf_rms_tau": _hf_rms(t, r.tau[k0:][:, TAU_ACTUATED], hf_window).tolist(),
-            "hf_rms_rate": _hf_rms(t, rate, hf_window).tolist(),
-        }
-    base = rows["I"]
-    for row in rows.values():
-        row["J_p_ratio"] = row["J_p"] / base["J_p"]
-        for key in ("hf_rms_tau", "hf_rms_rate"):
-            ratios = np.divide(row[key], base[key])
-            row[key + "_ratio"] = ratios.tolist()
-            row[key + "_ratio_mean"] = float(np.mean(ratios))
-    return {"hf_window_s": hf_window, "tau_axes": ["X", "M", "N"], "laws": rows}
-
-
-def format_comparison(comparison: dict[str, Any]) -> str:
-    """A markdown table of `compare_to_method_one`."""
-    lines = [
-        f"Against method I (HF = residual of a {comparison['hf_window_s']:g}-s moving average, RMS "
-        "over [T_start, t_end])",
-        "| method | J_p [m] | J_p / I | HF RMS τ X, M, N | HF τ / I (mean) | "
-        "HF RMS a_s u, p, q, r | HF a_s / I (mean) |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for name, r in comparison["laws"].items():
-        tau = ", ".join(f"{v:.3g}" for v in r["hf_rms_tau"])
-        rate = ", ".join(f"{v:.3g}" for v in r["hf_rms_rate"])
-        lines.append(
-            f"| {name} | {r['J_p']:.4f} | {r['J_p_ratio']:.3f} | {tau} | "
-            f"{r['hf_rms_tau_ratio_mean']:.3f} | {rate} | {r['hf_rms_rate_ratio_mean']:.3f} |"
-        )
-    return "\n".join(lines)
-
-
 def _cmd_experiment(args: argparse.Namespace) -> int:
     from velscale.plots.sim import plot_comparison, plot_run
     from velscale.sim import paper_experiment
@@ -266,7 +205,8 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
             out / "experiment_comparison.png",
             title="Airship experiment (simulated): scaling methods compared",
         )
-        summary["against_I"] = compare_to_method_one(results)
+        memories = {name: start_memory(r) for name, r in results.items()}
+        summary["against_I"] = compare_to_method_one(results, memories)
     _write_json(out / "experiment.json", summary)
     if args.json:
         print(json.dumps(summary, indent=2))
