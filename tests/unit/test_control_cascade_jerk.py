@@ -134,8 +134,8 @@ def test_i_jerk_needs_j_max_in_the_cascade() -> None:
         ctrl.set_limits(plain)
     assert ctrl.limits.j_max is not None  # unchanged
     lowered = ScalingLimits(np.ones(4), np.ones(4), nu_min=-0.5 * np.ones(4), j_max=2.0)
-    with pytest.raises(ValidationError, match=r"nu_min = .* is not supported by method = 'I-jerk'"):
-        ctrl.set_limits(lowered)
+    ctrl.set_limits(lowered)  # issue 8's box: the memory (rest) suits it
+    np.testing.assert_array_equal(ctrl.kernel_record().scaler.jerk_limits[3], lowered.nu_min)
 
 
 def test_set_limits_refuses_a_memory_the_new_limits_reject() -> None:
@@ -188,3 +188,18 @@ def test_experiment_rates_of_i_jerk_respect_the_jerk_bound() -> None:
     jerk = np.abs(np.diff(rate, axis=0))
     assert np.all(jerk <= sc.limits.j_max * r.dt[k0:, None] * (1 + 1e-9) + 1e-15)
     assert np.all(np.abs(rate) <= sc.limits.a_max * (1 + 1e-9))
+
+
+def test_issue_8_limits_in_the_compiled_loop_equal_the_blocks() -> None:
+    base = paper_experiment("I-jerk").limits
+    lim = ScalingLimits(
+        base.nu_max, base.a_max, j_max=base.j_max,
+        nu_min=[-0.1, -0.2, -0.15, -0.2], a_decel=[0.05, 0.4, 0.3, 0.4], deadband=[0.0, 0.0, 0.01, 0.0],
+    )  # fmt: skip
+    sc = paper_experiment("I-jerk", limits=lim, t_end=12.0)
+    r = simulate(sc)
+    _same(simulate_stepwise(sc, blocks=True), r)
+    assert np.all((r.nubar_s >= lim.nu_min) & (r.nubar_s <= lim.nu_max))
+    k0 = int(np.argmax(r.t >= sc.t_start))
+    step = np.abs(np.diff(r.nubar_s[k0:], axis=0)) / r.dt[k0 + 1 :, None]
+    assert np.all(step <= np.minimum(lim.a_max, lim.a_decel) * (1 + 1e-9))

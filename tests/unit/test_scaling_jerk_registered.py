@@ -123,23 +123,30 @@ def test_j_max_validation_names_field_index_value_unit(j_max, message) -> None: 
         ScalingLimits(1.0, 1.0, j_max=j_max)
 
 
-def test_i_jerk_needs_j_max_and_rejects_issue_8_fields() -> None:
+def test_i_jerk_needs_j_max_and_takes_issue_8_fields() -> None:
     with pytest.raises(
         ValidationError, match=r"method = 'I-jerk' needs a jerk bound: ScalingLimits"
     ):
         VelocityScaler(ScalingLimits(NU, A), "I-jerk")
-    for kwargs, field in (
-        ({"nu_min": [-1.0, -0.5, -0.5, -0.2]}, "nu_min"),
-        ({"a_decel": 3.0}, "a_decel"),
-        ({"deadband": 0.01}, "deadband"),
-    ):
-        lim = ScalingLimits(NU, A, j_max=10.0, **kwargs)  # type: ignore[arg-type]
-        with pytest.raises(
-            ValidationError, match=rf"{field} = .* is not supported by method = 'I-jerk'"
-        ):
-            VelocityScaler(lim, "I-jerk")
-        with pytest.raises(ValidationError, match=rf"{field} = .* is not supported"):
-            scale_jerk(C, np.zeros(4), np.zeros(4), lim, 0.01)
+    n, dt = 400, 0.01
+    t = dt * np.arange(1, n + 1)
+    # the lower wall nu_min: a command far below it ends on the wall, never beyond
+    lim = ScalingLimits(NU, A, j_max=10.0, nu_min=[-0.2, -0.5, -0.5, -0.5])
+    r = VelocityScaler(lim, "I-jerk").run(t, np.tile([-3.0, 0.0, 0.0, 0.0], (n, 1)))
+    assert r.nu_s[:, 0].min() == -0.2
+    assert r.nu_s[-1, 0] == -0.2
+    # a_decel below a_max bounds the rate in both directions (min(a_max, a_decel), conservative)
+    lim = ScalingLimits(NU, A, j_max=10.0, a_decel=0.25)
+    r = VelocityScaler(lim, "I-jerk").run(t, np.tile([0.9, 0.0, 0.0, 0.0], (n, 1)))
+    assert np.max(np.abs(np.diff(r.nu_s[:, 0]))) <= 0.25 * dt * (1 + 1e-12)
+    # the deadband: a command inside it is 0
+    lim = ScalingLimits(NU, A, j_max=10.0, deadband=0.01)
+    assert not VelocityScaler(lim, "I-jerk").run(t, np.full((n, 4), 0.009)).nu_s.any()
+    with pytest.raises(ValidationError, match=r"JerkLimits keeps the symmetric box"):
+        JerkLimits.from_scaling(lim)
+    # the pure law takes the same limits, bit for bit the block's first row
+    one = scale_jerk(C, np.zeros(4), np.zeros(4), lim, dt)
+    assert np.array_equal(one.nu_s, VelocityScaler(lim, "I-jerk").step(dt, C).nu_s)
     # the defaults spelled out are the paper's box: accepted
     lim = ScalingLimits(NU, A, j_max=10.0, nu_min=[-1.0, -0.5, -0.5, -0.5], a_decel=A)
     VelocityScaler(lim, "I-jerk")

@@ -98,7 +98,8 @@ class ScalerState(NamedTuple):
     ``limits`` is `ScalingLimits.packed`, which the compiled stage turns into the laws' `KernelLimits`
     record (`velscale.scaling._kernels.unpack_limits`); ``memory`` is ν̄_s(t − τ_s). "I-jerk"
     (issue 11) also keeps its previous rate in ``rate`` and reads ``jerk_limits``
-    (`ScalingLimits.jerk_packed`); for the other laws both stay zero and are not read.
+    (`velscale.scaling._jerk_support.block_limits`); for the other laws both stay zero and are not
+    read.
     """
 
     code: int  #: law code of `velscale.scaling._kernels.apply_law`, or `_jerk.CASCADE_CODE`
@@ -107,7 +108,7 @@ class ScalerState(NamedTuple):
     memory: FloatArray  #: (4,) ν̄_s of the previous sample
     started: FloatArray  #: (1,) 1 once the memory was reset at T_start, 0 while dormant
     rate: FloatArray  #: (4,) a_s of the previous sample ("I-jerk"; 0 at T_start and while dormant)
-    jerk_limits: FloatArray  #: (3, 4) [ν_m; a_m; j_m] of "I-jerk" (`ScalingLimits.jerk_packed`)
+    jerk_limits: FloatArray  #: (5, 4) [ν_m; a; j_m; ν_min; deadband] of "I-jerk" (`block_limits`)
 
 
 class CascadeBuffers(NamedTuple):

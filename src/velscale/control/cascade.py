@@ -52,6 +52,7 @@ from velscale.control.vfo import VFOController, check_sigma
 from velscale.errors import ValidationError
 from velscale.scaling import ScalingLimits, get_law
 from velscale.scaling._jerk import CASCADE_CODE as JERK_CODE
+from velscale.scaling._jerk import ROWS as JERK_ROWS
 from velscale.scaling._jerk_support import block_limits, check_memory
 from velscale.vehicle.model import RigidBody
 
@@ -89,7 +90,8 @@ def method_code(method: Any) -> int:
 
 def scaler_state(code: int, limits: ScalingLimits, bumpless: bool) -> ScalerState:
     """The compiled cascade's scaling record: the law's code (`method_code`), copies of the packed
-    limits (`ScalingLimits.packed`, and `jerk_packed` for "I-jerk"; `CascadeController.set_limits`
+    limits (`ScalingLimits.packed`, and the law's own packed limits for "I-jerk";
+    `CascadeController.set_limits`
     writes into them) and a zero memory (spec §5).
 
     Raises
@@ -105,12 +107,12 @@ def scaler_state(code: int, limits: ScalingLimits, bumpless: bool) -> ScalerStat
 
 
 def jerk_limits(code: int, limits: ScalingLimits) -> FloatArray:
-    """The (3, 4) ``ScalerState.jerk_limits`` of `limits`: for "I-jerk" its checked
-    `ScalingLimits.jerk_packed` (`velscale.scaling._jerk_support.block_limits`), zeros for the
-    other laws (which do not read it)."""
+    """The ``ScalerState.jerk_limits`` of `limits`: for "I-jerk" its packed limits
+    (`velscale.scaling._jerk_support.block_limits`, which checks them), zeros for the other laws
+    (which do not read them)."""
     if code == JERK_CODE:
         return block_limits(limits)
-    return np.zeros((3, 4))
+    return np.zeros((JERK_ROWS, 4))
 
 
 def _limits_of(box: dict[str, Any], limits: ScalingLimits | None) -> ScalingLimits:

@@ -30,14 +30,18 @@ _DONE = 1e-150
 
 
 class JerkKernelLimits(NamedTuple):
-    """The limits a row kernel of "I-jerk" reads, by name (float64 arrays of shape (4,)).
+    """The limits a row kernel of "I-jerk" reads, by name (float64 arrays of shape (4,)): the rows of
+    the law's packed limits [ν_max; a; j_max; ν_min; deadband] (`ROWS`, `kernel_limits`)."""
 
-    A registry entry lists these fields; issue 8's `nu_min` and `a_decel` would join them.
-    """
-
-    nu_max: np.ndarray  #: ν_im > 0, eq. (9), [m/s, rad/s]
-    a_max: np.ndarray  #: a_im > 0, eq. (10), [m/s², rad/s²]
+    nu_max: np.ndarray  #: upper wall ν_im > 0, eq. (9), [m/s, rad/s]
+    a_max: np.ndarray  #: the rate bound a_i = min(a_im, a_decel,i) > 0, eq. (10), [m/s², rad/s²]
     j_max: np.ndarray  #: j_im > 0, the jerk bound |Δa_is| ≤ j_im τ_s, [m/s³, rad/s³]
+    nu_min: np.ndarray  #: lower wall nu_min,i ≤ 0 (−ν_im for the paper's box), [m/s, rad/s]
+    deadband: np.ndarray  #: |ν_ic| ≤ deadband_i counts as 0 (issue 8), [m/s, rad/s]
+
+
+#: Rows of the law's packed limits (`velscale.scaling._jerk_support.block_limits`).
+ROWS = 5
 
 
 @_kernel
@@ -54,32 +58,43 @@ def brake_rate(e, j, dt):  # type: ignore[no-untyped-def]
 
 
 @_kernel
+def _live(v, db):  # type: ignore[no-untyped-def]
+    """The command v after the deadband db ≥ 0 (|v| ≤ db counts as 0; untouched when db = 0)."""
+    return 0.0 if db > 0.0 and abs(v) <= db else v
+
+
+@_kernel
 def jerk_row(c, prev, prev_rate, lim, dt, out, out_rate):  # type: ignore[no-untyped-def]
     """One sample of "I-jerk": ``(s_v, s_a, amp, rate)``; writes ν̄_s(t) into `out`, a_s(t) into `out_rate`.
 
-    (J0) prescale as method I (eq. 14-15): ν̄*_c = s_v ν̄_c ∈ D_ν; Δ* = ν̄*_c − ν̄_s(t − τ_s) (eq. 16).
+    (J0) deadband, then prescale as method I (eq. 14-15; the box D_ν = ×_i [nu_min,i, ν_im]):
+         ν̄*_c = s_v ν̄_c ∈ D_ν; Δ* = ν̄*_c − ν̄_s(t − τ_s) (eq. 16).
     (J2) progress plan along Δ*: σ' = clip(brake_rate(1, J_σ, dt), β − J_σ dt, min(A_σ, β + J_σ dt)),
          A_σ = min_i a_im/|Δ*_i|, J_σ = min_i j_im/|Δ*_i|, β the rate's component along Δ*;
          the desired rate is σ' Δ*; s_a = σ' dt (ν̄_s = prev + s_a Δ* when the rate is along Δ*).
     (J3)-(J4) per axis, clip the desired rate to the admissible interval: jerk, rate, the amplitude
-         walls ±ν_im as braking points, and braking at ν*_ic while that is still possible.
+         walls ν_im and nu_min,i as braking points, and braking at ν*_ic while that is still possible.
     (J5) ν̄_s = ν̄_s(t − τ_s) + a_s τ_s, clamped to D_ν (round-off only).
     """
     nu_max = lim.nu_max
+    nu_min = lim.nu_min
     a_max = lim.a_max
     j_max = lim.j_max
-    # (J0) amplitude prescale, eq. (14)-(15)
+    db = lim.deadband
+    # (J0) deadband (issue 8), then the amplitude prescale, eq. (14)-(15), on the box's near side
     r_v = 1.0
     amp = np.int64(0)
     for i in range(4):
-        a = abs(c[i])
-        amp |= np.int64(a > nu_max[i]) << i
-        r_v = max(r_v, a / nu_max[i])
+        v = _live(c[i], db[i])
+        a = abs(v)
+        wall = nu_max[i] if v >= 0.0 else -nu_min[i]  # 0 on a closed side: the ratio is inf
+        amp |= np.int64(a > wall) << i
+        r_v = max(r_v, a / wall)
     s_v = 1.0 / r_v if amp != 0 else 1.0
     # (J2) the progress plan along Δ* (weights 1/ν_im² make β unit-free)
     big = 0.0
     for i in range(4):
-        big = max(big, abs(s_v * c[i] - prev[i]) / nu_max[i])
+        big = max(big, abs(s_v * _live(c[i], db[i]) - prev[i]) / nu_max[i])
     sigma = 0.0
     if big > _DONE:
         a_sig = np.inf
@@ -87,7 +102,7 @@ def jerk_row(c, prev, prev_rate, lim, dt, out, out_rate):  # type: ignore[no-unt
         num = 0.0
         den = 0.0
         for i in range(4):
-            d = s_v * c[i] - prev[i]
+            d = s_v * _live(c[i], db[i]) - prev[i]
             if d != 0.0:
                 a_sig = min(a_sig, a_max[i] / abs(d))
                 j_sig = min(j_sig, j_max[i] / abs(d))
@@ -100,14 +115,15 @@ def jerk_row(c, prev, prev_rate, lim, dt, out, out_rate):  # type: ignore[no-unt
     # (J3)-(J5) per axis
     rate = np.int64(0)
     for i in range(4):
-        target = s_v * c[i]
+        target = s_v * _live(c[i], db[i])
         d = target - prev[i]
         a0 = prev_rate[i]
         jd = j_max[i] * dt
         m = nu_max[i]
+        m_lo = nu_min[i]
         lo = max(
-            a0 - jd, -a_max[i], -brake_rate(m + prev[i], j_max[i], dt)
-        )  # jerk, (10), wall −ν_m
+            a0 - jd, -a_max[i], -brake_rate(prev[i] - m_lo, j_max[i], dt)
+        )  # jerk, (10), wall nu_min
         hi = min(a0 + jd, a_max[i], brake_rate(m - prev[i], j_max[i], dt))  # jerk, (10), wall +ν_m
         stop = brake_rate(abs(d), j_max[i], dt)
         can_stop = stop >= abs(a0) - jd if d * a0 >= 0.0 else True
@@ -119,10 +135,10 @@ def jerk_row(c, prev, prev_rate, lim, dt, out, out_rate):  # type: ignore[no-unt
             lo = max(lo, min(-stop, a0 + jd))
             if a0 <= 0.0:
                 hi = min(hi, 0.0)
-        x = min(max(sigma * d, lo), hi)
-        out_rate[i] = x
-        v = min(max(prev[i] + x * dt, -m), m)  # (J5)
-        if can_stop:  # x dt <= |d| exactly by (J1): remove the round-off that would pass the target
+        r = min(max(sigma * d, lo), hi)
+        out_rate[i] = r
+        v = min(max(prev[i] + r * dt, m_lo), m)  # (J5)
+        if can_stop:  # r dt <= |d| exactly by (J1): remove the round-off that would pass the target
             v = min(v, target) if d > 0.0 else (max(v, target) if d < 0.0 else v)
         out[i] = v
         rate |= np.int64(v != target) << i
@@ -153,7 +169,7 @@ TINY = 2.2250738585072014e-308
 
 @_kernel
 def dt_ok(lim3, dt):  # type: ignore[no-untyped-def]
-    """dt finite, dt and every a_im dt, j_im dt normal floats (`lim3` = [ν_m; a_m; j_m], (3, 4))."""
+    """dt finite, dt and every a_i dt, j_im dt normal floats (`lim3`: the packed limits, rows `ROWS`)."""
     ok = dt >= TINY and dt < np.inf
     for i in range(4):
         ok &= lim3[1, i] * dt >= TINY
@@ -163,8 +179,8 @@ def dt_ok(lim3, dt):  # type: ignore[no-untyped-def]
 
 @_kernel
 def kernel_limits(lim3):  # type: ignore[no-untyped-def]
-    """`JerkKernelLimits` of the rows of a (3, 4) array [ν_m; a_m; j_m] (views, no copy)."""
-    return JerkKernelLimits(lim3[0], lim3[1], lim3[2])
+    """`JerkKernelLimits` of the rows of the packed limits [ν_m; a; j_m; nu_min; deadband] (views)."""
+    return JerkKernelLimits(lim3[0], lim3[1], lim3[2], lim3[3], lim3[4])
 
 
 # 5 + i  : prev[i] not finite;   9 + i : prev[i] outside [-ν_im, ν_im]
@@ -188,7 +204,7 @@ def law_row(lim3, c, prev, prev_rate, dt, out, out_rate):  # type: ignore[no-unt
         if not np.isfinite(prev[i]):
             return 5 + i, 1.0, 1.0, 0, 0
     for i in range(4):
-        if not abs(prev[i]) <= lim3[0, i]:
+        if not lim3[3, i] <= prev[i] <= lim3[0, i]:
             return 9 + i, 1.0, 1.0, 0, 0
     if not dt_ok(lim3, dt):
         return STATUS_BAD_DT, 1.0, 1.0, 0, 0
@@ -199,7 +215,7 @@ def law_row(lim3, c, prev, prev_rate, dt, out, out_rate):  # type: ignore[no-unt
         if abs(r) > lim3[1, i]:
             return STATUS_RATE + 4 + i, 1.0, 1.0, 0, 0
         m = lim3[0, i]
-        room = m - prev[i] if r > 0.0 else (m + prev[i] if r < 0.0 else m)
+        room = m - prev[i] if r > 0.0 else (prev[i] - lim3[3, i] if r < 0.0 else m)
         if r * r > 2.0 * lim3[2, i] * (room + _ULPS * m) * (1.0 + WALL_SLACK):
             return STATUS_RATE + 8 + i, 1.0, 1.0, 0, 0
     s_v, s_a, amp, rate = jerk_row(c, prev, prev_rate, kernel_limits(lim3), dt, out, out_rate)
@@ -264,7 +280,7 @@ CASCADE_CODE = 64
 def cascade_scale(lim3, nu_mem, rate_mem, c, dt, out):  # type: ignore[no-untyped-def]
     """The cascade's scale stage for "I-jerk": `jerk_row` on the memory (ν̄_s, a_s) = (`nu_mem`,
     `rate_mem`), both (4,) and advanced in place; ν̄_s(t) into `out`. Returns ``(s_v, s_a, amp,
-    rate)``. `lim3` is `ScalingLimits.jerk_packed`; dt is not checked (the cascade's interval).
+    rate)``. `lim3` is the law's packed limits (`velscale.scaling._jerk_support.block_limits`); dt is not checked (the cascade's interval).
 
     The new rate is written over the old one: `jerk_row` reads all of a_s(t − τ_s) in (J2) before
     its per-axis loop, which reads a_is(t − τ_s) before it writes a_is(t), so the result is that of
@@ -280,7 +296,7 @@ def cascade_scale(lim3, nu_mem, rate_mem, c, dt, out):  # type: ignore[no-untype
 def block_step(law, lim3, state, c, t, hold, out):  # type: ignore[no-untyped-def]
     """`_block_step` with the argument list of `velscale.scaling._entries.scaler_step` (`law` is
     not read: the law is this file's), so that `VelocityScaler.step` calls either the same way.
-    `lim3` is `ScalingLimits.jerk_packed`, `state` (9,) = [t_prev, ν̄_s, a_s]."""
+    `lim3` is the law's packed limits (`velscale.scaling._jerk_support.block_limits`), `state` (9,) = [t_prev, ν̄_s, a_s]."""
     return _block_step(lim3, state, c, t, hold, out)
 
 

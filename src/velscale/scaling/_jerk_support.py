@@ -1,8 +1,8 @@
 """The record, the validation and the registry entry of the "I-jerk" law (`velscale.scaling.jerk`).
 
-`check_memory` and the interval rule `dt_message` read ``limits.nu_max``, ``limits.a_max`` and
-``limits.j_max``, so they serve a `velscale.scaling.jerk.JerkLimits` and a
-`velscale.scaling.ScalingLimits` with ``j_max`` alike. `block` is the law's `LawBlock` for the
+`check_memory` and the interval rule `dt_message` read the law's packed limits (`rows_of`), so they
+serve a `velscale.scaling.jerk.JerkLimits` and a `velscale.scaling.ScalingLimits` with ``j_max``
+alike. `block` is the law's `LawBlock` for the
 registry: the compiled entries of `velscale.scaling._jerk` that `VelocityScaler(method="I-jerk")`
 calls, and the checks of its limits and memory.
 """
@@ -19,7 +19,7 @@ from velscale.errors import ValidationError
 from velscale.scaling import _jerk as JK
 from velscale.scaling.limits import AXES, RATE_UNITS, VELOCITY_UNITS, ScalingLimits
 
-__all__ = ["JerkStep", "block_limits", "check_memory", "dt_message"]
+__all__ = ["JerkStep", "block_limits", "check_memory", "dt_message", "rows_of"]
 
 #: Relative slack of the check that a given memory is stoppable at the walls (round-off of (J3)).
 WALL_SLACK = JK.WALL_SLACK
@@ -94,22 +94,30 @@ def _where(name: str, idx: tuple[int, ...]) -> str:
     return f"{name}[{', '.join(str(i) for i in idx)}]"
 
 
+def rows_of(limits: Any) -> FloatArray:
+    """The packed limits of a `velscale.scaling.jerk.JerkLimits` or a `ScalingLimits` with j_max."""
+    rows = getattr(limits, "_lim3", None)
+    return block_limits(limits) if rows is None else rows
+
+
 def check_memory(limits: Any, nu: FloatArray, rate: FloatArray, names: tuple[str, str]) -> None:
     """Reject a memory (ν̄_s, a_s) the law cannot continue from (arrays (..., 4), finite).
 
-    Rules: |ν_is| ≤ ν_im (eq. 9); |a_is| ≤ a_im (eq. 10); the rate can stop before the wall it points
-    to, a_is² ≤ 2 j_im (ν_im − sign(a_is) ν_is) (J3), up to a relative slack `WALL_SLACK` and 4 ulp
-    of ν_im in the distance.
+    Rules: nu_min,i ≤ ν_is ≤ ν_im (eq. 9); |a_is| ≤ a_i = min(a_im, a_decel,i) (eq. 10,
+    `block_limits`); the rate can stop before the wall it points to, a_is² ≤ 2 j_im (ν_im − ν_is) for
+    a_is > 0, a_is² ≤ 2 j_im (ν_is − nu_min,i) for a_is < 0 (J3), up to a relative slack
+    `WALL_SLACK` and 4 ulp of ν_im in the distance.
     """
     nu_name, rate_name = names
-    m, a, j = limits.nu_max, limits.a_max, limits.j_max
-    bad = np.abs(nu) > m
+    rows = rows_of(limits)
+    m, a, j, lo = rows[0], rows[1], rows[2], rows[3]
+    bad = (nu > m) | (nu < lo)
     if bad.any():
         idx = tuple(int(i) for i in np.argwhere(bad)[0])
         i = idx[-1]
         raise ValidationError(
             f"{_where(nu_name, idx)} = {float(nu[idx])!r} must lie in the amplitude box "
-            f"[-{float(m[i])!r}, {float(m[i])!r}] ({AXES[i]}, {VELOCITY_UNITS[i]}; eq. 9)"
+            f"[{float(lo[i])!r}, {float(m[i])!r}] ({AXES[i]}, {VELOCITY_UNITS[i]}; eq. 9)"
         )
     bad = np.abs(rate) > a
     if bad.any():
@@ -119,7 +127,7 @@ def check_memory(limits: Any, nu: FloatArray, rate: FloatArray, names: tuple[str
             f"{_where(rate_name, idx)} = {float(rate[idx])!r} must lie in [-{float(a[i])!r}, "
             f"{float(a[i])!r}] ({AXES[i]}, {RATE_UNITS[i]}; eq. 10)"
         )
-    room = m - np.sign(rate) * nu  # distance to the wall the rate points to
+    room = np.where(rate < 0.0, nu - lo, m - nu)  # distance to the wall the rate points to
     # slack: relative WALL_SLACK plus 4 ulp of ν_im (a block output at the wall is exact to an ulp)
     bad = rate * rate > 2.0 * j * (room + _ULPS * m) * (1.0 + WALL_SLACK)
     if bad.any():
@@ -127,7 +135,7 @@ def check_memory(limits: Any, nu: FloatArray, rate: FloatArray, names: tuple[str
         i = idx[-1]
         raise ValidationError(
             f"{_where(rate_name, idx)} = {float(rate[idx])!r} cannot stop before the amplitude limit: "
-            f"rate^2 must be <= 2 j_max (nu_max - |nu|) = {float(2.0 * j[i] * room[idx])!r} "
+            f"rate^2 must be <= 2 j_max (distance to that wall) = {float(2.0 * j[i] * room[idx])!r} "
             f"({AXES[i]}, {RATE_UNITS[i]}; with {nu_name} = {float(nu[idx])!r} {VELOCITY_UNITS[i]})"
         )
 
@@ -139,6 +147,7 @@ def _dt_message(label: str, dt: float, limits: Any) -> str | None:
         return f"{label} = {dt!r} must be >= {JK.TINY!r} (s; a normal float)"
     for name, arr, units in (
         ("a_max", limits.a_max, VELOCITY_UNITS),
+        ("a_decel", getattr(limits, "a_decel", limits.a_max), VELOCITY_UNITS),
         ("j_max", limits.j_max, RATE_UNITS),
     ):
         for i, v in enumerate(arr.tolist()):
@@ -170,29 +179,28 @@ dt_message = _dt_message
 
 
 def block_limits(limits: ScalingLimits) -> FloatArray:
-    """`limits.jerk_packed` for the compiled entries of "I-jerk", after checking that the law can use
-    the limits: `j_max` given, and none of issue 8's `nu_min`, `a_decel`, `deadband` (the law keeps
-    the symmetric box of eq. 9 and one rate bound per axis; a limit it would ignore is an error).
+    """The packed limits of the compiled "I-jerk" entries, (`JK.ROWS`, 4) read-only rows
+    [ν_max; a; j_max; nu_min; deadband] (`velscale.scaling._jerk.JerkKernelLimits`), after checking
+    that the law can use `limits` (`j_max` given).
+
+    Issue 8's fields: the box D_ν = ×_i [nu_min,i, ν_im] (its walls are the braking points of (J3)),
+    the deadband before the prescale (J0), and one rate bound per axis a_i = min(a_im, a_decel,i)
+    in both directions — conservative: |Δν_is| ≤ a_i τ_s satisfies the bound of a growing |ν_is|
+    (a_im) and of a shrinking one (a_decel,i), through 0 as well (`_kernels.rate_interval`), and a
+    bound that switched with the direction of motion would jump, which the jerk bound forbids.
 
     Raises
     ------
     velscale.errors.ValidationError
-        ``method = 'I-jerk' needs ScalingLimits(..., j_max=...)`` or naming the unsupported field.
+        ``method = 'I-jerk' needs ScalingLimits(..., j_max=...)``.
     """
     if limits.jerk_packed is None:
         raise ValidationError(
             "method = 'I-jerk' needs a jerk bound: ScalingLimits(..., j_max=...) "
             "(m/s^3, rad/s^3; j_max > 0 per axis u, p, q, r)"
         )
-    if limits.kernel.general:
-        for name, value, default in (
-            ("nu_min", limits.nu_min, -limits.nu_max),
-            ("a_decel", limits.a_decel, limits.a_max),
-            ("deadband", limits.deadband, np.zeros(4)),
-        ):
-            if not np.array_equal(value, default):
-                raise ValidationError(
-                    f"{name} = {value.tolist()} is not supported by method = 'I-jerk' yet "
-                    "(it keeps the symmetric box nu_min = -nu_max, a_decel = a_max, no deadband)"
-                )
-    return limits.jerk_packed
+    a = np.minimum(limits.a_max, limits.a_decel)
+    rows = np.stack([limits.nu_max, a, limits.jerk_packed[2], limits.nu_min, limits.deadband])
+    rows = np.ascontiguousarray(rows, dtype=np.float64)
+    rows.setflags(write=False)
+    return rows

@@ -12,6 +12,15 @@ Theory
 * |ν_is| ≤ ν_im (eq. 9),  |a_is| ≤ a_im (eq. 10, in the discrete form of eq. 12-13),
 * |a_is(t) − a_is(t − τ_s)| ≤ j_im τ_s (the jerk bound, j_im > 0).
 
+*Issue 8's limits.* With an asymmetric box the walls are nu_min,i ≤ 0 < ν_im (D_ν = ×_i [nu_min,i,
+ν_im]; the "±ν_im" below read as these two walls); a deceleration limit a_decel makes the rate bound
+a_i = min(a_im, a_decel,i) in both directions (conservative: it satisfies the bound of a growing and
+of a shrinking |ν_is|, also through 0; a bound that switched with the direction of motion would
+jump, which the jerk bound cannot follow), read as a_im below; the deadband zeroes |ν_ic| ≤ db_i
+before (J0), and the prescale (J0) takes the wall on the command's side (eq. 14 on the asymmetric
+box, as `velscale.scaling._kernels._general`). The guarantees below hold unchanged
+(``tests/property/test_scaling_jerk_general_properties.py``).
+
 *(J1) Braking without overshoot, exact for any sampling.* Treat one axis as a double integrator: the
 distance to a point, e ≥ 0, shrinks by a τ each sample, and a may drop by at most j τ. If a² ≤ 2 j e
 holds after a sample, the axis can stop at the point without passing it, **whatever the later
@@ -163,6 +172,7 @@ class JerkLimits:
                         f"{name}[{i}] = {v!r} must be >= {JK.TINY!r}, a normal float ({units[i]})"
                     )
             rows.append(arr)
+        rows += [-rows[0], np.zeros(4)]  # the symmetric box D_ν, no deadband (`JK.ROWS`)
         lim3 = np.ascontiguousarray(np.stack(rows))
         lim3.setflags(write=False)
         object.__setattr__(self, "nu_max", lim3[0])
@@ -178,10 +188,25 @@ class JerkLimits:
             raise ValidationError(
                 f"limits must be a velscale.scaling.ScalingLimits, got {type(limits).__name__}"
             )
+        if limits.kernel.general:
+            raise ValidationError(
+                "JerkLimits keeps the symmetric box without a_decel or deadband: pass the "
+                "ScalingLimits (with j_max) itself to scale_jerk or VelocityScaler"
+            )
         if j_max is None:
             block_limits(limits)
             j_max = limits.j_max
         return cls(limits.nu_max, limits.a_max, j_max)
+
+    @classmethod
+    def _of_rows(cls, rows: FloatArray) -> JerkLimits:
+        """The law's packed limits `rows` (`block_limits`) as a record (no validation; a_max is then
+        the rate bound min(a_max, a_decel); the pure law's general path)."""
+        self = object.__new__(cls)
+        for name, value in (("nu_max", rows[0]), ("a_max", rows[1]), ("j_max", rows[2])):
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "_lim3", rows)
+        return self
 
     @property
     def scaling(self) -> ScalingLimits:
@@ -191,7 +216,7 @@ class JerkLimits:
     @property
     def kernel(self) -> JK.JerkKernelLimits:
         """The named record the row kernel `velscale.scaling._jerk.jerk_row` reads."""
-        return JK.JerkKernelLimits(self._lim3[0], self._lim3[1], self._lim3[2])
+        return JK.JerkKernelLimits(*self._lim3)
 
     def __repr__(self) -> str:
         return (
@@ -207,8 +232,7 @@ class JerkLimits:
 
 def _check_limits(limits: Any) -> JerkLimits:
     if isinstance(limits, ScalingLimits) and limits.j_max is not None:
-        block_limits(limits)  # none of issue 8's fields
-        return JerkLimits(limits.nu_max, limits.a_max, limits.j_max)
+        return JerkLimits._of_rows(block_limits(limits))
     if not isinstance(limits, JerkLimits):
         got = type(limits).__name__ + (
             " without j_max" if isinstance(limits, ScalingLimits) else ""
@@ -240,8 +264,8 @@ def scale_jerk(
         Previous rate a_s(t − τ_s) [m/s², rad/s²]: inside the rate box and stoppable before the
         amplitude walls (see `check_memory`); zeros from rest.
     limits : JerkLimits or ScalingLimits
-        A `velscale.scaling.ScalingLimits` must have ``j_max`` (and none of issue 8's nu_min,
-        a_decel, deadband); a `JerkLimits` takes the one-row fast path.
+        A `velscale.scaling.ScalingLimits` must have ``j_max`` (issue 8's nu_min, a_decel and
+        deadband are read as in the module notes); a `JerkLimits` takes the one-row fast path.
     dt : float or array_like, shape (...)
         Interval τ_s, s (eq. 13); finite, with dt, a_im dt and j_im dt normal floats.
 
