@@ -33,6 +33,8 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_simulation.py
 	$(PY) benchmarks/bench_control_loop.py
 	$(PY) benchmarks/bench_jerk.py
+	$(PY) benchmarks/bench_jerk_loop.py
+	$(PY) benchmarks/bench_jerk_experiment.py
 	$(PY) benchmarks/bench_logs.py
 	$(PY) benchmarks/bench_guard.py
 	$(PY) benchmarks/profile_simulation.py
@@ -44,6 +46,8 @@ bench-smoke: $(STAMP)
 	$(PY) benchmarks/bench_simulation.py --quick
 	$(PY) benchmarks/bench_control_loop.py --quick
 	$(PY) benchmarks/bench_jerk.py --quick
+	$(PY) benchmarks/bench_jerk_loop.py --quick
+	$(PY) benchmarks/bench_jerk_experiment.py --quick
 	$(PY) benchmarks/bench_logs.py --quick
 	$(PY) benchmarks/bench_guard.py --quick
 	$(PY) benchmarks/profile_simulation.py --quick

@@ -203,3 +203,22 @@ def test_issue_8_limits_in_the_compiled_loop_equal_the_blocks() -> None:
     k0 = int(np.argmax(r.t >= sc.t_start))
     step = np.abs(np.diff(r.nubar_s[k0:], axis=0)) / r.dt[k0 + 1 :, None]
     assert np.all(step <= np.minimum(lim.a_max, lim.a_decel) * (1 + 1e-9))
+
+
+def test_toml_scenario_takes_method_i_jerk_with_j_max(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from velscale.errors import ConfigError
+    from velscale.sim import Scenario
+
+    path = tmp_path / "jerk.toml"
+    path.write_text(
+        'base = "paper-experiment"\nmethod = "I-jerk"\n[time]\nt_end = 8.0\n'
+        "[limits]\nj_max = [0.3, 1.0, 1.0, 1.0]\n",
+        encoding="utf-8",
+    )
+    sc = Scenario.from_toml(path)
+    assert sc.method == "I-jerk"
+    assert sc.limits.j_max.tolist() == [0.3, 1.0, 1.0, 1.0]
+    np.testing.assert_array_equal(sc.limits.nu_max, paper_experiment("I").limits.nu_max)
+    path.write_text('base = "paper-experiment"\nmethod = "jerk"\n[limits]\nnu_max = 0.3\n')
+    with pytest.raises((ValidationError, ConfigError), match=r"needs a jerk bound"):
+        Scenario.from_toml(path)

@@ -403,7 +403,8 @@ class Scenario:
             [controller]    t_start (s), sigma (±1), bumpless (bool), nominal_mass_scale
             [gains]         k_p, k_a, k_phi (1/s), theta_max (rad), eps_h (m/s),
                             omega_c, omega_o (rad/s)
-            [limits]        nu_max, a_max (required without base), nu_min, a_decel, deadband:
+            [limits]        nu_max, a_max (required without base), nu_min, a_decel, deadband,
+                            j_max (the jerk bound of method "I-jerk"):
                             a number or 4 numbers for [u, p, q, r] (read by
                             `velscale.scaling.limits_from_mapping`)
             [[limits.schedule]]  t (s), then the limit keys that change from that time on
