@@ -5,8 +5,10 @@ AIRSHIP, motion-capture noise and sampling jitter unless ``--no-noise``) and wri
 ``--out DIR``: ``experiment_<method>.npz``, a Fig. 6-like ``experiment_<method>.png`` and
 ``experiment.json`` with, per method, the features of `velscale.analysis.experiment_summary` (ramp
 slope of u_s, time at ν_1m, max |Δν_is/τ_s| per axis, high-frequency RMS of ν_s and τ, max |τ_u|) and
-J_p, J_o, J_τ over [T_start, t_end]. ``--compare`` runs I, II and saturation and adds one comparison
-figure.
+J_p, J_o, J_τ over [T_start, t_end]. ``--compare`` runs I, II, saturation and the jerk-limited "I-jerk"
+(issue 11; j_max = ω_c a_max, `velscale.sim.paper.paper_limits`), adds one comparison figure and a
+table of each law against method I (`velscale.cli._compare`): J_p and the high-frequency RMS of τ
+and of the commanded rates.
 
 ``table3`` measures the achievable control-loop frequency (paper Table 3): the whole controller step
 (VFO + scaling + ADR, `velscale.control.CascadeController.step`) back to back on one vehicle, the
@@ -30,17 +32,18 @@ from typing import Any
 import numpy as np
 
 from velscale.cli._args import out_dir
+from velscale.cli._compare import compare_to_method_one, format_comparison
 from velscale.cli.simulation_cmds import _run, _write_json
 from velscale.errors import DivergenceError, ValidationError
 from velscale.realtime import LoopReport, StepTiming, run_fixed_rate, time_interleaved
-from velscale.scaling import canonical_method
+from velscale.scaling import canonical_method, get_law
 
 #: The paper's Table 3: loop frequency f (Hz) and std of the sampling time σ_s (s).
 PAPER_TABLE3: dict[str, dict[str, float]] = {
     "I": {"f_hz": 164.52, "sigma_s": 0.0003},
     "II": {"f_hz": 84.57, "sigma_s": 0.0023},
 }
-EXPERIMENT_METHODS = ("I", "II", "saturation")
+EXPERIMENT_METHODS = ("I", "II", "saturation", "I-jerk")
 #: Table 3's variants. "I-blocks" is method I through the same composition of the public blocks as
 #: "II-qp" (a hooked scaler, `CascadeController.step(scaler=...)`), so II-qp / I-blocks is the cost of
 #: the QP alone; I and II run the compiled sample.
@@ -58,11 +61,11 @@ def register(subparsers: Any) -> None:
             "time at the speed limit, max velocity rates, noise RMS, J_p/J_o/J_tau, max |tau_u|)."
         ),
     )
-    p.add_argument("--method", default="I", help="scaling method: I, II, saturation, none")
+    p.add_argument("--method", default="I", help="scaling method: I, II, saturation, none, I-jerk")
     p.add_argument(
         "--compare",
         action="store_true",
-        help="run I, II and saturation and write one comparison figure",
+        help="run I, II, saturation and I-jerk, write one comparison figure and a table against I",
     )
     p.add_argument("--out", type=out_dir, required=True, metavar="DIR", help="output folder")
     p.add_argument(
@@ -121,12 +124,12 @@ def register(subparsers: Any) -> None:
 def start_memory(result: Any) -> Any:
     """The scaler's previous output at the first active sample of `result` (spec §3).
 
-    clip(ν̂ reduced, D_ν) for a bumpless start of a method with memory (I, II); otherwise 0 (a zero
-    start, or saturation / none, whose last applied command before T_start was 0).
+    clip(ν̂ reduced, D_ν) for a bumpless start of a method with memory (I, II, I-jerk); otherwise 0
+    (a zero start, or saturation / none, whose last applied command before T_start was 0).
     """
     sc = result.scenario
     active = np.flatnonzero(result.t >= sc.t_start)
-    if not (sc.bumpless and sc.method in ("I", "II")) or active.size == 0:
+    if not (sc.bumpless and get_law(sc.method).memory) or active.size == 0:
         return np.zeros(4)
     nu_hat = result.nu_hat[active[0], [0, 3, 4, 5]]
     return np.clip(nu_hat, -sc.limits.nu_max, sc.limits.nu_max)
@@ -202,11 +205,15 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
             out / "experiment_comparison.png",
             title="Airship experiment (simulated): scaling methods compared",
         )
+        memories = {name: start_memory(r) for name, r in results.items()}
+        summary["against_I"] = compare_to_method_one(results, memories)
     _write_json(out / "experiment.json", summary)
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
         print(format_experiment(summary))
+        if summary.get("against_I"):
+            print(format_comparison(summary["against_I"]))
         print(f"written to {out}/")
     return 0
 
