@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from velscale.cli import _slow_zone
 from velscale.cli._args import out_dir
 from velscale.cli.simulation_cmds import _run, _write_json
 from velscale.errors import DivergenceError, ValidationError
@@ -71,6 +72,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the noise and jitter (default 0)")
     p.add_argument("--t-end", type=float, default=None, metavar="S", help="horizon override, s")
     p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
+    _slow_zone.add_arguments(p)  # --slow-zone, --resume-bound (issue 8 item 8)
     p.set_defaults(func=_cmd_experiment)
 
     q = subparsers.add_parser(
@@ -162,6 +164,8 @@ def experiment_record(result: Any, wall_s: float) -> dict[str, Any]:
 
 
 def _cmd_experiment(args: argparse.Namespace) -> int:
+    if args.slow_zone:  # the slow-zone variant: velscale.cli._slow_zone
+        return _slow_zone.run_slow_zone(args)
     from velscale.plots.sim import plot_comparison, plot_run
     from velscale.sim import paper_experiment
 

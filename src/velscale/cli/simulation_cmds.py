@@ -168,7 +168,8 @@ def _scenario_from_args(args: argparse.Namespace) -> Any:
     if args.method is not None:
         changes["method"] = args.method
     if args.t_end is not None:
-        changes["t_end"] = args.t_end
+        changes["t_end"] = args.t_end  # limit changes after a shortened horizon would never act
+        changes["limit_schedule"] = tuple(e for e in sc.limit_schedule if e[0] <= args.t_end)
     return sc.replace(**changes) if changes else sc
 
 

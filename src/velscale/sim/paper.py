@@ -22,10 +22,12 @@ from velscale.vehicle import AIRSHIP, SIM
 
 __all__ = [
     "SIMULATION_SETUPS",
+    "SLOW_ZONE",
     "TABLE1_FIT",
     "TABLE1_FIT_ORIENTATION",
     "paper_experiment",
     "paper_simulation",
+    "paper_slow_zone",
     "table1_fit_scenario",
 ]
 
@@ -218,4 +220,69 @@ def paper_experiment(
         seed=seed,
         bumpless=True,
     )
+    return sc.replace(**overrides) if overrides else sc
+
+
+#: The slow zone of `paper_slow_zone` (issue 8 item 8; this project's variant, not in the paper):
+#: entered at ``t_in`` s, left at ``t_out`` s; inside it ν_1m is ``factor`` × the paper's 0.25 m/s and
+#: u_s brakes at ``a_decel`` m/s² (a_1m stays 0.1 m/s² for speeding up); the eq. 32 reference runs at
+#: ``v`` m/s, faster than the zone's limit, so that the lowered limit binds.
+SLOW_ZONE: dict[str, float] = {
+    "t_in": 30.0,
+    "t_out": 40.0,
+    "factor": 0.5,
+    "a_decel": 0.05,
+    "v": 0.15,
+}
+
+
+def paper_slow_zone(
+    method: str = "I", noise: bool = True, seed: int = 0, **overrides: Any
+) -> Scenario:
+    """The airship experiment with a slow zone: ν_1m halves from t = 30 s to t = 40 s (issue 8 item 8).
+
+    `paper_experiment` with two changes, both this project's (not the paper's):
+
+    - the eq. 32 reference runs at v = 0.15 m/s instead of 0.1 m/s. With the paper's 0.1 m/s the
+      airship flies u_s ≈ 0.10 m/s at t = 30 s, below the halved limit 0.125 m/s, and the zone would
+      change nothing; at 0.15 m/s it is tracking at ≈ 0.153 m/s when it enters the zone;
+    - a limit schedule (`Scenario.limit_schedule`): from t = 30 s ν_1m = 0.125 m/s with a braking limit
+      a_decel,1 = 0.05 m/s² (half of a_1m: the airship brakes gently), from t = 40 s the paper's limits
+      again. From an output above the new box the scaler ramps down at a_decel
+      (`velscale.scaling.VelocityScaler.set_limits`). Inside the zone the reference (0.15 m/s) is
+      faster than the limit, so the position error grows there and shrinks after the zone.
+
+    Parameters
+    ----------
+    method : {"I", "II", "saturation", "none"}
+        Scaling method.
+    noise : bool
+        Measurement noise and sampling jitter on (True) or both off.
+    seed : int
+        Seed of the noise and jitter generator.
+    **overrides
+        Any `Scenario` field. With ``t_end``, schedule entries after it are dropped.
+
+    Returns
+    -------
+    Scenario
+        Named ``"paper-slow-zone"``; the zone's numbers are `SLOW_ZONE`.
+    """
+    z = SLOW_ZONE
+    base = paper_experiment(method, noise=noise, seed=seed)
+    lim = base.limits
+    nu_zone = lim.nu_max.copy()
+    nu_zone[0] *= z["factor"]
+    a_decel = lim.a_max.copy()
+    a_decel[0] = z["a_decel"]
+    zone = ScalingLimits(nu_zone, lim.a_max, a_decel=a_decel)
+    t_end = float(overrides.get("t_end", base.t_end))
+    schedule = tuple((t, x) for t, x in ((z["t_in"], zone), (z["t_out"], lim)) if t <= t_end)
+    sc = base.replace(
+        name="paper-slow-zone",
+        trajectory=ExperimentTrajectory(v=z["v"]),
+        limit_schedule=schedule,
+        t_end=t_end,
+    )
+    overrides.pop("t_end", None)
     return sc.replace(**overrides) if overrides else sc
