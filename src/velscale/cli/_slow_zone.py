@@ -22,8 +22,16 @@ __all__ = ["add_arguments", "format_slow_zone", "run_slow_zone", "slow_zone_json
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    """The options of the slow-zone variant on the ``experiment`` parser."""
+    """Add the options of the slow-zone variant to the ``experiment`` parser `p`, after its
+    ``func`` is set: with ``--slow-zone`` the command runs `run_slow_zone` instead."""
     from velscale.sim.slow_zone import RESUME_BOUND
+
+    experiment = p.get_default("func")
+
+    def dispatch(args: argparse.Namespace) -> int:
+        return run_slow_zone(args) if args.slow_zone else int(experiment(args))
+
+    p.set_defaults(func=dispatch)
 
     p.add_argument(
         "--slow-zone",

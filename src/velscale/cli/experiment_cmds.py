@@ -72,8 +72,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the noise and jitter (default 0)")
     p.add_argument("--t-end", type=float, default=None, metavar="S", help="horizon override, s")
     p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
-    _slow_zone.add_arguments(p)  # --slow-zone, --resume-bound (issue 8 item 8)
     p.set_defaults(func=_cmd_experiment)
+    _slow_zone.add_arguments(p)  # --slow-zone, --resume-bound and its dispatch (issue 8 item 8)
 
     q = subparsers.add_parser(
         "table3",
@@ -164,8 +164,6 @@ def experiment_record(result: Any, wall_s: float) -> dict[str, Any]:
 
 
 def _cmd_experiment(args: argparse.Namespace) -> int:
-    if args.slow_zone:  # the slow-zone variant: velscale.cli._slow_zone
-        return _slow_zone.run_slow_zone(args)
     from velscale.plots.sim import plot_comparison, plot_run
     from velscale.sim import paper_experiment
 
@@ -279,9 +277,8 @@ class _Bench:
             def qp(nubar_c: Any, prev: Any, dt: float) -> Any:
                 return scale_method_two_qp(nubar_c, prev, limits, dt)
 
-            qp(
-                np.zeros(4), np.zeros(4), sc.dt
-            )  # fail now, with a clear message, if DAQP is missing
+            # fail now, with a clear message, if DAQP is missing
+            qp(np.zeros(4), np.zeros(4), sc.dt)
             self.scaler = qp
         self.rng = np.random.default_rng(seed)
         self.noise_std = np.r_[np.full(3, sc.noise.position_std), np.full(3, sc.noise.angle_std)]
@@ -489,9 +486,7 @@ def _cmd_loop(args: argparse.Namespace) -> int:
             f"|e_p| {tracking['e_p_max_m']:.3f} m max, {tracking['e_p_final_m']:.3f} m at the end"
         )
     if not report.ok:
-        print(
-            f"velscale loop: {report.overruns} step(s) overran the {1e3 / report.rate_hz:.3f} ms period",
-            file=sys.stderr,
-        )
+        print(f"velscale loop: {report.overruns} step(s) overran the {1e3 / report.rate_hz:.3f} "
+              "ms period", file=sys.stderr)  # fmt: skip
         return 3
     return 0
