@@ -176,6 +176,7 @@ def test_experiment_slow_zone_cli(tmp_path, capsys) -> None:  # type: ignore[no-
         (["--compare"], "drop --compare"),
         (["--t-end", "20"], "must exceed the zone entry"),
         (["--resume-bound", "-1"], "--resume-bound"),
+        (["--method", "I-jerk"], "cannot run the slow zone"),
     ],
 )
 def test_experiment_slow_zone_bad_options(tmp_path, capsys, extra, message) -> None:  # type: ignore[no-untyped-def]

@@ -255,7 +255,7 @@ def paper_slow_zone(
     Parameters
     ----------
     method : {"I", "II", "saturation", "none"}
-        Scaling method.
+        Scaling method ("I-jerk" is refused: its block cannot ramp into a lowered box yet).
     noise : bool
         Measurement noise and sampling jitter on (True) or both off.
     seed : int
@@ -268,6 +268,14 @@ def paper_slow_zone(
     Scenario
         Named ``"paper-slow-zone"``; the zone's numbers are `SLOW_ZONE`.
     """
+    from velscale.errors import ValidationError
+    from velscale.scaling import canonical_method
+
+    if canonical_method(method) == "I-jerk":
+        raise ValidationError(
+            "method = 'I-jerk' cannot run the slow zone: its block does not ramp into a lowered "
+            "box yet (VelocityScaler.set_limits refuses a memory outside it); use I, II or saturation"
+        )
     z = SLOW_ZONE
     base = paper_experiment(method, noise=noise, seed=seed)
     lim = base.limits
@@ -275,7 +283,7 @@ def paper_slow_zone(
     nu_zone[0] *= z["factor"]
     a_decel = lim.a_max.copy()
     a_decel[0] = z["a_decel"]
-    zone = ScalingLimits(nu_zone, lim.a_max, a_decel=a_decel)
+    zone = ScalingLimits(nu_zone, lim.a_max, a_decel=a_decel, j_max=lim.j_max)
     t_end = float(overrides.get("t_end", base.t_end))
     schedule = tuple((t, x) for t, x in ((z["t_in"], zone), (z["t_out"], lim)) if t <= t_end)
     sc = base.replace(
