@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from velscale.cli import _slow_zone
 from velscale.cli._args import out_dir
 from velscale.cli._compare import compare_to_method_one, format_comparison
 from velscale.cli.simulation_cmds import _run, _write_json
@@ -75,6 +76,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--t-end", type=float, default=None, metavar="S", help="horizon override, s")
     p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
     p.set_defaults(func=_cmd_experiment)
+    _slow_zone.add_arguments(p)  # --slow-zone, --resume-bound and its dispatch (issue 8 item 8)
 
     q = subparsers.add_parser(
         "table3",
@@ -282,9 +284,8 @@ class _Bench:
             def qp(nubar_c: Any, prev: Any, dt: float) -> Any:
                 return scale_method_two_qp(nubar_c, prev, limits, dt)
 
-            qp(
-                np.zeros(4), np.zeros(4), sc.dt
-            )  # fail now, with a clear message, if DAQP is missing
+            # fail now, with a clear message, if DAQP is missing
+            qp(np.zeros(4), np.zeros(4), sc.dt)
             self.scaler = qp
         self.rng = np.random.default_rng(seed)
         self.noise_std = np.r_[np.full(3, sc.noise.position_std), np.full(3, sc.noise.angle_std)]
@@ -492,9 +493,7 @@ def _cmd_loop(args: argparse.Namespace) -> int:
             f"|e_p| {tracking['e_p_max_m']:.3f} m max, {tracking['e_p_final_m']:.3f} m at the end"
         )
     if not report.ok:
-        print(
-            f"velscale loop: {report.overruns} step(s) overran the {1e3 / report.rate_hz:.3f} ms period",
-            file=sys.stderr,
-        )
+        print(f"velscale loop: {report.overruns} step(s) overran the {1e3 / report.rate_hz:.3f} "
+              "ms period", file=sys.stderr)  # fmt: skip
         return 3
     return 0
