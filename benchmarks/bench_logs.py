@@ -5,11 +5,12 @@ Measures, on this machine, with seeded, pre-generated inputs:
 * a 10⁶-row CSV (t, u, p, q, r; jittery 100 Hz): pyarrow's CSV reader alone (the floor), and
   ``velscale scale`` in-process (``cli.main``, warm: imports and the compiled kernel loaded) — medians
   and the ratio to the pyarrow read; ``velscale scale`` end to end in a fresh process (wall time and
-  the child's own peak RSS, ``VmHWM``); with ``--base-src DIR`` the same command from another
-  checkout's ``src`` (e.g. the commit before issue 9) in a fresh process, for the speed-up;
+  the child's own peak RSS, ``VmHWM``, and its CPU time); with ``--base-src DIR`` the same command from
+  another checkout's ``src`` (e.g. ``git worktree add /tmp/base d160499``, then ``--base-src
+  /tmp/base/src``) in turn with this one, for the speed-up;
 * a 10-minute synthetic PX4 ULog (trajectory_setpoint at 50 Hz, vehicle_local_position at 100 Hz,
-  sensor_combined at 200 Hz; written with pyulog's writer): pyulog's parse of the topic alone, and
-  ``velscale scale`` in-process.
+  sensor_combined at 200 Hz; written with pyulog's writer): pyulog's parse of the topic alone,
+  ``velscale scale`` in-process and in a fresh process (and the base's, with ``--base-src``).
 
 Targets: 10⁶-row CSV end to end ≤ 1.5 s and peak memory ≤ 400 MB (stated for a machine where the
 pyarrow read takes ≈ 0.23 s, i.e. ≤ 6.5× the pyarrow read); the 10-minute ULog ≤ 1 s.
@@ -109,8 +110,9 @@ sys.exit(code)
 """
 
 
-def _fresh(argv: list[str], src: str | None = None) -> tuple[float, float]:
-    """Wall time and peak RSS (MB) of ``velscale ARGV`` in a fresh interpreter.
+def _fresh(argv: list[str], src: str | None = None) -> tuple[float, float, float]:
+    """Wall time, peak RSS (MB) and CPU time (user + system, s) of ``velscale ARGV`` in a fresh
+    interpreter (on a loaded machine the CPU time is the steadier figure).
 
     The peak is the child's own ``VmHWM`` after exec: ``getrusage(RUSAGE_CHILDREN)`` would count the
     pages the child shared with this (large) process between fork and exec.
@@ -118,12 +120,17 @@ def _fresh(argv: list[str], src: str | None = None) -> tuple[float, float]:
     env = dict(os.environ)
     if src is not None:
         env["PYTHONPATH"] = src
+    before = os.times()
     t0 = time.perf_counter()
     proc = subprocess.run([sys.executable, "-c", _CHILD, *argv], check=True, env=env,
                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)  # fmt: skip
     wall = time.perf_counter() - t0
+    after = os.times()
+    cpu = (after.children_user - before.children_user) + (
+        after.children_system - before.children_system
+    )
     peak = [float(x.split()[1]) for x in proc.stderr.splitlines() if x.startswith("VMHWM ")]
-    return wall, peak[-1] if peak else float("nan")
+    return wall, peak[-1] if peak else float("nan"), cpu
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -152,14 +159,26 @@ def main(argv: list[str] | None = None) -> int:
               f"ratio {scale / read:5.2f} x the pyarrow read (target <= 6.5 x, i.e. 1.5 s at 0.23 s)")  # fmt: skip
         print(f"    (all repeats: {', '.join(f'{x:.3f}' for x in xs)})")
         if not args.quick:
-            wall, rss = _fresh(["scale", str(csv), *LIMITS, "-o", str(out)])
-            print(f"  velscale scale, fresh process        {wall:8.3f} s   peak RSS {rss:6.0f} MB "
-                  f"(target <= 400 MB); ratio {wall / read:5.2f} x the pyarrow read")  # fmt: skip
+            # fresh processes, this checkout and the base in turn (A B A B ...): medians of 3
+            argv_a = ["scale", str(csv), *LIMITS, "-o", str(out)]
+            argv_b = ["scale", str(csv), *LIMITS, "-o", str(d / "base.csv")]
             if args.base_src:
-                bwall, brss = _fresh(["scale", str(csv), *LIMITS, "-o", str(d / "base.csv")],
-                                     args.base_src)  # fmt: skip
-                print(f"  base ({args.base_src}), fresh process {bwall:8.3f} s   peak RSS {brss:6.0f} MB"
-                      f"   -> speed-up {bwall / wall:5.1f} x, memory {brss / rss:4.1f} x")  # fmt: skip
+                _fresh(argv_b, args.base_src)  # the base's kernel cache, once
+            a_runs, b_runs = [], []
+            for _ in range(3):
+                a_runs.append(_fresh(argv_a))
+                if args.base_src:
+                    b_runs.append(_fresh(argv_b, args.base_src))
+            wall, rss = statistics.median(r[0] for r in a_runs), max(r[1] for r in a_runs)
+            cpu = statistics.median(r[2] for r in a_runs)
+            print(f"  velscale scale, fresh process        {wall:8.3f} s   cpu {cpu:6.3f} s   peak RSS "
+                  f"{rss:6.0f} MB (median of 3; target <= 1.5 s, <= 400 MB)")  # fmt: skip
+            if args.base_src:
+                bwall, brss = statistics.median(r[0] for r in b_runs), max(r[1] for r in b_runs)
+                bcpu = statistics.median(r[2] for r in b_runs)
+                print(f"  base ({args.base_src}), fresh      {bwall:8.3f} s   cpu {bcpu:6.3f} s   peak RSS "
+                      f"{brss:6.0f} MB -> speed-up {bwall / wall:5.2f} x wall, {bcpu / cpu:5.2f} x "
+                      f"cpu, memory {brss / rss:4.2f} x")  # fmt: skip
         ulog = d / "flight.ulg"
         _make_ulog(ulog, minutes)
         print(
@@ -175,6 +194,19 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  pyulog parse of the topic alone      {parse:8.3f} s")
         print(f"  velscale scale in-process (warm)     {uscale:8.3f} s   ratio {uscale / parse:5.2f} x "
               f"(target <= 1 s)")  # fmt: skip
+        if not args.quick:
+            uargv = ["scale", str(ulog), "--nu-max", "3,3,2,1", "--a-max", "2,2,1,2"]
+            runs = [_fresh([*uargv, "-o", str(u_out)]) for _ in range(3)]
+            wall, rss = statistics.median(r[0] for r in runs), max(r[1] for r in runs)
+            print(f"  velscale scale, fresh process        {wall:8.3f} s   peak RSS {rss:6.0f} MB "
+                  f"(median of 3; target <= 1 s)")  # fmt: skip
+            if args.base_src:
+                b_out = str(d / "base.parquet")
+                _fresh([*uargv, "-o", b_out], args.base_src)  # its kernel cache, once
+                bruns = [_fresh([*uargv, "-o", b_out], args.base_src) for _ in range(3)]
+                bwall = statistics.median(r[0] for r in bruns)
+                print(f"  base, fresh process                  {bwall:8.3f} s   -> speed-up "
+                      f"{bwall / wall:5.2f} x")  # fmt: skip
     return 0
 
 

@@ -33,7 +33,6 @@ from velscale.cli._args import out_dir
 from velscale.cli.simulation_cmds import _run, _write_json
 from velscale.errors import DivergenceError, ValidationError
 from velscale.realtime import LoopReport, StepTiming, run_fixed_rate, time_interleaved
-from velscale.scaling import canonical_method
 
 #: The paper's Table 3: loop frequency f (Hz) and std of the sampling time σ_s (s).
 PAPER_TABLE3: dict[str, dict[str, float]] = {
@@ -242,6 +241,7 @@ class _Bench:
     """
 
     def __init__(self, variant: str, *, noise: bool = True, seed: int = 0) -> None:
+        from velscale.scaling import canonical_method
         from velscale.sim import controller_for, paper_experiment
         from velscale.sim.stepping import Plant
 

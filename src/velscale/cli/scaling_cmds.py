@@ -26,7 +26,9 @@ import numpy as np
 from velscale._validate import finite_scalar
 from velscale.cli._args import in_file, out_dir, out_file
 from velscale.errors import ValidationError
-from velscale.scaling.limits import AXES, VELOCITY_UNITS, dt_message
+
+# The scaling block (and Numba) is imported inside the commands, not here: ``velscale scale`` loads it
+# in a background thread while it reads the log (`velscale.logs._preload`), and ``--help`` stays quick.
 
 
 def register(subparsers: Any) -> None:
@@ -147,10 +149,8 @@ def _floats(option: str, text: str, sizes: tuple[int, ...]) -> list[float]:
 
 def _cmd_scale(args: argparse.Namespace) -> int:
     from velscale.cli._progress import Progress
-    from velscale.logs import whatif
-    from velscale.logs.block import load_block_toml, spec_from_options
+    from velscale.logs import _preload
     from velscale.logs.files import detect_format, read_log
-    from velscale.logs.output import write_stream
 
     fmt = detect_format(args.input, args.format)
     fields = None
@@ -177,14 +177,23 @@ def _cmd_scale(args: argparse.Namespace) -> int:
     max_gap = finite_scalar("--max-gap", args.max_gap, unit="s")
     if max_gap < 0:
         raise ValidationError(f"--max-gap = {max_gap!r} must be >= 0 (s; 0 = never restart)")
-    # limits before reading the log: bad options fail fast
-    if args.limits is None:
+    # the block loads in the background while the log is read (`velscale.logs._preload`)
+    preload = _preload.start(args.method)
+    try:
+        stream = read_log(args.input, format=fmt, fields=fields, time_field=args.time_field,
+                          topic=args.topic, instance=args.instance, message=args.message,
+                          need_time=dt is None)  # fmt: skip
+    finally:
+        preload.join()  # never left running (also when the log is refused)
+    from velscale.logs import whatif
+    from velscale.logs.block import load_block_toml, spec_from_options
+    from velscale.logs.output import write_stream
+    from velscale.scaling.limits import dt_message
+
+    if args.limits is None:  # a bad method name before the limits are built
         from velscale.scaling import canonical_method
 
         canonical_method(args.method or "I")
-    stream = read_log(args.input, format=fmt, fields=fields, time_field=args.time_field,
-                      topic=args.topic, instance=args.instance, message=args.message,
-                      need_time=dt is None)  # fmt: skip
     axes = stream.fields
     if args.limits is not None:
         spec = load_block_toml(args.limits, default_axes=axes)
@@ -224,8 +233,13 @@ def _cmd_scale(args: argparse.Namespace) -> int:
     for i, name in enumerate(axes):
         columns[name] = w.nu_s[:, i]
     columns.update(s_v=w.s_v, s_a=w.s_a, amp_mask=w.amp_mask, rate_mask=w.rate_mask)
-    write_stream(args.output, columns)
-    report_axes = whatif.axis_report(spec, w)
+    report = _preload.Background(whatif.axis_report, spec, w)  # while the output is written
+    try:
+        write_stream(args.output, columns)
+    except BaseException:
+        report.wait()  # the write's error is the one to report
+        raise
+    report_axes = report.result()
     summary = _summary(args, stream, spec, w, report_axes)
     if args.report is not None:
         from velscale.io import atomic_write_text
@@ -310,6 +324,7 @@ def _irregularities(summary: dict[str, Any]) -> str:
 
 def _cmd_figure3(args: argparse.Namespace) -> int:
     from velscale.plots.scaling import FIG3_DEFAULTS, save_figure3
+    from velscale.scaling.limits import AXES, VELOCITY_UNITS, dt_message
 
     kwargs: dict[str, Any] = {}
     for key, option in (("nubar_c", "nu_c"), ("nubar_s_prev", "prev"), ("nu_max", "nu_max"),

@@ -5,21 +5,41 @@ tlog (pymavlink) into a `LogStream` and writes scaled streams; `velscale.logs.wh
 over an irregular log and computes the per-axis report; `velscale.logs.block` is the one seam to the
 scaling block (limits from TOML, named axes, braking). The readers need the optional extras
 ``velscale[logs]`` / ``velscale[mavlink]``; a missing one raises `velscale.errors.MissingExtraError`.
+
+The names below are loaded on first use (PEP 562): importing `velscale.logs.files` does not import the
+scaling block (and Numba), so ``velscale scale`` can read a log while the block loads in the background
+(`velscale.logs._preload`).
 """
 
-from velscale.logs.block import BlockSpec, load_block_toml, make_block
-from velscale.logs.files import LogStream, read_log
-from velscale.logs.output import write_stream
-from velscale.logs.whatif import WhatIf, axis_report, run_whatif
+from __future__ import annotations
 
-__all__ = [
-    "BlockSpec",
-    "LogStream",
-    "WhatIf",
-    "axis_report",
-    "load_block_toml",
-    "make_block",
-    "read_log",
-    "run_whatif",
-    "write_stream",
-]
+import importlib
+from typing import Any
+
+#: Public name -> module that defines it.
+_WHERE = {
+    "BlockSpec": "velscale.logs.block",
+    "load_block_toml": "velscale.logs.block",
+    "make_block": "velscale.logs.block",
+    "LogStream": "velscale.logs.files",
+    "read_log": "velscale.logs.files",
+    "write_stream": "velscale.logs.output",
+    "WhatIf": "velscale.logs.whatif",
+    "axis_report": "velscale.logs.whatif",
+    "run_whatif": "velscale.logs.whatif",
+}
+
+__all__ = sorted(_WHERE)
+
+
+def __getattr__(name: str) -> Any:
+    module = _WHERE.get(name)
+    if module is None:
+        raise AttributeError(f"module 'velscale.logs' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_WHERE})

@@ -22,16 +22,25 @@ from __future__ import annotations
 import itertools
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
+from velscale._jit import njit
 from velscale._validate import FloatArray
 from velscale.errors import ValidationError
 from velscale.logs.block import BLOCK_AXES, BlockSpec, make_block, restart
 from velscale.scaling.limits import TINY, dt_message
 
-__all__ = ["WhatIf", "axis_report", "limits_hold", "rate_use", "run_whatif", "summary_table"]
+__all__ = [
+    "WhatIf",
+    "axis_report",
+    "limits_hold",
+    "rate_use",
+    "run_whatif",
+    "summary_table",
+    "warm_report",
+]
 
 #: Rows per compiled call (between two progress updates).
 CHUNK = 1 << 17
@@ -259,27 +268,39 @@ def run_whatif(
     )  # fmt: skip
 
 
+@njit
+def _longest_run_kernel(flags: Any, weights: Any) -> Any:  # pragma: no cover (compiled)
+    """`_longest_run` in one pass: the running sum of the flagged weights is the cumulative sum
+    of ``where(flags, weights, 0)``, and a run's weight is its difference between the run's ends
+    (the same additions in the same order as numpy's cumsum, so the same number)."""
+    best = -np.inf
+    best_start = -1
+    total = 0.0
+    start = -1
+    at_start = 0.0
+    for k in range(flags.shape[0]):
+        if flags[k]:
+            if start < 0:
+                start = k
+                at_start = total
+            total += weights[k]
+        elif start >= 0:
+            length = total - at_start
+            if length > best:
+                best, best_start = length, start
+            start = -1
+    if start >= 0:
+        length = total - at_start
+        if length > best:
+            best, best_start = length, start
+    return (best, best_start) if best_start >= 0 else (0.0, -1)
+
+
 def _longest_run(flags: Any, weights: FloatArray) -> tuple[float, int]:
-    """Largest sum of `weights` over a run of consecutive True `flags`, and the run's first row."""
-    if not flags.any():
-        return 0.0, -1
-    w = np.where(flags, weights, 0.0)
-    c = np.concatenate([[0.0], np.cumsum(w)])
-    edges = np.diff(np.concatenate([[0], flags.astype(np.int8), [0]]))
-    begin = np.flatnonzero(edges == 1)
-    end = np.flatnonzero(edges == -1)
-    lengths = c[end] - c[begin]
-    j = int(np.argmax(lengths))
-    return float(lengths[j]), int(begin[j])
-
-
-def _rates(x: FloatArray, x0: float, dt: FloatArray, out: FloatArray) -> FloatArray:
-    """|x_k − x_(k−1)| / τ_k for one axis (x_(−1) = x0) into `out`; NaN where τ is NaN."""
-    out[0] = x[0] - x0
-    np.subtract(x[1:], x[:-1], out=out[1:])
-    np.abs(out, out=out)
-    out /= dt
-    return out
+    """Largest sum of `weights` over a run of consecutive True `flags`, and the run's first row
+    (0.0 and -1 when no flag is set)."""
+    length, start = _longest_run_kernel(flags, weights)
+    return float(length), int(start)
 
 
 def rate_use(x: FloatArray, x0: float, dt: FloatArray, a: float, d: float) -> tuple[Any, Any]:
@@ -307,13 +328,85 @@ def rate_use(x: FloatArray, x0: float, dt: FloatArray, a: float, d: float) -> tu
         return need / dt, shrink | cross
 
 
-def _count(flags: Any, mask: Any) -> int:
-    return int(np.count_nonzero(flags if mask is None else flags[mask]))
+class _AxisCounts(NamedTuple):
+    """What `_axis_counts` finds on one axis of one stream (before or after scaling)."""
+
+    over_nu_max: int  #: samples above nu_max (+ slack)
+    under_nu_min: int  #: samples below nu_min (- slack)
+    over_a_max: int  #: stepped rows whose step breaks the rate rule of `rate_use`
+    over_a_decel: int  #: those of them that brake or cross zero
+    max_abs: float  #: largest |v| over all rows
+    max_rate: float  #: largest |v_k - v_(k-1)| / τ_k over the stepped rows (0 when none)
 
 
-def _max(values: FloatArray, mask: Any) -> float:
-    v = values if mask is None else values[mask]
-    return float(v.max()) if v.size else 0.0
+@njit
+def _axis_counts(  # pragma: no cover (compiled)
+    v: Any, x0: Any, dt: Any, vmax: Any, vmin: Any, a: Any, d: Any, slack: Any, rtol: Any
+) -> Any:
+    """One pass over one axis: the counts and maxima of `_AxisCounts` (`axis_report`).
+
+    Row k steps from p = v_(k-1) (v_(-1) = x0) to v_k over τ_k = dt[k] (NaN: no step, left out of
+    the rate figures). The step needs |p| / d + |v_k| / a through zero, |p - v_k| / d while the
+    magnitude shrinks, |v_k - p| / a otherwise (`rate_use`, issue 8 item 3); it breaks the rule when
+    need / τ_k > 1 + rtol. Same operations as `rate_use` and `_rates`, so the same numbers.
+    """
+    over_max = 0
+    under_min = 0
+    over_a = 0
+    over_d = 0
+    max_abs = 0.0
+    max_rate = 0.0
+    hi = vmax + slack
+    lo = vmin - slack
+    limit = 1.0 + rtol
+    p = x0
+    for k in range(v.shape[0]):
+        x = v[k]
+        if x > hi:
+            over_max += 1
+        if x < lo:
+            under_min += 1
+        m = abs(x)
+        if m > max_abs:
+            max_abs = m
+        tau = dt[k]
+        if tau == tau:  # a stepped row
+            rate = abs(x - p) / tau
+            if rate > max_rate:
+                max_rate = rate
+            if p * x < 0.0:  # through zero: brake to 0, then accelerate
+                use = (abs(p) / d + m / a) / tau
+                braking = True
+            elif m < abs(p):  # the magnitude shrinks
+                use = (abs(p - x) / d) / tau
+                braking = True
+            else:
+                use = (abs(x - p) / a) / tau
+                braking = False
+            if use > limit:
+                over_a += 1
+                if braking:
+                    over_d += 1
+        p = x
+    return over_max, under_min, over_a, over_d, max_abs, max_rate
+
+
+def _counts(
+    v: FloatArray, x0: float, dt: FloatArray, lim: tuple[float, float, float, float], tol: float
+) -> _AxisCounts:
+    vmax, vmin, a, d = lim
+    slack = tol * RTOL * max(vmax, -vmin)
+    res = _axis_counts(v, x0, dt, vmax, vmin, a, d, slack, tol * RTOL)
+    return _AxisCounts(*res)
+
+
+def warm_report() -> None:
+    """Load the report's compiled kernels (two rows; `velscale.logs._preload`): a column of a
+    C-ordered (commands: strided) and of an F-ordered (outputs: contiguous) array."""
+    dt = np.full(2, 0.01)
+    for column in (np.zeros((2, 2))[:, 0], np.zeros((2, 2), order="F")[:, 0]):
+        _counts(column, 0.0, dt, (1.0, -1.0, 1.0, 1.0), 1.0)
+    _longest_run(np.ones(1, bool), dt)
 
 
 def axis_report(spec: BlockSpec, w: WhatIf) -> list[dict[str, Any]]:
@@ -329,29 +422,26 @@ def axis_report(spec: BlockSpec, w: WhatIf) -> list[dict[str, Any]]:
     `RTOL`.
     """
     stepped = np.isfinite(w.dt)
-    sel = None if stepped.all() else stepped
     weights = np.where(stepped, w.dt, 0.0)
     total = float(weights.sum())
-    buf = np.empty(w.t.shape[0])
     lower, decel = spec.lower, spec.decel
+    dt = w.dt
     rows = []
     for i, (name, unit) in enumerate(zip(spec.axes, spec.units, strict=True)):
         vmax, amax = float(spec.nu_max[i]), float(spec.a_max[i])
         vmin, dmax = float(lower[i]), float(decel[i])
-        c, x, x0 = w.command[:, i], w.nu_s[:, i], float(w.initial[i])
-        slack = RTOL * max(vmax, -vmin)
+        x0 = float(w.initial[i])
+        lim = (vmax, vmin, amax, dmax)
+        before = _counts(w.command[:, i], x0, dt, lim, 0.0)
+        after = _counts(w.nu_s[:, i], x0, dt, lim, 1.0)
         counts = {}
-        for when, v, tol in (("before", c, 0.0), ("after", x, 1.0)):
-            counts[f"over_nu_max_{when}"] = int(np.count_nonzero(v > vmax + tol * slack))
-            counts[f"under_nu_min_{when}"] = int(np.count_nonzero(v < vmin - tol * slack))
-            use, braking = rate_use(v, x0, w.dt, amax, dmax)
-            over = use > 1.0 + tol * RTOL
-            counts[f"over_a_max_{when}"] = _count(over, sel)
-            counts[f"over_a_decel_{when}"] = _count(over & braking, sel)
-        max_v_b = float(np.abs(c).max())
-        max_v_a = float(np.abs(x).max())
-        max_a_b = _max(_rates(c, x0, w.dt, buf), sel)
-        max_a_a = _max(_rates(x, x0, w.dt, buf), sel)
+        for when, r in (("before", before), ("after", after)):
+            counts[f"over_nu_max_{when}"] = r.over_nu_max
+            counts[f"under_nu_min_{when}"] = r.under_nu_min
+            counts[f"over_a_max_{when}"] = r.over_a_max
+            counts[f"over_a_decel_{when}"] = r.over_a_decel
+        max_v_b, max_v_a = before.max_abs, after.max_abs
+        max_a_b, max_a_a = before.max_rate, after.max_rate
         amp_i = ((w.amp_mask >> i) & 1).astype(bool)
         rate_i = ((w.rate_mask >> i) & 1).astype(bool)
         t_amp = float(weights[amp_i].sum())

@@ -1,0 +1,105 @@
+"""Work that ``velscale scale`` overlaps: the block's loading with the log's reading, the report with
+the output's writing.
+
+A fresh ``velscale scale`` process spends a large part of its time importing Numba and loading the
+cached machine code of the block (Numba's first cache load also initialises its code generator). None
+of that depends on the log, and reading a CSV or Parquet file spends most of its time in pyarrow's C++
+code, outside the GIL. So the command calls `start` before it reads the log and `Preload.join` before
+it runs the block: the two overlap. The warm-up runs the block once on one zero sample with unit
+limits (the same compiled entry as the real run: the law is an argument of it) and the report's
+kernels on one row; a failure there is ignored, since the real call reports it with its own message.
+
+Numba's first cache load imports ``scipy.linalg`` only to learn whether a BLAS is there for the
+``np.correlate`` / ``np.convolve`` it might compile later (``numba.np.arraymath._HAVE_BLAS``); no
+velscale kernel calls BLAS. When SciPy is not imported yet, the warm-up hides it for that one probe
+(about 0.15 s and 15 MB of a run): this process then compiles those two functions, should anything ask
+for them, with Numba's plain loop. `np.dot` and `np.linalg` in kernels still find SciPy (they look
+for it when they are compiled).
+
+`Background` runs a pure computation (the report's compiled kernels release the GIL) in a thread
+while the main thread writes the output, which keeps the writing, its signals and its guards
+(`velscale.io`) in the main thread.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+import threading
+from collections.abc import Callable, Iterator
+from typing import Any
+
+
+@contextlib.contextmanager
+def _scipy_hidden() -> Iterator[None]:
+    """Make ``import scipy`` fail inside the block, unless SciPy is imported already."""
+    if "scipy" in sys.modules:
+        yield
+        return
+    sys.modules["scipy"] = None  # type: ignore[assignment]  # the import system's "not available"
+    try:
+        yield
+    finally:
+        if "scipy" in sys.modules and sys.modules["scipy"] is None:
+            del sys.modules["scipy"]
+
+
+class Preload:
+    """A background warm-up of the block for `method` (see the module docstring)."""
+
+    def __init__(self, method: str | None):
+        self._method = method or "I"
+        self._thread = threading.Thread(target=self._run, name="velscale-preload", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        with contextlib.suppress(Exception):
+            import numpy as np
+
+            from velscale.logs.whatif import warm_report
+            from velscale.scaling import ScalingLimits, VelocityScaler, canonical_method
+
+            method = canonical_method(self._method)
+            ones = np.ones(4)
+            limits = ScalingLimits(ones, ones, j_max=ones if method == "I-jerk" else None)
+            block = VelocityScaler(limits, method, t0=0.0)
+            with _scipy_hidden():
+                block.run(np.array([0.01]), np.zeros((1, 4)))
+            warm_report()
+
+    def join(self) -> None:
+        """Wait for the warm-up to finish (it never raises)."""
+        self._thread.join()
+
+
+def start(method: str | None) -> Preload:
+    """Start warming up the block for `method` (a name or alias; default "I")."""
+    return Preload(method)
+
+
+class Background:
+    """``fn(*args)`` in a thread; `result` waits for it and returns its value or raises its error."""
+
+    def __init__(self, fn: Callable[..., Any], *args: Any):
+        self._fn, self._args = fn, args
+        self._value: Any = None
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._run, name="velscale-background", daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        try:
+            self._value = self._fn(*self._args)
+        except BaseException as exc:  # handed to the caller by `result`
+            self._error = exc
+
+    def wait(self) -> None:
+        """Wait for ``fn(*args)`` to finish; its value or error is kept for `result`."""
+        self._thread.join()
+
+    def result(self) -> Any:
+        """The return value of ``fn(*args)`` (its exception is raised here)."""
+        self._thread.join()
+        if self._error is not None:
+            raise self._error
+        return self._value

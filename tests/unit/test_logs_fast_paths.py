@@ -1,0 +1,125 @@
+"""The fast paths of ``velscale scale`` against their plain formulations: the report's compiled
+kernels against numpy (same numbers, bit for bit), the threaded CSV writer against one
+`pyarrow.csv.write_csv` call (same bytes), the background helpers (errors handed on, state restored)."""
+
+from __future__ import annotations
+
+import io
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from velscale.logs import _preload
+from velscale.logs.whatif import _counts, _longest_run, rate_use
+
+pa = pytest.importorskip("pyarrow")
+pcsv = pytest.importorskip("pyarrow.csv")
+
+
+def _reference_counts(v, x0, dt, lim, tol):  # type: ignore[no-untyped-def]
+    """The report's per-axis figures written with numpy (the formulation before the kernel)."""
+    vmax, vmin, a, d = lim
+    slack = tol * 1e-9 * max(vmax, -vmin)
+    stepped = np.isfinite(dt)
+    use, braking = rate_use(v, x0, dt, a, d)
+    over = use > 1.0 + tol * 1e-9
+    prev = np.concatenate([[x0], v[:-1]])
+    with np.errstate(invalid="ignore"):
+        rates = np.abs(v - prev) / dt
+    return (
+        int(np.count_nonzero(v > vmax + slack)),
+        int(np.count_nonzero(v < vmin - slack)),
+        int(np.count_nonzero(over[stepped])),
+        int(np.count_nonzero((over & braking)[stepped])),
+        float(np.abs(v).max()),
+        float(rates[stepped].max()) if stepped.any() else 0.0,
+    )
+
+
+@settings(max_examples=200, deadline=None, derandomize=True)
+@given(
+    st.integers(1, 80),
+    st.integers(0, 2**32 - 1),
+    st.sampled_from([0.0, 1.0]),
+    st.sampled_from(["C", "F"]),
+)
+def test_axis_counts_equal_the_numpy_formulation(n: int, seed: int, tol: float, order: str) -> None:
+    rng = np.random.default_rng(seed)
+    v2 = np.asarray(rng.normal(scale=2.0, size=(n, 3)), order=order)
+    v2[rng.random((n, 3)) < 0.2] = 0.0  # zeros: steps to, from and through zero
+    v = v2[:, 1]
+    dt = rng.choice([np.nan, 0.01, 0.02, 1e-4], size=n)
+    lim = (1.0, -float(rng.choice([0.5, 1.0])), 2.0, float(rng.choice([2.0, 3.0])))
+    x0 = float(rng.choice([0.0, -0.7, 0.4]))
+    assert tuple(_counts(v, x0, dt, lim, tol)) == _reference_counts(v, x0, dt, lim, tol)
+
+
+def _reference_longest(flags: np.ndarray, weights: np.ndarray) -> tuple[float, int]:
+    if not flags.any():
+        return 0.0, -1
+    c = np.concatenate([[0.0], np.cumsum(np.where(flags, weights, 0.0))])
+    edges = np.diff(np.concatenate([[0], flags.astype(np.int8), [0]]))
+    begin, end = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    lengths = c[end] - c[begin]
+    j = int(np.argmax(lengths))
+    return float(lengths[j]), int(begin[j])
+
+
+@settings(max_examples=200, deadline=None, derandomize=True)
+@given(st.integers(1, 120), st.integers(0, 2**32 - 1))
+def test_longest_run_equals_the_cumsum_formulation(n: int, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    flags = rng.random(n) < rng.choice([0.0, 0.3, 0.8, 1.0])
+    weights = rng.choice([0.0, 0.01, 0.013, 0.7], size=n)
+    assert _longest_run(flags, weights) == _reference_longest(flags, weights)
+
+
+@pytest.mark.parametrize("threads", [1, 2, 3])
+def test_threaded_csv_rows_are_the_bytes_of_one_write_csv(
+    threads: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from velscale.logs import output
+
+    monkeypatch.setattr(output, "CSV_BLOCK_ROWS", 7)
+    rng = np.random.default_rng(3)
+    n = 100
+    table = pa.table({
+        "t": np.cumsum(rng.uniform(0.001, 0.02, n)),
+        "u": rng.normal(size=n) * 10.0 ** rng.integers(-9, 9, n),
+        "s_v": np.where(rng.random(n) < 0.5, 1.0, rng.random(n)),
+        "amp_mask": rng.integers(0, 16, n).astype(np.uint8),
+    })  # fmt: skip
+    expected = io.BytesIO()
+    pcsv.write_csv(table, expected, pcsv.WriteOptions(include_header=False, quoting_style="needed"))
+    got = io.BytesIO()
+    output._write_csv_rows(table, got, threads=threads)
+    assert got.getvalue() == expected.getvalue()
+
+
+def test_background_hands_on_the_value_and_the_error() -> None:
+    assert _preload.Background(sum, [1, 2, 3]).result() == 6
+    failing = _preload.Background(int, "not a number")
+    failing.wait()  # waiting does not raise
+    with pytest.raises(ValueError, match="not a number"):
+        failing.result()
+
+
+def test_scipy_is_hidden_only_inside_the_probe_and_only_when_not_imported(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.delitem(sys.modules, "scipy", raising=False)
+    with _preload._scipy_hidden(), pytest.raises(ImportError):
+        import scipy  # noqa: F401
+    assert "scipy" not in sys.modules
+    marker = object()
+    monkeypatch.setitem(sys.modules, "scipy", marker)  # already imported: left alone
+    with _preload._scipy_hidden():
+        assert sys.modules["scipy"] is marker
+    assert sys.modules["scipy"] is marker
+
+
+def test_preload_never_raises_on_a_bad_method() -> None:
+    _preload.start("no such law").join()  # the real call names the problem
