@@ -34,13 +34,10 @@ def _read_csv(path: Path) -> dict[str, np.ndarray]:
 
 
 def _reference(t: np.ndarray, cmd: np.ndarray, nu_max: Any, a_max: Any, t0: float) -> np.ndarray:
-    """The block stepped sample by sample (padding to 4 axes with zero commands)."""
-    k = cmd.shape[1]
-    pad = np.ones(4 - k)
-    block = VelocityScaler(ScalingLimits(np.r_[nu_max, pad], np.r_[a_max, pad]), "I", t0=t0)
-    c4 = np.zeros((len(t), 4))
-    c4[:, :k] = cmd
-    return np.array([block.step(float(tk), c).nu_s[:k] for tk, c in zip(t, c4, strict=True)])
+    """The block on the stream's k named axes, stepped sample by sample."""
+    axes = tuple(f"f{i}" for i in range(cmd.shape[1]))
+    block = VelocityScaler(ScalingLimits(nu_max, a_max, axes=axes), "I", t0=t0)
+    return np.array([block.step(float(tk), c).nu_s for tk, c in zip(t, cmd, strict=True)])
 
 
 def _independent_rates(t: np.ndarray, x: np.ndarray, x_prev0: np.ndarray, t0: float) -> np.ndarray:
@@ -269,7 +266,7 @@ def test_scale_on_a_long_log_shows_progress_on_a_terminal_only(
 
 
 # -------------------------------------------------------------------------------------------------
-def test_limits_file_keys_of_issue_8_are_read_and_groups_refused_by_name() -> None:
+def test_limits_file_keys_of_issue_8_and_its_groups_are_read() -> None:
     base = {"axes": ["vx", "vy", "vz", "yaw_rate"], "nu_max": [3, 3, 2, 1], "a_max": [2, 2, 1, 2]}
     ok = block_spec({"timeout": 0.5, "limits": {**base, "nu_min": [-3, -3, -1, -1],
                                                 "a_decel": 3.0, "deadband": 0.1}})  # fmt: skip
@@ -279,8 +276,8 @@ def test_limits_file_keys_of_issue_8_are_read_and_groups_refused_by_name() -> No
     np.testing.assert_array_equal(ok.limits.a_decel, 3.0)
     np.testing.assert_array_equal(ok.limits.deadband, 0.1)
     groups = {"groups": [{"axes": ["vx", "vy"], "nu_max": 2.0, "a_max": 2.5}]}
-    with pytest.raises(ConfigError, match=r"limits\.groups: norm groups are not supported yet"):
-        block_spec({"limits": {**base, **groups}})
+    grouped = block_spec({"limits": {**base, **groups}})
+    assert [g.index for g in grouped.limits.groups] == [(0, 1)]
     with pytest.raises(ConfigError, match=r"limits\.a_max\[1\] = -2.0 must be finite and > 0"):
         block_spec({"limits": {**base, "a_max": [2, -2, 1, 2]}})
     with pytest.raises(ConfigError, match="unknown key"):

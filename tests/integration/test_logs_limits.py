@@ -57,11 +57,12 @@ def test_limits_file_reads_nu_min_a_decel_deadband_through_the_one_reader(tmp_pa
     assert spec.limits.kernel.general
     np.testing.assert_array_equal(spec.lower, table["nu_min"])
     np.testing.assert_array_equal(spec.decel, table["a_decel"])
-    # a stream of 2 fields: the padded axes keep the symmetric box and a zero command
+    # a stream of 2 fields: the block runs on those two named axes (no padding)
     two = block_spec({"limits": {"axes": ["vz", "yaw_rate"], "nu_max": [2.0, 1.0],
                                  "nu_min": [-1.0, -1.0], "a_max": 1.0, "a_decel": 1.5}})  # fmt: skip
-    np.testing.assert_array_equal(two.limits.nu_min, [-1.0, -1.0, -1.0, -1.0])
-    np.testing.assert_array_equal(two.limits.a_decel, [1.5, 1.5, 1.0, 1.0])
+    assert two.limits.axes == ("vz", "yaw_rate")
+    np.testing.assert_array_equal(two.limits.nu_min, [-1.0, -1.0])
+    np.testing.assert_array_equal(two.limits.a_decel, [1.5, 1.5])
     np.testing.assert_array_equal(two.limits.deadband, 0.0)
     # the same keys from a file
     f = tmp_path / "lim.toml"
@@ -75,20 +76,33 @@ def test_limits_file_reads_nu_min_a_decel_deadband_through_the_one_reader(tmp_pa
     ("extra", "message"),
     [
         (
-            {"groups": [{"axes": ["vx", "vy"], "nu_max": 2.0, "a_max": 2.5}]},
-            r"lim\.toml: limits\.groups: norm groups are not supported yet",
+            {"groups": [{"axes": ["vx", "vq"], "nu_max": 2.0, "a_max": 2.5}]},
+            r"lim\.toml: limits\.groups\[0\]\.axes\[1\] = 'vq' is not an axis of the limits",
         ),
         (
-            {"axes": ["a", "b", "c", "d", "e"]},
-            r"limits\.axes has 5 names.*more than 4 axes are "
-            r"not supported yet",
+            {
+                "groups": [
+                    {"axes": ["vx", "vy"], "nu_max": 2.0, "a_max": 2.5},
+                    {"axes": ["vy", "vz"], "nu_max": 1.0, "a_max": 1.0},
+                ]
+            },
+            r"limits\.groups\[1\]\.axes\[0\] = 'vy' is already in groups\[0\]",
+        ),
+        (
+            {"groups": [{"axes": ["vx", "vy"], "nu_max": -2.0, "a_max": 2.5}]},
+            r"limits\.groups\[0\]\.nu_max = -2\.0 must be finite and > 0 \(vx, vy; m/s\)",
+        ),
+        ({"groups": 3}, r"limits\.groups = 3 must be \[\[limits\.groups\]\] tables"),
+        (
+            {"axes": [f"a{i}" for i in range(64)]},
+            r"limits\.axes has 64 names; the block scales 1 to 63",
         ),
         ({"nu_min": [-3, -3, 0.5, -1]}, r"limits\.nu_min\[2\] = 0\.5 must be <= 0 \(vz, m/s\)"),
         ({"nu_min": [-3, -3]}, r"limits\.nu_min has 2 value\(s\) but there are 4 axes"),
         (
             {"a_decel": [3, 0, 1, 1]},
             r"limits\.a_decel\[1\] = 0\.0 must be finite and > 0 "
-            r"\(vy, m/s/s\)",
+            r"\(vy, m/s\^2\)",
         ),
         (
             {"deadband": [0, 0, 0, 1.0]},
@@ -107,7 +121,7 @@ def test_limits_file_errors_name_the_key_index_and_axis(
         block_spec({"limits": {**base, **extra}}, source="lim.toml")
 
 
-def test_readme_guard_limits_file_loads_and_its_groups_stay_refused(tmp_path: Path) -> None:
+def test_readme_guard_limits_file_loads_with_its_horizontal_speed_group(tmp_path: Path) -> None:
     text = _readme_guard_toml()
     f = tmp_path / "guard.toml"
     f.write_text(text, encoding="utf-8")
@@ -118,21 +132,23 @@ def test_readme_guard_limits_file_loads_and_its_groups_stay_refused(tmp_path: Pa
     assert spec.timeout == 0.5
     f.write_text(text + '[[limits.groups]]\naxes = ["vx", "vy"]\nnu_max = 2.0\na_max = 2.5\n',
                  encoding="utf-8")  # fmt: skip
-    with pytest.raises(ConfigError, match=r"limits\.groups: norm groups are not supported yet"):
-        load_block_toml(f)
+    spec = load_block_toml(f)
+    (group,) = spec.limits.groups
+    assert (group.index, group.nu_max, group.a_max) == ((0, 1), 2.0, 2.5)
+    assert spec.limit_table()["groups"] == [{"axes": ["vx", "vy"], "nu_max": 2.0, "a_max": 2.5}]
 
 
 def test_options_nu_min_a_decel_deadband_name_the_option_and_field() -> None:
     axes = ("u", "p", "q")
     spec = spec_from_options(axes, [2.0], [1.0], "I", nu_min=[-1.0, -0.5, -0.5], a_decel=[3.0],
                              deadband=[0.1])  # fmt: skip
-    np.testing.assert_array_equal(spec.limits.nu_min, [-1.0, -0.5, -0.5, -1.0])
-    np.testing.assert_array_equal(spec.limits.a_decel, [3.0, 3.0, 3.0, 1.0])
+    np.testing.assert_array_equal(spec.limits.nu_min, [-1.0, -0.5, -0.5])
+    np.testing.assert_array_equal(spec.limits.a_decel, [3.0, 3.0, 3.0])
     for kw, message in (
         ({"nu_min": [0.5]}, r"--nu-min: nu_min\[0\] = 0\.5 must be finite and <= 0 \(m/s\) for "
                             r"field u"),
         ({"a_decel": [1.0, -1.0, 1.0]}, r"--a-decel: a_decel\[1\] = -1\.0 must be finite and > 0 "
-                                        r"\(rad/s/s\) for field p"),
+                                        r"\(rad/s\^2\) for field p"),
         ({"deadband": [1, 2]}, r"--deadband = '1,2' must have 1 or 3 value\(s\), got 2"),
         ({"deadband": [0.0, 5.0, 0.0]}, r"--deadband: deadband\[1\] = 5\.0 must be >= 0 and < "
                                         r"min\(nu_max\[1\], -nu_min\[1\]\) = 2\.0 \(p, rad/s\)"),
@@ -214,7 +230,7 @@ def test_scale_with_nu_min_a_decel_deadband_report_against_an_independent_count(
     assert report["axes"][1]["deadband"] == 0.1
 
 
-def test_scale_refuses_group_and_a_limits_file_with_limit_options(
+def test_scale_refuses_group_beside_a_limits_file_and_a_limits_file_with_limit_options(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     src, _, _ = _stream(tmp_path, n=40)
@@ -230,10 +246,11 @@ def test_scale_refuses_group_and_a_limits_file_with_limit_options(
         "--a-max",
         "1",
     ]
-    assert main([*args, "--group", "vz,yaw_rate:1:1"]) == 2
-    assert (
-        "--group = 'vz,yaw_rate:1:1': norm groups are not supported yet" in capsys.readouterr().err
-    )
+    limits = tmp_path / "lim.toml"
+    limits.write_text("[limits]\nnu_max = 1.0\na_max = 1.0\n", encoding="utf-8")
+    file_args = [a for a in args if a not in ("--nu-max", "--a-max", "1")]
+    assert main([*file_args, "--limits", str(limits), "--group", "vz,yaw_rate:1:1"]) == 2
+    assert "norm groups either in the limits file" in capsys.readouterr().err
     assert main([*args, "--nu-min", "0.5"]) == 2
     assert "--nu-min: nu_min[0] = 0.5 must be finite and <= 0 (m/s) for field vz" in (
         capsys.readouterr().err

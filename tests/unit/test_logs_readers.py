@@ -136,8 +136,8 @@ def test_whatif_longest_stretch_and_time_fractions_by_hand() -> None:
 
 def test_block_spec_errors_name_the_key() -> None:
     lim = {"nu_max": 1.0, "a_max": 1.0}
-    with pytest.raises(ConfigError, match=r"limits\.axes has 5 names; today's block scales 1 to 4"):
-        block_spec({"limits": {**lim, "axes": list("abcde")}})
+    with pytest.raises(ConfigError, match=r"limits\.axes has 64 names; the block scales 1 to 63"):
+        block_spec({"limits": {**lim, "axes": [f"a{i}" for i in range(64)]}})
     with pytest.raises(ConfigError, match="repeats a name"):
         block_spec({"limits": {**lim, "axes": ["a", "a"]}})
     with pytest.raises(ConfigError, match=r"limits\.units = \['m/s'\] must be 2 strings"):

@@ -70,7 +70,8 @@ def register(subparsers: Any) -> None:
                         "TimeUS) or tlog ms field (default: the tlog's record time)")  # fmt: skip
     p.add_argument("--limits", type=in_file, default=None, metavar="FILE.toml",
                    help="limits file (method, [limits] axes, units, nu_max, a_max, nu_min, "
-                        "a_decel, deadband); instead of the limit options")  # fmt: skip
+                        "a_decel, deadband, j_max, [[limits.groups]]); instead of the limit "
+                        "options")  # fmt: skip
     p.add_argument("--method", default=None,
                    help="I, II, saturation, none or I-jerk (needs --j-max) (default: I)")  # fmt: skip
     p.add_argument("--nu-max", default=None, metavar="V",
@@ -89,8 +90,14 @@ def register(subparsers: Any) -> None:
     p.add_argument("--j-max", default=None, metavar="J",
                    help="jerk bounds for --method I-jerk, > 0: one value or one per field "
                         "[m/s^3, rad/s^3]")  # fmt: skip
-    p.add_argument("--group", default=None, metavar="AXES:NU:A",
-                   help="a norm group (issue 8): not supported yet, refused with a message")  # fmt: skip
+    p.add_argument("--axes", default=None, metavar="A1,A2,...",
+                   help="names of the block's axes, one per field (default: the field names); for "
+                        "a CSV/Parquet without --fields they are the columns to scale (names from "
+                        "the header)")  # fmt: skip
+    p.add_argument("--group", action="append", default=None, metavar="AXES:NU:A",
+                   help="a norm group on named axes (issue 8): the Euclidean norm of AXES stays "
+                        "<= NU and the norm of its change per second <= A, direction kept, e.g. "
+                        "--group vx,vy:2.0:2.5 (horizontal speed); repeatable, disjoint")  # fmt: skip
     p.add_argument("--dt", type=float, default=None, metavar="S",
                    help="constant sampling interval, s (instead of the t column; a t column "
                         "is then copied through unchanged)")  # fmt: skip
@@ -147,6 +154,65 @@ def _floats(option: str, text: str, sizes: tuple[int, ...]) -> list[float]:
     return values
 
 
+def parse_axes(text: str) -> tuple[str, ...]:
+    """The names of ``--axes A1,A2,...`` (non-empty, distinct).
+
+    Raises
+    ------
+    velscale.errors.ValidationError
+        An empty or repeated name, naming it.
+    """
+    names = tuple(a.strip() for a in text.split(","))
+    for j, name in enumerate(names):
+        if not name:
+            raise ValidationError(
+                f"--axes = {text!r}: name {j + 1} of {len(names)} is empty (give A1,A2,...)"
+            )
+        if name in names[:j]:
+            raise ValidationError(f"--axes = {text!r}: {name!r} is repeated")
+    return names
+
+
+def parse_group(text: str) -> dict[str, Any]:
+    """One ``--group AXES:NU:A`` (e.g. ``vx,vy:2.0:2.5``) as a group table ``{"axes": [...],
+    "nu_max": NU, "a_max": A}``; the axes' names and the values' rules are checked where the
+    limits are built (`velscale.scaling.ScalingLimits`).
+
+    Raises
+    ------
+    velscale.errors.ValidationError
+        Not three ``:``-separated parts, an empty axis name, fewer than 2 axes, or a value that
+        is not a finite number, naming the part.
+    """
+    parts = text.rsplit(":", 2)
+    if len(parts) != 3:
+        raise ValidationError(
+            f"--group = {text!r} must be AXES:NU:A, e.g. vx,vy:2.0:2.5 (the axes' norm <= NU, "
+            "the norm of its change <= A per second)"
+        )
+    names, nu, acc = parts
+    axes = [a.strip() for a in names.split(",")]
+    if not all(axes):
+        raise ValidationError(f"--group = {text!r}: an axis name is empty (AXES = {names!r})")
+    if len(axes) < 2:
+        raise ValidationError(
+            f"--group = {text!r} names {len(axes)} axis; a group needs >= 2 (one axis is its "
+            "--nu-max/--a-max)"
+        )
+    values = []
+    for label, part in (("NU (the norm limit)", nu), ("A (the norm's rate limit, per s)", acc)):
+        try:
+            v = float(part)
+        except ValueError:
+            raise ValidationError(
+                f"--group = {text!r}: {label} = {part!r} is not a number"
+            ) from None
+        if not np.isfinite(v):
+            raise ValidationError(f"--group = {text!r}: {label} = {part!r} must be finite")
+        values.append(v)
+    return {"axes": axes, "nu_max": values[0], "a_max": values[1]}
+
+
 def _cmd_scale(args: argparse.Namespace) -> int:
     from velscale.cli._progress import Progress
     from velscale.logs import _preload
@@ -158,10 +224,14 @@ def _cmd_scale(args: argparse.Namespace) -> int:
         fields = tuple(f.strip() for f in args.fields.split(","))
         if not all(fields):
             raise ValidationError(f"--fields = {args.fields!r}: a field name is empty")
-    if args.group is not None:
+    axis_names = parse_axes(args.axes) if args.axes is not None else None
+    if axis_names is not None and fields is None and fmt in ("csv", "parquet"):
+        fields = axis_names  # the columns to scale, by their header names
+    groups = tuple(parse_group(text) for text in args.group or ())
+    if groups and args.limits is not None:
         raise ValidationError(
-            f"--group = {args.group!r}: norm groups are not supported yet (the block has no "
-            "groups); limit each field with --nu-max/--a-max"
+            "give the norm groups either in the limits file ([[limits.groups]]) or with --group, "
+            "not both"
         )
     options = {o: getattr(args, o) for o in _LIMIT_OPTIONS}
     if args.limits is None and (args.nu_max is None or args.a_max is None):
@@ -195,12 +265,24 @@ def _cmd_scale(args: argparse.Namespace) -> int:
 
         canonical_method(args.method or "I")
     axes = stream.fields
+    if axis_names is not None:
+        if len(axis_names) != len(axes):
+            raise ValidationError(
+                f"--axes = {args.axes!r} has {len(axis_names)} name(s) but the log has "
+                f"{len(axes)} field(s) ({', '.join(axes)})"
+            )
+        axes = axis_names
     if args.limits is not None:
         spec = load_block_toml(args.limits, default_axes=axes)
         if len(spec.axes) != len(axes):
             raise ValidationError(
                 f"{args.limits}: limits.axes has {len(spec.axes)} names but the log has "
                 f"{len(axes)} fields ({', '.join(axes)})"
+            )
+        if axis_names is not None and spec.axes != axis_names:
+            raise ValidationError(
+                f"{args.limits}: limits.axes = {list(spec.axes)} differ from --axes = "
+                f"{list(axis_names)} (give one of them)"
             )
         if args.method is not None:
             from dataclasses import replace
@@ -212,7 +294,8 @@ def _cmd_scale(args: argparse.Namespace) -> int:
         nu_opt, a_opt = values.pop("nu_max"), values.pop("a_max")
         if nu_opt is None or a_opt is None:  # checked above; restated for the type checker
             raise ValidationError("give --nu-max and --a-max, or --limits FILE.toml")
-        spec = spec_from_options(axes, nu_opt, a_opt, args.method or "I", **values)
+        spec = spec_from_options(axes, nu_opt, a_opt, args.method or "I", groups=groups,
+                                 **values)  # fmt: skip
     initial = None
     if args.initial is not None:
         initial = np.asarray(_floats("--initial", args.initial, (len(axes),)))
@@ -230,17 +313,21 @@ def _cmd_scale(args: argparse.Namespace) -> int:
     if dt is not None and stream.t is not None:
         t_out = stream.t
     columns: dict[str, Any] = {"t": t_out}
-    for i, name in enumerate(axes):
+    for i, name in enumerate(spec.axes):
         columns[name] = w.nu_s[:, i]
     columns.update(s_v=w.s_v, s_a=w.s_a, amp_mask=w.amp_mask, rate_mask=w.rate_mask)
-    report = _preload.Background(whatif.axis_report, spec, w)  # while the output is written
+
+    def reports() -> tuple[list[Any], list[Any]]:
+        return whatif.axis_report(spec, w), whatif.group_report(spec, w)
+
+    report = _preload.Background(reports)  # while the output is written
     try:
         write_stream(args.output, columns)
     except BaseException:
         report.wait()  # the write's error is the one to report
         raise
-    report_axes = report.result()
-    summary = _summary(args, stream, spec, w, report_axes)
+    report_axes, report_groups = report.result()
+    summary = _summary(args, stream, spec, w, report_axes, report_groups)
     if args.report is not None:
         from velscale.io import atomic_write_text
         from velscale.plots.whatif import save_whatif_figure
@@ -258,6 +345,8 @@ def _cmd_scale(args: argparse.Namespace) -> int:
         )
         print(_irregularities(summary))
         print(whatif.summary_table(report_axes))
+        if report_groups:
+            print(whatif.group_table(report_groups))
         if args.report is not None:
             print(f"wrote {args.report / 'report.json'} and {args.report / 'report.png'}")
     return 0
@@ -273,7 +362,12 @@ def _where(stream: Any) -> Any:
 
 
 def _summary(
-    args: argparse.Namespace, stream: Any, spec: Any, w: Any, axes: list[Any]
+    args: argparse.Namespace,
+    stream: Any,
+    spec: Any,
+    w: Any,
+    axes: list[Any],
+    groups: list[Any],
 ) -> dict[str, Any]:
     from velscale.logs.whatif import limits_hold
 
@@ -303,8 +397,9 @@ def _summary(
         "rate_limited_rows": int(np.count_nonzero(w.rate_mask)),
         "max_abs_nu_s": {a["axis"]: a["max_abs_after"] for a in axes},
         "max_rate": {a["axis"]: a["max_rate_after"] for a in axes},
-        "limits_hold": limits_hold(axes),
+        "limits_hold": limits_hold(axes, groups),
         "axes": axes,
+        "groups": groups,
     }
 
 

@@ -4,24 +4,21 @@ Everything in `velscale.logs` and `velscale.guard` that depends on what the bloc
 this module:
 
 - `load_block_toml` / `block_spec` build a `BlockSpec` from the limits file (the keys of issue 9);
-  the limit values are read by `velscale.scaling.limits_from_mapping`, the one reader of a limits
-  table (``nu_max``, ``a_max``, ``nu_min``, ``a_decel``, ``deadband``). This module only maps the
-  stream's named axes onto the block's and checks the counts; norm ``groups`` and more than 4 axes
-  are refused by name (the block does not have them yet);
-- `make_block` builds the 4-axis `velscale.scaling.VelocityScaler`; a stream with fewer axes is
-  padded with zero commands (a zero command never constrains s_v (eq. 14) nor the step (eq. 16-19),
-  and a padded axis has the symmetric box [-1, 1], so the padding is exact);
-- `restart` restarts a block at an output inside the (possibly asymmetric) box, and `start_braking`
-  / ``block.tick(t)`` advance it without a fresh command (the guard's stale-command braking at the
-  deceleration limits ``a_decel``, issue 8 item 7).
-
-The axis names and units live here, not in the block: the block calls its axes u, p, q, r.
+  the limits are read by `velscale.scaling.limits_from_mapping`, the one reader of a limits table
+  (``axes``, ``units``, ``nu_max``, ``a_max``, ``nu_min``, ``a_decel``, ``deadband``, ``j_max`` and
+  the norm groups ``[[limits.groups]]``, issue 8 items 1 and 4). The block runs on the stream's own
+  named axes (1 to 63 of them; `velscale.scaling.ScalingLimits` with ``axes=``), so its messages name
+  the axis and its unit, e.g. ``a_max[2] = -1.0 must be finite and > 0 (vz, m/s^2)``;
+- `make_block` builds the `velscale.scaling.VelocityScaler` of a spec;
+- `restart` restarts a block at an output inside the amplitude set (the box [nu_min, nu_max] of
+  eq. 9 and the groups' balls), `feasible` projects a logged value there (the saturation law), and
+  `start_braking` / ``block.tick(t)`` advance a block without a fresh command (the guard's
+  stale-command braking at the deceleration limits ``a_decel``, issue 8 item 7).
 """
 
 from __future__ import annotations
 
 import math
-import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,23 +28,21 @@ import numpy as np
 
 from velscale._validate import FloatArray
 from velscale.errors import ConfigError, ValidationError
-from velscale.scaling import ScalingLimits, VelocityScaler, canonical_method
-from velscale.scaling.limits import limits_from_mapping
+from velscale.scaling import NormGroup, ScalingLimits, VelocityScaler, canonical_method
+from velscale.scaling.laws import scale_saturation
+from velscale.scaling.limits import MAX_AXES, derived_unit, limits_from_mapping
 from velscale.scaling.step import ScalingStep
 
 __all__ = [
-    "BLOCK_AXES",
     "BlockSpec",
     "block_spec",
+    "feasible",
     "load_block_toml",
     "make_block",
     "restart",
     "spec_from_options",
     "start_braking",
 ]
-
-#: Axes the block scales (kernel order); a stream maps its fields onto the first k of them.
-BLOCK_AXES = 4
 
 #: Units guessed from well-known field names (PX4 topics, MAVLink messages, the paper's axes).
 KNOWN_UNITS = {
@@ -57,12 +52,10 @@ KNOWN_UNITS = {
     "roll": "rad/s", "pitch": "rad/s", "yaw": "rad/s",
 }  # fmt: skip
 
-#: The limit vectors of a table, with the value a padded axis gets (its command is always 0).
-LIMIT_FIELDS = dict(nu_max=1.0, a_max=1.0, nu_min=-1.0, a_decel=1.0, deadband=0.0, j_max=1.0)
+#: The per-axis limit vectors of a table.
+LIMIT_FIELDS = ("nu_max", "a_max", "nu_min", "a_decel", "deadband", "j_max")
 _LIMIT_KEYS = {"axes", "units", "groups", *LIMIT_FIELDS}
 _TOP_KEYS = {"method", "timeout", "limits"}
-_ENTRY = re.compile(r"\b(nu_max|nu_min|a_max|a_decel|deadband|j_max)\[(\d+)\]")
-_UNIT = re.compile(r"\((m/s|rad/s)(\^2)?\)")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
@@ -72,11 +65,11 @@ class BlockSpec:
     Parameters
     ----------
     axes : tuple of str
-        Axis names, one per commanded field (at most 4).
+        Axis names, one per commanded field (1 to 63).
     units : tuple of str
-        Unit of each axis (velocity units; the rate unit is that per second).
+        Velocity unit of each axis (the rate unit is derived: "m/s" → "m/s^2").
     nu_max, a_max : numpy.ndarray, shape (k,)
-        Amplitude (eq. 9) and rate (eq. 10) limits per axis, in `units` and `units`/s.
+        Amplitude (eq. 9) and rate (eq. 10) limits per axis, in `units` and their rate units.
     nu_min : numpy.ndarray, shape (k,), optional
         Lower amplitude limits (issue 8 item 2), <= 0; default -nu_max.
     a_decel : numpy.ndarray, shape (k,), optional
@@ -85,8 +78,11 @@ class BlockSpec:
         Commands with |c| <= deadband are taken as 0 (issue 8 item 5); default 0.
     j_max : numpy.ndarray, shape (k,), optional
         Jerk bounds per axis, `units`/s² (method "I-jerk", issue 11); default none.
+    groups : tuple of NormGroup or mapping
+        Norm groups on the axes (issue 8 item 4): ‖ν_g‖ <= nu_max and ‖Δν_g‖ <= a_max τ_s, e.g. the
+        horizontal speed on (vx, vy); mappings ``{"axes": [...], "nu_max": x, "a_max": y}``.
     method : str
-        Canonical method name ("I", "II", "saturation", "none").
+        Canonical method name ("I", "II", "saturation", "none", "I-jerk").
     timeout : float or None
         Seconds without a setpoint after which the guard brakes; None never.
 
@@ -104,83 +100,85 @@ class BlockSpec:
     a_decel: FloatArray | None = None
     deadband: FloatArray | None = None
     j_max: FloatArray | None = None
+    groups: tuple[Any, ...] = ()
     method: str = "I"
     timeout: float | None = None
     _limits: ScalingLimits = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         given = {k: getattr(self, k) for k in LIMIT_FIELDS if getattr(self, k) is not None}
-        object.__setattr__(self, "_limits", _block_limits(given, self.axes, self.units, "limits"))
+        # the jerk law runs on the paper's four axes [u, p, q, r] only: a 4-field stream without
+        # groups maps onto them in order (same kernel, same numbers); otherwise its own message
+        paper = self.method == "I-jerk" and len(self.axes) == 4 and not self.groups
+        limits = _block_limits(given, self.axes, self.units, self.groups, "limits", paper=paper)
+        object.__setattr__(self, "_limits", limits)
+        object.__setattr__(self, "groups", limits.groups)
 
     @property
     def limits(self) -> ScalingLimits:
-        """The block's 4-axis limits; padded axes get the box [-1, 1] and rates 1 (command 0)."""
+        """The block's limits on the named axes (with the groups bound to them)."""
         return self._limits
 
     @property
     def lower(self) -> FloatArray:
         """nu_min per axis (k,), -nu_max when not given."""
-        return self._limits.nu_min[: len(self.axes)]
+        return self._limits.nu_min
 
     @property
     def decel(self) -> FloatArray:
         """a_decel per axis (k,), a_max when not given."""
-        return self._limits.a_decel[: len(self.axes)]
+        return self._limits.a_decel
 
     @property
     def band(self) -> FloatArray:
         """deadband per axis (k,), 0 when not given."""
-        return self._limits.deadband[: len(self.axes)]
+        return self._limits.deadband
 
-    def pad(self, command: FloatArray) -> FloatArray:
-        """A (..., k) command as the block's (..., 4), zero on the padded axes (C-contiguous)."""
-        k = len(self.axes)
-        if k == BLOCK_AXES:
-            return np.ascontiguousarray(command, dtype=np.float64)
-        out = np.zeros((*command.shape[:-1], BLOCK_AXES))
-        out[..., :k] = command
-        return out
-
-    def limit_table(self) -> dict[str, list[float]]:
+    def limit_table(self) -> dict[str, Any]:
         """The limits per axis as a JSON-ready table (every field given or defaulted; j_max only
-        when given, since only the jerk law has one)."""
-        k = len(self.axes)
+        when given, since only the jerk law has one; ``groups`` only when there are any)."""
         lim = self._limits
-        return {key: v[:k].tolist() for key in LIMIT_FIELDS if (v := getattr(lim, key)) is not None}
+        table: dict[str, Any] = {
+            key: v.tolist() for key in LIMIT_FIELDS if (v := getattr(lim, key)) is not None
+        }
+        if lim.groups:
+            table["groups"] = group_table(lim)
+        return table
+
+
+def group_table(limits: ScalingLimits) -> list[dict[str, Any]]:
+    """The norm groups of `limits` as JSON-ready rows (axes by name, radii)."""
+    return [
+        {"axes": [limits.axes[i] for i in g.index], "nu_max": g.nu_max, "a_max": g.a_max}
+        for g in limits.groups
+    ]
 
 
 def _block_limits(
     given: dict[str, Any],
     axes: tuple[str, ...],
     units: tuple[str, ...],
+    groups: Any,
     where: str,
     error: type[ValidationError] = ValidationError,
+    *,
+    paper: bool = False,
 ) -> ScalingLimits:
-    """The 4-axis `ScalingLimits` of per-axis vectors `given` (k entries each), read by
-    `limits_from_mapping`; padded axes get `LIMIT_FIELDS`' values. A message names the axis."""
-    k = len(axes)
-    table = {}
-    for key, value in given.items():
-        arr = np.asarray(value, dtype=np.float64).reshape(-1)
-        table[key] = [*arr.tolist(), *([LIMIT_FIELDS[key]] * (BLOCK_AXES - k))]
+    """The `ScalingLimits` of per-axis vectors `given` (k entries each) on the named `axes`, read by
+    `limits_from_mapping` (its messages name the key, index, axis and unit); with `paper`, on the
+    paper's axes [u, p, q, r] instead (k = 4)."""
+    table: dict[str, Any] = {
+        key: np.asarray(value, dtype=np.float64).reshape(-1).tolist()
+        for key, value in given.items()
+    }
+    if not paper:
+        table.update(axes=list(axes), units=list(units))
+    if groups:
+        table["groups"] = list(groups)
     try:
         return limits_from_mapping(table, where=where)
     except ValidationError as exc:
-        raise error(_name_axis(str(exc), axes, units)) from None
-
-
-def _name_axis(message: str, axes: tuple[str, ...], units: tuple[str, ...]) -> str:
-    """`message` with the axis of its first ``key[i]`` named: the reader numbers the block's axes
-    u, p, q, r and quotes their SI units; the stream's name and unit replace them."""
-    m = _ENTRY.search(message)
-    if m is None or int(m.group(2)) >= len(axes):
-        return message
-    i = int(m.group(2))
-    u = _UNIT.search(message, m.end())
-    if u is None:
-        return f"{message} [axis {axes[i]}]"
-    unit = units[i] + ("/s" if u.group(2) else "")
-    return f"{message[: u.start()]}({axes[i]}, {unit}){message[u.end() :]}"
+        raise error(str(exc)) from None
 
 
 def _vector(where: str, value: Any, k: int, axes: tuple[str, ...]) -> FloatArray:
@@ -213,8 +211,9 @@ def block_spec(
     ----------
     data : dict
         The parsed TOML: ``method``, ``timeout`` and a ``[limits]`` table with ``axes``, ``units``,
-        ``nu_max``, ``a_max`` and optionally ``nu_min``, ``a_decel``, ``deadband`` (a number or
-        one value per axis each).
+        ``nu_max``, ``a_max`` and optionally ``nu_min``, ``a_decel``, ``deadband``, ``j_max`` (a
+        number or one value per axis each) and ``groups`` (``[[limits.groups]]`` tables with
+        ``axes``, ``nu_max``, ``a_max``: a norm group, issue 8 item 4).
     source : str
         Name of the file for messages.
     default_axes : tuple of str, optional
@@ -223,8 +222,8 @@ def block_spec(
     Raises
     ------
     velscale.errors.ConfigError
-        An unknown key, a bad value (naming the key, index and axis), norm groups or more than 4
-        axes (not supported yet).
+        An unknown key or a bad value (naming the key, index, axis and unit), a group on an unknown
+        or repeated axis, overlapping groups, more than 63 axes.
     """
     unknown = sorted(set(data) - _TOP_KEYS)
     if unknown:
@@ -251,10 +250,11 @@ def block_spec(
             f"{source}: unknown key(s) limits.{', limits.'.join(unknown)} "
             f"(known: {', '.join(sorted(_LIMIT_KEYS))})"
         )
-    if lim.get("groups"):
+    groups = lim.get("groups", [])
+    if not isinstance(groups, list) or not all(isinstance(g, dict) for g in groups):
         raise ConfigError(
-            f"{source}: limits.groups: norm groups are not supported yet (a horizontal-speed "
-            "limit needs issue 8's norm groups); remove the [[limits.groups]] tables"
+            f"{source}: limits.groups = {groups!r} must be [[limits.groups]] tables with axes, "
+            "nu_max and a_max"
         )
     axes_raw = lim.get("axes", list(default_axes) if default_axes else None)
     if axes_raw is None:
@@ -265,11 +265,8 @@ def block_spec(
     if len(set(axes)) != len(axes):
         raise ConfigError(f"{source}: limits.axes = {axes_raw!r} repeats a name")
     k = len(axes)
-    if not 1 <= k <= BLOCK_AXES:
-        raise ConfigError(
-            f"{source}: limits.axes has {k} names; today's block scales 1 to {BLOCK_AXES} axes "
-            "(more than 4 axes are not supported yet: that needs the any-axes block of issue 8)"
-        )
+    if not 1 <= k <= MAX_AXES:
+        raise ConfigError(f"{source}: limits.axes has {k} names; the block scales 1 to {MAX_AXES}")
     units_raw = lim.get("units", [KNOWN_UNITS.get(a, "units") for a in axes])
     if (
         not isinstance(units_raw, list)
@@ -288,9 +285,9 @@ def block_spec(
         for key in LIMIT_FIELDS
         if key in lim
     }
-    limits = _block_limits(given, axes, units, f"{source}: limits", ConfigError)
-    read = {key: _ro(getattr(limits, key)[:k]) for key in given}
-    return _make_spec(axes, units, method, timeout, read)
+    limits = _block_limits(given, axes, units, groups, f"{source}: limits", ConfigError)
+    read = {key: _ro(getattr(limits, key)) for key in given}
+    return _make_spec(axes, units, method, timeout, read, limits.groups)
 
 
 def _signed(where: str, value: Any, k: int) -> FloatArray:
@@ -331,14 +328,15 @@ def load_block_toml(path: str | Path, *, default_axes: tuple[str, ...] | None = 
     return block_spec(data, source=str(p), default_axes=default_axes)
 
 
-#: The command-line options of the limit fields, with the rule of each entry and its unit suffix.
+#: The command-line options of the limit fields, with the rule of each entry and the time
+#: derivative of its unit (1: the velocity unit, 2: its rate unit, 3: its jerk unit).
 OPTIONS = {
-    "nu_max": ("--nu-max", "must be finite and > 0", ""),
-    "a_max": ("--a-max", "must be finite and > 0", "/s"),
-    "nu_min": ("--nu-min", "must be finite and <= 0", ""),
-    "a_decel": ("--a-decel", "must be finite and > 0", "/s"),
-    "deadband": ("--deadband", "must be finite and >= 0", ""),
-    "j_max": ("--j-max", "must be finite and > 0", "/s^2"),
+    "nu_max": ("--nu-max", "must be finite and > 0", 1),
+    "a_max": ("--a-max", "must be finite and > 0", 2),
+    "nu_min": ("--nu-min", "must be finite and <= 0", 1),
+    "a_decel": ("--a-decel", "must be finite and > 0", 2),
+    "deadband": ("--deadband", "must be finite and >= 0", 1),
+    "j_max": ("--j-max", "must be finite and > 0", 3),
 }
 
 
@@ -352,15 +350,18 @@ def spec_from_options(
     a_decel: list[float] | None = None,
     deadband: list[float] | None = None,
     j_max: list[float] | None = None,
+    groups: tuple[NormGroup | dict[str, Any], ...] = (),
 ) -> BlockSpec:
     """A `BlockSpec` from command-line values (``--nu-max``, ``--a-max``, ``--nu-min``,
-    ``--a-decel``, ``--deadband``: one value per axis, or one for all).
+    ``--a-decel``, ``--deadband``, ``--j-max``: one value per axis, or one for all; ``--group``:
+    norm groups on the axes by name).
 
     Raises
     ------
     velscale.errors.ValidationError
         A count other than 1 or k, a value that breaks its rule, or limits that do not fit together
-        (e.g. a deadband not below nu_max), naming the option and the field.
+        (e.g. a deadband not below nu_max, a group on an unknown axis), naming the option and the
+        field.
     """
     k = len(axes)
     units = tuple(KNOWN_UNITS.get(a, "units") for a in axes)
@@ -370,7 +371,7 @@ def spec_from_options(
     for key, values in raw.items():
         if values is None:
             continue
-        option, rule, per = OPTIONS[key]
+        option, rule, power = OPTIONS[key]
         if len(values) not in (1, k):
             raise ValidationError(
                 f"{option} = {','.join(f'{v:g}' for v in values)!r} must have 1 or {k} value(s), "
@@ -382,14 +383,17 @@ def spec_from_options(
                 v >= 1e-300 if rule.endswith("> 0") else v <= 0.0 if "<=" in rule else v >= 0.0
             )
             if not ok:
+                unit = units[i] if power == 1 else derived_unit(units[i], power)
                 raise ValidationError(
-                    f"{option}: {key}[{i}] = {v!r} {rule} ({units[i]}{per}) for field {axes[i]}"
+                    f"{option}: {key}[{i}] = {v!r} {rule} ({unit}) for field {axes[i]}"
                 )
         given[key] = _ro(arr)
     try:
-        return _make_spec(axes, units, canonical_method(method), None, given)
+        return _make_spec(axes, units, canonical_method(method), None, given, groups)
     except ValidationError as exc:  # a rule between fields, e.g. deadband < nu_max
         msg = str(exc).removeprefix("limits.")
+        if msg.startswith("groups"):
+            raise ValidationError(f"--group: {msg}") from None
         named = next((o for f, (o, _, _) in OPTIONS.items() if msg.startswith(f + "[")), None)
         raise ValidationError(f"{named}: {msg}" if named else msg) from None
 
@@ -400,10 +404,12 @@ def _make_spec(
     method: str,
     timeout: float | None,
     v: dict[str, FloatArray],
+    groups: Any = (),
 ) -> BlockSpec:
     return BlockSpec(axes=axes, units=units, nu_max=v["nu_max"], a_max=v["a_max"],
                      nu_min=v.get("nu_min"), a_decel=v.get("a_decel"), deadband=v.get("deadband"),
-                     j_max=v.get("j_max"), method=method, timeout=timeout)  # fmt: skip
+                     j_max=v.get("j_max"), groups=tuple(groups), method=method,
+                     timeout=timeout)  # fmt: skip
 
 
 def make_block(
@@ -424,27 +430,26 @@ def make_block(
     Raises
     ------
     velscale.errors.ValidationError
-        An initial output outside the amplitude box [nu_min, nu_max] (eq. 9, issue 8 item 2).
+        An initial output outside the amplitude set: the box [nu_min, nu_max] (eq. 9, issue 8
+        item 2) and the groups' balls (issue 8 item 4).
     """
     block = VelocityScaler(
         spec.limits, spec.method, on_invalid="hold" if hold else "raise", t0=t0, timeout=timeout
     )
     if initial is not None:
-        restart(block, t0, spec.pad(np.asarray(initial, dtype=np.float64)), label="initial")
+        restart(block, t0, np.asarray(initial, dtype=np.float64), label="initial")
     return block
 
 
 def restart(block: VelocityScaler, t: float, x: FloatArray, *, label: str = "output") -> None:
-    """`block.reset(t, x)` for an output `x` (4,) inside the block's box [nu_min, nu_max] (eq. 9).
-
-    `VelocityScaler.reset` checks |x_i| <= nu_max_i, the paper's symmetric box; an asymmetric box
-    (nu_min != -nu_max) is checked here, and the reset then goes through the symmetric hull of the
-    box (`set_limits` keeps the memory, so the block continues from `x` under its own limits).
+    """`block.reset(t, x)` for an output `x` (k,) inside the block's amplitude set: the box
+    [nu_min, nu_max] (eq. 9) and each group's ball ‖x_g‖ <= nu_max_g (issue 8 item 4).
 
     Raises
     ------
     velscale.errors.ValidationError
-        Non-finite `x` or an entry outside [nu_min, nu_max], naming the entry.
+        Non-finite `x`, an entry outside [nu_min, nu_max] or a group outside its ball, naming the
+        entry (or the group's axes) and the unit.
     """
     lim = block.limits
     x = np.asarray(x, dtype=np.float64)
@@ -452,17 +457,32 @@ def restart(block: VelocityScaler, t: float, x: FloatArray, *, label: str = "out
         lo, hi = float(lim.nu_min[i]), float(lim.nu_max[i])
         if not (math.isfinite(v) and lo <= v <= hi):
             raise ValidationError(
-                f"{label}[{i}] = {v!r} must lie in the amplitude box [{lo!r}, {hi!r}] (eq. 9)"
+                f"{label}[{i}] = {v!r} must lie in the amplitude box [{lo!r}, {hi!r}] "
+                f"({lim.axes[i]}, {lim.units[i]}; eq. 9)"
             )
-    if bool(np.all(np.abs(x) <= lim.nu_max)):
-        block.reset(float(t), x)
-        return
-    hull = ScalingLimits(np.maximum(lim.nu_max, -lim.nu_min), lim.a_max)
-    block.set_limits(hull)
-    try:
-        block.reset(float(t), x)
-    finally:
-        block.set_limits(lim)
+    for g in lim.groups:
+        norm = float(np.linalg.norm(x[list(g.index)]))
+        if norm > g.nu_max:
+            names = ", ".join(lim.axes[i] for i in g.index)
+            raise ValidationError(
+                f"{label}: the norm of ({names}) = {norm!r} must be <= the group's nu_max = "
+                f"{g.nu_max!r} ({lim.units[g.index[0]]}; issue 8 item 4)"
+            )
+    block.reset(float(t), x)
+
+
+def feasible(limits: ScalingLimits, c: FloatArray) -> tuple[FloatArray, int]:
+    """A logged command `c` (k,) moved into the amplitude set, as the block reads it: clipped into
+    the box [nu_min, nu_max] (eq. 9), 0 inside the deadband, each group scaled onto its ball (the
+    saturation law of `velscale.scaling.scale_saturation`); and the mask of the axes it changed."""
+    step = scale_saturation(np.asarray(c, dtype=np.float64), None, limits)
+    return np.asarray(step.nu_s, dtype=np.float64), int(step.amp_mask)
+
+
+def _without_deadband(lim: ScalingLimits) -> ScalingLimits:
+    return ScalingLimits(lim.nu_max, lim.a_max, nu_min=lim.nu_min, a_decel=lim.a_decel,
+                         j_max=lim.j_max, groups=lim.groups, axes=lim.axes,
+                         units=lim.units)  # fmt: skip
 
 
 def start_braking(block: VelocityScaler, t: float, period: float, timeout: float) -> ScalingStep:
@@ -471,8 +491,9 @@ def start_braking(block: VelocityScaler, t: float, period: float, timeout: float
     Over a silence the autopilot holds the last output, not the last command (the block may have
     been rate-limited toward it). So the block restarts at its held output (`restart`), with its
     clock set so that ``block.tick(t - period)`` falls before the timeout (the target is the held
-    output, read without the deadband: the output stays) and ``block.tick(t)`` after it (target 0, braking at the deceleration
-    limits a_decel over one period, issue 8 item 7). Later samples are ``block.tick(t)``.
+    output, read without the deadband: the output stays) and ``block.tick(t)`` after it (target 0,
+    braking at the deceleration limits a_decel over one period, issue 8 item 7; the groups' rate
+    balls bound the change too). Later samples are ``block.tick(t)``.
 
     Returns
     -------
@@ -484,9 +505,7 @@ def start_braking(block: VelocityScaler, t: float, period: float, timeout: float
     restart(block, float(t) - period - h, held)
     lim = block.limits
     if lim.deadband.any():  # the held output is the hold sample's target: not a command to zero
-        block.set_limits(
-            ScalingLimits(lim.nu_max, lim.a_max, nu_min=lim.nu_min, a_decel=lim.a_decel)
-        )
+        block.set_limits(_without_deadband(lim))
         try:
             block.tick(float(t) - period)
         finally:

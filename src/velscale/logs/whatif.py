@@ -9,8 +9,9 @@ timing. Three irregularities are handled, counted and reported, never dropped si
 - **repeated timestamps** (τ_s = 0): no time passes, so the block cannot move; the row repeats the
   previous output (the rate is undefined there and such rows are left out of the rate statistics);
 - **gaps** longer than ``max_gap``: the block restarts at the row after the gap from the logged value
-  clipped into the amplitude box D_ν = [nu_min, nu_max] (eq. 9; 0 inside the deadband); the rate
-  across the gap is not checked.
+  clipped into the amplitude box D_ν = [nu_min, nu_max] (eq. 9; 0 inside the deadband) and each
+  norm group scaled onto its ball (issue 8 item 4; `velscale.logs.block.feasible`); the rate across
+  the gap is not checked.
 
 Timestamps that go backwards are an error naming the row. The report (`axis_report`) is computed
 from the arrays alone: per axis the samples over each limit before and after, the largest |ν| and
@@ -29,12 +30,15 @@ import numpy as np
 from velscale._jit import njit
 from velscale._validate import FloatArray
 from velscale.errors import ValidationError
-from velscale.logs.block import BLOCK_AXES, BlockSpec, make_block, restart
+from velscale.logs.block import BlockSpec, feasible, make_block, restart
+from velscale.scaling.laws import mask_dtype
 from velscale.scaling.limits import TINY, dt_message
 
 __all__ = [
     "WhatIf",
     "axis_report",
+    "group_report",
+    "group_table",
     "limits_hold",
     "rate_use",
     "run_whatif",
@@ -62,8 +66,8 @@ class WhatIf:
         The scaled output.
     s_v, s_a : numpy.ndarray, shape (n,)
         Factors of eq. 14 and 17 (1 on held, repeated and restart rows).
-    amp_mask, rate_mask : numpy.ndarray of uint8, shape (n,)
-        Bit i set when the amplitude (9) or rate (12) limit acted on axis i.
+    amp_mask, rate_mask : numpy.ndarray of uint8 (uint64 beyond 8 axes), shape (n,)
+        Bit i set when the amplitude (9) or rate (12) limit, or a group's ball, acted on axis i.
     dt : numpy.ndarray, shape (n,)
         Interval the block used at each row, s; NaN on repeated and restart rows.
     t0 : float
@@ -214,27 +218,24 @@ def run_whatif(
         rule = dt_message(label, float(intervals[r]), a4) or f"{label} is not a valid interval"
         raise ValidationError(f"{where(max(r, 1) if dt is None else r)}: {rule}")
 
-    c4 = spec.pad(cmd)
-    out = np.empty((n, BLOCK_AXES), order="F")  # columns contiguous: written without copies
+    c_run = np.ascontiguousarray(cmd, dtype=np.float64)
+    out = np.empty((n, k), order="F")  # columns contiguous: written without copies
     s_v = np.ones(n)
     s_a = np.ones(n)
-    amp = np.zeros(n, np.uint8)
-    rate = np.zeros(n, np.uint8)
+    amp: Any = np.zeros(n, mask_dtype(k))
+    rate: Any = np.zeros(n, mask_dtype(k))
     restarts: list[dict[str, float]] = []
     starts = [0, *np.flatnonzero(gap).tolist(), n]
     done = 0
-    nu_max4, nu_min4 = spec.limits.nu_max, spec.limits.nu_min
     for a, b in itertools.pairwise(starts):
         if a == 0:
-            restart(block, t0, spec.pad(x0), label="initial")
+            restart(block, t0, x0, label="initial")
             first_row = 0
-        else:  # restart after a gap from the logged value, clipped into D_ν = [nu_min, nu_max]
-            x = np.clip(c4[a], nu_min4, nu_max4)  # (eq. 9; issue 8's asymmetric box)
-            x[np.abs(c4[a]) <= spec.limits.deadband] = 0.0  # as the block reads the command
+        else:  # restart after a gap from the logged value moved into the amplitude set (eq. 9,
+            x, moved = feasible(spec.limits, c_run[a])  # issue 8's asymmetric box and balls)
             restart(block, float(t_run[a]), x)
             out[a] = x
-            outside = (c4[a] > nu_max4) | (c4[a] < nu_min4)
-            amp[a] = int(np.dot(outside, 1 << np.arange(BLOCK_AXES)))
+            amp[a] = moved
             restarts.append({
                 "row": a, "t_before": float(t_run[a - 1]), "t_after": float(t_run[a]),
                 "gap": float(intervals[a]),
@@ -246,7 +247,7 @@ def run_whatif(
         for lo in range(0, count, CHUNK):
             hi = min(lo + CHUNK, count)
             sl: Any = slice(first_row + lo, first_row + hi) if rows is None else rows[lo:hi]
-            res = block.run(t_run[sl], c4[sl])
+            res = block.run(t_run[sl], c_run[sl])
             out[sl] = res.nu_s
             s_v[sl] = res.s_v
             s_a[sl] = res.s_a
@@ -262,7 +263,7 @@ def run_whatif(
     intervals[~stepped] = np.nan  # no interval on repeated and restart rows
     dts = intervals
     return WhatIf(
-        t=t_run, command=cmd, nu_s=out if k == BLOCK_AXES else out[:, :k].copy(), s_v=s_v, s_a=s_a, amp_mask=amp,
+        t=t_run, command=cmd, nu_s=out, s_v=s_v, s_a=s_a, amp_mask=amp,
         rate_mask=rate, dt=dts, t0=t0, initial=x0, missing=missing,
         repeated=np.flatnonzero(repeated), restarts=restarts,
     )  # fmt: skip
@@ -462,10 +463,50 @@ def axis_report(spec: BlockSpec, w: WhatIf) -> list[dict[str, Any]]:
     return rows
 
 
-def limits_hold(axes: list[dict[str, Any]]) -> bool:
-    """True when no "after" count of `axis_report` rows is non-zero."""
+def group_report(spec: BlockSpec, w: WhatIf) -> list[dict[str, Any]]:
+    """Per norm group (issue 8 item 4) of `spec`: the samples whose norm ‖ν_g‖ is over the group's
+    nu_max and the stepped rows whose ‖Δν_g‖ / τ_s is over its a_max, before and after scaling, and
+    the largest of both (row 0 steps from the initial output; "after" counts allow `RTOL`)."""
+    stepped = np.isfinite(w.dt)
+    rows = []
+    for g in spec.limits.groups:
+        idx = list(g.index)
+        row: dict[str, Any] = {"axes": [spec.axes[i] for i in idx], "nu_max": g.nu_max,
+                               "a_max": g.a_max}  # fmt: skip
+        for when, tol in (("before", 0.0), ("after", 1.0)):
+            v = (w.command if when == "before" else w.nu_s)[:, idx]
+            norm = np.sqrt(np.einsum("ij,ij->i", v, v))
+            change = np.diff(v, axis=0, prepend=w.initial[idx][None, :])
+            with np.errstate(invalid="ignore"):
+                rate = np.sqrt(np.einsum("ij,ij->i", change, change)) / w.dt
+            rate_s = rate[stepped]
+            row[f"over_nu_max_{when}"] = int(np.count_nonzero(norm > g.nu_max * (1 + tol * RTOL)))
+            row[f"over_a_max_{when}"] = int(np.count_nonzero(rate_s > g.a_max * (1 + tol * RTOL)))
+            row[f"max_norm_{when}"] = float(norm.max())
+            row[f"max_norm_rate_{when}"] = float(rate_s.max()) if rate_s.size else 0.0
+        rows.append(row)
+    return rows
+
+
+def limits_hold(axes: list[dict[str, Any]], groups: list[dict[str, Any]] | None = None) -> bool:
+    """True when no "after" count of `axis_report` (and `group_report`) rows is non-zero."""
     keys = ("over_nu_max_after", "under_nu_min_after", "over_a_max_after")
-    return all(r[k] == 0 for r in axes for k in keys)
+    gkeys = ("over_nu_max_after", "over_a_max_after")
+    return all(r[k] == 0 for r in axes for k in keys) and all(
+        r[k] == 0 for r in groups or () for k in gkeys
+    )
+
+
+def group_table(groups: list[dict[str, Any]]) -> str:
+    """Console lines of `group_report` rows (empty without groups)."""
+    return "\n".join(
+        f"group ({', '.join(r['axes'])}): norm <= {r['nu_max']:g}, its rate <= {r['a_max']:g}/s; "
+        f"over before {r['over_nu_max_before']}+{r['over_a_max_before']}, after "
+        f"{r['over_nu_max_after']}+{r['over_a_max_after']}; max norm {r['max_norm_before']:.4g} -> "
+        f"{r['max_norm_after']:.4g}, max norm rate {r['max_norm_rate_before']:.4g} -> "
+        f"{r['max_norm_rate_after']:.4g}"
+        for r in groups
+    )
 
 
 def summary_table(axes: list[dict[str, Any]]) -> str:
