@@ -258,6 +258,60 @@ def test_guard_on_loopback_brakes_at_a_decel_within_the_asymmetric_box() -> None
     np.testing.assert_array_equal(v[b[-5:]], 0.0)
 
 
+def test_guard_with_the_issue_limits_file_keeps_the_horizontal_norm_with_arrival_times() -> None:
+    # issue 9's limits file ([[limits.groups]] on vx, vy) through the real sockets: 1500 setpoints
+    # at jittery 50 Hz, diagonal dashes and jumps, bursts (1 ms apart) and a 2-s silence
+    import tomllib
+
+    from velscale.logs.block import block_spec
+
+    text = LIMITS_TOML.replace("[limits]", "[limits]\nnu_min = [-3.0, -3.0, -1.0, -1.0]\n"
+                               "a_decel = [3.0, 3.0, 1.5, 3.0]") + (
+        '[[limits.groups]]\naxes = ["vx", "vy"]\nnu_max = 2.0\na_max = 2.5\n')  # fmt: skip
+    spec = block_spec(tomllib.loads(text))
+    rng = np.random.default_rng(4)
+    rig = Rig(spec)
+    arrivals: list[float] = []
+    try:
+        t = rig.clock.t
+        for k in range(1500):
+            if k == 900:  # a silence: the guard brakes, both axes of the group together
+                end = t + 2.0
+                while rig.clock.t < end:
+                    rig.clock.t = min(end, rig.clock.t + 1.0 / RATE / 5)
+                    rig.guard.poll(0.0)
+                    rig.collect()
+                t = end
+            heading, speed = (k // 100) * 2.1, 4.5 * ((k // 100) % 3) / 2
+            v = np.array([speed * np.cos(heading), speed * np.sin(heading),
+                          (-1.5, 0.2, 2.5)[(k // 100) % 3], 0.1]) + rng.normal(0.0, 0.01, 4)  # fmt: skip
+            rig.clock.t = t
+            rig.send(_setpoint(rig.mav, v))
+            arrivals.append(t)
+            t += 0.001 if k % 97 < 3 else rng.uniform(0.015, 0.025)  # bursts
+        rig.collect()
+    finally:
+        rig.close()
+    samples = [
+        (tt, m) for (tt, _, m) in rig.received if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED"
+    ]
+    times = np.array([tt for tt, _ in samples])
+    v = np.array([[m.vx, m.vy, m.vz, m.yaw_rate] for _, m in samples])
+    braking = np.array([m.type_mask == BRAKE_TYPE_MASK for _, m in samples])
+    assert len(samples) - int(braking.sum()) == len(arrivals)
+    np.testing.assert_array_equal(times[~braking], arrivals)  # one forwarded per arrival, in order
+    norm = np.hypot(v[:, 0], v[:, 1])
+    assert norm.max() <= 2.0 * (1 + F32)  # the ball, on every forwarded and braking setpoint
+    assert norm.max() > 1.99  # and the commands pushed it there
+    dt = np.diff(times)
+    step = np.hypot(*np.diff(v[:, :2], axis=0).T)
+    assert np.all(step <= 2.5 * dt * (1 + F32) + 4 * F32)  # the rate ball, with the arrival times
+    assert np.all(v[:, 2] >= -1.0 - F32)  # and the climb limit of the box
+    b = np.flatnonzero(braking)
+    assert b.size > 0
+    np.testing.assert_array_equal(v[b[-3:]], 0.0)
+
+
 def test_guard_keeps_sender_ids_and_passes_telemetry_back_byte_for_byte() -> None:
     rig = Rig()
     try:

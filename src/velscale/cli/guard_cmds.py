@@ -42,7 +42,8 @@ def register(subparsers: Any) -> None:
                    help="where the autopilot listens (pymavlink syntax)")  # fmt: skip
     p.add_argument("--limits", required=True, type=in_file, metavar="FILE.toml",
                    help="limits file: method, timeout, [limits] axes = vx,vy,vz,yaw_rate, nu_max, "
-                        "a_max, nu_min, a_decel, deadband (norm groups: not supported yet)")  # fmt: skip
+                        "a_max, nu_min, a_decel, deadband, [[limits.groups]] (e.g. the horizontal "
+                        "speed on vx, vy)")  # fmt: skip
     p.add_argument(
         "--rate", type=float, default=20.0, help="braking setpoint rate, Hz (default 20)"
     )
