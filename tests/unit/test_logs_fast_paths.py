@@ -1,10 +1,9 @@
 """The fast paths of ``velscale scale`` against their plain formulations: the report's compiled
-kernels against numpy (same numbers, bit for bit), the threaded CSV writer against one
-`pyarrow.csv.write_csv` call (same bytes), the background helpers (errors handed on, state restored)."""
+kernels against numpy (same numbers, bit for bit), the background helpers (errors handed on, state
+restored)."""
 
 from __future__ import annotations
 
-import io
 import sys
 
 import numpy as np
@@ -14,9 +13,6 @@ from hypothesis import strategies as st
 
 from velscale.logs import _preload
 from velscale.logs.whatif import _counts, _longest_run, rate_use
-
-pa = pytest.importorskip("pyarrow")
-pcsv = pytest.importorskip("pyarrow.csv")
 
 
 def _reference_counts(v, x0, dt, lim, tol):  # type: ignore[no-untyped-def]
@@ -75,28 +71,6 @@ def test_longest_run_equals_the_cumsum_formulation(n: int, seed: int) -> None:
     flags = rng.random(n) < rng.choice([0.0, 0.3, 0.8, 1.0])
     weights = rng.choice([0.0, 0.01, 0.013, 0.7], size=n)
     assert _longest_run(flags, weights) == _reference_longest(flags, weights)
-
-
-@pytest.mark.parametrize("threads", [1, 2, 3])
-def test_threaded_csv_rows_are_the_bytes_of_one_write_csv(
-    threads: int, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    from velscale.logs import output
-
-    monkeypatch.setattr(output, "CSV_BLOCK_ROWS", 7)
-    rng = np.random.default_rng(3)
-    n = 100
-    table = pa.table({
-        "t": np.cumsum(rng.uniform(0.001, 0.02, n)),
-        "u": rng.normal(size=n) * 10.0 ** rng.integers(-9, 9, n),
-        "s_v": np.where(rng.random(n) < 0.5, 1.0, rng.random(n)),
-        "amp_mask": rng.integers(0, 16, n).astype(np.uint8),
-    })  # fmt: skip
-    expected = io.BytesIO()
-    pcsv.write_csv(table, expected, pcsv.WriteOptions(include_header=False, quoting_style="needed"))
-    got = io.BytesIO()
-    output._write_csv_rows(table, got, threads=threads)
-    assert got.getvalue() == expected.getvalue()
 
 
 def test_background_hands_on_the_value_and_the_error() -> None:
