@@ -37,7 +37,6 @@ from velscale.cli._compare import compare_to_method_one, format_comparison
 from velscale.cli.simulation_cmds import _run, _write_json
 from velscale.errors import DivergenceError, ValidationError
 from velscale.realtime import LoopReport, StepTiming, run_fixed_rate, time_interleaved
-from velscale.scaling import canonical_method, get_law
 
 #: The paper's Table 3: loop frequency f (Hz) and std of the sampling time σ_s (s).
 PAPER_TABLE3: dict[str, dict[str, float]] = {
@@ -129,6 +128,8 @@ def start_memory(result: Any) -> Any:
     clip(ν̂ reduced, D_ν) for a bumpless start of a method with memory (I, II, I-jerk); otherwise 0
     (a zero start, or saturation / none, whose last applied command before T_start was 0).
     """
+    from velscale.scaling import get_law
+
     sc = result.scenario
     active = np.flatnonzero(result.t >= sc.t_start)
     if not (sc.bumpless and get_law(sc.method).memory) or active.size == 0:
@@ -251,6 +252,7 @@ class _Bench:
     """
 
     def __init__(self, variant: str, *, noise: bool = True, seed: int = 0) -> None:
+        from velscale.scaling import canonical_method
         from velscale.sim import controller_for, paper_experiment
         from velscale.sim.stepping import Plant
 

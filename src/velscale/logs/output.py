@@ -1,6 +1,10 @@
 """Writing a scaled stream: CSV (pyarrow's writer) or Parquet, atomically (`velscale.io`).
 
-`write_stream` is the one writer of `velscale scale`'s output."""
+`write_stream` is the one writer of `velscale scale`'s output. Formatting the floats (shortest
+round-trip text) is most of a CSV write; it runs in one thread: formatting blocks of rows in two
+threads cost 17 % more CPU and 50 MB more memory for no gain in wall time on a loaded 2-core machine
+(10⁶ rows, measured side by side).
+"""
 
 from __future__ import annotations
 
