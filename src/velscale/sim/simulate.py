@@ -36,6 +36,7 @@ __all__ = [
     "ProgressCallback",
     "controller_for",
     "disturbance_at",
+    "divergence_message",
     "sample_times",
     "schedule_samples",
     "simulate",
@@ -241,21 +242,27 @@ def finish(
     failure index (see `velscale.sim._loop.run_chunk`)."""
     result = SimResult(t=t, dt=dt_log, eta_d=eta_d, scenario=sc, **logs._asdict())
     if status != _loop.OK:
-        eta, nu = state.eta, state.nu
         k = int(status)
-        state_s = ", ".join(f"{v:.4g}" for v in eta)
-        vel = ", ".join(f"{v:.4g}" for v in nu)
-        why = (
-            "non-finite state"
-            if not (np.isfinite(eta).all() and np.isfinite(nu).all())
-            else (
-                f"|theta| = {abs(eta[4]):.4f} rad reached the guard {THETA_GUARD:.4f} rad (paper Remark 1)"
-            )
-        )
-        msg = (
-            f"simulation '{sc.name}' (method {sc.method}) diverged at t = {t[k]:.4f} s: {why}; "
-            f"eta = [{state_s}], nu = [{vel}]; last good sample t = {t[k - 1]:.4f} s"
-        )
+        msg = divergence_message(sc, t, state, k)
         partial = result.truncated(k, status="diverged", message=msg)
         raise DivergenceError(msg, t=float(t[k]), partial=partial)
     return result
+
+
+def divergence_message(sc: Scenario, t: FloatArray, state: _loop.PlantState, k: int) -> str:
+    """What a divergence at sample `k` (the failure index of `velscale.sim._loop.run_chunk`) says:
+    when, why (non-finite state, or |θ| at the guard of paper Remark 1) and the state reached."""
+    eta, nu = state.eta, state.nu
+    state_s = ", ".join(f"{v:.4g}" for v in eta)
+    vel = ", ".join(f"{v:.4g}" for v in nu)
+    why = (
+        "non-finite state"
+        if not (np.isfinite(eta).all() and np.isfinite(nu).all())
+        else (
+            f"|theta| = {abs(eta[4]):.4f} rad reached the guard {THETA_GUARD:.4f} rad (paper Remark 1)"
+        )
+    )
+    return (
+        f"simulation '{sc.name}' (method {sc.method}) diverged at t = {t[k]:.4f} s: {why}; "
+        f"eta = [{state_s}], nu = [{vel}]; last good sample t = {t[k - 1]:.4f} s"
+    )

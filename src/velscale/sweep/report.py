@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from velscale.io import atomic_write_text
-from velscale.sweep.run import METRIC_COLUMNS, window_label
+from velscale.sweep.run import metric_columns, window_label
 from velscale.sweep.store import Store
 
 __all__ = [
@@ -56,12 +56,7 @@ def load_columns(store: str | os.PathLike[str]) -> tuple[dict[str, np.ndarray], 
 
 def metric_names(manifest: dict[str, Any]) -> list[str]:
     """The metric columns of a store, in order."""
-    wins = manifest["spec"]["windows"]
-    out = []
-    for w in wins:
-        lab = window_label(w)
-        out += [f"J_p_{lab}", f"J_o_{lab}", f"J_tau_{lab}"]
-    return [*out, *METRIC_COLUMNS]
+    return metric_columns(manifest["spec"]["windows"])
 
 
 def quantile_table(

@@ -1,18 +1,21 @@
-"""Running the runs of a sweep: one row of metrics per run, computed by the public simulator.
+"""Running the runs of a sweep: one row of metrics per run.
 
 `run_batch(scenarios, windows=..., converge_tol=...)` is the single entry point that turns scenarios
 into rows; a task (`run_task`, what an executor ships to a worker) rebuilds its scenarios from their
-documents, calls `run_batch` and adds the identity columns. Today `run_batch` calls
-`velscale.sim.simulate` per scenario and reduces its logs; a compiled batch driver (many scenarios per
-compiled call, metrics inside the loop, no logs) can replace its body without changing a caller.
+documents, calls `run_batch` and adds the identity columns. `run_batch` runs the scenarios of a task in
+one compiled call that computes the metrics inside the loop and keeps no logs
+(`velscale.sim._batch`); a scenario that call does not take (a limit schedule, a window outside its
+samples, or ``keep_traces``) runs through `velscale.sim.simulate` and its logs are reduced
+(`_logged_row`). The two give the same numbers to rounding (``tests/unit/test_sim_batch.py``).
 
 A row holds (units SI):
 
 - ``status``: ``"ok"``, ``"diverged"`` (``t_diverged`` and ``message`` say when and why; the metric
   columns are NaN except ``tau_peak`` and the ratios, taken over the partial log) or ``"error"`` (the
   scenario could not be built or run; ``message``);
-- ``J_p_<T1>_<T2>``, ``J_o_<T1>_<T2>``, ``J_tau_<T1>_<T2>`` for every window (eq. 29-31, through
-  `velscale.sim.SimResult.metrics`);
+- ``J_p_<T1>_<T2>``, ``J_o_<T1>_<T2>``, ``J_tau_<T1>_<T2>`` for every window (eq. 29-31, as
+  `velscale.sim.SimResult.metrics` computes them), and ``J_o_aim_<T1>_<T2>``: J_o read against the
+  VFO's aim direction (``orientation="aim"``, an inferred reading, `velscale.sim.metrics`);
 - ``tau_peak``: max_k ‖τ_k‖ (N, N m mixed as in the paper);
 - ``amp_ratio``: max over active samples (t_k ≥ T_start) and axes of |ν_is,k| / ν_im (≤ 1 when
   eq. 9 holds);
@@ -24,7 +27,8 @@ A row holds (units SI):
   last sample is above it), s;
 - ``message`` of an ok run: the warnings it raised (``"warning: …"``), collected instead of printed;
 - ``wall_s``, ``cpu_s``: wall-clock and CPU time (of the worker's thread) of the run (simulation
-  and metrics), s; on a shared machine their ratio shows how much of a core the run got.
+  and metrics; a batched run's share of the compiled call is in proportion to its samples), s; on
+  a shared machine their ratio shows how much of a core the run got.
 """
 
 from __future__ import annotations
@@ -56,7 +60,7 @@ def metric_columns(windows: Sequence[Sequence[float]]) -> list[str]:
     cols = []
     for w in windows:
         lab = window_label(w)
-        cols += [f"J_p_{lab}", f"J_o_{lab}", f"J_tau_{lab}"]
+        cols += [f"J_p_{lab}", f"J_o_{lab}", f"J_tau_{lab}", f"J_o_aim_{lab}"]
     return [*cols, *METRIC_COLUMNS]
 
 
@@ -75,6 +79,8 @@ def _reduce(res: Any, windows: Sequence[Sequence[float]], tol: float, ok: bool) 
             m = res.metrics(float(w[0]), float(w[1]))
             lab = window_label(w)
             row[f"J_p_{lab}"], row[f"J_o_{lab}"], row[f"J_tau_{lab}"] = m.J_p, m.J_o, m.J_tau
+            aim = res.metrics(float(w[0]), float(w[1]), orientation="aim")
+            row[f"J_o_aim_{lab}"] = aim.J_o
     row["tau_peak"] = res.tau_peak
     act = np.flatnonzero(res.t >= sc.t_start)
     if act.size:
@@ -99,6 +105,61 @@ def _reduce(res: Any, windows: Sequence[Sequence[float]], tol: float, ok: bool) 
     return row
 
 
+def _caught(caught: list[warnings.WarningMessage]) -> str:
+    """The message of an ok run that raised warnings (e.g. a gain outside its recommended range)."""
+    return "warning: " + "; ".join(sorted({str(w.message) for w in caught})) if caught else ""
+
+
+def _logged_row(
+    sc: Any, windows: Sequence[Sequence[float]], tol: float, keep_traces: float | None
+) -> dict[str, Any]:
+    """One row through `velscale.sim.simulate` and its logs (traces, limit schedules, windows
+    outside the horizon)."""
+    from velscale.sim import simulate
+
+    t0, c0 = time.perf_counter(), time.thread_time()
+    status, t_div, message = "ok", math.nan, ""
+    res: Any = None
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            res = simulate(sc)
+        except DivergenceError as exc:
+            status, t_div, message, res = "diverged", float(exc.t), str(exc), exc.partial
+        except (ArithmeticError, ValueError, MemoryError) as exc:
+            status, message = "error", f"{type(exc).__name__}: {exc}"
+    message = message or _caught(caught)
+    if res is not None:
+        try:
+            metrics = _reduce(res, windows, tol, status == "ok")
+        except ValueError as exc:  # e.g. a window outside a varied horizon
+            status, message, metrics = "error", f"metrics: {exc}", _nan_row(windows)
+    else:
+        metrics = _nan_row(windows)
+    row: dict[str, Any] = {"status": status, "t_diverged": t_div, "message": message}
+    row.update(metrics)
+    if keep_traces is not None and res is not None and res.n:
+        step = max(1, round(keep_traces / sc.dt))
+        row["trace"] = {name: np.array(getattr(res, name)[::step])
+                        for name in ("t", "eta", "eta_d", "nubar_s", "tau")}  # fmt: skip
+    row["wall_s"] = time.perf_counter() - t0
+    row["cpu_s"] = time.thread_time() - c0
+    return row
+
+
+def _batch_row(out: Any, windows: Sequence[Sequence[float]]) -> dict[str, Any]:
+    """The metric columns of a `velscale.sim._batch.RunOutcome`."""
+    m = out.metrics
+    row: dict[str, Any] = {}
+    for j, w in enumerate(windows):
+        lab = window_label(w)
+        row[f"J_p_{lab}"], row[f"J_o_{lab}"] = float(m.J_p[j]), float(m.J_o[j])
+        row[f"J_tau_{lab}"], row[f"J_o_aim_{lab}"] = float(m.J_tau[j]), float(m.J_o_aim[j])
+    for name in METRIC_COLUMNS:
+        row[name] = float(getattr(m, name)[0])
+    return row
+
+
 def run_batch(
     scenarios: Sequence[Any],
     *,
@@ -107,6 +168,11 @@ def run_batch(
     keep_traces: float | None = None,
 ) -> list[dict[str, Any]]:
     """Run every scenario and return one row of metrics per scenario (see the module docstring).
+
+    The runs go through one compiled call (`velscale.sim._batch`: the metrics computed in the loop,
+    no logs kept); a scenario with a limit schedule or a window outside its samples, and every
+    scenario when `keep_traces` is given, goes through `velscale.sim.simulate` and its logs instead.
+    Both give the same numbers (to rounding; ``tests/unit/test_sim_batch.py``).
 
     Parameters
     ----------
@@ -123,42 +189,44 @@ def run_batch(
     Returns
     -------
     list of dict
-        Per scenario: ``status``, ``t_diverged``, ``message``, the metric columns and ``wall_s``.
+        Per scenario: ``status``, ``t_diverged``, ``message``, the metric columns, ``wall_s`` and
+        ``cpu_s`` (of a batched run: its own preparation plus its share of the compiled call, in
+        proportion to its samples).
     """
-    from velscale.sim import simulate
+    from velscale.sim import _batch
 
-    rows: list[dict[str, Any]] = []
-    for sc in scenarios:
+    rows: list[dict[str, Any] | None] = [None] * len(scenarios)
+    batch: list[tuple[int, Any, Any, str, float, float]] = []
+    for i, sc in enumerate(scenarios):
+        if keep_traces is not None or not _batch.eligible(sc):
+            rows[i] = _logged_row(sc, windows, converge_tol, keep_traces)
+            continue
         t0, c0 = time.perf_counter(), time.thread_time()
-        status, t_div, message = "ok", math.nan, ""
-        res: Any = None
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             try:
-                res = simulate(sc)
-            except DivergenceError as exc:
-                status, t_div, message, res = "diverged", float(exc.t), str(exc), exc.partial
+                run = _batch.prepare(sc, windows, converge_tol)
             except (ArithmeticError, ValueError, MemoryError) as exc:
-                status, message = "error", f"{type(exc).__name__}: {exc}"
-        if caught and not message:  # e.g. a gain outside its recommended range: kept, not printed
-            message = "warning: " + "; ".join(sorted({str(w.message) for w in caught}))
-        if res is not None:
-            try:
-                metrics = _reduce(res, windows, converge_tol, status == "ok")
-            except ValueError as exc:  # e.g. a window outside a varied horizon
-                status, message, metrics = "error", f"metrics: {exc}", _nan_row(windows)
-        else:
-            metrics = _nan_row(windows)
-        row: dict[str, Any] = {"status": status, "t_diverged": t_div, "message": message}
-        row.update(metrics)
-        if keep_traces is not None and res is not None and res.n:
-            step = max(1, round(keep_traces / sc.dt))
-            row["trace"] = {name: np.array(getattr(res, name)[::step])
-                            for name in ("t", "eta", "eta_d", "nubar_s", "tau")}  # fmt: skip
-        row["wall_s"] = time.perf_counter() - t0
-        row["cpu_s"] = time.thread_time() - c0
-        rows.append(row)
-    return rows
+                rows[i] = {"status": "error", "t_diverged": math.nan,
+                           "message": f"{type(exc).__name__}: {exc}", **_nan_row(windows),
+                           "wall_s": time.perf_counter() - t0,
+                           "cpu_s": time.thread_time() - c0}  # fmt: skip
+                continue
+        if not _batch.windows_inside(run.inputs.t, windows):  # the logged path says what is wrong
+            rows[i] = _logged_row(sc, windows, converge_tol, keep_traces)
+            continue
+        batch.append((i, sc, run, _caught(caught), time.perf_counter() - t0,
+                      time.thread_time() - c0))  # fmt: skip
+    t0, c0 = time.perf_counter(), time.thread_time()
+    outcomes = _batch.run_metrics([(sc, run) for _, sc, run, _, _, _ in batch])
+    wall, cpu = time.perf_counter() - t0, time.thread_time() - c0
+    total = sum(o.n_samples for o in outcomes) or 1
+    for (i, _, _, warned, w0, c0_), out in zip(batch, outcomes, strict=True):
+        share = out.n_samples / total
+        rows[i] = {"status": out.status, "t_diverged": out.t_diverged,
+                   "message": out.message or warned, **_batch_row(out, windows),
+                   "wall_s": w0 + wall * share, "cpu_s": c0_ + cpu * share}  # fmt: skip
+    return [r for r in rows if r is not None]
 
 
 def run_task(task: Mapping[str, Any]) -> dict[str, Any]:
@@ -207,7 +275,8 @@ def run_task(task: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def warm_up() -> None:
-    """Load the compiled kernels from Numba's on-disk cache in this process (one short run)."""
-    from velscale.sim import paper_simulation, simulate
+    """Load the compiled kernels of `run_batch` from Numba's on-disk cache in this process (one short
+    run through the compiled batch)."""
+    from velscale.sim import paper_simulation
 
-    simulate(paper_simulation("I", t_end=0.05, t_start=0.0))
+    run_batch([paper_simulation("I", t_end=0.05, t_start=0.0)], windows=[(0.0, 0.05)])

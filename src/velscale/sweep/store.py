@@ -33,7 +33,7 @@ from velscale.sweep.spec import SweepSpec
 __all__ = ["FORMAT_VERSION", "Store", "StoreMismatchError", "require"]
 
 #: Version of the store layout and manifest.
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: the J_o_aim_<window> columns
 _MANIFEST = "manifest.json"
 _ID_COLUMNS = ("run_id", "setup_id", "method", "status", "t_diverged", "message")
 
