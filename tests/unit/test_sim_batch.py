@@ -52,11 +52,13 @@ def noisy_jittered() -> list:
     base = paper_simulation("I", t_start=1.0, t_end=4.0)
     return [
         base.replace(
-            method=m, seed=5,
+            method=m,
+            seed=5,
             noise=MeasurementNoise(position_std=0.01, angle_std=0.005),
             jitter=SamplingJitter(kind="uniform", scale=0.003),
-            dist_amplitude=np.array([0.5, 0.2, 0.0, 0.0, 0.0, 0.05]), dist_frequency=0.3,
-        )  # fmt: skip
+            dist_amplitude=np.array([0.5, 0.2, 0.0, 0.0, 0.0, 0.05]),
+            dist_frequency=0.3,
+        )
         for m in ("I", "II", "saturation")
     ]
 

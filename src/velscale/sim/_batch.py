@@ -52,9 +52,9 @@ __all__ = [
     "RunOutcome",
     "eligible",
     "prepare",
-    "windows_inside",
     "run_all",
     "run_metrics",
+    "windows_inside",
 ]
 
 
@@ -98,13 +98,13 @@ class BatchRun(NamedTuple):
 
 
 @njit(inline="always")
-def _wrap(a):
+def _wrap(a: float) -> float:
     """`velscale.sim.trajectories.wrap_angle` of one angle: into (−π, π], rad (spec §7)."""
     return math.pi - (math.pi - a) % (2.0 * math.pi)
 
 
 @njit(inline="always")
-def _max(m, v):
+def _max(m: float, v: float) -> float:
     """max(m, v) that keeps a NaN once one was seen, as numpy's ``max`` does."""
     if m != m or v != v:
         return math.nan
@@ -112,13 +112,13 @@ def _max(m, v):
 
 
 @njit(inline="always")
-def _interp(x, a, b, fa, fb):
+def _interp(x: float, a: float, b: float, fa: float, fb: float) -> float:
     """The linear interpolant through (a, fa), (b, fb) at x, as `numpy.interp` evaluates it."""
     return (fb - fa) / (b - a) * (x - a) + fa
 
 
 @njit
-def run_one(run):
+def run_one(run: BatchRun) -> None:
     """Run one `BatchRun` to its end (or its divergence) and write its `RunMetrics`.
 
     Per sample k (spec §3): `velscale.sim._loop.control`, then the integrands of eq. 29-31 at t_k —
@@ -221,14 +221,14 @@ def run_one(run):
 
 
 @njit
-def run_all(runs):
+def run_all(runs: Any) -> None:
     """Run every `BatchRun` of the typed list `runs`, one after the other (`run_one`)."""
     for i in range(len(runs)):
         run_one(runs[i])
 
 
 @njit
-def new_list(run):
+def new_list(run: BatchRun) -> Any:
     """A typed list holding `run` (built in compiled code, whose machine code is cached on disk:
     building it from Python compiles the list's methods in every process)."""
     out = List()
@@ -237,7 +237,7 @@ def new_list(run):
 
 
 @njit
-def append(runs, run):
+def append(runs: Any, run: BatchRun) -> None:
     """Append `run` to the typed list `runs` (of the same record type)."""
     runs.append(run)
 
@@ -329,7 +329,7 @@ def _typed_lists(runs: Sequence[BatchRun]) -> list[Any]:
     lists when the JIT is disabled."""
     import numba
 
-    if numba.config.DISABLE_JIT:
+    if getattr(numba.config, "DISABLE_JIT", 0):
         return [list(runs)]
     groups: dict[Any, Any] = {}
     for r in runs:
@@ -373,4 +373,3 @@ def run_metrics(runs: Sequence[tuple[Scenario, BatchRun]]) -> list[RunOutcome]:
                            n_samples=k)
             )  # fmt: skip
     return outcomes
-

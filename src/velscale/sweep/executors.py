@@ -8,11 +8,12 @@ re-raised.
 
 - `InProcess`: one task after the other (``--workers 1``).
 - `ProcessPool`: `concurrent.futures.ProcessPoolExecutor` with the ``forkserver`` start method (no
-  forked copy of a threaded parent); each worker ignores SIGINT (the parent handles Ctrl-C) and loads
-  the compiled kernels from Numba's cache once, in its initializer.
-- `DaskExecutor`: ``LocalCluster(n)`` (processes, one thread each, on 127.0.0.1 only) or an existing scheduler; every
-  worker runs `warm_up` once. An unreachable scheduler is a `SchedulerError` before anything is
-  written.
+  forked copy of a threaded parent); the server preloads velscale and the compiled kernels
+  (`velscale.sweep._preload`), so the workers are forked with them loaded; each worker ignores SIGINT
+  (the parent handles Ctrl-C).
+- `DaskExecutor`: ``LocalCluster(n)`` (processes, one thread each, on 127.0.0.1 only, the kernels
+  preloaded at worker start, no worker profiler) or an existing scheduler; every worker runs `warm_up`
+  once. An unreachable scheduler is a `SchedulerError` before anything is written.
 """
 
 from __future__ import annotations
@@ -50,9 +51,11 @@ class InProcess:
     n_workers = 1
     name = "in-process"
 
+    def __init__(self) -> None:
+        warm_up()  # load the compiled kernels now, as the other executors do at start-up
+
     def run(self, tasks: Iterable[dict[str, Any]], handle: Handler) -> None:
         """Run every task and hand each result to `handle` as it finishes."""
-        warm_up()
         for task in tasks:
             handle(run_task(task))
 
@@ -65,6 +68,18 @@ def _init_worker() -> None:
     warm_up()
 
 
+def _context() -> Any:
+    """The ``forkserver`` context (``spawn`` where there is none), its server preloading the main
+    module and `velscale.sweep._preload`: the server imports velscale and loads the compiled kernels
+    once, and every worker forked from it starts with them (a server already running in this process
+    keeps its own preload; the workers' initializer then loads the kernels itself)."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload(["__main__", "velscale.sweep._preload"])
+    return ctx
+
+
 class ProcessPool:
     """Run tasks in `n_workers` local processes (``forkserver``)."""
 
@@ -72,13 +87,8 @@ class ProcessPool:
 
     def __init__(self, n_workers: int) -> None:
         self.n_workers = int(n_workers)
-        method = (
-            "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
-        )
         self._pool = cf.ProcessPoolExecutor(
-            max_workers=self.n_workers,
-            mp_context=multiprocessing.get_context(method),
-            initializer=_init_worker,
+            max_workers=self.n_workers, mp_context=_context(), initializer=_init_worker
         )
         # start every worker now (processes are spawned on demand, one per submission that finds
         # none idle) so that a broken worker start fails here, before anything is written
@@ -124,6 +134,11 @@ class ProcessPool:
         self._pool.shutdown(wait=True, cancel_futures=True)
 
 
+#: Dask settings of a LocalCluster started here: no statistical profiler in the workers (a thread
+#: that samples the running task's stack every 10 ms, competing with it for the GIL and the core).
+_LOCAL_CONFIG = {"distributed.worker.profile.enabled": False}
+
+
 class DaskExecutor:
     """Run tasks on a Dask distributed cluster: a new ``LocalCluster(n)`` or an existing scheduler.
 
@@ -147,16 +162,19 @@ class DaskExecutor:
         require("distributed")
         import logging
 
+        import dask
         from distributed import Client, LocalCluster
 
         self._cluster: Any = None
         if (n_local is None) == (address is None):
             raise ValueError("give exactly one of n_local and address")
         if n_local is not None:
-            self._cluster = LocalCluster(
-                n_workers=int(n_local), threads_per_worker=1, processes=True, host="127.0.0.1",
-                dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR,
-            )  # fmt: skip
+            with dask.config.set(_LOCAL_CONFIG):  # the workers inherit it
+                self._cluster = LocalCluster(
+                    n_workers=int(n_local), threads_per_worker=1, processes=True,
+                    host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                    silence_logs=logging.ERROR, preload=["velscale.sweep._preload"],
+                )  # fmt: skip
             self.client = Client(self._cluster)
         else:
             try:
