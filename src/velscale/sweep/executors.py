@@ -11,8 +11,8 @@ re-raised.
   forked copy of a threaded parent); the server preloads velscale and the compiled kernels
   (`velscale.sweep._preload`), so the workers are forked with them loaded; each worker ignores SIGINT
   (the parent handles Ctrl-C).
-- `DaskExecutor`: ``LocalCluster(n)`` (processes, one thread each, on 127.0.0.1 only, the kernels
-  preloaded at worker start, no worker profiler) or an existing scheduler; every worker runs `warm_up`
+- `DaskExecutor`: ``LocalCluster(n)`` (processes, one thread each, on 127.0.0.1 only, forked by the
+  same preloaded forkserver where there is one, no worker profiler) or an existing scheduler; every worker runs `warm_up`
   once. An unreachable scheduler is a `SchedulerError` before anything is written.
 """
 
@@ -134,9 +134,26 @@ class ProcessPool:
         self._pool.shutdown(wait=True, cancel_futures=True)
 
 
-#: Dask settings of a LocalCluster started here: no statistical profiler in the workers (a thread
-#: that samples the running task's stack every 10 ms, competing with it for the GIL and the core).
-_LOCAL_CONFIG = {"distributed.worker.profile.enabled": False}
+#: Dask settings of a LocalCluster started here: the workers forked by the forkserver (preloaded
+#: with distributed, velscale and the compiled kernels: `_forkserver_for_dask`), and no statistical
+#: profiler in them (a thread that samples the running task every 10 ms, competing for the GIL).
+_LOCAL_CONFIG = {
+    "distributed.worker.multiprocessing-method": "forkserver",
+    "distributed.worker.profile.enabled": False,
+}
+
+
+def _forkserver_for_dask() -> None:
+    """Let the forkserver that will fork the LocalCluster's workers preload distributed as well as
+    the main module and `velscale.sweep._preload` (distributed's `get_mp_context` sets its own list
+    once per process; this replaces it). A server already running keeps what it preloaded."""
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return
+    from distributed.utils import get_mp_context
+
+    ctx = get_mp_context()  # distributed's preload list is set (once) here
+    if ctx.get_start_method() == "forkserver":
+        ctx.set_forkserver_preload(["__main__", "distributed", "velscale.sweep._preload"])
 
 
 class DaskExecutor:
@@ -170,6 +187,7 @@ class DaskExecutor:
             raise ValueError("give exactly one of n_local and address")
         if n_local is not None:
             with dask.config.set(_LOCAL_CONFIG):  # the workers inherit it
+                _forkserver_for_dask()
                 self._cluster = LocalCluster(
                     n_workers=int(n_local), threads_per_worker=1, processes=True,
                     host="127.0.0.1", dashboard_address="127.0.0.1:0",
