@@ -20,7 +20,8 @@ workers, loading the compiled kernels) exactly as ``velscale sweep`` does:
 **Full** (``--full``): the 10⁴-run target measured, not extrapolated: ``velscale sweep
 examples/sweeps/beyond_the_paper.toml --samples 3334`` (10 002 runs of 50 s, metrics only, all CPUs)
 as one process into a fresh store — the wall time, runs/s, the store's size — then the ratios above
-(600 runs, 3 rounds). Run it on an idle machine: ≈ 4 min there.
+on 1500 runs in 2 rounds (start-up is then a few per cent of each contender's time, as in a real
+study). Run it on an idle machine: ≈ 3-4 min there.
 
 On a shared machine the wall-clock ratios measure the neighbours as much as the executors: Linux
 groups the processes of a session for the scheduler (autogroup), so a session's two workers share
@@ -233,7 +234,7 @@ def full(args: argparse.Namespace) -> int:
     print(f"- the runs' CPU time: {cpu:.1f} s ({n / cpu:.1f} runs per CPU-second of the runs)")
     print(f"- store: {size / 1e6:.2f} MB for {n} rows, measured (target <= 10 MB per 10^4 runs)")
     print()
-    args.runs, args.rounds = args.runs or 600, args.rounds or 3
+    args.runs, args.rounds = args.runs or 1500, args.rounds or 2
     return ratios(args)
 
 
