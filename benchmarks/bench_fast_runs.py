@@ -13,6 +13,8 @@ counts). Per checkout it prints the best and the median over the rounds, and the
   substep (5 per period), best of 5;
 - the controller alone: `cascade_step` on the run's logged measurements, µs per control sample;
 - one sweep row: ``run_batch([scenario], windows=((5, 50), (25, 50)))`` (simulation and metrics), ms;
+- a task: ``run_batch`` of 21 paper runs (7 each of I, II, saturation), ms per run (best of 3; from
+  the sweep2 branch on one compiled call for them all, the metrics in the loop);
 - the cold JIT: ``velscale table1`` as a process with an empty ``NUMBA_CACHE_DIR`` (compiles every
   kernel it uses), minus the same command with the cache filled, s (one per round).
 
@@ -57,6 +59,12 @@ elif what == "row":
     w = ((5.0, 50.0), (25.0, 50.0))
     run_batch([sc], windows=w)
     print(best(lambda: run_batch([sc], windows=w)) * 1e3)
+elif what == "task":
+    from velscale.sweep.run import run_batch
+    w = ((5.0, 50.0), (25.0, 50.0))
+    scs = [paper_simulation(m) for m in ("I", "II", "saturation") for _ in range(7)]
+    run_batch(scs[:3], windows=w)
+    print(best(lambda: run_batch(scs, windows=w), 3) * 1e3 / len(scs))
 elif what in ("plant", "controller"):
     from velscale.control._kernels import cascade_step
     from velscale.control._records import Reference
@@ -131,13 +139,14 @@ def main() -> int:
         args.base = HERE
     rounds = args.rounds or (1 if args.quick else 5)
     trees = {"base": args.base.resolve(), "new": HERE}
-    whats = ["simulate", "plant", "controller", "row"]
+    whats = ["simulate", "plant", "controller", "row", "task"]
     if args.quick and trees["base"] == HERE:  # a smoke run of this checkout alone
         whats = ["simulate", "controller"]
     if not (args.quick or args.no_cold):
         whats.append("cold")
     units = {"simulate": "ms per 50-s run", "plant": "µs per RK4 substep",
              "controller": "µs per control sample", "row": "ms per sweep row (run + metrics)",
+             "task": "ms per run in a task of 21 rows",
              "cold": "s of JIT compile in `velscale table1`"}  # fmt: skip
     print(f"# fast runs side by side — {platform.machine()}, Python {platform.python_version()}, "
           f"numpy {np.__version__}; base = {trees['base']}, {rounds} rounds; load average "
