@@ -5,9 +5,9 @@ the amplitude and rate ratios of ν̄_s, the final errors and the convergence ti
 `run_metrics(scenarios, windows=..., converge_tol=...)` prepares every scenario in Python (the inputs
 of `velscale.sim.simulate.loop_inputs`, a fresh controller `controller_for`, the plant record), then
 runs them all in one compiled call (`run_all`, a loop over a typed list of `BatchRun` records) that
-steps each closed loop exactly as `velscale.sim._loop.run_chunk` does — the same kernels
-`velscale.sim._loop.control` and `velscale.sim._loop.advance` — and accumulates the metrics sample by
-sample instead of writing logs. Nothing of size N is written; a task of ≈100 runs is one call.
+steps each closed loop exactly as `velscale.sim._loop.run_chunk` does — measurement, `cascade_step`,
+`plant_step_rk4` and the same divergence checks (the tests pin the two loops together) — and
+accumulates the metrics sample by sample instead of writing logs. Nothing of size N is written; a task of ≈100 runs is one call.
 
 The metrics equal those computed from `simulate()`'s logs (`velscale.sweep.run` documents them) to
 rounding (the sums run in another order; ``tests/unit/test_sim_batch.py`` pins them to 1e-9):
@@ -39,8 +39,11 @@ from numba.typed import List
 from numpy.typing import NDArray
 
 from velscale._jit import njit, refresh_stale_cache
+from velscale.control._kernels import cascade_step
+from velscale.control._records import Reference
 from velscale.sim import _loop
 from velscale.sim.scenario import Scenario
+from velscale.vehicle._kernels import plant_step_rk4
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -121,9 +124,10 @@ def _interp(x: float, a: float, b: float, fa: float, fb: float) -> float:
 def run_one(run: BatchRun) -> None:
     """Run one `BatchRun` to its end (or its divergence) and write its `RunMetrics`.
 
-    Per sample k (spec §3): `velscale.sim._loop.control`, then the integrands of eq. 29-31 at t_k —
-    ‖e_p‖, ‖e_o‖ (tangent and aim), ‖τ‖² — added over the interval [t_k−1, t_k] ∩ [T1, T2] of each
-    window by the trapezoid rule, the peak and ratio maxima, then `velscale.sim._loop.advance`.
+    Per sample k (spec §3), as in `velscale.sim._loop.run_chunk`: η_m = η_k + noise_k and
+    `cascade_step`; then the integrands of eq. 29-31 at t_k — ‖e_p‖, ‖e_o‖ (tangent and aim), ‖τ‖² —
+    added over the interval [t_k−1, t_k] ∩ [T1, T2] of each window by the trapezoid rule, the peak and
+    ratio maxima; then the plant step over [t_k, t_k+1) and the divergence checks.
     """
     inp = run.inputs
     t = inp.t
@@ -151,8 +155,12 @@ def run_one(run: BatchRun) -> None:
     n_rated = 0
     last_above = -1
     status = _loop.OK
+    nu, eta_m = run.state.nu, run.state.eta_m
     for k in range(n):
-        r = _loop.control(k, inp, run.state, run.ctrl)
+        # the sample of `velscale.sim._loop.run_chunk`: measure, then the cascade (spec §3 steps 1-5, 7)
+        for i in range(6):
+            eta_m[i] = eta[i] + inp.noise[k, i]
+        r = cascade_step(t[k], eta_m, Reference(inp.p_d[k], inp.dp_d[k], inp.ddp_d[k]), run.ctrl)
         # e = η_d − η (eq. 28), angle differences wrapped (spec §7)
         ex = inp.p_d[k, 0] - eta[0]
         ey = inp.p_d[k, 1] - eta[1]
@@ -198,9 +206,18 @@ def run_one(run: BatchRun) -> None:
             f_prev[q] = f[q]
         for i in range(4):
             nbs_prev[i] = out.nubar_s[i]
-        if k + 1 < n and not _loop.advance(k, inp, run.plant, run.state, out.tau):
-            status = k + 1
-            break
+        if k + 1 < n:  # the plant step and divergence checks of `run_chunk` (spec §3 step 6)
+            plant_step_rk4(eta, nu, out.tau, inp.tau_dist[k], t[k + 1] - t[k], inp.n_sub, run.plant)
+            bad = not (abs(eta[4]) < inp.theta_guard)
+            for i in range(6):
+                if not (math.isfinite(eta[i]) and math.isfinite(nu[i])):
+                    bad = True
+            for i in range(6):
+                if not math.isfinite(out.tau[i]):
+                    bad = True
+            if bad:
+                status = k + 1
+                break
     m.status[0] = status
     m.tau_peak[0] = tau_peak
     m.amp_ratio[0] = amp if n_active > 0 else math.nan
@@ -244,7 +261,7 @@ def append(runs: Any, run: BatchRun) -> None:
 
 # Numba's on-disk cache of a function is keyed on its own source file only: the cached code of these
 # loops also holds the kernels they call, so a change of those files drops them (`_jit`).
-_DEPENDENCIES = (*_loop._DEPENDENCIES, "velscale.sim._loop")
+_DEPENDENCIES = (*_loop._DEPENDENCIES, "velscale.sim._loop")  # (its records and OK)
 refresh_stale_cache([run_one, run_all, new_list, append], _DEPENDENCIES)
 
 

@@ -65,44 +65,13 @@ class Logs(NamedTuple):
     rate_mask: IntArray
 
 
-@njit(inline="always")
-def control(k, inp, state, ctrl):
-    """Sample k of the controller: η_m = η_k + noise_k into ``state.eta_m`` (spec §3 step 1), then
-    `cascade_step` (observe, VFO, scale, ADR; steps 2-5, 7) on the `CascadeState` `ctrl`; returns its
-    `CascadeSample` (the outputs are in ``ctrl.out``)."""
-    eta, eta_m = state.eta, state.eta_m
-    for i in range(6):
-        eta_m[i] = eta[i] + inp.noise[k, i]
-    return cascade_step(inp.t[k], eta_m, Reference(inp.p_d[k], inp.dp_d[k], inp.ddp_d[k]), ctrl)
-
-
-@njit(inline="always")
-def advance(k, inp, plant, state, tau):
-    """Advance the plant from t_k to t_{k+1} with τ_k held (spec §3 step 6); False when the new state
-    is non-finite, |θ| ≥ ``inp.theta_guard`` (paper Remark 1) or τ_k is non-finite.
-
-    The step of every compiled loop over the cascade (`run_chunk`, `velscale.sim._batch`).
-    """
-    eta, nu = state.eta, state.nu
-    t = inp.t
-    plant_step_rk4(eta, nu, tau, inp.tau_dist[k], t[k + 1] - t[k], inp.n_sub, plant)
-    bad = not (abs(eta[4]) < inp.theta_guard)
-    for i in range(6):
-        if not (math.isfinite(eta[i]) and math.isfinite(nu[i])):
-            bad = True
-    for i in range(6):
-        if not math.isfinite(tau[i]):
-            bad = True
-    return not bad
-
-
 @njit
 def run_chunk(k0, k1, inp, plant, state, ctrl, logs):
     """Run samples k0 … k1−1 of the cascade of spec §3 and log them; returns `OK` or a failure index.
 
-    Per sample k: `control` (η_m = η_k + noise_k, then `cascade_step` on the `CascadeState` `ctrl`;
-    spec §3 steps 1-5, 7); log; then `advance`: the plant (`PlantModel` `plant`) over [t_k, t_{k+1})
-    by RK4 with τ_k held (step 6). `inp` is a `LoopInputs`, `state` a
+    Per sample k: η_m = η_k + noise_k (spec §3 step 1); `cascade_step` (observe, VFO, scale, ADR;
+    spec §3 steps 2-5, 7) on the `CascadeState` `ctrl`; log; then the plant (`PlantModel` `plant`) is
+    advanced over [t_k, t_{k+1}) by RK4 with τ_k held (step 6). `inp` is a `LoopInputs`, `state` a
     `PlantState`, `logs` the `Logs`.
 
     Returns
@@ -116,7 +85,9 @@ def run_chunk(k0, k1, inp, plant, state, ctrl, logs):
     eta, nu, eta_m = state.eta, state.nu, state.eta_m
     out = ctrl.out
     for k in range(k0, k1):
-        r = control(k, inp, state, ctrl)
+        for i in range(6):
+            eta_m[i] = eta[i] + inp.noise[k, i]
+        r = cascade_step(t[k], eta_m, Reference(inp.p_d[k], inp.dp_d[k], inp.ddp_d[k]), ctrl)
         for i in range(6):
             logs.eta[k, i] = eta[i]
             logs.nu[k, i] = nu[i]
@@ -130,8 +101,17 @@ def run_chunk(k0, k1, inp, plant, state, ctrl, logs):
         logs.s_a[k] = r.s_a
         logs.amp_mask[k] = r.amp_mask
         logs.rate_mask[k] = r.rate_mask
-        if k + 1 < n and not advance(k, inp, plant, state, out.tau):
-            return k + 1
+        if k + 1 < n:
+            plant_step_rk4(eta, nu, out.tau, inp.tau_dist[k], t[k + 1] - t[k], inp.n_sub, plant)
+            bad = not (abs(eta[4]) < inp.theta_guard)
+            for i in range(6):
+                if not (math.isfinite(eta[i]) and math.isfinite(nu[i])):
+                    bad = True
+            for i in range(6):
+                if not math.isfinite(out.tau[i]):
+                    bad = True
+            if bad:
+                return k + 1
     return OK
 
 
