@@ -210,9 +210,9 @@ def full(args: argparse.Namespace) -> int:
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "velscale"]
     with tempfile.TemporaryDirectory(prefix="velscale-bench-full-") as tmp:
         store = Path(tmp) / "store"
-        argv = [*cmd, "sweep", str(STUDY), "--samples", "3334", "--out", str(store),
+        argv = [*cmd, "sweep", str(STUDY), "--samples", str(args.full_samples), "--out", str(store),
                 "--progress", "none", "--json"]  # fmt: skip
-        print(f"- command: velscale sweep {STUDY.relative_to(HERE)} --samples 3334 --out STORE "
+        print(f"- command: velscale sweep {STUDY.relative_to(HERE)} --samples {args.full_samples} --out STORE "
               "--progress none --json (all CPUs)")  # fmt: skip
         env = dict(os.environ, PYTHONPATH=str(HERE / "src"))
         t0 = time.perf_counter()
@@ -247,6 +247,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--task-size", type=int, default=None,
                     help="runs per task (default 50; --quick: 4)")  # fmt: skip
     ap.add_argument("--no-dask", action="store_true", help="skip the Dask LocalCluster")
+    ap.add_argument("--full-samples", type=int, default=3334,
+                    help="setups of the --full sweep (default 3334: 10 002 runs)")  # fmt: skip
     args = ap.parse_args(argv)
     args.task_size = args.task_size or (4 if args.quick else 50)
     return full(args) if args.full else ratios(args)
