@@ -155,3 +155,18 @@ def test_typed_lists_group_runs_by_record_layout():
     out = _batch.run_metrics([(sc, a), (sc, b), (sc, c)])
     assert [o.status for o in out] == ["ok"] * 3
     assert out[0].metrics.tau_peak[0] == out[2].metrics.tau_peak[0]
+
+
+def test_a_task_split_into_several_compiled_calls_gives_the_same_rows(monkeypatch):
+    import velscale.sweep.run as run_mod
+
+    scenarios = drawn_scenarios(1) + noisy_jittered()[:1]
+    calls = []
+    real = _batch.run_metrics
+    monkeypatch.setattr(_batch, "run_metrics", lambda runs: calls.append(len(runs)) or real(runs))
+    whole = run_batch(scenarios, windows=WINDOWS, converge_tol=TOL)
+    monkeypatch.setattr(run_mod, "BATCH_BYTES", 1)  # every run fills a call
+    split = run_batch(scenarios, windows=WINDOWS, converge_tol=TOL)
+    assert calls == [len(scenarios)] + [1] * len(scenarios)
+    for a, b in zip(whole, split, strict=True):
+        assert_rows_equal(a, b)

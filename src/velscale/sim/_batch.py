@@ -54,6 +54,7 @@ __all__ = [
     "RunMetrics",
     "RunOutcome",
     "eligible",
+    "input_bytes",
     "prepare",
     "run_all",
     "run_metrics",
@@ -314,6 +315,11 @@ def prepare(sc: Scenario, windows: Sequence[Sequence[float]], converge_tol: floa
         inputs, np.ascontiguousarray(eta_d[:, 3:]), sc.vehicle.kernel_record(), state,
         controller.kernel_record(), settings, metrics,
     )  # fmt: skip
+
+
+def input_bytes(run: BatchRun) -> int:
+    """Bytes of the pre-generated per-sample arrays of `run` (its inputs and tangent angles)."""
+    return sum(a.nbytes for a in run.inputs if isinstance(a, np.ndarray)) + run.eta_od.nbytes
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -46,6 +46,10 @@ from velscale.sweep import _adapter as ad
 
 __all__ = ["METRIC_COLUMNS", "metric_columns", "run_batch", "run_task", "window_label"]
 
+#: Inputs held at once by the runs of one compiled call, bytes (≈ 1 MB per 50-s run at τ_s = 10 ms,
+#: so ≈ 128 such runs per call; a task of longer or finer runs makes several calls).
+BATCH_BYTES = 128 * 2**20
+
 #: Metric columns besides the per-window J's, in store order.
 METRIC_COLUMNS = ("tau_peak", "amp_ratio", "rate_ratio", "e_p_final", "e_o_final", "t_converge")
 
@@ -170,7 +174,7 @@ def run_batch(
     """Run every scenario and return one row of metrics per scenario (see the module docstring).
 
     The runs go through one compiled call (`velscale.sim._batch`: the metrics computed in the loop,
-    no logs kept); a scenario with a limit schedule or a window outside its samples, and every
+    no logs kept; a new call whenever the runs' inputs reach `BATCH_BYTES`); a scenario with a limit schedule or a window outside its samples, and every
     scenario when `keep_traces` is given, goes through `velscale.sim.simulate` and its logs instead.
     Both give the same numbers (to rounding; ``tests/unit/test_sim_batch.py``).
 
@@ -197,6 +201,22 @@ def run_batch(
 
     rows: list[dict[str, Any] | None] = [None] * len(scenarios)
     batch: list[tuple[int, Any, Any, str, float, float]] = []
+    held = 0  # bytes of the pre-generated inputs of the runs in `batch`
+
+    def flush() -> None:  # run `batch` in one compiled call and write its rows
+        nonlocal held
+        t0, c0 = time.perf_counter(), time.thread_time()
+        outcomes = _batch.run_metrics([(sc, run) for _, sc, run, _, _, _ in batch])
+        wall, cpu = time.perf_counter() - t0, time.thread_time() - c0
+        total = sum(o.n_samples for o in outcomes) or 1
+        for (i, _, _, warned, w0, c0_), out in zip(batch, outcomes, strict=True):
+            share = out.n_samples / total
+            rows[i] = {"status": out.status, "t_diverged": out.t_diverged,
+                       "message": out.message or warned, **_batch_row(out, windows),
+                       "wall_s": w0 + wall * share, "cpu_s": c0_ + cpu * share}  # fmt: skip
+        batch.clear()
+        held = 0
+
     for i, sc in enumerate(scenarios):
         if keep_traces is not None or not _batch.eligible(sc):
             rows[i] = _logged_row(sc, windows, converge_tol, keep_traces)
@@ -217,15 +237,11 @@ def run_batch(
             continue
         batch.append((i, sc, run, _caught(caught), time.perf_counter() - t0,
                       time.thread_time() - c0))  # fmt: skip
-    t0, c0 = time.perf_counter(), time.thread_time()
-    outcomes = _batch.run_metrics([(sc, run) for _, sc, run, _, _, _ in batch])
-    wall, cpu = time.perf_counter() - t0, time.thread_time() - c0
-    total = sum(o.n_samples for o in outcomes) or 1
-    for (i, _, _, warned, w0, c0_), out in zip(batch, outcomes, strict=True):
-        share = out.n_samples / total
-        rows[i] = {"status": out.status, "t_diverged": out.t_diverged,
-                   "message": out.message or warned, **_batch_row(out, windows),
-                   "wall_s": w0 + wall * share, "cpu_s": c0_ + cpu * share}  # fmt: skip
+        held += _batch.input_bytes(run)
+        if held >= BATCH_BYTES:
+            flush()
+    if batch:
+        flush()
     return [r for r in rows if r is not None]
 
 
