@@ -10,6 +10,9 @@ Two figures, each side by side:
    alternating small batches so that a drift of the shared machine's speed hits both sides alike.
    Printed: the median per run of each side and the median of the per-round ratios new / base.
 
+Times are the worker thread's CPU time (`time.thread_time`), not wall time: on a shared, oversubscribed
+machine the wall time of a run also counts the time the thread waited for a core.
+
 Run: ``.venv/bin/python benchmarks/bench_jerk_loop.py --base /tmp/base-jerk`` (``--quick``: few
 rounds, a CI smoke run without ``--base``).
 """
@@ -38,7 +41,7 @@ for line in sys.stdin:
         simulate(sc); simulate(sc)  # compile or load the cache, warm up
     ts = []
     for _ in range(int(n)):
-        t0 = time.perf_counter(); simulate(sc); ts.append(time.perf_counter() - t0)
+        t0 = time.thread_time(); simulate(sc); ts.append(time.thread_time() - t0)
     print(" ".join(repr(t) for t in ts), flush=True)
 """
 
@@ -95,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
     rounds, batch = (4, 2) if args.quick else (args.rounds, args.batch)
     print(f"# compiled loop with I-jerk ({platform.processor() or platform.machine()}, "
           f"{os.cpu_count()} CPUs, Python {platform.python_version()}); "
-          f"{rounds} rounds x {batch} runs, medians per 50-s run\n")  # fmt: skip
+          f"{rounds} rounds x {batch} runs, medians of thread CPU time per 50-s run\n")  # fmt: skip
     new = Worker(HERE)
     try:
         jerk, one, ratio = side_by_side(new, new, "I-jerk", "I", rounds, batch)

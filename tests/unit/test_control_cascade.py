@@ -65,7 +65,9 @@ def test_kernel_record_layout_and_live_outputs() -> None:
     ctrl = CascadeController(SIM)
     rec = ctrl.kernel_record()
     assert rec.scaler.code == get_law("I").code
-    np.testing.assert_array_equal(rec.scaler.limits, ScalingLimits(1.0, 1.0).packed)
+    packed = ScalingLimits(1.0, 1.0).packed  # then the rows of "I-jerk" (zeros for method I)
+    np.testing.assert_array_equal(rec.scaler.limits[: packed.shape[0]], packed)
+    assert not rec.scaler.limits[packed.shape[0] :].any()
     assert rec.scaler.bumpless is False
     assert rec.t_start == 5.0
     assert rec.dt_nominal == 0.01

@@ -108,9 +108,8 @@ def test_dormant_phase_and_reset_clear_the_rate_memory() -> None:
     for k in range(20):
         ctrl.step(0.01 * k, np.zeros(6), p, dp, ddp)
     sc = ctrl.kernel_record().scaler
-    assert np.any(sc.rate != 0.0)
+    assert np.any(sc.memory[4:] != 0.0)  # a_s
     ctrl.reset(0.0, np.zeros(6))
-    assert not sc.rate.any()
     assert not sc.memory.any()
 
 
@@ -135,7 +134,7 @@ def test_i_jerk_needs_j_max_in_the_cascade() -> None:
     assert ctrl.limits.j_max is not None  # unchanged
     lowered = ScalingLimits(np.ones(4), np.ones(4), nu_min=-0.5 * np.ones(4), j_max=2.0)
     ctrl.set_limits(lowered)  # issue 8's box: the memory (rest) suits it
-    np.testing.assert_array_equal(ctrl.kernel_record().scaler.jerk_limits[3], lowered.nu_min)
+    np.testing.assert_array_equal(ctrl.kernel_record().scaler.limits[-2], lowered.nu_min)
 
 
 def test_set_limits_refuses_a_memory_the_new_limits_reject() -> None:
@@ -147,12 +146,12 @@ def test_set_limits_refuses_a_memory_the_new_limits_reject() -> None:
         ctrl.step(0.01 * k, np.zeros(6), p, dp, ddp)
     sc = ctrl.kernel_record().scaler
     assert sc.memory[0] > 0.3
-    assert sc.rate[0] > 0.3
+    assert sc.memory[4] > 0.3  # a_s
     small = ScalingLimits(np.ones(4), np.full(4, 0.1), j_max=4.0)
-    before = sc.jerk_limits.copy()
+    before = sc.limits.copy()
     with pytest.raises(ValidationError, match=r"rate_s\[0\] = .* must lie in"):
         ctrl.set_limits(small)
-    np.testing.assert_array_equal(sc.jerk_limits, before)
+    np.testing.assert_array_equal(sc.limits, before)
 
 
 def test_paper_scenarios_give_i_jerk_a_jerk_bound_of_omega_c_times_a_max() -> None:
@@ -222,3 +221,14 @@ def test_toml_scenario_takes_method_i_jerk_with_j_max(tmp_path) -> None:  # type
     path.write_text('base = "paper-experiment"\nmethod = "jerk"\n[limits]\nnu_max = 0.3\n')
     with pytest.raises((ValidationError, ConfigError), match=r"needs a jerk bound"):
         Scenario.from_toml(path)
+
+
+def test_the_record_holds_the_law_s_rows_and_memory() -> None:
+    from velscale.control._records import JERK_ROWS
+
+    assert JERK_ROWS == JK.ROWS
+    lim = paper_experiment("I-jerk").limits
+    sc = CascadeController(SIM, limits=lim, method="I-jerk").kernel_record().scaler
+    np.testing.assert_array_equal(sc.limits[: lim.packed.shape[0]], lim.packed)
+    np.testing.assert_array_equal(sc.limits[-JERK_ROWS:], get_law("I-jerk").block.limits(lim))
+    assert sc.memory.shape == (8,)

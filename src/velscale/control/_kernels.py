@@ -19,6 +19,7 @@ from velscale.control._records import (
     FLAG_PSI_HELD,
     FLAG_THETA_CLAMPED,
     FLAG_THETA_LARGE,
+    JERK_ROWS,
     ADRLaw,
     CascadeBuffers,
     CascadeSample,
@@ -325,8 +326,8 @@ def start_scaler(scaler, nu_hat):
     """
     mem = scaler.memory
     scaler.started[0] = 1.0
-    for i in range(4):
-        scaler.rate[i] = 0.0
+    for i in range(4, 8):
+        mem[i] = 0.0
     if scaler.bumpless:
         lim = unpack_limits(scaler.limits)
         mem[0] = nu_hat[0]
@@ -345,8 +346,8 @@ def stop_scaler(scaler, nubar_s):
     scaler.started[0] = 0.0
     for i in range(4):
         nubar_s[i] = 0.0
+    for i in range(8):
         scaler.memory[i] = 0.0
-        scaler.rate[i] = 0.0
 
 
 @njit(inline="always")
@@ -359,8 +360,9 @@ def scale(scaler, nubar_c, dt, nubar_s):
     (passing a NamedTuple from Python would cost more than the law); or, for "I-jerk" (issue 11),
     its stage `velscale.scaling._jerk.cascade_scale`, which also advances the rate memory.
     """
-    if scaler.code == JERK_CODE:
-        return cascade_scale(scaler.jerk_limits, scaler.memory, scaler.rate, nubar_c, dt, nubar_s)
+    if scaler.code == JERK_CODE:  # its limits: the last rows; its memory: [ν̄_s, a_s]
+        p, m = scaler.limits, scaler.memory
+        return cascade_scale(p[p.shape[0] - JERK_ROWS :], m[0:4], m[4:8], nubar_c, dt, nubar_s)
     lim = unpack_limits(scaler.limits)
     res = apply_law(scaler.code, nubar_c, scaler.memory, lim, dt, nubar_s)
     for i in range(4):

@@ -97,18 +97,23 @@ class ScalerState(NamedTuple):
     `LawBlock.cascade_code` of "I-jerk"; looked up once by `velscale.control.cascade.method_code`);
     ``limits`` is `ScalingLimits.packed`, which the compiled stage turns into the laws' `KernelLimits`
     record (`velscale.scaling._kernels.unpack_limits`); ``memory`` is ν̄_s(t − τ_s). "I-jerk"
-    (issue 11) also keeps its previous rate in ``rate`` and reads ``jerk_limits``
-    (`velscale.scaling._jerk_support.block_limits`); for the other laws both stay zero and are not
-    read.
+    (issue 11) also keeps its previous rate a_s(t − τ_s) in ``memory[4:8]`` and reads its own
+    packed limits (`velscale.scaling._jerk_support.block_limits`), the last `JERK_ROWS` rows of
+    ``limits``; for the other laws both stay zero and are not read. (Packed into the existing
+    arrays, not two more fields: every array of the record costs the per-sample call, measured
+    2-3 % of a paper run with two more, `benchmarks/bench_jerk_loop.py`.)
     """
 
     code: int  #: law code of `velscale.scaling._kernels.apply_law`, or `_jerk.CASCADE_CODE`
     bumpless: bool  #: at T_start the memory starts from clip(ν̄̂, D_ν) instead of 0 (spec §3)
-    limits: FloatArray  #: (8, 4) `ScalingLimits.packed` (rows: nu_max, a_max, ..., see PACKED_ROWS)
-    memory: FloatArray  #: (4,) ν̄_s of the previous sample
+    limits: FloatArray  #: (P + JERK_ROWS, 4) `ScalingLimits.packed` (P rows), then "I-jerk"'s
+    memory: FloatArray  #: (8,) ν̄_s, then a_s ("I-jerk"; 0 at T_start) of the previous sample
     started: FloatArray  #: (1,) 1 once the memory was reset at T_start, 0 while dormant
-    rate: FloatArray  #: (4,) a_s of the previous sample ("I-jerk"; 0 at T_start and while dormant)
-    jerk_limits: FloatArray  #: (5, 4) [ν_m; a; j_m; ν_min; deadband] of "I-jerk" (`block_limits`)
+
+
+#: Rows of "I-jerk"'s packed limits at the end of `ScalerState.limits` ([ν_m; a; j_m; ν_min;
+#: deadband], `velscale.scaling._jerk.ROWS`).
+JERK_ROWS = 5
 
 
 class CascadeBuffers(NamedTuple):

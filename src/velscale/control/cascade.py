@@ -34,6 +34,7 @@ from velscale.control import _kernels as K
 from velscale.control._common import check_eso_dt, check_time, eta_vec, ro, vec, warn_theta_large
 from velscale.control._records import (
     FLAG_THETA_LARGE,
+    JERK_ROWS,
     CascadeBuffers,
     CascadeState,
     ScalerState,
@@ -52,7 +53,6 @@ from velscale.control.vfo import VFOController, check_sigma
 from velscale.errors import ValidationError
 from velscale.scaling import ScalingLimits, get_law
 from velscale.scaling._jerk import CASCADE_CODE as JERK_CODE
-from velscale.scaling._jerk import ROWS as JERK_ROWS
 from velscale.scaling._jerk_support import block_limits, check_memory
 from velscale.vehicle.model import RigidBody
 
@@ -99,20 +99,17 @@ def scaler_state(code: int, limits: ScalingLimits, bumpless: bool) -> ScalerStat
     velscale.errors.ValidationError
         "I-jerk" with limits it cannot use (no ``j_max``, or issue 8's fields; `jerk_limits`).
     """
-    packed = np.array(limits.packed, dtype=np.float64, order="C")
-    jerk = np.array(jerk_limits(code, limits), dtype=np.float64, order="C")
-    return ScalerState(
-        int(code), bool(bumpless), packed, np.zeros(4), np.zeros(1), np.zeros(4), jerk
-    )
+    packed = np.ascontiguousarray(np.vstack([limits.packed, jerk_limits(code, limits)]))
+    return ScalerState(int(code), bool(bumpless), packed, np.zeros(8), np.zeros(1))
 
 
 def jerk_limits(code: int, limits: ScalingLimits) -> FloatArray:
-    """The ``ScalerState.jerk_limits`` of `limits`: for "I-jerk" its packed limits
+    """The last `JERK_ROWS` rows of ``ScalerState.limits``: for "I-jerk" its packed limits
     (`velscale.scaling._jerk_support.block_limits`, which checks them), zeros for the other laws
     (which do not read them)."""
     if code == JERK_CODE:
         return block_limits(limits)
-    return np.zeros((JERK_ROWS, 4))
+    return np.zeros((JERK_ROWS, 4))  # not read
 
 
 def _limits_of(box: dict[str, Any], limits: ScalingLimits | None) -> ScalingLimits:
@@ -310,10 +307,11 @@ class CascadeController:
         sc = self._scaler
         jerk = jerk_limits(sc.code, limits)
         if sc.code == JERK_CODE:  # as `VelocityScaler.set_limits`: the memory must suit them
-            check_memory(limits, sc.memory, sc.rate, ("nubar_s", "rate_s"))
+            check_memory(limits, sc.memory[:4], sc.memory[4:], ("nubar_s", "rate_s"))
         self._limits = limits
-        sc.limits[:] = limits.packed  # the compiled record keeps its (writable) arrays
-        sc.jerk_limits[:] = jerk
+        n = limits.packed.shape[0]
+        sc.limits[:n] = limits.packed  # the compiled record keeps its (writable) array
+        sc.limits[n:] = jerk
 
     @property
     def outputs(self) -> CascadeBuffers:
@@ -330,7 +328,6 @@ class CascadeController:
         self._vfo.reset(self._t0, e)
         self._adr.reset(self._t0, e)
         self._scaler.memory[:] = 0.0
-        self._scaler.rate[:] = 0.0
         self._scaler.started[0] = 0.0
         self._state.work[:] = 0.0
         for buf in self._bufs:
@@ -419,7 +416,7 @@ class CascadeController:
         sc = self._scaler
         blocks = CascadeBlocks(
             self._vfo,
-            FunctionScaler(scaler, sc.memory, self._adr.t_prev),
+            FunctionScaler(scaler, sc.memory[:4], self._adr.t_prev),
             self._adr,
             self._limits.nu_max,
             self.bumpless,
