@@ -10,8 +10,9 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from test_scaling_jerk_properties import _run, approaches_once_turned
 
-from velscale.scaling import ScalingLimits, VelocityScaler, scale_jerk
+from velscale.scaling import ScalingLimits, scale_jerk
 
 REL = 1e-9
 PROFILE = settings(max_examples=200, deadline=None, derandomize=True)
@@ -76,17 +77,6 @@ def sequences(draw):  # type: ignore[no-untyped-def]
     return lim, nu0, a0, np.cumsum(dts), cmds
 
 
-def _run(lim, nu0, a0, t, c):  # type: ignore[no-untyped-def]
-    """The block over (t, c): its `run` record, and ν̄_s, a_s with the memory's rows first."""
-    r = VelocityScaler(lim, "I-jerk", nubar_s0=nu0, rate0=a0).run(t, c)
-    twin = VelocityScaler(lim, "I-jerk", nubar_s0=nu0, rate0=a0)
-    a = [a0]
-    for tk, ck in zip(t, c, strict=True):
-        twin.step(float(tk), np.ascontiguousarray(ck))
-        a.append(twin.rate_s)
-    return r, np.vstack([nu0, r.nu_s]), np.array(a)
-
-
 @PROFILE
 @given(sequences())
 def test_box_rate_and_jerk_limits_hold_at_every_sample(case) -> None:  # type: ignore[no-untyped-def]
@@ -121,20 +111,7 @@ def test_constant_target_no_overshoot_once_turned(case, n_const, to_zero) -> Non
     t2 = np.concatenate((t, t[-1] + np.cumsum(np.resize(dts, n_const))))
     c2 = np.vstack([c, np.tile(target, (n_const, 1))])
     _, nu, a = _run(lim, nu0, a0, t2, c2)
-    star = _target(lim, target)
-    tol = 1e-12 * lim.nu_max
-    k_const = len(t)
-    for i in range(4):
-        e = star[i] - nu[k_const:, i]
-        rate = a[k_const:, i]
-        ok = (np.sign(e) * rate >= 0) & (rate**2 <= 2 * lim.j_max[i] * np.abs(e) * (1 - 1e-6))
-        ok |= (e == 0) & (rate == 0)
-        if not ok.any():
-            continue
-        k = int(np.argmax(ok))
-        s = np.sign(e[k])
-        assert np.all(s * e[k:] >= -tol[i]), "passed the target"
-        assert np.all(np.diff(np.abs(e[k:])) <= tol[i]), "moved away from the target"
+    approaches_once_turned(lim, _target(lim, target), nu[len(t) :], a[len(t) :])
 
 
 @PROFILE

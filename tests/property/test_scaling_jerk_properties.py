@@ -71,7 +71,11 @@ def _run(lim, nu0, a0, t, c):  # type: ignore[no-untyped-def]
     """The block `VelocityScaler(method="I-jerk")` from the memory (nu0, a0) over (t, c): its
     `run` record, and ν̄_s, a_s with the memory's rows first (a_s read after each `step` of a twin
     block; `run` and `step` are the same kernel, `tests/unit/test_scaling_jerk_registered.py`)."""
-    lim_s = ScalingLimits(lim.nu_max, lim.a_max, j_max=lim.j_max)
+    lim_s = (
+        lim
+        if isinstance(lim, ScalingLimits)
+        else ScalingLimits(lim.nu_max, lim.a_max, j_max=lim.j_max)
+    )
     r = VelocityScaler(lim_s, "I-jerk", nubar_s0=nu0, rate0=a0).run(t, c)
     twin = VelocityScaler(lim_s, "I-jerk", nubar_s0=nu0, rate0=a0)
     a = [a0]
@@ -79,6 +83,23 @@ def _run(lim, nu0, a0, t, c):  # type: ignore[no-untyped-def]
         twin.step(float(tk), np.ascontiguousarray(ck))
         a.append(twin.rate_s)
     return r, np.vstack([nu0, r.nu_s]), np.array(a)
+
+
+def approaches_once_turned(lim, star, nu, a):  # type: ignore[no-untyped-def]
+    """Each axis of (ν̄_s, a_s) toward the constant target `star`: once its rate points to the target
+    (or is 0) and can still stop there, it approaches monotonically and never passes it."""
+    tol = 1e-12 * lim.nu_max
+    for i in range(4):
+        e = star[i] - nu[:, i]
+        rate = a[:, i]
+        ok = (np.sign(e) * rate >= 0) & (rate**2 <= 2 * lim.j_max[i] * np.abs(e) * (1 - 1e-6))
+        ok |= (e == 0) & (rate == 0)
+        if not ok.any():
+            continue
+        k = int(np.argmax(ok))
+        s = np.sign(e[k])
+        assert np.all(s * e[k:] >= -tol[i]), "passed the target"
+        assert np.all(np.diff(np.abs(e[k:])) <= tol[i]), "moved away from the target"
 
 
 @PROFILE
@@ -110,19 +131,7 @@ def test_constant_target_no_overshoot_once_turned(case, n_const) -> None:  # typ
     c2 = np.vstack([c, np.tile(target, (n_const, 1))])
     _, nu, a = _run(lim, nu0, a0, t2, c2)
     star = target / max(1.0, float(np.max(np.abs(target) / lim.nu_max)))  # eq. (14)-(15)
-    tol = 1e-12 * lim.nu_max
-    k_const = len(t)  # nu[k_const] is the output of the first sample with the constant target
-    for i in range(4):
-        e = star[i] - nu[k_const:, i]
-        rate = a[k_const:, i]
-        ok = (np.sign(e) * rate >= 0) & (rate**2 <= 2 * lim.j_max[i] * np.abs(e) * (1 - 1e-6))
-        ok |= (e == 0) & (rate == 0)
-        if not ok.any():
-            continue
-        k = int(np.argmax(ok))
-        s = np.sign(e[k])
-        assert np.all(s * e[k:] >= -tol[i]), "passed the target"
-        assert np.all(np.diff(np.abs(e[k:])) <= tol[i]), "moved away from the target"
+    approaches_once_turned(lim, star, nu[len(t) :], a[len(t) :])  # from the first constant sample
 
 
 @PROFILE

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from test_sim_stepping import _same  # every logged array, bit for bit
 
 from velscale.control import CascadeController, method_code
 from velscale.errors import ValidationError
@@ -15,25 +16,6 @@ from velscale.scaling import _kernels as SK
 from velscale.sim import paper_experiment, paper_simulation, simulate
 from velscale.sim.stepping import simulate_stepwise
 from velscale.vehicle import SIM
-
-FIELDS = (
-    "eta",
-    "nu",
-    "eta_meas",
-    "nubar_c",
-    "nubar_s",
-    "tau",
-    "nu_hat",
-    "s_v",
-    "s_a",
-    "amp_mask",
-    "rate_mask",
-)
-
-
-def _same(a, b) -> None:  # type: ignore[no-untyped-def]
-    for f in FIELDS:
-        np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
 
 
 def _with_jerk(lim: ScalingLimits, t_j: float) -> ScalingLimits:
