@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["TAU_ACTUATED", "compare_to_method_one", "format_comparison"]
+__all__ = ["TAU_ACTUATED", "compare_to_method_one", "format_comparison", "start_memory"]
 
 #: The actuated axes of τ on the airship (surge X, moments M, N; no sway force, roll passive).
 TAU_ACTUATED = (0, 4, 5)
@@ -32,7 +32,7 @@ def compare_to_method_one(
 
     Per law: J_p (eq. 29); the high-frequency RMS of τ on the actuated axes X, M, N and of the
     commanded rates a_s,k = (ν̄_s,k − ν̄_s,k−1)/τ_s,k (the first from the scaler's memory at T_start,
-    ``memories[name]``, `velscale.cli.experiment_cmds.start_memory`) on u, p, q, r; HF = the signal minus its centred moving average over
+    ``memories[name]``, `start_memory`) on u, p, q, r; HF = the signal minus its centred moving average over
     `hf_window` s, as ``hf_rms_tau`` of `velscale.analysis.experiment_summary`. Ratios to method I
     are per axis and their mean. Empty without a method-I run.
     """
@@ -77,3 +77,19 @@ def format_comparison(comparison: dict[str, Any]) -> str:
             f"{r['hf_rms_tau_ratio_mean']:.3f} | {rate} | {r['hf_rms_rate_ratio_mean']:.3f} |"
         )
     return "\n".join(lines)
+
+
+def start_memory(result: Any) -> Any:
+    """The scaler's previous output at the first active sample of `result` (spec §3).
+
+    clip(ν̂ reduced, D_ν) for a bumpless start of a method with memory (I, II, I-jerk); otherwise 0
+    (a zero start, or saturation / none, whose last applied command before T_start was 0).
+    """
+    from velscale.scaling import get_law
+
+    sc = result.scenario
+    active = np.flatnonzero(result.t >= sc.t_start)
+    if not (sc.bumpless and get_law(sc.method).memory) or active.size == 0:
+        return np.zeros(4)
+    nu_hat = result.nu_hat[active[0], [0, 3, 4, 5]]
+    return np.clip(nu_hat, -sc.limits.nu_max, sc.limits.nu_max)

@@ -33,7 +33,7 @@ import numpy as np
 
 from velscale.cli import _slow_zone
 from velscale.cli._args import out_dir
-from velscale.cli._compare import compare_to_method_one, format_comparison
+from velscale.cli._compare import compare_to_method_one, format_comparison, start_memory
 from velscale.cli.simulation_cmds import _run, _write_json
 from velscale.errors import DivergenceError, ValidationError
 from velscale.realtime import LoopReport, StepTiming, run_fixed_rate, time_interleaved
@@ -122,22 +122,6 @@ def register(subparsers: Any) -> None:
 
 
 # ---------------------------------------------------------------------------- experiment
-def start_memory(result: Any) -> Any:
-    """The scaler's previous output at the first active sample of `result` (spec §3).
-
-    clip(ν̂ reduced, D_ν) for a bumpless start of a method with memory (I, II, I-jerk); otherwise 0
-    (a zero start, or saturation / none, whose last applied command before T_start was 0).
-    """
-    from velscale.scaling import get_law
-
-    sc = result.scenario
-    active = np.flatnonzero(result.t >= sc.t_start)
-    if not (sc.bumpless and get_law(sc.method).memory) or active.size == 0:
-        return np.zeros(4)
-    nu_hat = result.nu_hat[active[0], [0, 3, 4, 5]]
-    return np.clip(nu_hat, -sc.limits.nu_max, sc.limits.nu_max)
-
-
 def experiment_record(result: Any, wall_s: float) -> dict[str, Any]:
     """The JSON summary of one experiment run: Fig. 6 features and J_p, J_o, J_τ over [T_start, end]."""
     from velscale.analysis import experiment_summary
