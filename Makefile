@@ -16,11 +16,12 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 
 ## demo: the paper's Table 1 (three scaling methods), its Fig. 3 and the airship experiment (Fig. 6),
-## with figures and JSON summaries written to $(OUT)/
+## the slow zone (issue 8), with figures and JSON summaries written to $(OUT)/
 demo: $(STAMP)
 	MPLBACKEND=Agg $(VENV)/bin/velscale table1 --out $(OUT) --overwrite
 	MPLBACKEND=Agg $(VENV)/bin/velscale figure3 -o $(OUT)/fig3.png
 	MPLBACKEND=Agg $(VENV)/bin/velscale experiment --compare --out $(OUT)/experiment --overwrite
+	MPLBACKEND=Agg $(VENV)/bin/velscale experiment --slow-zone --out $(OUT)/slow_zone --overwrite
 
 ## test: the whole test suite (unit, property, reference, integration)
 test: $(STAMP)
