@@ -289,3 +289,14 @@ a_max = 0.8
     )
     with pytest.raises((ConfigError, ValidationError), match=r"limits\.axes = \['vx'"):
         Scenario.from_dict(tomllib.loads(bad))
+
+
+def test_a_bumpless_start_puts_the_memory_in_the_groups_ball():
+    from velscale.sim import paper_simulation, simulate
+
+    lim = ScalingLimits(1.0, 1.0, groups=[NormGroup(("p", "q", "r"), 0.05, 0.8)])
+    sc = paper_simulation("I", t_end=1.5, bumpless=True, t_start=0.2)
+    sc = sc.replace(limits=lim, nu0=np.array([0.0, 0.0, 0.0, 0.3, -0.3, 0.3]))
+    nu = np.asarray(simulate(sc).nubar_s)
+    assert np.linalg.norm(nu[:, 1:], axis=1).max() <= 0.05 * (1 + 1e-12)
+    assert np.linalg.norm(nu[:, 1:], axis=1).max() >= 0.04  # the start was on the ball's edge

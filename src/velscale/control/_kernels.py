@@ -313,7 +313,7 @@ def sf_adr_step(t, nu_m, nu_s_cmd, active, sf, nu_s, tau, work):
 def start_scaler(scaler, nu_hat):
     """Reset the scaling memory at T_start (spec §3 start-up): ν̄_s(T_start − τ_s) = 0, or with
     ``scaler.bumpless`` clip(ν̂[[0, 3, 4, 5]], [nu_min, nu_max]) (the vehicle's estimated velocity in
-    D_ν; nu_min = −nu_max for the paper's box)."""
+    D_ν; nu_min = −nu_max for the paper's box), each norm group then scaled onto its ball."""
     mem = scaler.memory
     scaler.started[0] = 1.0
     if scaler.bumpless:
@@ -323,6 +323,23 @@ def start_scaler(scaler, nu_hat):
             mem[i] = nu_hat[2 + i]
         for i in range(4):
             mem[i] = min(max(mem[i], lim.nu_min[i]), lim.nu_max[i])
+        if lim.general:  # norm groups (issue 8): each group scaled onto its ball, toward 0
+            for i in range(4):
+                g = lim.group[i]
+                first = g >= 0.0
+                for j in range(i):
+                    first &= lim.group[j] != g
+                if first:  # once per group, at its first axis
+                    sq = 0.0
+                    for j in range(i, 4):
+                        if lim.group[j] == g:
+                            sq += mem[j] * mem[j]
+                    r = lim.g_nu_max[i]
+                    if sq > r * r:
+                        k = r / math.sqrt(sq)
+                        for j in range(i, 4):
+                            if lim.group[j] == g:
+                                mem[j] *= k
     else:
         for i in range(4):
             mem[i] = 0.0
