@@ -300,3 +300,22 @@ def test_a_bumpless_start_puts_the_memory_in_the_groups_ball():
     nu = np.asarray(simulate(sc).nubar_s)
     assert np.linalg.norm(nu[:, 1:], axis=1).max() <= 0.05 * (1 + 1e-12)
     assert np.linalg.norm(nu[:, 1:], axis=1).max() >= 0.04  # the start was on the ball's edge
+
+
+def test_the_block_on_three_axes_holds_ticks_and_runs():
+    lim = ground(a_decel=[1.0, 1.0, 2.0])
+    block = VelocityScaler(lim, "II", on_invalid="hold", timeout=0.05)
+    a = block.step(0.1, np.array([2.0, 0.0, 1.0]))
+    held = block.step(0.2, np.array([math.nan, 0.0, 0.0]))
+    assert held.held
+    np.testing.assert_array_equal(held.nu_s, a.nu_s)
+    braking = block.tick(0.3)
+    assert braking.timed_out
+    assert np.all(np.abs(braking.nu_s) <= np.abs(a.nu_s))
+    run = VelocityScaler(lim, "I").run(np.array([0.1, 0.2]), np.array([[2.0, 0.0, 1.0]] * 2))
+    assert run.nu_s.shape == (2, 3)
+    assert run.amp_mask.dtype == np.uint8
+    with pytest.raises(
+        ValidationError, match=r"^nubar_c must have shape \(\.\.\., 3\) \[vx, vy, wz\]"
+    ):
+        VelocityScaler(lim, "I").run(np.array([0.1, 0.2]), np.zeros((2, 4)))

@@ -374,6 +374,22 @@ class VelocityScaler:
 
     def _step_general(self, t: Any, nubar_c: Any) -> ScalingStep:
         lim = self._limits
+        if (  # named axes, n ≠ 4: a float64 n-vector and a float go straight to the compiled call
+            type(nubar_c) is _ndarray
+            and (type(t) is float or type(t) is _F64_SCALAR)
+            and nubar_c.dtype is _F64
+            and nubar_c.shape == (lim.n,)
+            and lim.custom
+        ):
+            out = _empty(lim.n)
+            st, s_v, s_a, amp, rate, dt = self._step(
+                self._row, self._packed, self._state, nubar_c, t, self._hold, out
+            )
+            if not st:
+                if self._timeout is not None:
+                    self._fresh = (t, nubar_c.copy())
+                return _new(ScalingStep, (out, s_v, s_a, amp, rate, dt, False, self._faults, False))
+            return self._invalid(st, t, nubar_c, out, dt, False)
         six = np.shape(nubar_c)[-1:] == (6,) and not lim.custom
         try:
             if isinstance(t, complex | np.complexfloating | bool | np.bool_):
