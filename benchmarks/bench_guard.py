@@ -35,13 +35,21 @@ from pymavlink.dialects.v20 import common as mavlink
 import velscale
 
 RATE_HZ = 200.0
+#: Issue 9's limits file (asymmetric vz box, deceleration limits, the horizontal-speed group).
 LIMITS = """\
 method = "I"
 timeout = 0.5
 [limits]
 axes = ["vx", "vy", "vz", "yaw_rate"]
+units = ["m/s", "m/s", "m/s", "rad/s"]
 nu_max = [3.0, 3.0, 2.0, 1.0]
+nu_min = [-3.0, -3.0, -1.0, -1.0]
 a_max = [2.0, 2.0, 1.0, 2.0]
+a_decel = [3.0, 3.0, 1.5, 3.0]
+[[limits.groups]]
+axes = ["vx", "vy"]
+nu_max = 2.0
+a_max = 2.5
 """
 
 

@@ -130,10 +130,7 @@ def test_readme_guard_limits_file_loads_with_its_horizontal_speed_group(tmp_path
     np.testing.assert_array_equal(spec.lower, [-3.0, -3.0, -1.0, -1.0])  # climb 1, descend 2
     np.testing.assert_array_equal(spec.decel, [3.0, 3.0, 1.5, 3.0])
     assert spec.timeout == 0.5
-    f.write_text(text + '[[limits.groups]]\naxes = ["vx", "vy"]\nnu_max = 2.0\na_max = 2.5\n',
-                 encoding="utf-8")  # fmt: skip
-    spec = load_block_toml(f)
-    (group,) = spec.limits.groups
+    (group,) = spec.limits.groups  # issue 9's horizontal-speed group, as in the README
     assert (group.index, group.nu_max, group.a_max) == ((0, 1), 2.0, 2.5)
     assert spec.limit_table()["groups"] == [{"axes": ["vx", "vy"], "nu_max": 2.0, "a_max": 2.5}]
 

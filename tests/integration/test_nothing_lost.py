@@ -358,7 +358,11 @@ def test_interrupt_during_numba_import_exits_cleanly(
     assert rc == code, err
     assert "Traceback" not in err
     last = err.strip().splitlines()[-1]
-    assert last.startswith("velscale: interrupted by " + signal.Signals(signum).name)
+    name = signal.Signals(signum).name
+    # numba is imported by the command (not while the parser is built): either prefix
+    assert last.startswith(
+        (f"velscale: interrupted by {name}", f"velscale simulate: interrupted by {name}")
+    )
     assert "nothing written" in last
     assert not (tmp_path / "o").exists()
 
