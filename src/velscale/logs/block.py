@@ -141,17 +141,10 @@ class BlockSpec:
         table: dict[str, Any] = {
             key: v.tolist() for key in LIMIT_FIELDS if (v := getattr(lim, key)) is not None
         }
-        if lim.groups:
-            table["groups"] = group_table(lim)
+        if lim.groups:  # axes by name, radii
+            table["groups"] = [{"axes": [lim.axes[i] for i in g.index], "nu_max": g.nu_max,
+                                "a_max": g.a_max} for g in lim.groups]  # fmt: skip
         return table
-
-
-def group_table(limits: ScalingLimits) -> list[dict[str, Any]]:
-    """The norm groups of `limits` as JSON-ready rows (axes by name, radii)."""
-    return [
-        {"axes": [limits.axes[i] for i in g.index], "nu_max": g.nu_max, "a_max": g.a_max}
-        for g in limits.groups
-    ]
 
 
 def _block_limits(
@@ -288,18 +281,6 @@ def block_spec(
     limits = _block_limits(given, axes, units, groups, f"{source}: limits", ConfigError)
     read = {key: _ro(getattr(limits, key)) for key in given}
     return _make_spec(axes, units, method, timeout, read, limits.groups)
-
-
-def _signed(where: str, value: Any, k: int) -> FloatArray:
-    if isinstance(value, int | float) and not isinstance(value, bool):
-        value = [float(value)] * k
-    if (
-        not isinstance(value, list)
-        or len(value) != k
-        or not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
-    ):
-        raise ConfigError(f"{where} = {value!r} must be a number or a list of {k} numbers")
-    return np.asarray(value, dtype=np.float64)
 
 
 def _ro(a: FloatArray) -> FloatArray:
