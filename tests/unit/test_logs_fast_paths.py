@@ -97,3 +97,13 @@ def test_scipy_is_hidden_only_inside_the_probe_and_only_when_not_imported(
 
 def test_preload_never_raises_on_a_bad_method() -> None:
     _preload.start("no such law").join()  # the real call names the problem
+
+
+def test_preload_for_a_python_reader_runs_at_join_in_the_callers_thread() -> None:
+    preload = _preload.start("I", "ulog")
+    assert preload._thread is None  # nothing started while the ULog is parsed
+    preload.join()
+    preload.join()  # a second join is a no-op
+    background = _preload.start("I", "csv")
+    assert background._thread is not None
+    background.join()

@@ -247,8 +247,9 @@ def _cmd_scale(args: argparse.Namespace) -> int:
     max_gap = finite_scalar("--max-gap", args.max_gap, unit="s")
     if max_gap < 0:
         raise ValidationError(f"--max-gap = {max_gap!r} must be >= 0 (s; 0 = never restart)")
-    # the block loads in the background while the log is read (`velscale.logs._preload`)
-    preload = _preload.start(args.method)
+    # the block loads in the background while pyarrow reads a CSV/Parquet log outside the GIL
+    # (`velscale.logs._preload`); the ULog and MAVLink readers are Python loops: no overlap there
+    preload = _preload.start(args.method, fmt)
     try:
         stream = read_log(args.input, format=fmt, fields=fields, time_field=args.time_field,
                           topic=args.topic, instance=args.instance, message=args.message,

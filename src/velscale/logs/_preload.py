@@ -45,12 +45,15 @@ def _scipy_hidden() -> Iterator[None]:
 
 
 class Preload:
-    """A background warm-up of the block for `method` (see the module docstring)."""
+    """A background warm-up of the block for `method` (see the module docstring); with
+    ``background=False`` the same warm-up runs at `join` in the caller's thread."""
 
-    def __init__(self, method: str | None):
+    def __init__(self, method: str | None, *, background: bool = True):
         self._method = method or "I"
-        self._thread = threading.Thread(target=self._run, name="velscale-preload", daemon=True)
-        self._thread.start()
+        self._thread: threading.Thread | None = None
+        if background:
+            self._thread = threading.Thread(target=self._run, name="velscale-preload", daemon=True)
+            self._thread.start()
 
     def _run(self) -> None:
         with contextlib.suppress(Exception):
@@ -68,13 +71,19 @@ class Preload:
             warm_report()
 
     def join(self) -> None:
-        """Wait for the warm-up to finish (it never raises)."""
-        self._thread.join()
+        """Wait for the warm-up to finish (it never raises); run it here if it was not started."""
+        if self._thread is None:
+            self._thread = threading.current_thread()
+            self._run()
+        elif self._thread is not threading.current_thread():
+            self._thread.join()
 
 
-def start(method: str | None) -> Preload:
-    """Start warming up the block for `method` (a name or alias; default "I")."""
-    return Preload(method)
+def start(method: str | None, fmt: str = "csv") -> Preload:
+    """Start warming up the block for `method` (a name or alias; default "I") while a log of
+    format `fmt` is read: in the background for CSV and Parquet (pyarrow reads outside the GIL),
+    at `Preload.join` otherwise (a Python-loop reader would only contend with it for the GIL)."""
+    return Preload(method, background=fmt in ("csv", "parquet"))
 
 
 class Background:
