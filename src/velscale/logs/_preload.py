@@ -9,13 +9,6 @@ it runs the block: the two overlap. The warm-up runs the block once on one zero 
 limits (the same compiled entry as the real run: the law is an argument of it) and the report's
 kernels on one row; a failure there is ignored, since the real call reports it with its own message.
 
-Numba's first cache load imports ``scipy.linalg`` only to learn whether a BLAS is there for the
-``np.correlate`` / ``np.convolve`` it might compile later (``numba.np.arraymath._HAVE_BLAS``); no
-velscale kernel calls BLAS. When SciPy is not imported yet, the warm-up hides it for that one probe
-(about 0.15 s and 15 MB of a run): this process then compiles those two functions, should anything ask
-for them, with Numba's plain loop. `np.dot` and `np.linalg` in kernels still find SciPy (they look
-for it when they are compiled).
-
 `Background` runs a pure computation (the report's compiled kernels release the GIL) in a thread
 while the main thread writes the output, which keeps the writing, its signals and its guards
 (`velscale.io`) in the main thread.
@@ -24,24 +17,9 @@ while the main thread writes the output, which keeps the writing, its signals an
 from __future__ import annotations
 
 import contextlib
-import sys
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from typing import Any
-
-
-@contextlib.contextmanager
-def _scipy_hidden() -> Iterator[None]:
-    """Make ``import scipy`` fail inside the block, unless SciPy is imported already."""
-    if "scipy" in sys.modules:
-        yield
-        return
-    sys.modules["scipy"] = None  # type: ignore[assignment]  # the import system's "not available"
-    try:
-        yield
-    finally:
-        if "scipy" in sys.modules and sys.modules["scipy"] is None:
-            del sys.modules["scipy"]
 
 
 class Preload:
@@ -66,8 +44,7 @@ class Preload:
             ones = np.ones(4)
             limits = ScalingLimits(ones, ones, j_max=ones if method == "I-jerk" else None)
             block = VelocityScaler(limits, method, t0=0.0)
-            with _scipy_hidden():
-                block.run(np.array([0.01]), np.zeros((1, 4)))
+            block.run(np.array([0.01]), np.zeros((1, 4)))
             warm_report()
 
     def join(self) -> None:
