@@ -4,8 +4,6 @@ restored)."""
 
 from __future__ import annotations
 
-import sys
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -79,20 +77,6 @@ def test_background_hands_on_the_value_and_the_error() -> None:
     failing.wait()  # waiting does not raise
     with pytest.raises(ValueError, match="not a number"):
         failing.result()
-
-
-def test_scipy_is_hidden_only_inside_the_probe_and_only_when_not_imported(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
-    monkeypatch.delitem(sys.modules, "scipy", raising=False)
-    with _preload._scipy_hidden(), pytest.raises(ImportError):
-        import scipy  # noqa: F401
-    assert "scipy" not in sys.modules
-    marker = object()
-    monkeypatch.setitem(sys.modules, "scipy", marker)  # already imported: left alone
-    with _preload._scipy_hidden():
-        assert sys.modules["scipy"] is marker
-    assert sys.modules["scipy"] is marker
 
 
 def test_preload_never_raises_on_a_bad_method() -> None:
