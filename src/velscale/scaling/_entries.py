@@ -293,9 +293,71 @@ def scaler_run_with(row, packed, state, c, t, hold, out, diag, st, dt):
     return _run_user(row, unpack_limits(packed), _memory(state), c, t, hold, out, diag, st, dt)
 
 
+# --------------------------------------------------------------------------------------------------
+# the block's lean call: one workspace vector, the sample, a new output
+# --------------------------------------------------------------------------------------------------
+
+#: Header of a block's workspace (`workspace`): the law's code, the hold flag (1.0: hold), the number
+#: of axes n, the length of the state vector and the number of rows of the packed limits; then the
+#: state [t_prev, ν̄_s] and the packed limits (`ScalingLimits.packed`, row by row).
+WS_CODE, WS_HOLD, WS_AXES, WS_STATE, WS_ROWS, WS_HEADER = 0, 1, 2, 3, 4, 5
+
+#: Status of `scaler_fast` for a command whose length is not n (e.g. a 6-vector): the caller takes
+#: its general path, which reads such a command; nothing was changed.
+BAD_LENGTH = 15
+
+
+def workspace(code: int, hold: bool, state: Any, packed: Any) -> Any:
+    """A block's workspace for `scaler_fast`: header, a copy of `state`, a copy of `packed` (R, n)."""
+    size, (rows, n) = state.shape[0], packed.shape
+    ws = np.empty(WS_HEADER + size + rows * n)
+    ws[:WS_HEADER] = code, float(hold), n, size, rows
+    ws[WS_HEADER : WS_HEADER + size] = state
+    ws[WS_HEADER + size :] = packed.reshape(-1)
+    return ws
+
+
+@njit
+def scaler_fast(ws, c, t, out):
+    """`scaler_step` of a built-in law with everything but the sample in one vector (`workspace`).
+
+    The block's 1 kHz call: one array of state and limits instead of four arguments is what Numba's
+    dispatch is cheapest for (`fast_step` compiles it for one signature). Same statuses and result
+    as `scaler_step`, plus `BAD_LENGTH`.
+    """
+    n = c.shape[0]
+    size = int(ws[WS_STATE])
+    end = WS_HEADER + size
+    if n != int(ws[WS_AXES]) or out.shape[0] != n:
+        return BAD_LENGTH, 1.0, 1.0, 0, 0, 0.0
+    packed = ws[end : end + int(ws[WS_ROWS]) * n].reshape((int(ws[WS_ROWS]), n))
+    lim = _registers_packed(packed)
+    return _step(int(ws[WS_CODE]), lim, _memory(ws[WS_HEADER:end]), c, t, ws[WS_HOLD] != 0.0, out)
+
+
+_FAST_SIGNATURE = (
+    "Tuple((int64, float64, float64, int64, int64, float64))"
+    "(float64[::1], float64[::1], float64, float64[::1])"
+)
+
+
+def fast_step() -> Any:
+    """`scaler_fast` compiled for its one signature (C-contiguous float64 vectors and a float t), with
+    further compilation disabled: Numba's own dispatch is then the type test of the fast path, and
+    any other input (float32, strided, read-only) raises TypeError, for which the caller has a
+    general path. None under ``NUMBA_DISABLE_JIT=1`` (the caller then always takes that path)."""
+    fast: Any = scaler_fast
+    if not hasattr(fast, "compile"):
+        return None
+    if not fast.signatures:
+        fast.compile(_FAST_SIGNATURE)  # from the on-disk cache after the first time
+        fast.disable_compile()
+    return fast
+
+
 # These kernels call those of `velscale.scaling._kernels`: keep their on-disk cache in step with
 # that file (see `velscale._jit.refresh_stale_cache`).
 refresh_stale_cache(
-    [law_row, law_batch, check_batch, scaler_step, scaler_run],
+    [law_row, law_batch, check_batch, scaler_step, scaler_run, scaler_fast],
     ("velscale.scaling._kernels", "velscale._jit"),
 )

@@ -28,7 +28,7 @@ __all__ = ["VelocityScaler"]
 _F64 = np.dtype(np.float64)
 _F64_SCALAR = np.float64
 _ndarray = np.ndarray
-_SHAPE4 = (4,)
+_BOOLS = (bool, np.bool_)  # Numba's dispatch would read them as 0.0 and 1.0: `step` refuses them
 _empty = np.empty  # module globals: one lookup each on the 1 kHz path
 _new = tuple.__new__
 
@@ -105,17 +105,20 @@ class VelocityScaler:
     """
 
     __slots__ = (
+        "_fast",
         "_faults",
         "_fresh",
         "_hold",
         "_law",
+        "_limit_arg",
         "_limits",
-        "_packed",
+        "_n",
         "_row",
         "_run",
         "_state",
         "_step",
         "_timeout",
+        "_ws",
     )
 
     def __init__(
@@ -131,6 +134,7 @@ class VelocityScaler:
     ) -> None:
         self._limits = check_limits(limits)
         self._law = law = get_law(method)
+        self._ws = self._fast = None  # the lean call of a built-in law: made below (`_packed`)
         if law.block is None:
             self._row = law.kernel_arg  # what the compiled step takes for this law
             builtin = law.code is not None
@@ -146,11 +150,35 @@ class VelocityScaler:
         self._hold = on_invalid == "hold"
         # the memory: [t_prev, *law.memory_fields] (`_entries.ScalerMemory` for ("nu_s",))
         self._state = np.zeros(law.state_size)
+        if law.block is None and law.code is not None:
+            self._fast = E.fast_step()
+            self._packed = self._packed  # makes the workspace; `_state` becomes a view of it
         self._timeout = None if timeout is None else _timeout(timeout)
         self._faults = 0
         self.reset(t0, nubar_s0, rate0)
 
     # ---------------------------------------------------------------------------------------------
+    @property
+    def _packed(self) -> Any:
+        """The limits as the compiled entries take them (`ScalingLimits.packed` or the law block's).
+
+        Setting it (`__init__`, `set_limits`) also rebuilds the workspace of the lean call
+        (`velscale.scaling._entries.workspace`: header, state, limits in one vector) when the block
+        has one; `_state` is then a view of the new workspace, so `reset` and `run`, which write
+        `_state` in place, keep it current.
+        """
+        return self._limit_arg
+
+    @_packed.setter
+    def _packed(self, packed: Any) -> None:
+        self._limit_arg = packed
+        self._n = int(packed.shape[-1])  # the number of axes: the columns of the packed limits
+        code = self._law.code
+        if self._fast is not None and code is not None:
+            size = self._state.shape[0]
+            ws = self._ws = E.workspace(code, self._hold, self._state, packed)
+            self._state = ws[E.WS_HEADER : E.WS_HEADER + size]
+
     @property
     def limits(self) -> ScalingLimits:
         """The limits (change them with `set_limits`)."""
@@ -316,20 +344,37 @@ class VelocityScaler:
         velscale.errors.ValidationError
             Invalid sample with ``on_invalid="raise"``; the state is unchanged.
         """
-        # The type-identity test is the measured fast path of the 1 kHz loop (benchmarks/
-        # bench_scaling.py): a float64 4-vector and a float go straight to the one compiled call.
+        fast = self._fast
+        if fast is not None and type(nubar_c) is _ndarray and type(t) not in _BOOLS:
+            out = _empty(self._n)
+            try:  # Numba's dispatch tests the types (`velscale.scaling._entries.fast_step`)
+                st, s_v, s_a, amp, rate, dt = fast(self._ws, nubar_c, t, out)
+            except TypeError:  # not a C-contiguous, writable float64 vector and a real t
+                return self._step_general(t, nubar_c)
+            if not st:
+                if self._timeout is not None:  # only a block that can time out keeps commands
+                    self._fresh = (t, nubar_c.copy())
+                return _new(ScalingStep, (out, s_v, s_a, amp, rate, dt, False, self._faults, False))
+            if st == E.BAD_LENGTH:  # e.g. a 6-vector; nothing was changed
+                return self._step_general(t, nubar_c)
+            return self._invalid(st, t, nubar_c, out, dt, False)
+        return self._step_block(t, nubar_c)
+
+    def _step_block(self, t: Any, nubar_c: Any) -> ScalingStep:
+        """`step` of a law with its own block entries or a user's row kernel (or without the JIT):
+        a float64 n-vector and a float go straight to the law's compiled step."""
         if (
             type(nubar_c) is _ndarray
             and (type(t) is float or type(t) is _F64_SCALAR)
-            and nubar_c.shape == _SHAPE4
+            and nubar_c.shape == (self._n,)
             and nubar_c.dtype is _F64
         ):
-            out = _empty(4)
+            out = _empty(self._n)
             st, s_v, s_a, amp, rate, dt = self._step(
                 self._row, self._packed, self._state, nubar_c, t, self._hold, out
             )
             if not st:
-                if self._timeout is not None:  # only a block that can time out keeps commands
+                if self._timeout is not None:
                     self._fresh = (t, nubar_c.copy())
                 return _new(ScalingStep, (out, s_v, s_a, amp, rate, dt, False, self._faults, False))
             return self._invalid(st, t, nubar_c, out, dt, False)
@@ -354,7 +399,7 @@ class VelocityScaler:
         except ValidationError as exc:
             return self._reject(str(exc), six)
         c = np.ascontiguousarray(c)
-        out = np.empty(4)
+        out = np.empty(self._n)
         st, s_v, s_a, amp, rate, dt = self._step(
             self._row, self._packed, self._state, c, tf, self._hold, out
         )
@@ -428,7 +473,7 @@ class VelocityScaler:
         fresh = self._fresh  # a tick is not a fresh command
         stale = float(t) - fresh[0] >= self._timeout
         try:
-            st = self.step(t, np.zeros(4) if stale else fresh[1])
+            st = self.step(t, np.zeros(self._n) if stale else fresh[1])
         finally:
             self._fresh = fresh
         return st._replace(timed_out=True) if stale else st

@@ -1,0 +1,113 @@
+"""The lean call of `VelocityScaler.step` (one workspace vector; Numba's dispatch tests the types).
+
+Every input the fast path refuses must take the general path with the same result, and the state the
+workspace holds must follow `reset`, `set_limits` and `run`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from velscale.errors import ValidationError
+from velscale.scaling import ScalingLimits, VelocityScaler
+
+LIM = ScalingLimits(nu_max=[1.0, 0.5, 0.5, 0.5], a_max=[1.0, 2.0, 2.0, 2.0])
+CMD = np.array([2.0, -0.3, 0.7, 0.1])
+
+
+def _pair(method: str = "I", **kw):  # type: ignore[no-untyped-def]
+    return VelocityScaler(LIM, method, **kw), VelocityScaler(LIM, method, **kw)
+
+
+def _same(a, b) -> None:  # type: ignore[no-untyped-def]
+    np.testing.assert_array_equal(a.nu_s, b.nu_s)
+    assert (a.s_v, a.s_a, a.amp_mask, a.rate_mask, a.held, a.faults, a.timed_out) == (
+        b.s_v, b.s_a, b.amp_mask, b.rate_mask, b.held, b.faults, b.timed_out,
+    )  # fmt: skip
+    assert a.dt == b.dt or (np.isnan(a.dt) and np.isnan(b.dt))
+
+
+@pytest.mark.parametrize("method", ["I", "II", "saturation", "none"])
+@pytest.mark.parametrize(
+    "variant",
+    [
+        lambda c: c.astype(np.float32),  # another dtype
+        lambda c: np.repeat(c, 2)[::2],  # strided
+        lambda c: c.tolist(),  # a list
+        lambda c: np.insert(c, 1, [0.0, 0.0]),  # a 6-vector [u, v, w, p, q, r]
+    ],
+)
+def test_refused_inputs_take_the_general_path_with_the_same_result(method, variant) -> None:  # type: ignore[no-untyped-def]
+    fast, other = _pair(method)
+    for k in range(1, 6):
+        given = variant(CMD * k / 3)
+        c = np.array(given, dtype=np.float64)  # what the general path reads
+        a = fast.step(0.01 * k, c[[0, 3, 4, 5]] if c.shape == (6,) else c)
+        b = other.step(0.01 * k, given)
+        np.testing.assert_array_equal(
+            a.nu_s, b.nu_s[[0, 3, 4, 5]] if b.nu_s.shape == (6,) else b.nu_s
+        )
+        assert (a.s_v, a.s_a, a.amp_mask, a.rate_mask, a.dt) == (
+            b.s_v,
+            b.s_a,
+            b.amp_mask,
+            b.rate_mask,
+            b.dt,
+        )
+    np.testing.assert_array_equal(fast.nubar_s, other.nubar_s)
+
+
+def test_times_of_other_real_types_are_read_as_floats_and_bools_are_refused() -> None:
+    fast, other = _pair()
+    for k, t in enumerate([1, np.float32(2.0), np.int64(3)], start=1):
+        _same(fast.step(t, CMD), other.step(float(t), CMD.copy()))
+        assert fast.t == float(k)
+    for bad in (True, np.True_):
+        with pytest.raises(ValidationError, match=r"t = .*True_? is not a number \(s\)"):
+            fast.step(bad, CMD)
+    held = VelocityScaler(LIM, "I", on_invalid="hold").step(True, CMD)
+    assert held.held
+    assert held.faults == 1
+    assert np.isnan(held.dt)
+
+
+def test_a_stored_result_never_changes_and_each_step_has_a_new_array() -> None:
+    block = VelocityScaler(LIM, "I")
+    first = block.step(0.01, CMD)
+    kept = first.nu_s.copy()
+    second = block.step(0.02, CMD)
+    assert first.nu_s is not second.nu_s
+    np.testing.assert_array_equal(first.nu_s, kept)
+    assert not np.shares_memory(first.nu_s, second.nu_s)
+
+
+def test_the_workspace_follows_reset_set_limits_and_run() -> None:
+    fast, other = _pair("II")
+    for block in (fast, other):
+        block.step(0.01, CMD)
+        block.reset(1.0, [0.2, 0.1, 0.0, -0.1])
+        block.set_limits(ScalingLimits(nu_max=0.3, a_max=0.5))
+        block.run([1.01, 1.02], np.stack([CMD, CMD]))
+    a = fast.step(1.03, CMD)
+    b = other.step(1.03, CMD.tolist())  # the general path reads the same state and limits
+    _same(a, b)
+    assert fast.t == 1.03
+    np.testing.assert_array_equal(a.nu_s, fast.nubar_s)
+
+
+def test_invalid_samples_on_the_fast_path_raise_or_hold_as_before() -> None:
+    block = VelocityScaler(LIM, "I")
+    block.step(0.01, CMD)
+    with pytest.raises(ValidationError, match=r"nubar_c\[2\] = nan must be finite"):
+        block.step(0.02, np.array([0.0, 0.0, np.nan, 0.0]))
+    with pytest.raises(ValidationError, match="must be later than the previous sample"):
+        block.step(0.01, CMD)
+    hold = VelocityScaler(LIM, "I", on_invalid="hold")
+    ok = hold.step(0.01, CMD)
+    bad = hold.step(0.02, np.array([np.inf, 0.0, 0.0, 0.0]))
+    assert bad.held
+    assert bad.faults == 1
+    assert bad.dt == pytest.approx(0.01)
+    np.testing.assert_array_equal(bad.nu_s, ok.nu_s)
+    assert hold.t == 0.02  # a valid time advances the clock of a held sample
