@@ -75,6 +75,9 @@ def base_cases(s: dict[str, Any], other: Any) -> dict[str, Callable[[int], Any]]
         "base: method I (scale_method_one)": lambda k: other.scale_method_one(
             c[k], prev[k], lim, dt[k]
         ),
+        "base: method II closed form (scale_method_two)": lambda k: other.scale_method_two(
+            c[k], prev[k], lim, dt[k]
+        ),
         "base: VelocityScaler.step, method I": lambda k: b1.step(t[k], c[k]),
         "base: VelocityScaler.step, method II": lambda k: b2.step(t[k], c[k]),
     }
@@ -209,6 +212,12 @@ def per_call_cases(s: dict[str, Any]) -> dict[str, Callable[[int], Any]]:
         cases["Ruckig velocity update (otg.update, input prepared)"] = lambda k: otg.update(
             inputs[k], out
         )
+
+        def ruckig_step(k: int) -> None:  # what a stateful loop does each sample
+            otg.update(inputs[k], out)
+            out.pass_to_input(inputs[k])
+
+        cases["Ruckig velocity update + out.pass_to_input (input prepared)"] = ruckig_step
     return cases
 
 
@@ -264,7 +273,8 @@ def machine() -> str:
 
     parts = [
         f"CPU: {cpu} ({os.cpu_count()} logical cores), {platform.system()} {platform.release()}",
-        f"Python {platform.python_version()}, NumPy {np.__version__}, Numba {numba.__version__}",
+        f"Python {platform.python_version()}, NumPy {np.__version__}, Numba {numba.__version__} "
+        f"({numba.get_num_threads()} threads for the parallel batch loop)",
     ]
     for name in ("daqp", "quadprog", "ruckig"):
         mod = _optional(name)
@@ -351,12 +361,23 @@ def main(argv: list[str] | None = None) -> int:
     d = med.get("method II via DAQP (daqp.solve, bounds precomputed)")
     if d is not None:
         checks.append(("step(II) ≥ 1.5× faster than DAQP", d / step2 >= 1.5, f"{d / step2:.1f}×"))
-    ruck = med.get("Ruckig velocity update (otg.update, input prepared)")
+    ruck = med.get("Ruckig velocity update + out.pass_to_input (input prepared)")
     if ruck is not None:  # issue 8
-        checks.append(("step(I) ≤ 0.9× Ruckig's velocity update", step1 / ruck <= 0.9,
-                       f"{step1 / ruck:.2f}×"))  # fmt: skip
+        alone = med["Ruckig velocity update (otg.update, input prepared)"]
+        checks.append(("step(I) ≤ 0.9× Ruckig's velocity update + pass_to_input",
+                       step1 / ruck <= 0.9, f"{step1 / ruck:.2f}× ({step1 / alone:.2f}× the "
+                       "update alone)"))  # fmt: skip
+    if d is not None:  # issue 8: the wrapper's own cost over the solver
+        w = med["method II via DAQP (scale_method_two_qp wrapper)"]
+        checks.append(("scale_method_two_qp (one row) ≤ 2.5× daqp.solve", w / d <= 2.5,
+                       f"{w:.2f} µs, {w / d:.2f}×"))  # fmt: skip
     if other is not None:  # issue 7: a refactor keeps the speed of the commit before it
-        for name in ("VelocityScaler.step, method I", "VelocityScaler.step, method II"):
+        for name in (
+            "VelocityScaler.step, method I",
+            "VelocityScaler.step, method II",
+            "method I (scale_method_one)",
+            "method II closed form (scale_method_two)",
+        ):
             r = med[name] / med["base: " + name]
             checks.append((f"{name} ≤ 1.05× base", r <= 1.05, f"{r:.3f}×"))
         times_ms = {name: ms for name, ms, _ in rows}
@@ -374,6 +395,8 @@ def main(argv: list[str] | None = None) -> int:
                        f"{ms / clip_scalar_ms:.2f}×)"))  # fmt: skip
         checks.append((f"batch {name.split('(')[0]} extra memory ≤ 3× input", mem <= 3.0,
                        f"{mem:.2f}×"))  # fmt: skip
+        checks.append((f"batch {name.split('(')[0]} ≤ 2.5× np.clip(C, -1.0, 1.0) (issue 8)",
+                       ms / clip_scalar_ms <= 2.5, f"{ms / clip_scalar_ms:.2f}×"))  # fmt: skip
     print("\n### targets\n")
     for name, ok, value in checks:
         print(f"- [{'x' if ok else ' '}] {name}: {value}")

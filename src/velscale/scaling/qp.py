@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from velscale._jit import njit
 from velscale.errors import MissingExtraError, VelscaleError
 from velscale.scaling import _entries as E
 from velscale.scaling import _kernels as K
@@ -30,9 +31,14 @@ __all__ = ["scale_method_two_qp"]
 
 _EYE4 = np.eye(4)
 _BITS = np.array([1, 2, 4, 8])
+_F64 = np.dtype(np.float64)
+_SOLVER: list[Any] = []  # the imported daqp module, once found
+_EYES: dict[int, Any] = {}  # the identity (cost and constraint matrix) per number of axes
 
 
 def _daqp() -> Any:
+    if _SOLVER:
+        return _SOLVER[0]
     try:
         import daqp
     except ImportError as exc:
@@ -40,7 +46,40 @@ def _daqp() -> Any:
             "scale_method_two_qp needs the DAQP solver, which is not installed; install the 'qp' "
             "extra: pip install 'velscale[qp]'"
         ) from exc
+    _SOLVER.append(daqp)
     return daqp
+
+
+@njit
+def _row_problem(c, prev, m, a, dt, target, upper, lower):  # type: ignore[no-untyped-def]
+    """The QP data of `_solve` for one row, written into `target`, `upper`, `lower`: (s_v, amp).
+
+    The same operations as `_solve`'s NumPy expressions, element by element (so bit for bit the
+    same; none is the law's kernel): ratio |c_i|/m_i, s_v = 1/max(1, max_i ratio_i) (eq. 14),
+    −s_v c (eq. 15), ν̃ = dt a (eq. 13), the bounds [m; prev + ν̃] and [−m; prev − ν̃].
+    """
+    n = c.shape[0]
+    r = 1.0
+    amp = 0
+    for i in range(n):
+        r = max(r, abs(c[i]) / m[i])
+        amp |= (abs(c[i]) > m[i]) << i
+    s_v = 1.0 / r
+    for i in range(n):
+        target[i] = -(s_v * c[i])
+        w = dt * a[i]
+        upper[i], lower[i] = m[i], -m[i]
+        upper[n + i], lower[n + i] = prev[i] + w, prev[i] - w
+    return s_v, amp
+
+
+@njit
+def _rate_mask(lam, n):  # type: ignore[no-untyped-def]
+    """Bit i set where the multiplier of the rate row i (after the n simple bounds) is non-zero."""
+    rate = 0
+    for i in range(n):
+        rate |= (lam[n + i] != 0.0) << i
+    return rate
 
 
 def _solve(
@@ -79,6 +118,22 @@ def _solve(
     return x, s_v, amp, rate
 
 
+def _one_row(daqp: Any, c: Any, prev: Any, limits: ScalingLimits, dt: float) -> ScalingStep | None:
+    """`scale_method_two_qp` of one valid float64 row, or None (invalid: the general path says why)."""
+    n = c.shape[0]
+    if E.check_row(K.MEMORY, c, prev, limits.packed, dt):
+        return None
+    target, upper, lower = np.empty(n), np.empty(2 * n), np.empty(2 * n)
+    s_v, amp = _row_problem(c, prev, limits.nu_max, limits.a_max, dt, target, upper, lower)
+    eye = _EYES.get(n)
+    if eye is None:
+        eye = _EYES[n] = np.eye(n)
+    x, _fval, flag, info = daqp.solve(eye, target, eye, upper, lower)
+    if flag != 1:
+        raise VelscaleError(f"DAQP did not solve the method-II QP of row 0 (exitflag {flag})")
+    return ScalingStep(x, s_v, 1.0, amp, _rate_mask(info["lam"], n), dt, False, 0)
+
+
 def scale_method_two_qp(
     nubar_c: Any, nubar_s_prev: Any, limits: ScalingLimits, dt: Any
 ) -> ScalingStep:
@@ -114,6 +169,18 @@ def scale_method_two_qp(
         The solver did not report an optimal solution.
     """
     daqp = _daqp()
+    if (  # one float64 row: the lean path (the same result; benchmarks/bench_scaling.py)
+        type(nubar_c) is np.ndarray
+        and type(nubar_s_prev) is np.ndarray
+        and type(dt) is float
+        and type(limits) is ScalingLimits
+        and nubar_c.dtype is _F64
+        and nubar_s_prev.dtype is _F64
+        and nubar_c.shape == nubar_s_prev.shape == limits.nu_max.shape
+    ):
+        r = _one_row(daqp, nubar_c, nubar_s_prev, limits, dt)
+        if r is not None:
+            return r
     law = get_law("II")
     b = prepare(law, nubar_c, nubar_s_prev, limits, dt)
     _, c, p, d = b.flat()
