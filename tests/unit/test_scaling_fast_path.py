@@ -10,7 +10,14 @@ import numpy as np
 import pytest
 
 from velscale.errors import ValidationError
-from velscale.scaling import ScalingLimits, VelocityScaler
+from velscale.scaling import (
+    ScalingLimits,
+    VelocityScaler,
+    scale_method_one,
+    scale_method_two,
+    scale_method_two_qp,
+)
+from velscale.scaling import _entries as E
 
 LIM = ScalingLimits(nu_max=[1.0, 0.5, 0.5, 0.5], a_max=[1.0, 2.0, 2.0, 2.0])
 CMD = np.array([2.0, -0.3, 0.7, 0.1])
@@ -111,3 +118,42 @@ def test_invalid_samples_on_the_fast_path_raise_or_hold_as_before() -> None:
     assert bad.dt == pytest.approx(0.01)
     np.testing.assert_array_equal(bad.nu_s, ok.nu_s)
     assert hold.t == 0.02  # a valid time advances the clock of a held sample
+
+
+@pytest.mark.parametrize("law", [scale_method_one, scale_method_two])
+def test_a_parallel_batch_equals_its_rows_and_names_the_first_bad_row(law) -> None:  # type: ignore[no-untyped-def]
+    n = E.PARALLEL_ROWS + 3 * E.BLOCK_ROWS + 5  # several blocks, the last one short
+    rng = np.random.default_rng(3)
+    c = rng.normal(scale=1.2, size=(n, 4)) * LIM.nu_max
+    p = rng.uniform(-1.0, 1.0, size=(n, 4)) * LIM.nu_max
+    c[7] = [1e308, -1e-300, 5e307, 0.0]  # the rare branch, in the first block
+    dt = rng.uniform(0.008, 0.012, n)
+    whole = law(c, p, LIM, dt)
+    for k in (0, 7, E.BLOCK_ROWS - 1, E.BLOCK_ROWS, n // 2, n - 1):
+        row = law(c[k], p[k], LIM, float(dt[k]))
+        np.testing.assert_array_equal(whole.nu_s[k], row.nu_s)
+        assert (whole.s_v[k], whole.s_a[k], whole.amp_mask[k], whole.rate_mask[k]) == (
+            row.s_v, row.s_a, row.amp_mask, row.rate_mask,
+        )  # fmt: skip
+    head = law(c[: E.PARALLEL_ROWS - 1], p[: E.PARALLEL_ROWS - 1], LIM, dt[: E.PARALLEL_ROWS - 1])
+    np.testing.assert_array_equal(head.nu_s, whole.nu_s[: E.PARALLEL_ROWS - 1])  # one thread
+    c[n - 2, 1] = np.nan  # a later block fails too: the first bad row is named
+    c[E.BLOCK_ROWS + 3, 2] = np.inf
+    with pytest.raises(ValidationError, match=rf"nubar_c\[{E.BLOCK_ROWS + 3}, 2\] = inf"):
+        law(c, p, LIM, dt)
+
+
+def test_the_lean_qp_row_equals_the_general_path() -> None:
+    pytest.importorskip("daqp")
+    rng = np.random.default_rng(4)
+    for _ in range(50):
+        c = rng.normal(scale=1.2, size=4) * LIM.nu_max
+        p = rng.uniform(-1.0, 1.0, size=4) * LIM.nu_max
+        a = scale_method_two_qp(c, p, LIM, 0.01)
+        b = scale_method_two_qp(c.tolist(), p.tolist(), LIM, 0.01)  # not the lean path
+        np.testing.assert_array_equal(a.nu_s, b.nu_s)
+        assert (a.s_v, a.s_a, a.amp_mask, a.rate_mask, a.dt) == (
+            b.s_v, b.s_a, b.amp_mask, b.rate_mask, b.dt,
+        )  # fmt: skip
+    with pytest.raises(ValidationError, match=r"nubar_s_prev\[0\] = 2.0 must lie in the amplitude"):
+        scale_method_two_qp(np.zeros(4), np.array([2.0, 0.0, 0.0, 0.0]), LIM, 0.01)

@@ -260,8 +260,8 @@ def _batch_general(code, checks, c, prev, lim, dt, out, diag):
     return -1, 0
 
 
-@njit(parallel=True)
-def law_batch(code, checks, c, prev, lim, dt, out, diag):
+@_kernel
+def _by_code(code, checks, c, prev, lim, dt, out, diag):
     """`_batch` over a built-in law; the code is fixed outside the row loop (so that it vectorises)."""
     if lim.general and code != _NONE:
         return _batch_general(code, checks, c, prev, lim, dt, out, diag)
@@ -276,6 +276,28 @@ def law_batch(code, checks, c, prev, lim, dt, out, diag):
     if code == _SAT:
         return _batch(_SAT, checks, c, prev, lim, dt, out, diag)
     return _batch(_NONE, checks, c, prev, lim, dt, out, diag)
+
+
+@njit
+def law_batch_one(code, checks, c, prev, lim, dt, out, diag):
+    """`_by_code` on one thread (below `PARALLEL_ROWS` rows; its `prange` is then a `range`)."""
+    return _by_code(code, checks, c, prev, lim, dt, out, diag)
+
+
+@njit(parallel=True)
+def law_batch_threads(code, checks, c, prev, lim, dt, out, diag):
+    """`_by_code` with its block loop on Numba's threads (from `PARALLEL_ROWS` rows on)."""
+    return _by_code(code, checks, c, prev, lim, dt, out, diag)
+
+
+def law_batch(
+    code: int, checks: int, c: Any, prev: Any, lim: Any, dt: Any, out: Any, diag: Any
+) -> Any:
+    """Check and apply a built-in law to the rows of (n, 4) `c` (`_batch`): ``(-1, 0)`` or
+    ``(k, status)`` of the first bad row. A parallel function compiles slowly (per argument
+    types), so only large batches take `law_batch_threads`; the result is the same bit for bit."""
+    entry = law_batch_threads if c.shape[0] >= PARALLEL_ROWS else law_batch_one
+    return entry(code, checks, c, prev, lim, dt, out, diag)
 
 
 @njit
@@ -397,6 +419,15 @@ def fast_step() -> Any:
 # These kernels call those of `velscale.scaling._kernels`: keep their on-disk cache in step with
 # that file (see `velscale._jit.refresh_stale_cache`).
 refresh_stale_cache(
-    [law_row, law_batch, check_batch, check_row, scaler_step, scaler_run, scaler_fast],
+    [
+        law_row,
+        law_batch_one,
+        law_batch_threads,
+        check_batch,
+        check_row,
+        scaler_step,
+        scaler_run,
+        scaler_fast,
+    ],
     ("velscale.scaling._kernels", "velscale._jit"),
 )
