@@ -273,8 +273,7 @@ def machine() -> str:
 
     parts = [
         f"CPU: {cpu} ({os.cpu_count()} logical cores), {platform.system()} {platform.release()}",
-        f"Python {platform.python_version()}, NumPy {np.__version__}, Numba {numba.__version__} "
-        f"({numba.get_num_threads()} threads for the parallel batch loop)",
+        f"Python {platform.python_version()}, NumPy {np.__version__}, Numba {numba.__version__}",
     ]
     for name in ("daqp", "quadprog", "ruckig"):
         mod = _optional(name)

@@ -19,28 +19,19 @@ F = TypeVar("F", bound=Callable[..., Any])
 @overload
 def njit(func: F) -> F: ...
 @overload
+def njit(*, inline: str = ..., error_model: str = ...) -> Callable[[F], F]: ...
 def njit(
-    *, inline: str = ..., error_model: str = ..., parallel: bool = ...
-) -> Callable[[F], F]: ...
-def njit(
-    func: F | None = None,
-    *,
-    inline: str = "never",
-    error_model: str = "python",
-    parallel: bool = False,
+    func: F | None = None, *, inline: str = "never", error_model: str = "python"
 ) -> F | Callable[[F], F]:
     """Compile `func` in nopython mode with an on-disk cache (no fastmath: results are IEEE exact).
 
     Use as ``@njit`` or ``@njit(inline="always", error_model="numpy")``. ``error_model="numpy"``
     lets division follow IEEE (no Python ZeroDivisionError check), which allows vectorised loops;
-    ``inline="always"`` inlines a small kernel into its compiled callers (a batch loop);
-    ``parallel=True`` runs its ``numba.prange`` loops on Numba's threads (the large batches).
+    ``inline="always"`` inlines a small kernel into its compiled callers (a batch loop).
     """
 
     def wrap(f: F) -> F:
         options: dict[str, Any] = {"inline": inline, "error_model": error_model}
-        if parallel:
-            options["parallel"] = True
         return numba.njit(cache=True, nogil=True, **options)(f)
 
     return wrap if func is None else wrap(func)

@@ -17,7 +17,6 @@ from velscale.scaling import (
     scale_method_two,
     scale_method_two_qp,
 )
-from velscale.scaling import _entries as E
 
 LIM = ScalingLimits(nu_max=[1.0, 0.5, 0.5, 0.5], a_max=[1.0, 2.0, 2.0, 2.0])
 CMD = np.array([2.0, -0.3, 0.7, 0.1])
@@ -121,25 +120,23 @@ def test_invalid_samples_on_the_fast_path_raise_or_hold_as_before() -> None:
 
 
 @pytest.mark.parametrize("law", [scale_method_one, scale_method_two])
-def test_a_parallel_batch_equals_its_rows_and_names_the_first_bad_row(law) -> None:  # type: ignore[no-untyped-def]
-    n = E.PARALLEL_ROWS + 3 * E.BLOCK_ROWS + 5  # several blocks, the last one short
+def test_a_batch_equals_its_rows_and_names_the_first_bad_row(law) -> None:  # type: ignore[no-untyped-def]
+    n = 20_005
     rng = np.random.default_rng(3)
     c = rng.normal(scale=1.2, size=(n, 4)) * LIM.nu_max
     p = rng.uniform(-1.0, 1.0, size=(n, 4)) * LIM.nu_max
-    c[7] = [1e308, -1e-300, 5e307, 0.0]  # the rare branch, in the first block
+    c[7] = [1e308, -1e-300, 5e307, 0.0]  # the rare branch
     dt = rng.uniform(0.008, 0.012, n)
     whole = law(c, p, LIM, dt)
-    for k in (0, 7, E.BLOCK_ROWS - 1, E.BLOCK_ROWS, n // 2, n - 1):
+    for k in (0, 7, 8191, 8192, n // 2, n - 1):
         row = law(c[k], p[k], LIM, float(dt[k]))
         np.testing.assert_array_equal(whole.nu_s[k], row.nu_s)
         assert (whole.s_v[k], whole.s_a[k], whole.amp_mask[k], whole.rate_mask[k]) == (
             row.s_v, row.s_a, row.amp_mask, row.rate_mask,
         )  # fmt: skip
-    head = law(c[: E.PARALLEL_ROWS - 1], p[: E.PARALLEL_ROWS - 1], LIM, dt[: E.PARALLEL_ROWS - 1])
-    np.testing.assert_array_equal(head.nu_s, whole.nu_s[: E.PARALLEL_ROWS - 1])  # one thread
-    c[n - 2, 1] = np.nan  # a later block fails too: the first bad row is named
-    c[E.BLOCK_ROWS + 3, 2] = np.inf
-    with pytest.raises(ValidationError, match=rf"nubar_c\[{E.BLOCK_ROWS + 3}, 2\] = inf"):
+    c[n - 2, 1] = np.nan  # two bad rows: the first is named
+    c[8195, 2] = np.inf
+    with pytest.raises(ValidationError, match=r"nubar_c\[8195, 2\] = inf"):
         law(c, p, LIM, dt)
 
 

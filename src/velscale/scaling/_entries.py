@@ -13,7 +13,6 @@ from __future__ import annotations
 from typing import Any, NamedTuple
 
 import numpy as np
-from numba import prange
 
 from velscale._jit import njit, refresh_stale_cache
 from velscale.scaling._kernels import (
@@ -191,56 +190,24 @@ def law_row_with(row, checks, c, prev, packed, dt, out):
 
 
 @_kernel
-def _rows(code, checks, c, prev, lim4, dt, out, s_v, s_a, amp, rate, lo, hi):
-    """Check and apply a built-in law (common path) to rows lo..hi-1: ``(first bad row or hi, wide)``.
-
-    `wide` is the smallest s_v written (`_WIDE` when a row needs the rare branch); rows after a bad
-    one are not computed. The diagnostics come as arrays, not as a `RowDiagnostics`: a parallel loop
-    does not write through arrays held in a record.
-    """
-    wide = 1.0
-    for k in range(lo, hi):
-        if not valid(checks, c[k], prev[k], lim4, dt[k]):
-            return k, wide
-        v, s_a[k], amp[k], rate[k] = _common(code, c[k], prev[k], lim4, dt[k], out[k])
-        s_v[k] = v
-        wide = min(wide, v)
-    return hi, wide
-
-
-#: Rows per block of the parallel batch loop, and the batch size from which it is used (below, one
-#: thread: starting Numba's threads costs more than it saves).
-BLOCK_ROWS = 8192
-PARALLEL_ROWS = 65536
-
-
-@_kernel
 def _batch(code, checks, c, prev, lim, dt, out, diag):
     """Check and apply a built-in law to the rows of (n, 4) `c`, `prev` (any strides), (n,) `dt`.
 
-    Returns ``(-1, 0)``, or ``(k, status)`` of the first bad row. From `PARALLEL_ROWS` rows on, blocks
-    of `BLOCK_ROWS` rows run on Numba's threads (each row is computed exactly as on one thread; rows
-    after a bad one may be computed too, and are discarded with the error). Rows marked for the rare
-    branch are redone in a second pass, outside the vectorised loop.
+    Returns ``(-1, 0)``, or ``(k, status)`` of the first bad row (later rows are not computed).
+    Rows marked for the rare branch are redone in a second pass, outside the vectorised loop.
     """
     lim4 = _registers(lim)
-    n = c.shape[0]
-    s_v, s_a, amp, rate = diag
-    if n < PARALLEL_ROWS:
-        bad, wide = _rows(code, checks, c, prev, lim4, dt, out, s_v, s_a, amp, rate, 0, n)
-    else:  # a parallel loop takes arrays and scalars, not records of tuples: remade per block
-        bad, wide = n, 1.0
-        nu, a, inu, ia, nu_min, a_dec, db, floor, general = lim
-        for b in prange((n + BLOCK_ROWS - 1) // BLOCK_ROWS):
-            lo, hi = b * BLOCK_ROWS, min(n, (b + 1) * BLOCK_ROWS)
-            lim_b = _registers(KernelLimits(nu, a, inu, ia, nu_min, a_dec, db, floor, general))
-            k, w = _rows(code, checks, c, prev, lim_b, dt, out, s_v, s_a, amp, rate, lo, hi)
-            bad = min(bad, k if k < hi else n)
-            wide = min(wide, w)
-    if bad < n:
-        return bad, status(checks, c[bad], prev[bad], lim4, dt[bad])
+    wide = 1.0
+    for k in range(c.shape[0]):
+        if not valid(checks, c[k], prev[k], lim4, dt[k]):
+            return k, status(checks, c[k], prev[k], lim4, dt[k])
+        s_v, diag.s_a[k], diag.amp[k], diag.rate[k] = _common(
+            code, c[k], prev[k], lim4, dt[k], out[k]
+        )
+        diag.s_v[k] = s_v
+        wide = min(wide, s_v)
     if wide == _WIDE:
-        for k in range(n):
+        for k in range(c.shape[0]):
             if diag.s_v[k] == _WIDE:
                 diag.s_v[k], diag.s_a[k], diag.amp[k], diag.rate[k] = _wide(
                     code, c[k], prev[k], lim, dt[k], out[k]
@@ -260,8 +227,8 @@ def _batch_general(code, checks, c, prev, lim, dt, out, diag):
     return -1, 0
 
 
-@_kernel
-def _by_code(code, checks, c, prev, lim, dt, out, diag):
+@njit
+def law_batch(code, checks, c, prev, lim, dt, out, diag):
     """`_batch` over a built-in law; the code is fixed outside the row loop (so that it vectorises)."""
     if lim.general and code != _NONE:
         return _batch_general(code, checks, c, prev, lim, dt, out, diag)
@@ -276,28 +243,6 @@ def _by_code(code, checks, c, prev, lim, dt, out, diag):
     if code == _SAT:
         return _batch(_SAT, checks, c, prev, lim, dt, out, diag)
     return _batch(_NONE, checks, c, prev, lim, dt, out, diag)
-
-
-@njit
-def law_batch_one(code, checks, c, prev, lim, dt, out, diag):
-    """`_by_code` on one thread (below `PARALLEL_ROWS` rows; its `prange` is then a `range`)."""
-    return _by_code(code, checks, c, prev, lim, dt, out, diag)
-
-
-@njit(parallel=True)
-def law_batch_threads(code, checks, c, prev, lim, dt, out, diag):
-    """`_by_code` with its block loop on Numba's threads (from `PARALLEL_ROWS` rows on)."""
-    return _by_code(code, checks, c, prev, lim, dt, out, diag)
-
-
-def law_batch(
-    code: int, checks: int, c: Any, prev: Any, lim: Any, dt: Any, out: Any, diag: Any
-) -> Any:
-    """Check and apply a built-in law to the rows of (n, 4) `c` (`_batch`): ``(-1, 0)`` or
-    ``(k, status)`` of the first bad row. A parallel function compiles slowly (per argument
-    types), so only large batches take `law_batch_threads`; the result is the same bit for bit."""
-    entry = law_batch_threads if c.shape[0] >= PARALLEL_ROWS else law_batch_one
-    return entry(code, checks, c, prev, lim, dt, out, diag)
 
 
 @njit
@@ -421,8 +366,7 @@ def fast_step() -> Any:
 refresh_stale_cache(
     [
         law_row,
-        law_batch_one,
-        law_batch_threads,
+        law_batch,
         check_batch,
         check_row,
         scaler_step,
