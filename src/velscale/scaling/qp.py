@@ -32,13 +32,10 @@ __all__ = ["scale_method_two_qp"]
 _EYE4 = np.eye(4)
 _BITS = np.array([1, 2, 4, 8])
 _F64 = np.dtype(np.float64)
-_SOLVER: list[Any] = []  # the imported daqp module, once found
 _EYES: dict[int, Any] = {}  # the identity (cost and constraint matrix) per number of axes
 
 
 def _daqp() -> Any:
-    if _SOLVER:
-        return _SOLVER[0]
     try:
         import daqp
     except ImportError as exc:
@@ -46,7 +43,6 @@ def _daqp() -> Any:
             "scale_method_two_qp needs the DAQP solver, which is not installed; install the 'qp' "
             "extra: pip install 'velscale[qp]'"
         ) from exc
-    _SOLVER.append(daqp)
     return daqp
 
 
