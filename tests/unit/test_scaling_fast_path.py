@@ -154,3 +154,18 @@ def test_the_lean_qp_row_equals_the_general_path() -> None:
         )  # fmt: skip
     with pytest.raises(ValidationError, match=r"nubar_s_prev\[0\] = 2.0 must lie in the amplitude"):
         scale_method_two_qp(np.zeros(4), np.array([2.0, 0.0, 0.0, 0.0]), LIM, 0.01)
+
+
+@pytest.mark.parametrize("length", [2, 4, 6])
+def test_a_command_of_another_length_than_the_named_axes_is_refused_and_changes_nothing(
+    length: int,
+) -> None:
+    """A 3-axis block given a float64 vector of another length: an error naming the axes, and the
+    state untouched (the paper's 4-entry fast path once read such a command past the 3-entry state)."""
+    lim = ScalingLimits([1.0, 0.5, 2.0], [0.5, 0.5, 1.0], axes=("vx", "vy", "wz"))
+    block = VelocityScaler(lim, "I")
+    with pytest.raises(ValidationError, match=r"shape \(3,\) \[vx, vy, wz\]"):
+        block.step(0.1, np.ones(length))
+    assert block.t == 0.0
+    assert block.nubar_s.tolist() == [0.0, 0.0, 0.0]
+    np.testing.assert_array_equal(block.step(0.1, np.ones(3)).nu_s, [0.05, 0.05, 0.05])

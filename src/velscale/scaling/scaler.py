@@ -263,11 +263,6 @@ class VelocityScaler:
         return self._state[1 : 1 + self._n].copy()
 
     @property
-    def _n(self) -> int:
-        """Number of axes of the memory (4 for "I-jerk")."""
-        return self._limits.n if self._law.block is None else 4
-
-    @property
     def rate_s(self) -> FloatArray | None:
         """A copy of the last rate a_s [m/s², rad/s²] for a law that keeps it ("I-jerk"), else None."""
         return self._state[5:9].copy() if self._law.block is not None else None
