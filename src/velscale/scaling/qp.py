@@ -165,6 +165,12 @@ def scale_method_two_qp(
         The solver did not report an optimal solution.
     """
     daqp = _daqp()
+    if isinstance(limits, ScalingLimits) and (limits.groups or limits.custom):
+        raise ValidationError(
+            "scale_method_two_qp solves the paper's QP on [u, p, q, r] (a box and one rate bound "
+            "per axis); limits with named axes or norm groups (balls: not a QP) need "
+            "scale_method_two, the exact projection"
+        )
     if (  # one float64 row: the lean path (the same result; benchmarks/bench_scaling.py)
         type(nubar_c) is np.ndarray
         and type(nubar_s_prev) is np.ndarray
@@ -178,12 +184,6 @@ def scale_method_two_qp(
         if r is not None:
             return r
     law = get_law("II")
-    if isinstance(limits, ScalingLimits) and (limits.groups or limits.custom):
-        raise ValidationError(
-            "scale_method_two_qp solves the paper's QP on [u, p, q, r] (a box and one rate bound "
-            "per axis); limits with named axes or norm groups (balls: not a QP) need "
-            "scale_method_two, the exact projection"
-        )
     b = prepare(law, nubar_c, nubar_s_prev, limits, dt)
     _, c, p, d = b.flat()
     lim = b.limits
