@@ -32,7 +32,7 @@ from velscale.control._records import (
 )
 from velscale.scaling._jerk import CASCADE_CODE as JERK_CODE
 from velscale.scaling._jerk import cascade_scale
-from velscale.scaling._kernels import apply_law, unpack_limits
+from velscale.scaling._kernels import apply_law, registers_packed, unpack_limits
 from velscale.vehicle._kernels import (
     attitude,
     body_to_global_at,
@@ -380,7 +380,7 @@ def scale(scaler, nubar_c, dt, nubar_s):
     if scaler.code == JERK_CODE:  # its limits: the last rows; its memory: [ν̄_s, a_s]
         p, m = scaler.limits, scaler.memory
         return cascade_scale(p[p.shape[0] - JERK_ROWS :], m[0:4], m[4:8], nubar_c, dt, nubar_s)
-    lim = unpack_limits(scaler.limits)
+    lim = registers_packed(scaler.limits)
     res = apply_law(scaler.code, nubar_c, scaler.memory, lim, dt, nubar_s)
     for i in range(4):
         scaler.memory[i] = nubar_s[i]

@@ -31,6 +31,7 @@ from velscale.scaling._kernels import (
     apply_law,
     axis_status,
     dt_ok,
+    registers_packed,
     status,
     unpack_limits,
     valid,
@@ -86,25 +87,6 @@ def _registers(lim):
         lim.group,
         lim.g_nu_max,
         lim.g_a_max,
-    )
-
-
-@_kernel
-def _registers_packed(p):
-    """`_registers(unpack_limits(p))` read straight from `ScalingLimits.packed` (no views)."""
-    return KernelLimits(
-        (p[0, 0], p[0, 1], p[0, 2], p[0, 3]),
-        (p[1, 0], p[1, 1], p[1, 2], p[1, 3]),
-        (p[2, 0], p[2, 1], p[2, 2], p[2, 3]),
-        (p[3, 0], p[3, 1], p[3, 2], p[3, 3]),
-        (p[4, 0], p[4, 1], p[4, 2], p[4, 3]),
-        (p[5, 0], p[5, 1], p[5, 2], p[5, 3]),
-        (p[6, 0], p[6, 1], p[6, 2], p[6, 3]),
-        p[7, 0],
-        p[7, 1] != 0.0,
-        (p[8, 0], p[8, 1], p[8, 2], p[8, 3]),  # values, not views (a view costs a reference count)
-        (p[9, 0], p[9, 1], p[9, 2], p[9, 3]),
-        (p[10, 0], p[10, 1], p[10, 2], p[10, 3]),
     )
 
 
@@ -189,7 +171,7 @@ _row_user, _step_user, _run_user = _bodies(_call_row)
 @njit
 def law_row(code, checks, c, prev, packed, dt, out):
     """`_row` for a built-in law, limits as `ScalingLimits.packed` (the cheapest call from Python)."""
-    return _row(code, checks, c, prev, _registers_packed(packed), dt, out)
+    return _row(code, checks, c, prev, registers_packed(packed), dt, out)
 
 
 @njit
@@ -292,7 +274,7 @@ def check_row(checks, c, prev, packed, dt):
 def scaler_step(code, packed, state, c, t, hold, out):
     """`_step` from Python for a built-in law: `packed` is `ScalingLimits.packed`, `state` the
     block's vector [t_prev, ν̄_s(t_prev)]."""
-    return _step(code, _registers_packed(packed), _memory(state), c, t, hold, out)
+    return _step(code, registers_packed(packed), _memory(state), c, t, hold, out)
 
 
 @njit
@@ -311,7 +293,7 @@ def scaler_step_with(row, packed, state, c, t, hold, out):
 @njit
 def scaler_run(code, packed, state, c, t, hold, out, diag, st, dt):
     """`scaler_step` over a time-major sequence (see `_bodies`)."""
-    lim = _registers_packed(packed)
+    lim = registers_packed(packed)
     return _run(code, lim, _memory(state), c, t, hold, out, diag, st, dt)
 
 
@@ -365,7 +347,7 @@ def scaler_fast(ws, c, t, out):
     if n != int(ws[WS_AXES]) or out.shape[0] != n:
         return BAD_LENGTH, 1.0, 1.0, 0, 0, 0.0
     packed = ws[end : end + int(ws[WS_ROWS]) * n].reshape((int(ws[WS_ROWS]), n))
-    lim = _registers_packed(packed)
+    lim = registers_packed(packed)
     return _step(int(ws[WS_CODE]), lim, _memory(ws[WS_HEADER:end]), c, t, ws[WS_HOLD] != 0.0, out)
 
 

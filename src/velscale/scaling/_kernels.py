@@ -94,6 +94,26 @@ def unpack_limits(p):
     )
 
 
+@_kernel
+def registers_packed(p):
+    """`unpack_limits` of 4-axis limits with 4-tuples of values for the rows (no views: a view costs
+    a reference count); what the per-sample callers take (the block's step, the compiled cascade)."""
+    return KernelLimits(
+        (p[0, 0], p[0, 1], p[0, 2], p[0, 3]),
+        (p[1, 0], p[1, 1], p[1, 2], p[1, 3]),
+        (p[2, 0], p[2, 1], p[2, 2], p[2, 3]),
+        (p[3, 0], p[3, 1], p[3, 2], p[3, 3]),
+        (p[4, 0], p[4, 1], p[4, 2], p[4, 3]),
+        (p[5, 0], p[5, 1], p[5, 2], p[5, 3]),
+        (p[6, 0], p[6, 1], p[6, 2], p[6, 3]),
+        p[7, 0],
+        p[7, 1] != 0.0,
+        (p[8, 0], p[8, 1], p[8, 2], p[8, 3]),  # values, not views (a view costs a reference count)
+        (p[9, 0], p[9, 1], p[9, 2], p[9, 3]),
+        (p[10, 0], p[10, 1], p[10, 2], p[10, 3]),
+    )
+
+
 # --------------------------------------------------------------------------------------------------
 # the laws
 # --------------------------------------------------------------------------------------------------
