@@ -371,6 +371,45 @@ def fast_step() -> Any:
     return fast
 
 
+#: Set to any non-empty value to keep `VelocityScaler.step` on its Numba call path (`c_step`).
+NO_C_STEP_ENV = "VELSCALE_NO_C_STEP"
+
+_C_STEP: Any = ...  # `c_step`'s answer, once resolved
+
+
+def c_step() -> Any:
+    """The C call path of the block's lean step (`velscale.scaling._cstep.step`, bound to the
+    ``@cfunc`` `velscale.scaling._ckernel.step_kernel`), or None: without the JIT, when the optional
+    extension was not built (no C compiler at install), or with ``VELSCALE_NO_C_STEP`` set (read
+    once, at the first block). The block then uses `fast_step` (same results, bit for bit)."""
+    global _C_STEP
+    if _C_STEP is ...:
+        _C_STEP = _load_c_step()
+    return _C_STEP
+
+
+def _load_c_step() -> Any:
+    import os
+
+    if os.environ.get(NO_C_STEP_ENV) or fast_step() is None:
+        return None
+    try:
+        from velscale.scaling import _cstep  # type: ignore[attr-defined]
+    except ImportError:  # built without a compiler: optional
+        return None
+    if getattr(_cstep, "ABI", None) != C_STEP_ABI:  # a stale build of another version
+        return None
+    from velscale.scaling._ckernel import step_kernel
+    from velscale.scaling.step import ScalingStep
+
+    _cstep.bind(step_kernel.address, ScalingStep)
+    return _cstep.step
+
+
+#: The interface version of `velscale.scaling._cstep` this module expects (its ``ABI``).
+C_STEP_ABI = 1
+
+
 # These kernels call those of `velscale.scaling._kernels`: keep their on-disk cache in step with
 # that file (see `velscale._jit.refresh_stale_cache`).
 refresh_stale_cache(

@@ -117,6 +117,7 @@ class VelocityScaler:
     """
 
     __slots__ = (
+        "_cstep",
         "_fast",
         "_faults",
         "_fresh",
@@ -152,7 +153,7 @@ class VelocityScaler:
                 f"the limits have {self._limits.n} ({', '.join(self._limits.axes)}): use a "
                 "built-in law"
             )
-        self._ws = self._fast = None  # the lean call of a built-in law: made below (`_packed`)
+        self._ws = self._fast = self._cstep = None  # the lean call of a built-in law: made below (`_packed`)
         if law.block is None:
             self._row = law.kernel_arg  # what the compiled step takes for this law
             builtin = law.code is not None
@@ -173,6 +174,7 @@ class VelocityScaler:
         self._state = np.zeros(1 + n if law.block is None else law.state_size)
         if law.block is None and law.code is not None and n == 4:  # the lean call: 4 axes
             self._fast = E.fast_step()
+            self._cstep = E.c_step()  # its C call path, when built (`velscale.scaling._cstep`)
             self._packed = self._packed  # makes the workspace; `_state` becomes a view of it
         self._timeout = None if timeout is None else _timeout(timeout)
         self._faults = 0
@@ -376,6 +378,15 @@ class VelocityScaler:
         velscale.errors.ValidationError
             Invalid sample with ``on_invalid="raise"``; the state is unchanged.
         """
+        cstep = self._cstep
+        if cstep is not None:  # the C call of the same compiled step (`E.c_step`); None: not taken
+            r = cstep(self._ws, nubar_c, t, self._faults)
+            if r.__class__ is ScalingStep:
+                if self._timeout is not None:  # only a block that can time out keeps commands
+                    self._fresh = (t, nubar_c.copy())
+                return r
+            if r is not None:  # an invalid sample: (status, out, dt)
+                return self._invalid(r[0], t, nubar_c, r[1], r[2], False)
         fast = self._fast
         if fast is not None and type(nubar_c) is _ndarray and type(t) not in _BOOLS:
             out = _empty(self._n)

@@ -1,0 +1,48 @@
+"""The block's lean step as a C callable: `scaler_fast` behind a Numba ``@cfunc`` on raw pointers.
+
+`velscale.scaling._cstep` (a small CPython extension) calls it through its address, so that one
+`VelocityScaler.step` costs one C call instead of a Numba dispatch (issue 8, the step target). The
+body wraps the pointers as arrays and calls the same compiled `velscale.scaling._entries.scaler_fast`
+the Numba path calls: the law's maths stays in one place and the results are the same bits.
+
+Imported only when a block makes its lean call (`velscale.scaling.scaler`); compiled once and cached
+on disk like every kernel (`velscale._jit`).
+"""
+
+from __future__ import annotations
+
+from numba import carray, cfunc, types
+
+from velscale._jit import refresh_stale_cache
+from velscale.scaling._entries import WS_AXES, WS_HEADER, WS_ROWS, WS_STATE, scaler_fast
+
+#: Slots of the scalar output of `step_kernel`: s_v, s_a, amp_mask, rate_mask, dt, and a flag set to
+#: 1.0 when the body ran to its end (a Numba error inside a cfunc is only printed, never raised: the
+#: caller then takes the Numba path, which raises it).
+SC_SV, SC_SA, SC_AMP, SC_RATE, SC_DT, SC_DONE, SC_SIZE = 0, 1, 2, 3, 4, 5, 6
+
+_P = types.CPointer(types.float64)
+
+
+@cfunc(types.int64(_P, _P, types.float64, _P, _P), cache=True, nopython=True)
+def step_kernel(ws, c, t, out, scalars):  # pragma: no cover - compiled, called from C
+    """``scaler_fast(ws, c, t, out)`` on pointers: the status; s_v, s_a, masks, dt in `scalars`.
+
+    `ws` is a block's workspace (`velscale.scaling._entries.workspace`), `c` and `out` n-vectors
+    with n = ``ws[WS_AXES]`` (the caller checks the command's length against it).
+    """
+    head = carray(ws, WS_HEADER)
+    n = int(head[WS_AXES])
+    size = WS_HEADER + int(head[WS_STATE]) + int(head[WS_ROWS]) * n
+    st, s_v, s_a, amp, rate, dt = scaler_fast(carray(ws, size), carray(c, n), t, carray(out, n))
+    res = carray(scalars, SC_SIZE)
+    res[SC_SV] = s_v
+    res[SC_SA] = s_a
+    res[SC_AMP] = amp
+    res[SC_RATE] = rate
+    res[SC_DT] = dt
+    res[SC_DONE] = 1.0
+    return st
+
+
+refresh_stale_cache([step_kernel], ("velscale.scaling._entries", "velscale.scaling._kernels", "velscale._jit"))
