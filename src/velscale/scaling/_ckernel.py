@@ -24,7 +24,7 @@ SC_SV, SC_SA, SC_AMP, SC_RATE, SC_DT, SC_DONE, SC_SIZE = 0, 1, 2, 3, 4, 5, 6
 _P = types.CPointer(types.float64)
 
 
-@cfunc(types.int64(_P, _P, types.float64, _P, _P), cache=True, nopython=True)
+@cfunc(types.int64(_P, _P, types.float64, _P, _P), cache=True)
 def step_kernel(ws, c, t, out, scalars):  # pragma: no cover - compiled, called from C
     """``scaler_fast(ws, c, t, out)`` on pointers: the status; s_v, s_a, masks, dt in `scalars`.
 
@@ -45,4 +45,6 @@ def step_kernel(ws, c, t, out, scalars):  # pragma: no cover - compiled, called 
     return st
 
 
-refresh_stale_cache([step_kernel], ("velscale.scaling._entries", "velscale.scaling._kernels", "velscale._jit"))
+refresh_stale_cache(
+    [step_kernel], ("velscale.scaling._entries", "velscale.scaling._kernels", "velscale._jit")
+)

@@ -389,12 +389,13 @@ def c_step() -> Any:
 
 
 def _load_c_step() -> Any:
+    import importlib
     import os
 
     if os.environ.get(NO_C_STEP_ENV) or fast_step() is None:
         return None
     try:
-        from velscale.scaling import _cstep  # type: ignore[attr-defined]
+        _cstep = importlib.import_module("velscale.scaling._cstep")
     except ImportError:  # built without a compiler: optional
         return None
     if getattr(_cstep, "ABI", None) != C_STEP_ABI:  # a stale build of another version

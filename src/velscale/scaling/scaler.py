@@ -153,7 +153,7 @@ class VelocityScaler:
                 f"the limits have {self._limits.n} ({', '.join(self._limits.axes)}): use a "
                 "built-in law"
             )
-        self._ws = self._fast = self._cstep = None  # the lean call of a built-in law: made below (`_packed`)
+        self._ws = self._fast = self._cstep = None  # the lean call of a built-in law: made below
         if law.block is None:
             self._row = law.kernel_arg  # what the compiled step takes for this law
             builtin = law.code is not None
