@@ -25,15 +25,14 @@ from velscale.scaling._axes import (
     expand,
     reduced,
 )
+from velscale.scaling._scaler_general import GeneralSteps
 from velscale.scaling.laws import check_limits, mask_dtype
-from velscale.scaling.limits import AXES, RATE_UNITS, ScalingLimits, dt_message, real_array
+from velscale.scaling.limits import AXES, RATE_UNITS, ScalingLimits, real_array
 from velscale.scaling.registry import get_law
 from velscale.scaling.step import ScalingStep
 
 __all__ = ["VelocityScaler"]
 
-_F64 = np.dtype(np.float64)
-_F64_SCALAR = np.float64
 _ndarray = np.ndarray
 _BOOLS = (bool, np.bool_)  # Numba's dispatch would read them as 0.0 and 1.0: `step` refuses them
 _empty = np.empty  # module globals: one lookup each on the 1 kHz path
@@ -48,7 +47,7 @@ def _timeout(value: Any) -> float:
     return v
 
 
-class VelocityScaler:
+class VelocityScaler(GeneralSteps):
     """The stateful velocity-scaling block of the paper's Fig. 2.
 
     Parameters
@@ -119,8 +118,6 @@ class VelocityScaler:
     __slots__ = (
         "_cstep",
         "_fast",
-        "_faults",
-        "_fresh",
         "_hold",
         "_law",
         "_limit_arg",
@@ -402,119 +399,6 @@ class VelocityScaler:
                 return self._step_general(t, nubar_c)
             return self._invalid(st, t, nubar_c, out, dt, False)
         return self._step_block(t, nubar_c)
-
-    def _step_block(self, t: Any, nubar_c: Any) -> ScalingStep:
-        """`step` of a law with its own block entries or a user's row kernel (or without the JIT):
-        a float64 n-vector and a float go straight to the law's compiled step."""
-        if (
-            type(nubar_c) is _ndarray
-            and (type(t) is float or type(t) is _F64_SCALAR)
-            and nubar_c.shape == (self._n,)
-            and nubar_c.dtype is _F64
-        ):
-            out = _empty(self._n)
-            st, s_v, s_a, amp, rate, dt = self._step(
-                self._row, self._packed, self._state, nubar_c, t, self._hold, out
-            )
-            if not st:
-                if self._timeout is not None:
-                    self._fresh = (t, nubar_c.copy())
-                return _new(ScalingStep, (out, s_v, s_a, amp, rate, dt, False, self._faults, False))
-            return self._invalid(st, t, nubar_c, out, dt, False)
-        return self._step_general(t, nubar_c)
-
-    def _step_general(self, t: Any, nubar_c: Any) -> ScalingStep:
-        lim = self._limits
-        if (  # named axes, n ≠ 4: a float64 n-vector and a float go straight to the compiled call
-            type(nubar_c) is _ndarray
-            and (type(t) is float or type(t) is _F64_SCALAR)
-            and nubar_c.dtype is _F64
-            and nubar_c.shape == (lim.n,)
-            and lim.custom
-        ):
-            out = _empty(lim.n)
-            st, s_v, s_a, amp, rate, dt = self._step(
-                self._row, self._packed, self._state, nubar_c, t, self._hold, out
-            )
-            if not st:
-                if self._timeout is not None:
-                    self._fresh = (t, nubar_c.copy())
-                return _new(ScalingStep, (out, s_v, s_a, amp, rate, dt, False, self._faults, False))
-            return self._invalid(st, t, nubar_c, out, dt, False)
-        six = np.shape(nubar_c)[-1:] == (6,) and not lim.custom
-        try:
-            if isinstance(t, complex | np.complexfloating | bool | np.bool_):
-                raise TypeError
-            tf = float(t)
-        except (TypeError, ValueError):
-            return self._reject(f"t = {t!r} is not a number (s)", six)
-        try:
-            arr = real_array("nubar_c", nubar_c)
-            if lim.custom:
-                if arr.shape != (lim.n,):
-                    raise ValidationError(
-                        f"nubar_c must have shape ({lim.n},) [{', '.join(lim.axes)}] (the limits' "
-                        f"axes), got {arr.shape}"
-                    )
-            elif arr.shape not in ((4,), (6,)):
-                raise ValidationError(
-                    f"nubar_c must have shape (4,) [u, p, q, r] or (6,) [u, v, w, p, q, r], "
-                    f"got {arr.shape}"
-                )
-            c, six = reduced("nubar_c", arr, vw="poison", limits=lim)
-        except ValidationError as exc:
-            return self._reject(str(exc), six)
-        c = np.ascontiguousarray(c)
-        out = np.empty(self._n)
-        st, s_v, s_a, amp, rate, dt = self._step(
-            self._row, self._packed, self._state, c, tf, self._hold, out
-        )
-        if st:
-            return self._invalid(st, tf, nubar_c, out, dt, six)
-        if self._timeout is not None:
-            self._fresh = (tf, c.copy())
-        return ScalingStep(expand(out, six), s_v, s_a, amp, rate, dt, False, self._faults)
-
-    def _message(
-        self, status: int, t: float, arr: Any, dt: float, six: bool, t_prev: float | None = None
-    ) -> str:
-        t = float(t)
-        t_prev = float(self._state[0]) if t_prev is None else t_prev
-        if status == K.BAD_TIME:
-            if not np.isfinite(t):
-                return f"t = {t!r} must be finite (s)"
-            return (
-                f"t = {t!r} must be later than the previous sample t = {t_prev!r} "
-                f"(time must increase; dt = {dt!r} s)"
-            )
-        if status == K.BAD_DT:
-            block = self._law.block
-            if block is None:
-                lim = self._limits
-                rule = dt_message("dt = t - t_prev", dt, lim.rate_floors, lim.units)
-            else:
-                rule = block.dt_message("dt = t - t_prev", dt, self._limits)
-            return f"t = {t!r} (previous sample t = {t_prev!r}): {rule}"
-        # a bad v or w poisoned u: report the first non-finite entry of the 6-vector
-        axis = K.decode_status(status)[1]
-        return entry_message("nubar_c", arr, (), 4 if six else axis, six, self._limits)
-
-    def _invalid(
-        self, status: int, t: float, arr: Any, out: FloatArray, dt: float, six: bool
-    ) -> ScalingStep:
-        if not self._hold:
-            raise ValidationError(self._message(status, t, arr, dt, six))
-        self._faults += 1
-        d = float("nan") if status in (K.BAD_DT, K.BAD_TIME) else dt
-        return ScalingStep(expand(out, six), 1.0, 1.0, 0, 0, d, True, self._faults)
-
-    def _reject(self, message: str, six: bool) -> ScalingStep:
-        """A sample that cannot even be read: raise, or hold without touching the clock."""
-        if not self._hold:
-            raise ValidationError(message)
-        self._faults += 1
-        out = self._state[1 : 1 + self._n].copy()
-        return ScalingStep(expand(out, six), 1.0, 1.0, 0, 0, float("nan"), True, self._faults)
 
     def tick(self, t: float) -> ScalingStep:
         """Advance the block to time `t` without a fresh command (issue 8, stale commands).
