@@ -41,11 +41,23 @@ from velscale.scaling import (
 
 LIMITS = ScalingLimits(nu_max=[1.0, 0.5, 0.5, 0.5], a_max=[1.0, 2.0, 2.0, 2.0])
 #: LIMITS with an asymmetric box, a deceleration limit and a norm group on the angular rates
-RICH = ScalingLimits(
+RICH_ARGS: dict[str, Any] = dict(
     nu_max=LIMITS.nu_max, a_max=LIMITS.a_max, nu_min=[-0.8, -0.5, -0.4, -0.5],
     a_decel=[1.5, 2.5, 2.5, 2.5], groups=[{"axes": ["p", "q", "r"], "nu_max": 0.6, "a_max": 2.5}],
 )  # fmt: skip
+RICH = ScalingLimits(**RICH_ARGS)
 RICH_NAME = "VelocityScaler.step, method I, asym + decel + group"
+NUMBA_NAME = "VelocityScaler.step, method I, Numba call path (no C shim)"
+
+
+def step_path() -> str:
+    """Which call path `VelocityScaler.step` takes here (what the step rows time)."""
+    from velscale.scaling import _entries
+
+    if _entries.c_step() is not None:
+        return "the C extension velscale.scaling._cstep (a new record and output array per call)"
+    why = f"{_entries.NO_C_STEP_ENV} set" if os.environ.get(_entries.NO_C_STEP_ENV) else "not built"
+    return f"Numba's dispatch of scaler_fast (C extension {why}; a new record and array per call)"
 
 
 def _optional(name: str) -> Any:
@@ -77,6 +89,8 @@ def base_cases(s: dict[str, Any], other: Any) -> dict[str, Callable[[int], Any]]
     b1, b2 = other.VelocityScaler(lim, "I"), other.VelocityScaler(lim, "II")
     RESETS["base: VelocityScaler.step, method I"] = lambda: b1.reset(0.0)
     RESETS["base: VelocityScaler.step, method II"] = lambda: b2.reset(0.0)
+    b3 = other.VelocityScaler(other.ScalingLimits(**RICH_ARGS), "I")
+    RESETS["base: " + RICH_NAME] = lambda: b3.reset(0.0)
     return {
         "base: method I (scale_method_one)": lambda k: other.scale_method_one(
             c[k], prev[k], lim, dt[k]
@@ -86,6 +100,7 @@ def base_cases(s: dict[str, Any], other: Any) -> dict[str, Callable[[int], Any]]
         ),
         "base: VelocityScaler.step, method I": lambda k: b1.step(t[k], c[k]),
         "base: VelocityScaler.step, method II": lambda k: b2.step(t[k], c[k]),
+        "base: " + RICH_NAME: lambda k: b3.step(t[k], c[k]),
     }
 
 
@@ -172,6 +187,11 @@ def per_call_cases(s: dict[str, Any]) -> dict[str, Callable[[int], Any]]:
     cases["VelocityScaler.step, method II"] = lambda k: b2.step(t[k], c[k])
     RESETS["VelocityScaler.step, method I"] = lambda: b1.reset(0.0)
     RESETS["VelocityScaler.step, method II"] = lambda: b2.reset(0.0)
+    if b1._cstep is not None:  # the same block on the Numba call path (what the C shim replaces)
+        b4 = VelocityScaler(lim, "I")
+        b4._cstep = None
+        cases[NUMBA_NAME] = lambda k: b4.step(t[k], c[k])
+        RESETS[NUMBA_NAME] = lambda: b4.reset(0.0)
     # issue 8: asymmetric box, deceleration limit and one norm group (the general kernel)
     b3 = VelocityScaler(RICH, "I")
     cases[RICH_NAME] = lambda k: b3.step(t[k], c[k])
@@ -334,6 +354,7 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"timer + call overhead (empty lambda): median {np.median(empty):.3f} µs (not subtracted)\n"
     )
+    print(f"VelocityScaler.step call path: {step_path()}\n")
     print("| contender | mean µs | std µs | median µs | p99 µs | worst µs | median / method I |")
     print("|---|---:|---:|---:|---:|---:|---:|")
     for name, st in stats.items():
@@ -364,6 +385,7 @@ def main(argv: list[str] | None = None) -> int:
          med["method II closed form (scale_method_two)"] / base <= 1.2,
          f"{med['method II closed form (scale_method_two)'] / base:.2f}"),
     ]  # fmt: skip
+    notes: list[str] = []
     q = med.get("method II via quadprog (solve_qp, bounds precomputed)")
     if q is not None:
         checks.append(("step(II) ≥ 3× faster than quadprog", q / step2 >= 3.0, f"{q / step2:.1f}×"))
@@ -371,13 +393,24 @@ def main(argv: list[str] | None = None) -> int:
     if d is not None:
         checks.append(("step(II) ≥ 1.5× faster than DAQP", d / step2 >= 1.5, f"{d / step2:.1f}×"))
     rich = med[RICH_NAME] / step1  # issue 8: ≤ 1.5× the plain method-I step
-    checks.append(("step(I) asym + decel + group ≤ 1.5× step(I)", rich <= 1.5, f"{rich:.2f}×"))
+    vs_base = med.get("base: VelocityScaler.step, method I")
+    rich_note = "" if vs_base is None else f" ({med[RICH_NAME] / vs_base:.2f}× base step(I))"
+    if vs_base is not None:
+        r = med[RICH_NAME] / med["base: " + RICH_NAME]
+        checks.append((f"{RICH_NAME} ≤ 1.05× base", r <= 1.05, f"{r:.3f}×"))
+    checks.append(("step(I) asym + decel + group ≤ 1.5× step(I)", rich <= 1.5,
+                   f"{rich:.2f}×{rich_note}"))  # fmt: skip
     ruck = med.get("Ruckig velocity update + out.pass_to_input (input prepared)")
     if ruck is not None:  # issue 8
         alone = med["Ruckig velocity update (otg.update, input prepared)"]
         checks.append(("step(I) ≤ 0.9× Ruckig's velocity update + pass_to_input",
                        step1 / ruck <= 0.9, f"{step1 / ruck:.2f}× ({step1 / alone:.2f}× the "
                        "update alone)"))  # fmt: skip
+        numba = med.get(NUMBA_NAME)
+        if numba is not None:  # what the C shim buys (a reading, not a target)
+            notes.append(f"step(I) on the Numba call path (no C shim): {numba:.2f} µs, "
+                         f"{numba / ruck:.2f}× Ruckig; the C path takes {step1 / numba:.2f}× its "
+                         "time")  # fmt: skip
     if d is not None:  # issue 8: the wrapper's own cost over the solver
         w = med["method II via DAQP (scale_method_two_qp wrapper)"]
         checks.append(("scale_method_two_qp (one row) ≤ 2.5× daqp.solve", w / d <= 2.5,
@@ -411,6 +444,8 @@ def main(argv: list[str] | None = None) -> int:
     print("\n### targets\n")
     for name, ok, value in checks:
         print(f"- [{'x' if ok else ' '}] {name}: {value}")
+    for note in notes:
+        print(f"- {note}")
     return 0
 
 
