@@ -11,7 +11,10 @@ on disk like every kernel (`velscale._jit`).
 
 from __future__ import annotations
 
+from typing import Any
+
 from numba import carray, cfunc, types
+from numba.core.caching import FunctionCache
 
 from velscale._jit import refresh_stale_cache
 from velscale.scaling._entries import WS_AXES, WS_HEADER, WS_ROWS, WS_STATE, scaler_fast
@@ -24,8 +27,7 @@ SC_SV, SC_SA, SC_AMP, SC_RATE, SC_DT, SC_DONE, SC_SIZE = 0, 1, 2, 3, 4, 5, 6
 _P = types.CPointer(types.float64)
 
 
-@cfunc(types.int64(_P, _P, types.float64, _P, _P), cache=True)
-def step_kernel(ws, c, t, out, scalars):  # pragma: no cover - compiled, called from C
+def _step_kernel(ws, c, t, out, scalars):  # pragma: no cover - compiled, called from C
     """``scaler_fast(ws, c, t, out)`` on pointers: the status; s_v, s_a, masks, dt in `scalars`.
 
     `ws` is a block's workspace (`velscale.scaling._entries.workspace`), `c` and `out` n-vectors
@@ -45,6 +47,18 @@ def step_kernel(ws, c, t, out, scalars):  # pragma: no cover - compiled, called 
     return st
 
 
+class _CacheOf:
+    """The on-disk cache of `_step_kernel` before it is compiled, for `refresh_stale_cache`."""
+
+    def __init__(self, func: Any) -> None:
+        self._cache = FunctionCache(func)
+
+
+# A cfunc is compiled (or loaded from its cache) when it is made, and its machine code contains
+# `scaler_fast` and the kernels of `_kernels`, which Numba's cache does not track: flush a stale
+# cache first (`velscale._jit.refresh_stale_cache`), then compile.
 refresh_stale_cache(
-    [step_kernel], ("velscale.scaling._entries", "velscale.scaling._kernels", "velscale._jit")
+    [_CacheOf(_step_kernel)],
+    ("velscale.scaling._entries", "velscale.scaling._kernels", "velscale._jit"),
 )
+step_kernel = cfunc(types.int64(_P, _P, types.float64, _P, _P), cache=True)(_step_kernel)
