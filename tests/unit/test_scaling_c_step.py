@@ -231,3 +231,24 @@ def test_without_the_extension_the_block_takes_the_numba_path(
         assert _record(switched_off.step(0.01 * k, c * k / 10)) == _record(a)
     with pytest.raises(ValidationError, match=r"nubar_c\[1\] = nan"):
         no_ext.step(1.0, np.array([0.0, np.nan, 0.0, 0.0]))
+
+
+@pytest.mark.parametrize("copier", ["deepcopy", "pickle"])
+def test_a_copied_block_keeps_its_state_in_its_workspace(copier: str) -> None:
+    """The state is a view of the lean call's workspace; a copy must keep it one (a deep copy
+    used to split them, so that `reset` no longer reached the step)."""
+    import copy
+    import pickle
+
+    block = VelocityScaler(PLAIN, "I")
+    block.step(0.5, np.array([2.0, 0.5, 0.0, 0.0]))
+    twin = copy.deepcopy(block) if copier == "deepcopy" else pickle.loads(pickle.dumps(block))
+    assert twin._ws is not block._ws
+    twin.reset(0.0)
+    assert twin.step(0.1, np.array([2.0, 0.5, 0.0, 0.0])).dt == 0.1
+    assert block.t == 0.5
+    assert block.step(0.6, np.array([2.0, 0.5, 0.0, 0.0])).dt == pytest.approx(0.1)
+    jerk = VelocityScaler(ScalingLimits(PLAIN.nu_max, PLAIN.a_max, j_max=10.0), "I-jerk")
+    jerk.step(0.5, np.array([2.0, 0.5, 0.0, 0.0]))
+    other = copy.deepcopy(jerk) if copier == "deepcopy" else pickle.loads(pickle.dumps(jerk))
+    np.testing.assert_array_equal(other.rate_s, jerk.rate_s)

@@ -271,6 +271,13 @@ class VelocityScaler(GeneralSteps):
         """Invalid samples held since the last reset (always 0 with ``on_invalid="raise"``)."""
         return self._faults
 
+    def __setstate__(self, state: Any) -> None:
+        """`copy.deepcopy` and `pickle`: the slots, then `_state` a view of the workspace again."""
+        for name, value in state[1].items():
+            object.__setattr__(self, name, value)
+        if self._ws is not None:  # copied apart from the workspace it was a view of (`_packed`)
+            self._state = self._ws[E.WS_HEADER : E.WS_HEADER + self._state.shape[0]]
+
     def __repr__(self) -> str:
         rate = self.rate_s
         extra = "" if rate is None else f", rate_s={rate.tolist()}"
