@@ -1,10 +1,11 @@
 """`VelocityScaler`, the stateful scaling block that sits between the kinematic and dynamic loops.
 
 It keeps the previous output ν̄_s(t − τ_s) (and, for "I-jerk", the previous rate a_s: the law's memory
-record, `velscale.scaling.registry.Law.memory_fields`) and the time of the previous sample, takes *absolute* time
-and derives τ_s = t − t_prev itself (eq. 13, Remark 3), so a jittery or varying sampling interval
-needs no special handling. The law is the same compiled kernel the pure functions call; the
-validation of a sample (finite command, increasing time) is folded into that call.
+record, `velscale.scaling.registry.Law.memory_fields`) and the time of the previous sample, takes
+*absolute* time and derives τ_s = t − t_prev itself (eq. 13, Remark 3), so a jittery or varying
+sampling interval needs no special handling. The law is the same compiled kernel the pure functions
+call, with the validation of a sample folded in; for a built-in law on 4 axes a C call when the
+extension `velscale.scaling._cstep` was built (`_entries.c_step`; same bits as Numba's dispatch).
 """
 
 from __future__ import annotations
