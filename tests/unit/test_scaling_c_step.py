@@ -252,3 +252,18 @@ def test_a_copied_block_keeps_its_state_in_its_workspace(copier: str) -> None:
     jerk.step(0.5, np.array([2.0, 0.5, 0.0, 0.0]))
     other = copy.deepcopy(jerk) if copier == "deepcopy" else pickle.loads(pickle.dumps(jerk))
     np.testing.assert_array_equal(other.rate_s, jerk.rate_s)
+
+
+@needs_c
+def test_bind_refuses_a_record_of_another_shape() -> None:
+    from typing import NamedTuple
+
+    class Short(NamedTuple):
+        nu_s: object
+        s_v: object
+
+    with pytest.raises(TypeError, match="9 fields"):
+        _cstep.bind(1, Short)
+    with pytest.raises(TypeError, match="tuple subclass"):
+        _cstep.bind(1, dict)
+    assert type(VelocityScaler(PLAIN, "I").step(0.01, np.zeros(4))) is ScalingStep  # still bound

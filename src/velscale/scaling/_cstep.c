@@ -30,6 +30,7 @@
 #define BAD_LENGTH 15
 #define MAX_AXES 64
 #define ABI 1
+#define RECORD_FIELDS 9 /* the fields of ScalingStep, in the order step fills them */
 
 typedef int64_t (*step_kernel_t)(double *ws, double *c, double t, double *out, double *scalars);
 
@@ -52,6 +53,17 @@ cstep_bind(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     PyObject *rec = args[1];
     if (!PyType_Check(rec) || !PyType_IsSubtype((PyTypeObject *)rec, &PyTuple_Type)) {
         PyErr_SetString(PyExc_TypeError, "bind: record must be a tuple subclass (ScalingStep)");
+        return NULL;
+    }
+    PyObject *fields = PyObject_GetAttrString(rec, "_fields");
+    Py_ssize_t count = fields == NULL ? -1 : PyObject_Length(fields);
+    Py_XDECREF(fields);
+    if (count != RECORD_FIELDS) {
+        PyErr_Clear();
+        PyErr_Format(PyExc_TypeError,
+                     "bind: record must be ScalingStep with %d fields (nu_s, s_v, s_a, amp_mask, "
+                     "rate_mask, dt, held, faults, timed_out), got %zd",
+                     RECORD_FIELDS, count);
         return NULL;
     }
     Py_INCREF(rec);
@@ -114,7 +126,7 @@ cstep_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     }
     if (st != 0) /* an invalid sample: (status, out, dt) for the caller's message or hold */
         return Py_BuildValue("(LNd)", (long long)st, out, sc[SC_DT]);
-    PyObject *rec = record->tp_alloc(record, 9);
+    PyObject *rec = record->tp_alloc(record, RECORD_FIELDS);
     PyObject *s_v = PyFloat_FromDouble(sc[SC_SV]);
     PyObject *s_a = PyFloat_FromDouble(sc[SC_SA]);
     PyObject *amp = PyLong_FromLongLong((long long)sc[SC_AMP]);
@@ -157,6 +169,7 @@ static PyMethodDef cstep_methods[] = {
 static struct PyModuleDef cstep_module = {
     PyModuleDef_HEAD_INIT, "velscale.scaling._cstep",
     "The C call path of VelocityScaler.step (see velscale.scaling.scaler).", -1, cstep_methods,
+    NULL, NULL, NULL, NULL,
 };
 
 PyMODINIT_FUNC
