@@ -243,7 +243,10 @@ def test_a_copied_block_keeps_its_state_in_its_workspace(copier: str) -> None:
     block = VelocityScaler(PLAIN, "I")
     block.step(0.5, np.array([2.0, 0.5, 0.0, 0.0]))
     twin = copy.deepcopy(block) if copier == "deepcopy" else pickle.loads(pickle.dumps(block))
-    assert twin._ws is not block._ws
+    assert twin._state is not block._state
+    if block._ws is not None:  # the lean call's workspace (none without the JIT)
+        assert twin._ws is not block._ws
+        assert np.shares_memory(twin._state, twin._ws)
     twin.reset(0.0)
     assert twin.step(0.1, np.array([2.0, 0.5, 0.0, 0.0])).dt == 0.1
     assert block.t == 0.5
