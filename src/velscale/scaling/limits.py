@@ -1,13 +1,15 @@
-"""The limits of the scaling block: amplitude ν_im (eq. 9) and rate a_im (eq. 10) per reduced axis.
+"""The limits of the scaling block: amplitude ν_im (eq. 9) and rate a_im (eq. 10) per axis.
 
-Also the wording of the one rule every sampling interval must satisfy (`dt_message`; the compiled rule
-is `velscale.scaling._kernels.dt_ok`) and `real_array`, which rejects bools, complex numbers and
-strings before a float conversion would accept them silently.
+`ScalingLimits` is the validated, frozen record every law and block reads; `limits_from_mapping` is
+the one reader of a limits table (CLI, scenario TOML, limits file). The pieces it is built of live
+beside it and are re-exported here: the axis names and units (`velscale.scaling._names`), the checks
+of real numbers, limit vectors and the sampling interval (`velscale.scaling._checks`: `real_array`,
+`dt_message`, the one wording of the interval rule) and the norm groups
+(`velscale.scaling._groups.NormGroup`).
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -16,199 +18,62 @@ from numpy.typing import ArrayLike
 
 from velscale._validate import FloatArray
 from velscale.errors import ValidationError
-from velscale.scaling._kernels import TINY, KernelLimits
+from velscale.scaling._checks import (
+    TINY,
+    check_dt,
+    dt_error,
+    dt_message,
+    limit_vector,
+    real_array,
+    vector,
+)
+from velscale.scaling._groups import NormGroup, bind_groups
+from velscale.scaling._kernels import BALL_RTOL, KernelLimits
+from velscale.scaling._names import (
+    AXES,
+    JERK_UNITS,
+    MAX_AXES,
+    RATE_UNITS,
+    VELOCITY_UNITS,
+    axes_units,
+    derived_unit,
+)
 
 __all__ = [
     "AXES",
+    "BALL_RTOL",
     "JERK_UNITS",
+    "LIMIT_KEYS",
+    "MAX_AXES",
     "RATE_UNITS",
     "TINY",
     "VELOCITY_UNITS",
     "NormGroup",
     "ScalingLimits",
+    "check_dt",
+    "derived_unit",
+    "dt_error",
     "dt_message",
     "limits_from_mapping",
+    "real_array",
 ]
 
-#: Names of the reduced axes ν̄ = [u, p, q, r] (paper eq. 6-8), in kernel order.
-AXES = ("u", "p", "q", "r")
-#: Units of ν̄ and of its rate, per reduced axis.
-VELOCITY_UNITS = ("m/s", "rad/s", "rad/s", "rad/s")
-RATE_UNITS = ("m/s^2", "rad/s^2", "rad/s^2", "rad/s^2")
-JERK_UNITS = ("m/s^3", "rad/s^3", "rad/s^3", "rad/s^3")
 
-
-#: Velocity units of the paper's axis names (a custom axis set without `units` uses them for these
-#: names, "" (unnamed) for any other name).
-_KNOWN_UNITS = {"u": "m/s", "v": "m/s", "w": "m/s", "p": "rad/s", "q": "rad/s", "r": "rad/s"}
-#: The most axes a command may have (the masks are 64-bit integers, bit i = axis i).
-MAX_AXES = 63
-
-
-def derived_unit(unit: str, power: int) -> str:
-    """The unit of the `power`-th time derivative's limit: "m/s" → "m/s^2" (power 2), "rad/s^3"
-    (power 3); a unit not ending in "/s" gets "/s" (power 2) or "/s^2" (power 3) appended; "" stays."""
-    if not unit:
-        return ""
-    if unit.endswith("/s"):
-        return f"{unit}^{power}"
-    return f"{unit}/s" if power == 2 else f"{unit}/s^{power - 1}"
-
-
-@dataclass(frozen=True, slots=True, eq=False, init=False)
-class NormGroup:
-    """A Euclidean-norm limit on a set of axes (issue 8 item 4): ‖ν_g‖ ≤ nu_max, ‖Δν_g‖ ≤ a_max τ_s.
-
-    The amplitude ball keeps a diagonal command from running √n over a per-axis limit (e.g. PX4's
-    horizontal speed, a ball on the angular rates); the rate ball bounds the norm of the change per
-    sample, ‖ν_g(t) − ν_g(t − τ_s)‖ ≤ a_max τ_s (the ball form of eq. 12-13). Not in the paper.
-
-    Parameters
-    ----------
-    axes : sequence of str or int
-        The axes of the group, by name (as in `ScalingLimits.axes`) or index; at least 2, distinct.
-    nu_max : float
-        Radius of the amplitude ball, > 0 (the units of the axes).
-    a_max : float
-        Radius of the rate ball per second, > 0 (their rate units).
-
-    Attributes
-    ----------
-    index : tuple of int
-        The axes' indices, resolved by the `ScalingLimits` the group is bound to (empty before).
-
-    Raises
-    ------
-    velscale.errors.ValidationError
-        Fewer than 2 axes, a repeated axis, an axis that is neither a str nor an int, or a radius
-        that is not finite and > 0; `ScalingLimits` prefixes ``groups[k].`` and checks the names.
-    """
-
-    axes: tuple[str | int, ...]
-    nu_max: float
-    a_max: float
-    index: tuple[int, ...]
-
-    def __init__(self, axes: Any, nu_max: Any, a_max: Any, *, index: tuple[int, ...] = ()) -> None:
-        if isinstance(axes, str | bytes) or not hasattr(axes, "__iter__"):
-            raise ValidationError(
-                f"axes = {axes!r} must be a sequence of axis names or indices (>= 2 axes)"
-            )
-        names = tuple(axes)
-        for i, a in enumerate(names):
-            ok = isinstance(a, str) or (
-                isinstance(a, int | np.integer) and not isinstance(a, bool | np.bool_)
-            )
-            if not ok:
-                raise ValidationError(
-                    f"axes[{i}] = {a!r} must be an axis name (str) or index (int)"
-                )
-        names = tuple(a if isinstance(a, str) else int(a) for a in names)
-        if len(names) < 2:
-            raise ValidationError(
-                f"axes = {list(names)!r} must name >= 2 axes (a single axis is its box limit)"
-            )
-        for i, a in enumerate(names):
-            if a in names[:i]:
-                raise ValidationError(f"axes[{i}] = {a!r} is repeated (axes = {list(names)!r})")
-        for key, value in (("nu_max", nu_max), ("a_max", a_max)):
-            v = real_array(key, value, "")
-            if v.ndim != 0:
-                raise ValidationError(f"{key} = {value!r} must be a scalar, got shape {v.shape}")
-            f = float(v)
-            if not (math.isfinite(f) and f > 0.0):
-                raise ValidationError(f"{key} = {f!r} must be finite and > 0")
-            if f < TINY:
-                raise ValidationError(f"{key} = {f!r} must be >= {TINY!r}, a normal float")
-            object.__setattr__(self, key, f)
-        object.__setattr__(self, "axes", names)
-        object.__setattr__(self, "index", tuple(int(i) for i in index))
-
-    def __eq__(self, other: object) -> bool:
-        if not isinstance(other, NormGroup):
-            return NotImplemented
-        return (self.axes, self.nu_max, self.a_max, self.index) == (
-            other.axes,
-            other.nu_max,
-            other.a_max,
-            other.index,
-        )
-
-    def __hash__(self) -> int:
-        return hash((self.axes, self.nu_max, self.a_max, self.index))
-
-    def __repr__(self) -> str:
-        return f"NormGroup(axes={self.axes!r}, nu_max={self.nu_max!r}, a_max={self.a_max!r})"
-
-
-def _group(k: int, value: Any, axes: tuple[str, ...], units: tuple[str, ...]) -> NormGroup:
-    """`value` (a `NormGroup` or a mapping with axes, nu_max, a_max) bound to `axes`: its index
-    resolved; messages prefixed ``groups[k].`` and naming the axes and units."""
-    where = f"groups[{k}]"
-    if isinstance(value, NormGroup):
-        g = value
-        if not g.index and not all(isinstance(a, str | int) for a in g.axes):
-            raise ValidationError(f"{where}.axes = {g.axes!r} must be axis names or indices")
-    elif hasattr(value, "keys"):
-        unknown = [key for key in value if key not in ("axes", "nu_max", "a_max")]
-        if unknown:
-            raise ValidationError(
-                f"{where}.{unknown[0]}: unknown key (allowed: axes, nu_max, a_max)"
-            )
-        for key in ("axes", "nu_max", "a_max"):
-            if key not in value:
-                raise ValidationError(
-                    f"{where}.{key} is missing (a group needs axes, nu_max, a_max)"
-                )
-        try:
-            g = NormGroup(value["axes"], value["nu_max"], value["a_max"])
-        except ValidationError as exc:
-            raise ValidationError(
-                f"{where}.{exc}{_radius_units(exc, value, axes, units)}"
-            ) from None
-    else:
-        raise ValidationError(
-            f"{where} = {value!r} must be a NormGroup or a table with axes, nu_max, a_max"
-        )
-    index = []
-    for i, a in enumerate(g.axes):
-        if isinstance(a, str):
-            if a not in axes:
-                raise ValidationError(
-                    f"{where}.axes[{i}] = {a!r} is not an axis of the limits "
-                    f"(axes: {', '.join(axes)})"
-                )
-            j = axes.index(a)
-        else:
-            if not 0 <= a < len(axes):
-                raise ValidationError(
-                    f"{where}.axes[{i}] = {a!r} is not an axis index (0 <= index < {len(axes)}; "
-                    f"axes: {', '.join(axes)})"
-                )
-            j = a
-        if j in index:
-            raise ValidationError(f"{where}.axes[{i}] = {a!r} repeats axis {axes[j]!r} (index {j})")
-        index.append(j)
-    return NormGroup(tuple(axes[j] for j in index), g.nu_max, g.a_max, index=tuple(index))
-
-
-def _radius_units(exc: Exception, value: Any, axes: tuple[str, ...], units: tuple[str, ...]) -> str:
-    """`` (vx, vy; m/s)``: the axes and units a bad group radius is in (a message's suffix)."""
-    text = str(exc)
-    power = 1 if text.startswith("nu_max") else 2 if text.startswith("a_max") else 0
-    if not power:
-        return ""
-    idx = []
-    for a in value["axes"]:
-        if isinstance(a, str) and a in axes:
-            idx.append(axes.index(a))
-        elif isinstance(a, int) and not isinstance(a, bool) and 0 <= a < len(axes):
-            idx.append(a)
-    us = ", ".join(
-        dict.fromkeys(derived_unit(units[j], power) if power > 1 else units[j] for j in idx)
-    )
-    names = ", ".join(axes[j] for j in idx)
-    return f" ({names}; {us})" if us else f" ({names})" if names else ""
+#: The rows of `ScalingLimits.packed` by name (`velscale.scaling._kernels.PACKED_ROWS`): the fields of
+#: `KernelLimits`, with a_floor and general as the one row [a_floor, general, 0, ...].
+_PACKED = (
+    "nu_max",
+    "a_max",
+    "inv_nu_max",
+    "inv_a_max",
+    "nu_min",
+    "a_decel",
+    "deadband",
+    "floor_general",
+    "group",
+    "g_nu_max",
+    "g_a_max",
+)
 
 
 @dataclass(frozen=True, slots=True, eq=False, init=False)
@@ -320,7 +185,7 @@ class ScalingLimits:
         axes: Any = None,
         units: Any = None,
     ) -> None:
-        names, vel, custom = _axes_units(axes, units)
+        names, vel, custom = axes_units(axes, units)
         n = len(names)
         # the paper's axes: messages name the unit only (as before issue 8); named axes: axis, unit
         label = (
@@ -333,17 +198,15 @@ class ScalingLimits:
         if custom:
             rate = tuple(f"{a}, {u}" if u else a for a, u in zip(names, rate, strict=True))
             jerk = tuple(f"{a}, {u}" if u else a for a, u in zip(names, jerk, strict=True))
-        nu = _limit_vector("nu_max", nu_max, label, n)
-        a = _limit_vector("a_max", a_max, rate, n)
+        nu = limit_vector("nu_max", nu_max, label, n)
+        a = limit_vector("a_max", a_max, rate, n)
         lo = (
-            -nu
-            if nu_min is None
-            else _vector("nu_min", nu_min, label, "must be finite and <= 0", n)
+            -nu if nu_min is None else vector("nu_min", nu_min, label, "must be finite and <= 0", n)
         )
-        d = a if a_decel is None else _limit_vector("a_decel", a_decel, rate, n)
+        d = a if a_decel is None else limit_vector("a_decel", a_decel, rate, n)
         db = np.zeros(n)
         if deadband is not None:
-            db = _vector("deadband", deadband, label, "must be finite and >= 0", n)
+            db = vector("deadband", deadband, label, "must be finite and >= 0", n)
         for i in range(n):
             u = label[i]
             if not lo[i] <= 0.0:
@@ -355,7 +218,7 @@ class ScalingLimits:
                 raise ValidationError(
                     f"deadband[{i}] = {float(db[i])!r} must be >= 0 and < {bound} = {wall!r} ({u})"
                 )
-        bound_groups = _groups(groups, names, vel)
+        bound_groups = bind_groups(groups, names, vel)
         general = nu_min is not None and not np.array_equal(lo, -nu)
         general |= a_decel is not None and not np.array_equal(d, a)
         general |= bool(db.any()) or bool(bound_groups) or n != 4
@@ -372,15 +235,9 @@ class ScalingLimits:
             np.stack([nu, a, 1.0 / nu, 1.0 / a, lo, d, db, extra, g_id, g_nu, g_a])
         )
         packed.setflags(write=False)  # rows: `velscale.scaling._kernels.PACKED_ROWS`
-        arrays = dict(zip(KernelLimits._fields[:7], packed[:7], strict=True))
-        kernel = KernelLimits(
-            **arrays,
-            a_floor=floor,
-            general=general,
-            group=packed[8],
-            g_nu_max=packed[9],
-            g_a_max=packed[10],
-        )
+        rows = dict(zip(_PACKED, packed, strict=True))  # views of the rows, by name
+        del rows["floor_general"]
+        kernel = KernelLimits(**rows, a_floor=floor, general=general)
         for name in ("nu_max", "a_max", "nu_min", "a_decel", "deadband"):
             object.__setattr__(self, name, getattr(kernel, name))
         object.__setattr__(self, "groups", bound_groups)
@@ -392,7 +249,7 @@ class ScalingLimits:
         jerk_rows = None
         if j_max is not None:
             jerk_rows = np.ascontiguousarray(
-                np.stack([nu, a, _limit_vector("j_max", j_max, jerk, n)])
+                np.stack([nu, a, limit_vector("j_max", j_max, jerk, n)])
             )
             jerk_rows.setflags(write=False)
         object.__setattr__(self, "j_max", None if jerk_rows is None else jerk_rows[2])
@@ -412,7 +269,7 @@ class ScalingLimits:
     def rate_floors(self) -> FloatArray:
         """min(a_max, a_decel, its group's a_max) per axis: the rates the interval rule
         (`dt_message`) applies to."""
-        return np.minimum(np.minimum(self.a_max, self.a_decel), self.packed[10])
+        return np.minimum(np.minimum(self.a_max, self.a_decel), self.kernel.g_a_max)
 
     def rate_bound(self, dt: Any) -> FloatArray:
         """ν̃ = a_m dt, the largest admissible change over one interval (eq. 13).
@@ -461,178 +318,9 @@ class ScalingLimits:
         return text + ")"
 
 
-#: Relative tolerance of an amplitude ball for a previous output or an initial state (a norm is
-#: exact to a few ulp only, so an output on the ball may exceed the radius by round-off).
-BALL_RTOL = 1e-12
-
-
-def _axes_units(axes: Any, units: Any) -> tuple[tuple[str, ...], tuple[str, ...], bool]:
-    """(names, velocity units, custom): the paper's [u, p, q, r] for ``axes=None``."""
-    if axes is None:
-        if units is not None and tuple(units) != VELOCITY_UNITS:
-            raise ValidationError(
-                f"units = {units!r} needs axes (the paper's axes u, p, q, r have the units "
-                f"{list(VELOCITY_UNITS)!r})"
-            )
-        return AXES, VELOCITY_UNITS, False
-    if isinstance(axes, str | bytes) or not hasattr(axes, "__iter__"):
-        raise ValidationError(f"axes = {axes!r} must be a sequence of axis names (str)")
-    names = tuple(axes)
-    if not 1 <= len(names) <= MAX_AXES:
-        raise ValidationError(f"axes has {len(names)} names; it must have 1 to {MAX_AXES}")
-    for i, a in enumerate(names):
-        if not isinstance(a, str) or not a.strip():
-            raise ValidationError(f"axes[{i}] = {a!r} must be a non-empty str (the axis name)")
-        if a in names[:i]:
-            raise ValidationError(f"axes[{i}] = {a!r} is repeated (axis names must be distinct)")
-    if units is None:
-        vel = tuple(_KNOWN_UNITS.get(a, "") for a in names)
-    else:
-        if isinstance(units, str | bytes) or not hasattr(units, "__iter__"):
-            raise ValidationError(f"units = {units!r} must be a sequence of str, one per axis")
-        vel = tuple(units)
-        if len(vel) != len(names):
-            raise ValidationError(
-                f"units has {len(vel)} entries but axes has {len(names)} "
-                f"({', '.join(names)}): one unit per axis"
-            )
-        for i, u in enumerate(vel):
-            if not isinstance(u, str):
-                raise ValidationError(f"units[{i}] = {u!r} must be a str ({names[i]})")
-    return names, vel, True
-
-
-def _groups(groups: Any, names: tuple[str, ...], units: tuple[str, ...]) -> tuple[NormGroup, ...]:
-    """The groups bound to `names`, checked disjoint; their radii's messages name the units."""
-    if groups is None:
-        return ()
-    if isinstance(groups, NormGroup) or hasattr(groups, "keys"):
-        groups = (groups,)
-    if isinstance(groups, str | bytes) or not hasattr(groups, "__iter__"):
-        raise ValidationError(f"groups = {groups!r} must be a sequence of NormGroup or tables")
-    out: list[NormGroup] = []
-    owner: dict[int, int] = {}
-    for k, value in enumerate(groups):
-        g = _group(k, value, names, units)
-        for i, j in enumerate(g.index):
-            if j in owner:
-                raise ValidationError(
-                    f"groups[{k}].axes[{i}] = {names[j]!r} is already in groups[{owner[j]}] "
-                    "(groups must be disjoint)"
-                )
-            owner[j] = k
-        out.append(g)
-    return tuple(out)
-
-
-def _limit_vector(name: str, value: Any, units: tuple[str, ...], n: int = 4) -> FloatArray:
-    """A real scalar (broadcast) or n entries, each finite and ≥ `TINY` (a subnormal limit would make
-    1/limit overflow in the kernels); a read-only float64 array."""
-    arr = _vector(name, value, units, "must be finite and > 0", n)
-    for i, v in enumerate(arr.tolist()):
-        if not v > 0.0:
-            raise ValidationError(f"{name}[{i}] = {v!r} must be finite and > 0 ({units[i]})")
-        if v < TINY:
-            raise ValidationError(
-                f"{name}[{i}] = {v!r} must be >= {TINY!r}, a normal float ({units[i]})"
-            )
-    return arr
-
-
-def _vector(name: str, value: Any, units: tuple[str, ...], rule: str, n: int = 4) -> FloatArray:
-    """A real, finite scalar (broadcast) or n entries; a read-only float64 array. `rule` is the
-    field's rule, quoted when an entry is not finite; `units` labels each entry's message."""
-    if isinstance(value, list | tuple):
-        for i, v in enumerate(value):
-            if not isinstance(v, str):
-                real_array(f"{name}[{i}]", v, units[min(i, len(units) - 1)])
-    arr = real_array(name, value, ", ".join(dict.fromkeys(units)))
-    if arr.ndim == 0:
-        arr = np.full(n, float(arr))
-    if arr.shape != (n,):
-        raise ValidationError(f"{name} must be a scalar or have length {n}, got shape {arr.shape}")
-    for i, v in enumerate(arr.tolist()):
-        if not math.isfinite(v):
-            raise ValidationError(f"{name}[{i}] = {v!r} {rule} ({units[i]})")
-    out = np.array(arr, dtype=np.float64)
-    out.setflags(write=False)
-    return out
-
-
-def real_array(name: str, value: Any, unit: str = "m/s, rad/s") -> FloatArray:
-    """`value` as a float64 array; bools, complex numbers, strings and other objects are an error.
-
-    ``np.asarray(value, dtype=float64)`` would turn True into 1.0, '0.5' into 0.5 and drop an
-    imaginary part with only a warning; an input like that is a bug in the caller, so it is rejected.
-    """
-    try:
-        raw = np.asarray(value)
-    except (TypeError, ValueError) as exc:
-        raise ValidationError(f"{name} = {value!r} is not numeric ({unit})") from exc
-    kind = raw.dtype.kind
-    if kind == "f" or kind in "iu":
-        return raw if raw.dtype == np.float64 else raw.astype(np.float64)
-    if kind not in "bc":
-        what = "a str" if kind in "US" else f"of type {raw.dtype}"
-        raise ValidationError(f"{name} = {value!r} is not numeric ({unit}): {what}, not a number")
-    what = "a bool" if kind == "b" else "complex"
-    flat = raw.reshape(-1)
-    k = int(np.argmax(flat.imag != 0)) if kind == "c" and flat.size else 0
-    idx = tuple(int(i) for i in np.unravel_index(k, raw.shape)) if raw.ndim else ()
-    label = f"{name}[{', '.join(map(str, idx))}]" if idx else name
-    v = raw[idx].item() if raw.size else value
-    raise ValidationError(f"{label} = {v!r} must be a real number, not {what} ({unit})")
-
-
-def dt_message(
-    label: str, dt: float, a_max: FloatArray, units: tuple[str, ...] | None = None
-) -> str | None:  # a_max: with a_decel; units: velocity units per axis (default the paper's)
-    """The part of the interval rule `dt` breaks, as a message naming it `label`; None when valid.
-
-    The rule (compiled: `velscale.scaling._kernels.dt_ok`): dt finite and > 0, dt itself and every
-    rate bound ν̃_i = a_im dt (eq. 13) normal floats (≥ `TINY`), so that 1/dt and 1/ν̃_i are finite.
-    """
-    if not (math.isfinite(dt) and dt > 0.0):
-        return f"{label} = {dt!r} must be finite and > 0 (s)"
-    if not dt >= TINY:
-        return f"{label} = {dt!r} must be >= {TINY!r} (s; a normal float)"
-    for i, a in enumerate(a_max.tolist()):
-        if not a * dt >= TINY:
-            return (
-                f"{label} = {dt!r} s: a_max[{i}]*dt = {a * dt!r} must be >= {TINY!r} "
-                f"({(units or VELOCITY_UNITS)[i] or 'unnamed unit'}; a normal float, the rate "
-                "bound of eq. 13)"
-            )
-    return None
-
-
-def dt_error(
-    label: str, dt: float, a_max: FloatArray, units: tuple[str, ...] | None = None
-) -> ValidationError:
-    """`dt_message` as an exception (for a `dt` known to break the rule)."""
-    return ValidationError(dt_message(label, dt, a_max, units) or f"{label} = {dt!r} is not valid")
-
-
-def check_dt(
-    dt: Any, a_max: FloatArray, label: str = "dt", units: tuple[str, ...] | None = None
-) -> FloatArray:
-    """`dt` (scalar or array, s) as float64 after checking every entry against the interval rule."""
-    d = real_array(label, dt, "s")
-    for idx in np.ndindex(d.shape):
-        if dt_message(label, float(d[idx]), a_max, units) is not None:
-            raise dt_error(
-                f"{label}[{', '.join(map(str, idx))}]" if idx else label,
-                float(d[idx]),
-                a_max,
-                units,
-            )
-    return d
-
-
 #: Keys of a limits table (TOML or JSON; issue 9's limits file), in the order they are documented.
-LIMIT_KEYS = (
-    "axes", "units", "nu_max", "nu_min", "a_max", "a_decel", "deadband", "j_max", "groups",
-)  # fmt: skip
+_FIELDS = ("nu_max", "nu_min", "a_max", "a_decel", "deadband", "j_max")
+LIMIT_KEYS = ("axes", "units", *_FIELDS, "groups")
 
 
 def limits_from_mapping(data: Any, *, where: str = "limits") -> ScalingLimits:
