@@ -75,7 +75,7 @@ def available_bytes() -> int | None:
     avail = _meminfo_available()
     if avail is None:
         try:
-            import psutil  # type: ignore[import-untyped]
+            import psutil
         except ImportError:
             return None
         avail = int(psutil.virtual_memory().available)

@@ -46,12 +46,12 @@ class ExperimentSummary:
     ramp_start: float
     ramp_end: float
     time_at_limit: float
-    max_rate: tuple[float, float, float, float]
-    start_rate: tuple[float, float, float, float]
-    rate_limit: tuple[float, float, float, float]
-    rate_violations: tuple[int, int, int, int]
-    hf_rms_nu_s: tuple[float, float, float, float]
-    hf_rms_tau: tuple[float, float, float, float, float, float]
+    max_rate: tuple[float, ...]  # (4,): u, p, q, r
+    start_rate: tuple[float, ...]  # (4,)
+    rate_limit: tuple[float, ...]  # (4,)
+    rate_violations: tuple[int, ...]  # (4,)
+    hf_rms_nu_s: tuple[float, ...]  # (4,)
+    hf_rms_tau: tuple[float, ...]  # (6,): the six force/torque components
     max_abs_tau_u: float
 
     def to_dict(self) -> dict[str, Any]:
@@ -188,11 +188,11 @@ def experiment_summary(
         ramp_start=r0,
         ramp_end=r1,
         time_at_limit=time_at_limit,
-        max_rate=tuple(float(v) for v in max_rate),  # type: ignore[arg-type]
-        start_rate=tuple(float(v) for v in start_rate),  # type: ignore[arg-type]
-        rate_limit=tuple(float(v) for v in am),  # type: ignore[arg-type]
-        rate_violations=tuple(int(v) for v in violations),  # type: ignore[arg-type]
-        hf_rms_nu_s=tuple(float(v) for v in rms_s),  # type: ignore[arg-type]
-        hf_rms_tau=tuple(float(v) for v in rms_f),  # type: ignore[arg-type]
+        max_rate=tuple(float(v) for v in max_rate),
+        start_rate=tuple(float(v) for v in start_rate),
+        rate_limit=tuple(float(v) for v in am),
+        rate_violations=tuple(int(v) for v in violations),
+        hf_rms_nu_s=tuple(float(v) for v in rms_s),
+        hf_rms_tau=tuple(float(v) for v in rms_f),
         max_abs_tau_u=float(np.max(np.abs(fa[:, 0]))),
     )

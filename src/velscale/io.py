@@ -73,7 +73,9 @@ STDOUT = "-"
 #: File name of a results folder's manifest (written by the CLI, read by `warn_if_incomplete`).
 MANIFEST = "velscale-run.json"
 
-_FD_PATH = re.compile(r"^/(?:dev/(?P<std>stdin|stdout|stderr)|dev/fd/(?P<fd>\d+)|proc/(?P<pid>self|\d+)/fd/(?P<pfd>\d+))$")  # fmt: skip
+_FD_PATH = re.compile(
+    r"^/(?:dev/(?P<std>stdin|stdout|stderr)|dev/fd/(?P<fd>\d+)|proc/(?P<pid>self|\d+)/fd/(?P<pfd>\d+))$"
+)
 
 
 class SameFileError(ValidationError):
@@ -480,7 +482,8 @@ def warn_if_incomplete(path: str | os.PathLike[str]) -> None:
         return
     state = manifest.get("state")
     if state != "complete":
-        command = " ".join(map(str, manifest.get("command", []) or []))  # type: ignore[call-overload]
+        words = manifest.get("command")
+        command = " ".join(map(str, words)) if isinstance(words, list | tuple) else ""
         warnings.warn(
             f"{os.fspath(path)}: the run that wrote {os.fspath(folder)} is recorded as {state!r}, "
             f"not 'complete' ({command}; see {os.fspath(folder / MANIFEST)}): its results may be "

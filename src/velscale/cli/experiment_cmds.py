@@ -345,8 +345,11 @@ def measure_table3(
         raise ValidationError(f"iterations = {iterations} must be >= 100")
     from velscale._memory import check_fits  # time grid, references, timings: ~100 B per step
 
-    check_fits(100.0 * iterations * len(variants), f"table3 ({iterations} iterations per method)",
-               hint="lower --iterations")  # fmt: skip
+    check_fits(
+        100.0 * iterations * len(variants),
+        f"table3 ({iterations} iterations per method)",
+        hint="lower --iterations",
+    )
     contenders = {v: prepare_variant(v, iterations) for v in variants}
     return time_interleaved(contenders, iterations, block=block)
 
@@ -457,13 +460,21 @@ def _cmd_loop(args: argparse.Namespace) -> int:
     from dataclasses import asdict
 
     def started() -> None:  # one line before the first tick; nothing during the loop (jitter)
-        print(f"loop {args.method}: running at {args.rate:g} Hz for {args.duration:g} s of wall-clock "
-              "time (Ctrl-C stops it and reports) ...", file=sys.stderr, flush=True)  # fmt: skip
+        print(
+            f"loop {args.method}: running at {args.rate:g} Hz for {args.duration:g} s of wall-clock "
+            "time (Ctrl-C stops it and reports) ...",
+            file=sys.stderr,
+            flush=True,
+        )
 
     report, tracking = run_loop(
-        args.method, rate=args.rate, duration=args.duration, noise=not args.no_noise, seed=args.seed,
+        args.method,
+        rate=args.rate,
+        duration=args.duration,
+        noise=not args.no_noise,
+        seed=args.seed,
         on_start=started,
-    )  # fmt: skip
+    )
     data = {"method": args.method, **asdict(report), "ok": report.ok, "tracking": tracking}
     if args.json:
         print(json.dumps(data, indent=2))
@@ -479,7 +490,10 @@ def _cmd_loop(args: argparse.Namespace) -> int:
             f"|e_p| {tracking['e_p_max_m']:.3f} m max, {tracking['e_p_final_m']:.3f} m at the end"
         )
     if not report.ok:
-        print(f"velscale loop: {report.overruns} step(s) overran the {1e3 / report.rate_hz:.3f} "
-              "ms period", file=sys.stderr)  # fmt: skip
+        print(
+            f"velscale loop: {report.overruns} step(s) overran the {1e3 / report.rate_hz:.3f} "
+            "ms period",
+            file=sys.stderr,
+        )
         return 3
     return 0

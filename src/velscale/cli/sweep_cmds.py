@@ -28,24 +28,24 @@ def _positive_int(text: str) -> int:
     return n
 
 
-def _positive_float(text: str) -> float:
+def _finite_float(text: str, *, zero_ok: bool) -> float:
+    """`text` as a finite float > 0 (>= 0 with `zero_ok`), else an argparse type error."""
     try:
         x = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not x > 0 or x != x or x == float("inf"):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number > 0")
+    if not (x >= 0 if zero_ok else x > 0) or x == float("inf"):
+        bound = ">= 0" if zero_ok else "> 0"
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number {bound}")
     return x
+
+
+def _positive_float(text: str) -> float:
+    return _finite_float(text, zero_ok=False)
 
 
 def _nonnegative_float(text: str) -> float:
-    try:
-        x = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not x >= 0 or x == float("inf"):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number >= 0")
-    return x
+    return _finite_float(text, zero_ok=True)
 
 
 def register(subparsers: Any) -> None:
@@ -61,31 +61,74 @@ def register(subparsers: Any) -> None:
     )
     p.add_argument("spec", type=Path, metavar="SPEC.toml", help="sweep specification")
     p.add_argument("--out", type=out_dir, required=True, metavar="STORE", help="store folder")
-    p.add_argument("--resume", action="store_true",
-                   help="continue STORE (same spec only): run the run ids it lacks")  # fmt: skip
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue STORE (same spec only): run the run ids it lacks",
+    )
     ex = p.add_mutually_exclusive_group()
-    ex.add_argument("--workers", type=_positive_int, metavar="N",
-                    help="local worker processes (default: all CPUs; 1 = in this process)")  # fmt: skip
-    ex.add_argument("--dask-local", type=_positive_int, metavar="N",
-                    help="start a Dask LocalCluster with N workers")  # fmt: skip
-    ex.add_argument("--scheduler", metavar="tcp://HOST:PORT",
-                    help="use an existing Dask scheduler")  # fmt: skip
-    p.add_argument("--scheduler-timeout", type=_positive_float, default=10.0, metavar="S",
-                   help="seconds to wait for --scheduler (default 10)")  # fmt: skip
-    p.add_argument("--keep-traces", type=_positive_float, nargs="?", const=0.1, default=None,
-                   metavar="S", help="also keep logs decimated to every S seconds (default 0.1), "
-                   "one NPZ per task")  # fmt: skip
-    p.add_argument("--task-size", type=_positive_int, default=None, metavar="N",
-                   help="runs per task (default: the spec's task_size, else 50)")  # fmt: skip
-    p.add_argument("--progress", choices=("auto", "bar", "plain", "none"), default="auto",
-                   help="progress: a bar on a terminal, plain lines otherwise (default auto)")  # fmt: skip
-    p.add_argument("--progress-every", type=_nonnegative_float, default=10.0, metavar="S",
-                   help="seconds between plain progress lines (0: one per task)")  # fmt: skip
-    p.add_argument("--samples", type=_positive_int, default=None, metavar="N",
-                   help="override the spec's sample count (a smaller or larger version of the "
-                   "study; it is another spec, so use another store)")  # fmt: skip
-    p.add_argument("--dry-run", action="store_true",
-                   help="print the number of runs and the spec hash; write nothing")  # fmt: skip
+    ex.add_argument(
+        "--workers",
+        type=_positive_int,
+        metavar="N",
+        help="local worker processes (default: all CPUs; 1 = in this process)",
+    )
+    ex.add_argument(
+        "--dask-local",
+        type=_positive_int,
+        metavar="N",
+        help="start a Dask LocalCluster with N workers",
+    )
+    ex.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="use an existing Dask scheduler")
+    p.add_argument(
+        "--scheduler-timeout",
+        type=_positive_float,
+        default=10.0,
+        metavar="S",
+        help="seconds to wait for --scheduler (default 10)",
+    )
+    p.add_argument(
+        "--keep-traces",
+        type=_positive_float,
+        nargs="?",
+        const=0.1,
+        default=None,
+        metavar="S",
+        help="also keep logs decimated to every S seconds (default 0.1), one NPZ per task",
+    )
+    p.add_argument(
+        "--task-size",
+        type=_positive_int,
+        default=None,
+        metavar="N",
+        help="runs per task (default: the spec's task_size, else 50)",
+    )
+    p.add_argument(
+        "--progress",
+        choices=("auto", "bar", "plain", "none"),
+        default="auto",
+        help="progress: a bar on a terminal, plain lines otherwise (default auto)",
+    )
+    p.add_argument(
+        "--progress-every",
+        type=_nonnegative_float,
+        default=10.0,
+        metavar="S",
+        help="seconds between plain progress lines (0: one per task)",
+    )
+    p.add_argument(
+        "--samples",
+        type=_positive_int,
+        default=None,
+        metavar="N",
+        help="override the spec's sample count (a smaller or larger version of the "
+        "study; it is another spec, so use another store)",
+    )
+    p.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="print the number of runs and the spec hash; write nothing",
+    )
     p.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
     p.set_defaults(func=_cmd_sweep)
 
@@ -101,14 +144,29 @@ def register(subparsers: Any) -> None:
     )
     q.add_argument("store", type=Path, metavar="STORE", help="sweep store folder")
     q.add_argument("--out", type=out_dir, required=True, metavar="DIR", help="output folder")
-    q.add_argument("--ss-rtol", type=_nonnegative_float, default=0.25, metavar="R",
-                   help="'equal steady state': max/min - 1 of the last window's J_p and J_o "
-                   "across methods at most R ... (default 0.25)")  # fmt: skip
-    q.add_argument("--ss-atol", type=_nonnegative_float, default=1e-3, metavar="A",
-                   help="... or their spread at most A (m, rad; default 1e-3)")  # fmt: skip
-    q.add_argument("--closest-to-table1", type=_positive_int, default=0, metavar="K",
-                   help="also rank the K setups whose J's come closest to the paper's Table 1 "
-                   "(needs the windows [5, 50] and [30, 50])")  # fmt: skip
+    q.add_argument(
+        "--ss-rtol",
+        type=_nonnegative_float,
+        default=0.25,
+        metavar="R",
+        help="'equal steady state': max/min - 1 of the last window's J_p and J_o "
+        "across methods at most R ... (default 0.25)",
+    )
+    q.add_argument(
+        "--ss-atol",
+        type=_nonnegative_float,
+        default=1e-3,
+        metavar="A",
+        help="... or their spread at most A (m, rad; default 1e-3)",
+    )
+    q.add_argument(
+        "--closest-to-table1",
+        type=_positive_int,
+        default=0,
+        metavar="K",
+        help="also rank the K setups whose J's come closest to the paper's Table 1 "
+        "(needs the windows [5, 50] and [30, 50])",
+    )
     q.add_argument("--no-plot", action="store_true", help="skip the figures")
     q.add_argument("--json", action="store_true", help="print the report as JSON on stdout")
     q.set_defaults(func=_cmd_report)
@@ -123,12 +181,20 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     spec = load_spec(args.spec, samples=args.samples)
     if args.dry_run:
         runs = spec.runs()
-        info = {"spec": str(args.spec), "name": spec.name, "spec_hash": spec.spec_hash,
-                "n_setups": spec.n_setups, "n_runs": len(runs),
-                "methods": list(spec.methods)}  # fmt: skip
-        print(json.dumps(info, indent=2) if args.json else
-              f"{spec.name}: {len(runs)} runs ({spec.n_setups} setups x {len(spec.methods)} "
-              f"methods, duplicates dropped), spec_hash {spec.spec_hash[:12]}")  # fmt: skip
+        info = {
+            "spec": str(args.spec),
+            "name": spec.name,
+            "spec_hash": spec.spec_hash,
+            "n_setups": spec.n_setups,
+            "n_runs": len(runs),
+            "methods": list(spec.methods),
+        }
+        print(
+            json.dumps(info, indent=2)
+            if args.json
+            else f"{spec.name}: {len(runs)} runs ({spec.n_setups} setups x {len(spec.methods)} "
+            f"methods, duplicates dropped), spec_hash {spec.spec_hash[:12]}"
+        )
         return 0
     bar: list[SweepProgress] = []
 
@@ -141,16 +207,25 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
     try:
         summary = run_sweep(
-            spec, args.out, workers=args.workers, dask_local=args.dask_local,
-            scheduler=args.scheduler, scheduler_timeout=args.scheduler_timeout,
-            resume=args.resume, keep_traces=args.keep_traces, task_size=args.task_size,
+            spec,
+            args.out,
+            workers=args.workers,
+            dask_local=args.dask_local,
+            scheduler=args.scheduler,
+            scheduler_timeout=args.scheduler_timeout,
+            resume=args.resume,
+            keep_traces=args.keep_traces,
+            task_size=args.task_size,
             progress=progress,
-        )  # fmt: skip
+        )
     except KeyboardInterrupt:
         if bar:
             bar[0].close()
-            print(f"sweep: interrupted; {bar[0].done} runs of this invocation are in {args.out} "
-                  "(continue with --resume)", file=sys.stderr)  # fmt: skip
+            print(
+                f"sweep: interrupted; {bar[0].done} runs of this invocation are in {args.out} "
+                "(continue with --resume)",
+                file=sys.stderr,
+            )
         raise
     if bar:
         bar[0].close()
@@ -171,8 +246,14 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
     if not args.store.is_dir():
         raise FileNotFoundError(f"store {args.store} not found")
-    rep = write_report(args.store, args.out, ss_rtol=args.ss_rtol, ss_atol=args.ss_atol,
-                       plots=not args.no_plot, closest=args.closest_to_table1)  # fmt: skip
+    rep = write_report(
+        args.store,
+        args.out,
+        ss_rtol=args.ss_rtol,
+        ss_atol=args.ss_atol,
+        plots=not args.no_plot,
+        closest=args.closest_to_table1,
+    )
     if args.json:
         print(json.dumps(rep, indent=2))
     else:

@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import contextlib
 from collections.abc import Iterator
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import matplotlib as mpl
 from matplotlib.figure import Figure
+
+if TYPE_CHECKING:
+    from matplotlib.typing import RcKeyType
 
 #: Line colours of the three axes / components (x, y, z or u/p, q, r), colour-blind safe.
 COMPONENT_COLORS = ("#0072B2", "#D55E00", "#009E73", "#CC79A7")
@@ -15,7 +18,7 @@ COMPONENT_COLORS = ("#0072B2", "#D55E00", "#009E73", "#CC79A7")
 METHOD_COLORS = {"I": "#0072B2", "II": "#D55E00", "saturation": "#009E73", "none": "#7F7F7F"}
 METHOD_LABELS = {"I": "method I", "II": "method II", "saturation": "saturation", "none": "none"}
 
-RC: dict[str, Any] = {
+RC: dict[RcKeyType, Any] = {
     "font.size": 8.5,
     "axes.titlesize": 9,
     "axes.labelsize": 8.5,
@@ -36,7 +39,7 @@ RC: dict[str, Any] = {
 @contextlib.contextmanager
 def style() -> Iterator[None]:
     """Apply `RC` while a figure is built (no global state changes, no pyplot, no GUI backend)."""
-    with mpl.rc_context(RC):  # type: ignore[arg-type]
+    with mpl.rc_context(RC):
         yield
 
 

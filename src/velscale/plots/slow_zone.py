@@ -91,13 +91,25 @@ def _plot(result: Any, path: str | os.PathLike[str], z: Any, title: str | None) 
     top = 1.4 * z.nu_out
     ax_u.set_ylim(-0.1 * z.nu_out, top)
     if float(np.nanmax(u_c)) > top:
-        ax_u.text(0.01, 0.03, f"u_c up to {float(np.nanmax(u_c)):.3g} m/s (off scale)",
-                  transform=ax_u.transAxes, fontsize=6.5, color="0.3")  # fmt: skip
+        ax_u.text(
+            0.01,
+            0.03,
+            f"u_c up to {float(np.nanmax(u_c)):.3g} m/s (off scale)",
+            transform=ax_u.transAxes,
+            fontsize=6.5,
+            color="0.3",
+        )
     ax_u.set_ylabel("surge velocity [m/s]")
     ax_u.legend(loc="upper right", ncol=3, frameon=False)
-    ax_u.text(0.5 * (z.t_in + (z.t_out if math.isfinite(z.t_out) else t_end)), 0.02 * z.nu_out,
-              "slow zone:\n" + r"$\nu_{1m}$" + f" = {z.nu_in:g} m/s", ha="center", va="bottom",
-              fontsize=7.5, color="#A05A00")  # fmt: skip
+    ax_u.text(
+        0.5 * (z.t_in + (z.t_out if math.isfinite(z.t_out) else t_end)),
+        0.02 * z.nu_out,
+        "slow zone:\n" + r"$\nu_{1m}$" + f" = {z.nu_in:g} m/s",
+        ha="center",
+        va="bottom",
+        fontsize=7.5,
+        color="#A05A00",
+    )
 
     # zoom on the ramp into the zone
     t_ramp = z.ramp_end if math.isfinite(z.ramp_end) else z.t_in
@@ -106,14 +118,35 @@ def _plot(result: Any, path: str | os.PathLike[str], z: Any, title: str | None) 
     _surge(ax_in, t[w], u_c[w], u_s[w], limit[w], markers=True)
     if math.isfinite(z.ramp_slope):
         tt = np.array([z.t_in, t_ramp])
-        ax_in.plot(tt, z.u_s_entry - z.a_decel * (tt - tt[0]), color="#D55E00", linewidth=0.9,
-                   linestyle=(0, (3, 3)), zorder=5, label=r"slope $-a_{decel}$")  # fmt: skip
-        ax_in.text(0.98, 0.97, f"ramp {z.ramp_duration:.2f} s at {z.ramp_slope:.4f} m/s²\n"
-                   f"max |Δu_s| / (a_decel τ_s) = {z.ramp_max_rate_ratio:.6f}",
-                   transform=ax_in.transAxes, ha="right", va="top", fontsize=6.5)  # fmt: skip
+        ax_in.plot(
+            tt,
+            z.u_s_entry - z.a_decel * (tt - tt[0]),
+            color="#D55E00",
+            linewidth=0.9,
+            linestyle=(0, (3, 3)),
+            zorder=5,
+            label=r"slope $-a_{decel}$",
+        )
+        ax_in.text(
+            0.98,
+            0.97,
+            f"ramp {z.ramp_duration:.2f} s at {z.ramp_slope:.4f} m/s²\n"
+            f"max |Δu_s| / (a_decel τ_s) = {z.ramp_max_rate_ratio:.6f}",
+            transform=ax_in.transAxes,
+            ha="right",
+            va="top",
+            fontsize=6.5,
+        )
     else:
-        ax_in.text(0.98, 0.97, f"no ramp: u_s steps by {z.entry_step:+.3g} m/s",
-                   transform=ax_in.transAxes, ha="right", va="top", fontsize=6.5)  # fmt: skip
+        ax_in.text(
+            0.98,
+            0.97,
+            f"no ramp: u_s steps by {z.entry_step:+.3g} m/s",
+            transform=ax_in.transAxes,
+            ha="right",
+            va="top",
+            fontsize=6.5,
+        )
     ax_in.axvspan(z.t_in, hi, **_ZONE)
     ax_in.set_xlim(lo, hi)
     band = max(z.u_s_entry - z.nu_in, 0.01)
@@ -132,8 +165,7 @@ def _plot(result: Any, path: str | os.PathLike[str], z: Any, title: str | None) 
         ax_out.set_xlabel("t [s] (zone exit)")
         rated = sc.method not in ("saturation", "none")
         words = f"speeds up at a_max = {z.a_max:g} m/s²" if rated else "no rate limit"
-        ax_out.text(0.02, 0.97, words,
-                    transform=ax_out.transAxes, va="top", fontsize=6.5)  # fmt: skip
+        ax_out.text(0.02, 0.97, words, transform=ax_out.transAxes, va="top", fontsize=6.5)
     else:
         ax_out.set_visible(False)
 
@@ -145,10 +177,22 @@ def _plot(result: Any, path: str | os.PathLike[str], z: Any, title: str | None) 
         after = (
             "" if not math.isfinite(z.t_out) else f",\n{z.resume_after_exit:.1f} s after the exit"
         )
-        ax_e.text(z.t_resume + 0.4, 3.0 * z.bound, f"tracking resumes\nat {z.t_resume:.1f} s{after}",
-                  fontsize=7, va="bottom")  # fmt: skip
-    ax_e.plot([z.t_peak], [z.e_peak], marker="v", color="0.3", markersize=4, linestyle="none",
-              label=f"peak {z.e_peak:.3f} m")  # fmt: skip
+        ax_e.text(
+            z.t_resume + 0.4,
+            3.0 * z.bound,
+            f"tracking resumes\nat {z.t_resume:.1f} s{after}",
+            fontsize=7,
+            va="bottom",
+        )
+    ax_e.plot(
+        [z.t_peak],
+        [z.e_peak],
+        marker="v",
+        color="0.3",
+        markersize=4,
+        linestyle="none",
+        label=f"peak {z.e_peak:.3f} m",
+    )
     ax_e.set_ylim(1e-4, 5.0 * max(float(np.nanmax(e)), z.bound))
     ax_e.set_ylabel("position error [m]")
     ax_e.set_xlabel("t [s]")

@@ -45,8 +45,9 @@ def plot_distributions(
             for patch, meth in zip(bp["boxes"], methods, strict=True):
                 patch.set_facecolor(METHOD_COLORS.get(meth, "0.6"))
                 patch.set_alpha(0.6)
-            ax.set_xticks(range(1, len(methods) + 1),
-                          [METHOD_LABELS.get(x, x) for x in methods], rotation=20)  # fmt: skip
+            ax.set_xticks(
+                range(1, len(methods) + 1), [METHOD_LABELS.get(x, x) for x in methods], rotation=20
+            )
             allv = (
                 np.concatenate([d for d in data if d.size]) if any(d.size for d in data) else None
             )
@@ -69,10 +70,14 @@ def plot_metric_vs(
         ax = fig.subplots()
         for meth in _methods(cols):
             sel = ok & (np.asarray(cols["method"]) == meth)
-            ax.scatter(np.asarray(cols[param], dtype=np.float64)[sel],
-                       np.asarray(cols[metric], dtype=np.float64)[sel], s=6, alpha=0.6,
-                       color=METHOD_COLORS.get(meth, "0.5"),
-                       label=METHOD_LABELS.get(meth, meth))  # fmt: skip
+            ax.scatter(
+                np.asarray(cols[param], dtype=np.float64)[sel],
+                np.asarray(cols[metric], dtype=np.float64)[sel],
+                s=6,
+                alpha=0.6,
+                color=METHOD_COLORS.get(meth, "0.5"),
+                label=METHOD_LABELS.get(meth, meth),
+            )
         ax.set_xlabel(param)
         ax.set_ylabel(metric)
         ax.legend(loc="best")

@@ -46,8 +46,17 @@ def save_whatif_figure(path: str | os.PathLike[str], spec: Any, w: Any, title: s
                 ax.axhline(s, color="0.3", linestyle=":", linewidth=0.7)
             limited = ((w.amp_mask[sl] >> i) & 1) | ((w.rate_mask[sl] >> i) & 1)
             if limited.any():
-                ax.fill_between(t, 0, 1, where=limited.astype(bool), transform=ax.get_xaxis_transform(),
-                                color=color, alpha=0.12, linewidth=0, step="pre")  # fmt: skip
+                ax.fill_between(
+                    t,
+                    0,
+                    1,
+                    where=limited.astype(bool),
+                    transform=ax.get_xaxis_transform(),
+                    color=color,
+                    alpha=0.12,
+                    linewidth=0,
+                    step="pre",
+                )
             for r in w.restarts:
                 ax.axvline(r["t_after"], color="k", linewidth=0.6, linestyle="--")
             ax.set_ylabel(f"{spec.axes[i]} [{spec.units[i]}]")

@@ -45,7 +45,7 @@ ROWS = 5
 
 
 @_kernel
-def brake_rate(e, j, dt):  # type: ignore[no-untyped-def]
+def brake_rate(e, j, dt):
     """The largest rate v ≥ 0 toward a point at distance e ≥ 0 that can still stop there (J1).
 
     v is the largest root of v² = 2 j (e − v dt): after moving v dt the remaining distance e' = e − v dt
@@ -58,13 +58,13 @@ def brake_rate(e, j, dt):  # type: ignore[no-untyped-def]
 
 
 @_kernel
-def _live(v, db):  # type: ignore[no-untyped-def]
+def _live(v, db):
     """The command v after the deadband db ≥ 0 (|v| ≤ db counts as 0; untouched when db = 0)."""
     return 0.0 if db > 0.0 and abs(v) <= db else v
 
 
 @_kernel
-def jerk_row(c, prev, prev_rate, lim, dt, out, out_rate):  # type: ignore[no-untyped-def]
+def jerk_row(c, prev, prev_rate, lim, dt, out, out_rate):
     """One sample of "I-jerk": ``(s_v, s_a, amp, rate)``; writes ν̄_s(t) into `out`, a_s(t) into `out_rate`.
 
     (J0) deadband, then prescale as method I (eq. 14-15; the box D_ν = ×_i [nu_min,i, ν_im]):
@@ -146,7 +146,7 @@ def jerk_row(c, prev, prev_rate, lim, dt, out, out_rate):  # type: ignore[no-unt
 
 
 @_kernel
-def jerk_batch(c, prev, prev_rate, lim, dt, out, out_rate, s_v, s_a, amp, rate):  # type: ignore[no-untyped-def]
+def jerk_batch(c, prev, prev_rate, lim, dt, out, out_rate, s_v, s_a, amp, rate):
     """`jerk_row` over the rows of (n, 4) `c`, `prev`, `prev_rate` and (n,) `dt` (inputs validated)."""
     for k in range(c.shape[0]):
         s_v[k], s_a[k], amp[k], rate[k] = jerk_row(
@@ -168,7 +168,7 @@ TINY = 2.2250738585072014e-308
 
 
 @_kernel
-def dt_ok(lim3, dt):  # type: ignore[no-untyped-def]
+def dt_ok(lim3, dt):
     """dt finite, dt and every a_i dt, j_im dt normal floats (`lim3`: the packed limits, rows `ROWS`)."""
     ok = dt >= TINY and dt < np.inf
     for i in range(4):
@@ -178,7 +178,7 @@ def dt_ok(lim3, dt):  # type: ignore[no-untyped-def]
 
 
 @_kernel
-def kernel_limits(lim3):  # type: ignore[no-untyped-def]
+def kernel_limits(lim3):
     """`JerkKernelLimits` of the rows of the packed limits [ν_m; a; j_m; nu_min; deadband] (views)."""
     return JerkKernelLimits(lim3[0], lim3[1], lim3[2], lim3[3], lim3[4])
 
@@ -192,7 +192,7 @@ _ULPS = 4.0 * 2.220446049250313e-16
 
 
 @_kernel
-def law_row(lim3, c, prev, prev_rate, dt, out, out_rate):  # type: ignore[no-untyped-def]
+def law_row(lim3, c, prev, prev_rate, dt, out, out_rate):
     """Check one row (same rules as the public validation), then apply `jerk_row`.
 
     Returns ``(status, s_v, s_a, amp, rate)``; `out`, `out_rate` untouched when status ≠ 0.
@@ -232,7 +232,7 @@ STATE_SIZE = 9
 
 
 @_kernel
-def _block_step(lim3, state, c, t, hold, out):  # type: ignore[no-untyped-def]
+def _block_step(lim3, state, c, t, hold, out):
     """One sample of the block: ``(status, s_v, s_a, amp, rate, dt)``, the statuses of
     `velscale.scaling._kernels` (1 + i: c[i] not finite; `STATUS_BAD_TIME`; `STATUS_BAD_DT`).
 
@@ -277,7 +277,7 @@ CASCADE_CODE = 64
 
 
 @njit(error_model="numpy")
-def cascade_scale(lim3, nu_mem, rate_mem, c, dt, out):  # type: ignore[no-untyped-def]
+def cascade_scale(lim3, nu_mem, rate_mem, c, dt, out):
     """The cascade's scale stage for "I-jerk": `jerk_row` on the memory (ν̄_s, a_s) = (`nu_mem`,
     `rate_mem`), both (4,) and advanced in place; ν̄_s(t) into `out`. Returns ``(s_v, s_a, amp,
     rate)``. `lim3` is the law's packed limits (`velscale.scaling._jerk_support.block_limits`); dt is not checked (the cascade's interval).
@@ -293,7 +293,7 @@ def cascade_scale(lim3, nu_mem, rate_mem, c, dt, out):  # type: ignore[no-untype
 
 
 @njit(error_model="numpy")
-def block_step(law, lim3, state, c, t, hold, out):  # type: ignore[no-untyped-def]
+def block_step(law, lim3, state, c, t, hold, out):
     """`_block_step` with the argument list of `velscale.scaling._entries.scaler_step` (`law` is
     not read: the law is this file's), so that `VelocityScaler.step` calls either the same way.
     `lim3` is the law's packed limits (`velscale.scaling._jerk_support.block_limits`), `state` (9,) = [t_prev, ν̄_s, a_s]."""
@@ -301,7 +301,7 @@ def block_step(law, lim3, state, c, t, hold, out):  # type: ignore[no-untyped-de
 
 
 @njit(error_model="numpy")
-def block_run(law, lim3, state, c, t, hold, out, diag, st, dt):  # type: ignore[no-untyped-def]
+def block_run(law, lim3, state, c, t, hold, out, diag, st, dt):
     """`block_step` over a time-major sequence, as `velscale.scaling._entries.scaler_run`: returns
     -1, or the index of the first invalid sample when `hold` is false (later ones not computed)."""
     for k in range(c.shape[0]):

@@ -330,9 +330,14 @@ def scale_jerk(
     JK.jerk_batch(cf, pf, rf, lim.kernel, df, out, out_rate, s_v, s_a, amp, rate)
     if shape == ():
         return JerkStep(
-            out[0], out_rate[0], float(s_v[0]), float(s_a[0]), int(amp[0]), int(rate[0]),
+            out[0],
+            out_rate[0],
+            float(s_v[0]),
+            float(s_a[0]),
+            int(amp[0]),
+            int(rate[0]),
             float(df[0]),
-        )  # fmt: skip
+        )
     return JerkStep(
         out.reshape(*shape, 4),
         out_rate.reshape(*shape, 4),

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from velscale._jit import njit
+from velscale._validate import FloatArray
 from velscale.errors import MissingExtraError, ValidationError, VelscaleError
 from velscale.scaling import _entries as E
 from velscale.scaling import _kernels as K
@@ -47,7 +48,16 @@ def _daqp() -> Any:
 
 
 @njit
-def _row_problem(c, prev, m, a, dt, target, upper, lower):  # type: ignore[no-untyped-def]
+def _row_problem(
+    c: FloatArray,
+    prev: FloatArray,
+    m: FloatArray,
+    a: FloatArray,
+    dt: float,
+    target: FloatArray,
+    upper: FloatArray,
+    lower: FloatArray,
+) -> tuple[float, int]:
     """The QP data of `_solve` for one row, written into `target`, `upper`, `lower`: (s_v, amp).
 
     The same operations as `_solve`'s NumPy expressions, element by element (so bit for bit the
@@ -70,7 +80,7 @@ def _row_problem(c, prev, m, a, dt, target, upper, lower):  # type: ignore[no-un
 
 
 @njit
-def _rate_mask(lam, n):  # type: ignore[no-untyped-def]
+def _rate_mask(lam: FloatArray, n: int) -> int:
     """Bit i set where the multiplier of the rate row i (after the n simple bounds) is non-zero."""
     rate = 0
     for i in range(n):

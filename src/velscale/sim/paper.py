@@ -97,8 +97,9 @@ def table1_fit_scenario(method: str = "I", **params: Any) -> Scenario:
     p = {**TABLE1_FIT, **params}
     d, beta, dz, dpsi = (float(p[k]) for k in ("d", "beta", "dz", "dpsi"))
     p5 = SimulationTrajectory()(np.array([5.0])).p[0]
-    eta0 = np.array([p5[0] - d * math.cos(beta), p5[1] - d * math.sin(beta), p5[2] - dz,
-                     0.0, 0.0, beta + dpsi])  # fmt: skip
+    eta0 = np.array(
+        [p5[0] - d * math.cos(beta), p5[1] - d * math.sin(beta), p5[2] - dz, 0.0, 0.0, beta + dpsi]
+    )
     inertia = SIM.I_b * np.array([1.0, float(p["I_py"]), float(p["I_py"])])
     vehicle = SIM.replace(B_f=SIM.W - float(p["net"]), I_b=inertia, M_A=SIM.M_A * float(p["M_A"]))
     k_p = float(p["k_p"])

@@ -214,10 +214,13 @@ class SimResult:
             "scenario": scenario,
             "units": {name: unit for name, (_, unit) in ARRAYS.items()},
         }
-        payload = {name: np.ascontiguousarray(getattr(self, name)) for name in ARRAYS}
+        # Any: numpy's stub checks the ** values against savez's allow_pickle flag (bool) as well
+        payload: dict[str, Any] = {
+            name: np.ascontiguousarray(getattr(self, name)) for name in ARRAYS
+        }
         payload["meta"] = np.frombuffer(json.dumps(meta).encode("utf-8"), dtype=np.uint8)
         with atomic_path(dest) as tmp, open(tmp, "wb") as fh:
-            np.savez(fh, **payload)  # type: ignore[arg-type]
+            np.savez(fh, **payload)
         return dest
 
     @classmethod

@@ -144,7 +144,9 @@ class Trajectory:
     def to_dict(self) -> dict[str, Any]:
         """Parameters as a plain dict with the ``kind`` key (for TOML/JSON)."""
         out: dict[str, Any] = {"kind": self.kind}
-        for f in dataclasses.fields(self):  # type: ignore[arg-type]
+        if not dataclasses.is_dataclass(self):
+            raise TypeError(f"{type(self).__name__}.to_dict: not a dataclass; override to_dict")
+        for f in dataclasses.fields(self):
             out[f.name] = float(getattr(self, f.name))
         return out
 

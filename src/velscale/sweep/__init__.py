@@ -69,16 +69,24 @@ class SweepSummary:
     def to_dict(self) -> dict[str, Any]:
         """Plain data for ``--json``."""
         return {
-            "store": self.store, "executor": self.executor, "n_workers": self.n_workers,
-            "n_runs": self.n_runs, "n_skipped": self.n_skipped, "n_done": self.n_done,
-            "n_tasks": self.n_tasks, "status_counts": dict(self.status_counts),
-        }  # fmt: skip
+            "store": self.store,
+            "executor": self.executor,
+            "n_workers": self.n_workers,
+            "n_runs": self.n_runs,
+            "n_skipped": self.n_skipped,
+            "n_done": self.n_done,
+            "n_tasks": self.n_tasks,
+            "status_counts": dict(self.status_counts),
+        }
 
 
 def make_tasks(
-    spec: SweepSpec, runs: list[Run], *, task_size: int | None = None,
+    spec: SweepSpec,
+    runs: list[Run],
+    *,
+    task_size: int | None = None,
     keep_traces: float | None = None,
-) -> list[dict[str, Any]]:  # fmt: skip
+) -> list[dict[str, Any]]:
     """Group `runs` into task payloads of `task_size` runs (default: the spec's).
 
     A task's id is a hash of its run ids, so a re-grouping on resume never overwrites another task's
@@ -91,14 +99,24 @@ def make_tasks(
     tasks = []
     for i in range(0, len(runs), size):
         chunk = runs[i : i + size]
-        tasks.append({
-            "task_id": ad.digest([r.run_id for r in chunk]),
-            "runs": [{"run_id": r.run_id, "setup_id": r.setup_id, "method": r.method,
-                      "varied": r.varied, "document": r.document} for r in chunk],
-            "windows": windows,
-            "converge_tol": spec.converge_tol,
-            "keep_traces": keep_traces,
-        })  # fmt: skip
+        tasks.append(
+            {
+                "task_id": ad.digest([r.run_id for r in chunk]),
+                "runs": [
+                    {
+                        "run_id": r.run_id,
+                        "setup_id": r.setup_id,
+                        "method": r.method,
+                        "varied": r.varied,
+                        "document": r.document,
+                    }
+                    for r in chunk
+                ],
+                "windows": windows,
+                "converge_tol": spec.converge_tol,
+                "keep_traces": keep_traces,
+            }
+        )
     return tasks
 
 
@@ -208,7 +226,12 @@ def run_sweep(
     finally:
         executor.close()
     return SweepSummary(
-        store=str(Path(store)), executor=executor.name, n_workers=executor.n_workers,
-        n_runs=len(runs), n_skipped=len(runs) - len(todo), n_done=n_done, n_tasks=len(tasks),
+        store=str(Path(store)),
+        executor=executor.name,
+        n_workers=executor.n_workers,
+        n_runs=len(runs),
+        n_skipped=len(runs) - len(todo),
+        n_done=n_done,
+        n_tasks=len(tasks),
         status_counts=counts,
-    )  # fmt: skip
+    )

@@ -189,10 +189,14 @@ class DaskExecutor:
             with dask.config.set(_LOCAL_CONFIG):  # the workers inherit it
                 _forkserver_for_dask()
                 self._cluster = LocalCluster(
-                    n_workers=int(n_local), threads_per_worker=1, processes=True,
-                    host="127.0.0.1", dashboard_address="127.0.0.1:0",
-                    silence_logs=logging.ERROR, preload=["velscale.sweep._preload"],
-                )  # fmt: skip
+                    n_workers=int(n_local),
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    dashboard_address="127.0.0.1:0",
+                    silence_logs=logging.ERROR,
+                    preload=["velscale.sweep._preload"],
+                )
             self.client = Client(self._cluster)
         else:
             try:

@@ -58,8 +58,14 @@ class SweepProgress:
             except ImportError:  # the extra is missing: fall back to plain lines
                 self.mode = "plain"
             else:
-                self._bar = tqdm(total=self.total, unit="run", file=self.stream, smoothing=0.1,
-                                 desc="sweep", dynamic_ncols=True)  # fmt: skip
+                self._bar = tqdm(
+                    total=self.total,
+                    unit="run",
+                    file=self.stream,
+                    smoothing=0.1,
+                    desc="sweep",
+                    dynamic_ncols=True,
+                )
 
     def line(self) -> str:
         """The plain progress line."""

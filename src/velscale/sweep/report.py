@@ -102,8 +102,14 @@ def relations(
 ) -> dict[str, dict[str, float]]:
     """``{relation: {"holds": setups, "n": setups compared, "share": holds / n}}`` (module docstring)."""
     first, last = window_label(windows[0]), window_label(windows[-1])
-    names = [f"J_p_{first}", f"J_o_{first}", f"J_tau_{first}", f"J_p_{last}", f"J_o_{last}",
-             "tau_peak"]  # fmt: skip
+    names = [
+        f"J_p_{first}",
+        f"J_o_{first}",
+        f"J_tau_{first}",
+        f"J_p_{last}",
+        f"J_o_{last}",
+        "tau_peak",
+    ]
     v = _by_setup(cols, names)
     i1, i2, sat = 0, 1, 2
     n = next(iter(v.values())).shape[0]
@@ -140,9 +146,14 @@ def ratio_quantiles(
         setups where a ratio is not finite (e.g. a zero denominator) are left out of that ratio.
     """
     first = window_label(windows[0])
-    pairs = {"J_p Sat/I": (f"J_p_{first}", 2), "J_p II/I": (f"J_p_{first}", 1),
-             "J_o Sat/I": (f"J_o_{first}", 2), "J_o II/I": (f"J_o_{first}", 1),
-             "J_tau Sat/I": (f"J_tau_{first}", 2), "tau_peak Sat/I": ("tau_peak", 2)}  # fmt: skip
+    pairs = {
+        "J_p Sat/I": (f"J_p_{first}", 2),
+        "J_p II/I": (f"J_p_{first}", 1),
+        "J_o Sat/I": (f"J_o_{first}", 2),
+        "J_o II/I": (f"J_o_{first}", 1),
+        "J_tau Sat/I": (f"J_tau_{first}", 2),
+        "tau_peak Sat/I": ("tau_peak", 2),
+    }
     v = _by_setup(cols, sorted({c for c, _ in pairs.values()}))
     out: dict[str, dict[str, float]] = {}
     for name, (col, j) in pairs.items():
@@ -158,8 +169,7 @@ def ratio_quantiles(
 
 
 #: The columns compared with the paper's Table 1 by `closest_to_table1` (its five values per method).
-_TABLE1_KEYS = {"J_p_5_50": "J_p_5_50", "J_o_5_50": "J_o_5_50", "J_p_30_50": "J_p_30_50",
-                "J_o_30_50": "J_o_30_50", "J_tau_5_50": "J_tau_5_50"}  # fmt: skip
+_TABLE1_KEYS = ("J_p_5_50", "J_o_5_50", "J_p_30_50", "J_o_30_50", "J_tau_5_50")
 
 
 def closest_to_table1(
@@ -179,12 +189,12 @@ def closest_to_table1(
     """
     from velscale.cli.simulation_cmds import PAPER_TABLE1  # adapter point: the paper's Table 1
 
-    missing = [c for c in _TABLE1_KEYS.values() if c not in cols]
+    missing = [c for c in _TABLE1_KEYS if c not in cols]
     if missing:
         raise ValueError(
             f"closest to Table 1 needs the windows [5, 50] and [30, 50]; the store lacks {missing}"
         )
-    names = list(_TABLE1_KEYS.values())
+    names = list(_TABLE1_KEYS)
     ok = cols["status"] == "ok"
     index: dict[str, dict[str, int]] = {}
     for i in np.flatnonzero(ok):
@@ -194,16 +204,19 @@ def closest_to_table1(
     for sid, d in index.items():
         if len(d) != len(_PAPER_METHODS):
             continue
-        logs = [math.log(float(cols[c][d[m]]) / PAPER_TABLE1[m][key])
-                for m in _PAPER_METHODS for key, c in _TABLE1_KEYS.items()
-                if float(cols[c][d[m]]) > 0]  # fmt: skip
+        logs = [
+            math.log(float(cols[key][d[m]]) / PAPER_TABLE1[m][key])
+            for m in _PAPER_METHODS
+            for key in _TABLE1_KEYS
+            if float(cols[key][d[m]]) > 0
+        ]
         if len(logs) != len(_PAPER_METHODS) * len(names):
             continue
         dist = math.sqrt(sum(x * x for x in logs) / len(logs))
         entry: dict[str, Any] = {"setup_id": sid, "distance": dist}
         entry["varied"] = {p: _plain(cols[p][d["I"]]) for p in params if p in cols}
         for m in _PAPER_METHODS:
-            entry[m] = {key: float(cols[c][d[m]]) for key, c in _TABLE1_KEYS.items()}
+            entry[m] = {key: float(cols[key][d[m]]) for key in _TABLE1_KEYS}
         scored.append(entry)
     scored.sort(key=lambda e: e["distance"])
     return scored[:k]
@@ -215,30 +228,40 @@ def _fmt(x: float) -> str:
     return f"{x:.4g}" if abs(x) >= 1e-3 or x == 0 else f"{x:.3g}"
 
 
+def _section(title: str, head: str, cols: list[str]) -> list[str]:
+    """A blank line, `title`, a blank line and a markdown table's header: ``| head | n | cols |``
+    (`head` left-aligned, the rest right-aligned)."""
+    return ["", title, "", f"| {head} | " + " | ".join(cols) + " |", "|---|" + "---:|" * len(cols)]
+
+
 def _markdown(
-    name: str, quant: dict[str, Any], rel: dict[str, Any], status: dict[str, dict[str, int]],
-    windows: list[list[float]], ratios: dict[str, Any] | None = None,
-) -> str:  # fmt: skip
-    lines = [f"# Sweep report: {name}", ""]
-    lines += ["| method | " + " | ".join(sorted({s for d in status.values() for s in d})) + " |"]
+    name: str,
+    quant: dict[str, Any],
+    rel: dict[str, Any],
+    status: dict[str, dict[str, int]],
+    windows: list[list[float]],
+    ratios: dict[str, Any] | None = None,
+) -> str:
     keys = sorted({s for d in status.values() for s in d})
+    lines = [f"# Sweep report: {name}", "", "| method | " + " | ".join(keys) + " |"]
     lines += ["|---|" + "---:|" * len(keys)]
     for m, d in status.items():
         lines.append(f"| {m} | " + " | ".join(str(d.get(k, 0)) for k in keys) + " |")
-    lines += ["", f"Relations of Table 1 (first window [{windows[0][0]:g}, {windows[0][1]:g}] s, "
-              f"steady state [{windows[-1][0]:g}, {windows[-1][1]:g}] s):", "",
-              "| relation | holds | setups | share |", "|---|---:|---:|---:|"]  # fmt: skip
+    (w0, w1), (s0, s1) = windows[0], windows[-1]
+    title = (
+        f"Relations of Table 1 (first window [{w0:g}, {w1:g}] s, steady state [{s0:g}, {s1:g}] s):"
+    )
+    lines += _section(title, "relation", ["holds", "setups", "share"])
     for r, d in rel.items():
         lines.append(f"| {r} | {d['holds']} | {d['n']} | {_fmt(100 * d['share'])} % |")
     qn = [f"q{q:g}" for q in QUANTILES]
     if ratios:
-        lines += ["", "Ratios per setup (first window; quantiles over the setups):", "",
-                  "| ratio | setups | " + " | ".join(qn) + " |", "|---|---:|" + "---:|" * len(qn)]  # fmt: skip
+        title = "Ratios per setup (first window; quantiles over the setups):"
+        lines += _section(title, "ratio", ["setups", *qn])
         for r, row in ratios.items():
             lines.append(f"| {r} | {row['n']} | " + " | ".join(_fmt(row[q]) for q in qn) + " |")
     for m, table in quant.items():
-        lines += ["", f"Quantiles, method {m} (ok runs):", "",
-                  "| metric | n | " + " | ".join(qn) + " |", "|---|---:|" + "---:|" * len(qn)]  # fmt: skip
+        lines += _section(f"Quantiles, method {m} (ok runs):", "metric", ["n", *qn])
         for metric, row in table.items():
             lines.append(
                 f"| {metric} | {row['n']} | " + " | ".join(_fmt(row[q]) for q in qn) + " |"
@@ -288,18 +311,27 @@ def write_report(
         md += "entries):\n\n| rank | distance | setup_id | " + " | ".join(params) + " |\n"
         md += "|---:|---:|---|" + "---:|" * len(params) + "\n"
         for i, e in enumerate(ranked, 1):
-            vals = " | ".join(_fmt(v) if isinstance(v, float) else str(v)
-                              for v in e["varied"].values())  # fmt: skip
+            vals = " | ".join(
+                _fmt(v) if isinstance(v, float) else str(v) for v in e["varied"].values()
+            )
             md += f"| {i} | {e['distance']:.4f} | {e['setup_id']} | {vals} |\n"
     dest = Path(out)
     dest.mkdir(parents=True, exist_ok=True)
     files = [dest / "report.md", dest / "report.json", dest / "quantiles.csv"]
     atomic_write_text(files[0], md)
-    payload = {"name": spec["name"], "spec_hash": manifest["spec_hash"], "n_rows": len(cols["run_id"]),
-               "windows": windows, "status": status, "relations": rel, "ratios": ratios,
-               "quantiles": quant,
-               "ss_rtol": ss_rtol, "ss_atol": ss_atol,
-               **({"closest_to_table1": ranked} if closest > 0 else {})}  # fmt: skip
+    payload = {
+        "name": spec["name"],
+        "spec_hash": manifest["spec_hash"],
+        "n_rows": len(cols["run_id"]),
+        "windows": windows,
+        "status": status,
+        "relations": rel,
+        "ratios": ratios,
+        "quantiles": quant,
+        "ss_rtol": ss_rtol,
+        "ss_atol": ss_atol,
+        **({"closest_to_table1": ranked} if closest > 0 else {}),
+    }
     atomic_write_text(files[1], json.dumps(payload, indent=1, allow_nan=True) + "\n")
     qn = [f"q{q:g}" for q in QUANTILES]
     csv = ["method,metric,n,nan," + ",".join(qn)]

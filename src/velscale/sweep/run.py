@@ -144,8 +144,10 @@ def _logged_row(
     row.update(metrics)
     if keep_traces is not None and res is not None and res.n:
         step = max(1, round(keep_traces / sc.dt))
-        row["trace"] = {name: np.array(getattr(res, name)[::step])
-                        for name in ("t", "eta", "eta_d", "nubar_s", "tau")}  # fmt: skip
+        row["trace"] = {
+            name: np.array(getattr(res, name)[::step])
+            for name in ("t", "eta", "eta_d", "nubar_s", "tau")
+        }
     row["wall_s"] = time.perf_counter() - t0
     row["cpu_s"] = time.thread_time() - c0
     return row
@@ -211,9 +213,14 @@ def run_batch(
         total = sum(o.n_samples for o in outcomes) or 1
         for (i, _, _, warned, w0, c0_), out in zip(batch, outcomes, strict=True):
             share = out.n_samples / total
-            rows[i] = {"status": out.status, "t_diverged": out.t_diverged,
-                       "message": out.message or warned, **_batch_row(out, windows),
-                       "wall_s": w0 + wall * share, "cpu_s": c0_ + cpu * share}  # fmt: skip
+            rows[i] = {
+                "status": out.status,
+                "t_diverged": out.t_diverged,
+                "message": out.message or warned,
+                **_batch_row(out, windows),
+                "wall_s": w0 + wall * share,
+                "cpu_s": c0_ + cpu * share,
+            }
         batch.clear()
         held = 0
 
@@ -227,16 +234,21 @@ def run_batch(
             try:
                 run = _batch.prepare(sc, windows, converge_tol)
             except (ArithmeticError, ValueError, MemoryError) as exc:
-                rows[i] = {"status": "error", "t_diverged": math.nan,
-                           "message": f"{type(exc).__name__}: {exc}", **_nan_row(windows),
-                           "wall_s": time.perf_counter() - t0,
-                           "cpu_s": time.thread_time() - c0}  # fmt: skip
+                rows[i] = {
+                    "status": "error",
+                    "t_diverged": math.nan,
+                    "message": f"{type(exc).__name__}: {exc}",
+                    **_nan_row(windows),
+                    "wall_s": time.perf_counter() - t0,
+                    "cpu_s": time.thread_time() - c0,
+                }
                 continue
         if not _batch.windows_inside(run.inputs.t, windows):  # the logged path says what is wrong
             rows[i] = _logged_row(sc, windows, converge_tol, keep_traces)
             continue
-        batch.append((i, sc, run, _caught(caught), time.perf_counter() - t0,
-                      time.thread_time() - c0))  # fmt: skip
+        batch.append(
+            (i, sc, run, _caught(caught), time.perf_counter() - t0, time.thread_time() - c0)
+        )
         held += _batch.input_bytes(run)
         if held >= BATCH_BYTES:
             flush()
@@ -269,17 +281,25 @@ def run_task(task: Mapping[str, Any]) -> dict[str, Any]:
             built.append((run, None, f"{type(exc).__name__}: {exc}"))
     results = iter(
         run_batch(
-            [sc for _, sc, _ in built if sc is not None], windows=windows,
-            converge_tol=task["converge_tol"], keep_traces=task.get("keep_traces"),
+            [sc for _, sc, _ in built if sc is not None],
+            windows=windows,
+            converge_tol=task["converge_tol"],
+            keep_traces=task.get("keep_traces"),
         )
-    )  # fmt: skip
+    )
     rows: list[dict[str, Any]] = []
     traces: dict[str, dict[str, Any]] = {}
     for run, sc, error in built:
         row: dict[str, Any]
         if sc is None:
-            row = {"status": "error", "t_diverged": math.nan, "message": error,
-                   **_nan_row(windows), "wall_s": 0.0, "cpu_s": 0.0}  # fmt: skip
+            row = {
+                "status": "error",
+                "t_diverged": math.nan,
+                "message": error,
+                **_nan_row(windows),
+                "wall_s": 0.0,
+                "cpu_s": 0.0,
+            }
         else:
             row = next(results)
         trace = row.pop("trace", None)

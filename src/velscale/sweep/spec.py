@@ -61,8 +61,17 @@ DISTRIBUTIONS: dict[str, tuple[str, ...]] = {
     "choice": ("values",),
 }
 _OPS = ("set", "scale", "add")
-_TOP_KEYS = ("name", "scenario", "methods", "windows", "samples", "seed", "task_size",
-             "converge_tol", "vary")  # fmt: skip
+_TOP_KEYS = (
+    "name",
+    "scenario",
+    "methods",
+    "windows",
+    "samples",
+    "seed",
+    "task_size",
+    "converge_tol",
+    "vary",
+)
 #: Format version of the spec document stored in a store's manifest.
 SPEC_FORMAT = 1
 
@@ -340,9 +349,17 @@ def parse_spec(data: Mapping[str, Any], *, where: Path | None = None) -> SweepSp
     task_size = _integer(data.get("task_size", 50), "task_size", 1)
     tol = _number(data.get("converge_tol", 0.05), "converge_tol", positive=True)
     return SweepSpec(
-        name=name, base=base, base_label=label, methods=tuple(methods), windows=tuple(windows),
-        vary=tuple(entries), samples=samples, seed=seed, task_size=task_size, converge_tol=tol,
-    )  # fmt: skip
+        name=name,
+        base=base,
+        base_label=label,
+        methods=tuple(methods),
+        windows=tuple(windows),
+        vary=tuple(entries),
+        samples=samples,
+        seed=seed,
+        task_size=task_size,
+        converge_tol=tol,
+    )
 
 
 def _vary_entry(raw: Any, i: int, base: dict[str, Any]) -> VaryEntry:
@@ -351,8 +368,9 @@ def _vary_entry(raw: Any, i: int, base: dict[str, Any]) -> VaryEntry:
     key = f"vary[{i}]"
     if not isinstance(raw, Mapping):
         raise ConfigError(f"{key} must be a table with path and values, grid or dist")
-    check_keys(raw, ("path", "op", "values", "grid", "dist", "low", "high", "mean", "std"),
-               where=key)  # fmt: skip
+    check_keys(
+        raw, ("path", "op", "values", "grid", "dist", "low", "high", "mean", "std"), where=key
+    )
     if "path" not in raw:
         raise ConfigError(f"{key}.path is missing (e.g. path = 'vehicle.B_f')")
     path = raw["path"]
@@ -422,8 +440,13 @@ def _vary_entry(raw: Any, i: int, base: dict[str, Any]) -> VaryEntry:
             pts = np.linspace(lo, hi, num)
         if not (ad.is_finite_number(current) or op != "set"):
             raise ConfigError(f"{key}.grid needs a numeric field; {path!r} is {current!r}")
-        return VaryEntry(path=path, tokens=tuple(tokens), op=op, kind="values",
-                         values=tuple(float(x) for x in pts))  # fmt: skip
+        return VaryEntry(
+            path=path,
+            tokens=tuple(tokens),
+            op=op,
+            kind="values",
+            values=tuple(float(x) for x in pts),
+        )
     dist = raw["dist"]
     if dist not in DISTRIBUTIONS:
         raise ConfigError(f"{key}.dist = {dist!r} must be one of {list(DISTRIBUTIONS)}")

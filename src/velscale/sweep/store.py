@@ -179,12 +179,13 @@ class Store:
                     data[f.name].append(row.get(f.name))
         table = pa.table(data, schema=schema)
         if traces:
-            flat = {
+            # Any: numpy's stub checks the ** values against the allow_pickle flag (bool) as well
+            flat: dict[str, Any] = {
                 f"{rid}/{k}": np.asarray(v) for rid, tr in traces.items() for k, v in tr.items()
             }
             dest = self.path / "traces" / f"part-{task_id}.npz"
             with atomic_path(dest) as tmp, open(tmp, "wb") as fh:
-                np.savez_compressed(fh, **flat)  # type: ignore[arg-type]
+                np.savez_compressed(fh, **flat)
         dest = self.path / "runs" / f"part-{task_id}.parquet"
         with atomic_path(dest) as tmp:
             pq.write_table(table, tmp, compression="zstd")
