@@ -21,16 +21,12 @@ Targets (issue 7): simulate within 5 %, CascadeController.step within 10 % of th
 from __future__ import annotations
 
 import argparse
-import os
-import platform
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parents[1]
+from _base import HERE, add_base_option, base_tree, machine, run_in
 
 CHILD = r"""
 import sys, time, numpy as np
@@ -65,45 +61,32 @@ elif what in ("step", "step_scaler"):
 
 
 def _child(tree: Path, what: str) -> float:
-    env = dict(os.environ, PYTHONPATH=str(tree / "src"))
     if what == "table1":
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "velscale", "table1"], env=env, check=True,
-                       capture_output=True, cwd=tree)  # fmt: skip
+        run_in(tree, ["-m", "velscale", "table1"])
         return time.perf_counter() - t0
-    out = subprocess.run([sys.executable, "-c", CHILD, what], env=env, check=True,
-                         capture_output=True, text=True, cwd=tree)  # fmt: skip
-    return float(out.stdout.split()[-1])
+    return float(run_in(tree, ["-c", CHILD, what]).split()[-1])
 
 
 def _stats(x: list[float]) -> str:
     a = np.array(x)
-    return (f"{a.min():.3f} | {np.median(a):.3f} | {a.mean():.3f} | {a.std():.3f} | "
-            f"{np.percentile(a, 99):.3f} | {a.max():.3f}")  # fmt: skip
+    cols = (a.min(), np.median(a), a.mean(), a.std(), np.percentile(a, 99), a.max())
+    return " | ".join(f"{v:.3f}" for v in cols)
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument(
-        "--base",
-        type=Path,
-        default=None,
-        help="checkout of the base commit (default with --quick: this checkout, a smoke run)",
-    )
+    add_base_option(ap)
     ap.add_argument("--quick", action="store_true", help="one round (CI smoke)")
     ap.add_argument("--rounds", type=int, default=None)
     args = ap.parse_args()
-    if args.base is None:
-        if not args.quick:
-            ap.error("--base is required (a checkout of the base commit)")
-        args.base = HERE
     rounds = args.rounds or (1 if args.quick else 7)
-    trees = {"base": args.base.resolve(), "new": HERE}
+    trees = {"base": base_tree(ap, args), "new": HERE}
     whats = ("simulate", "step") if args.quick else ("simulate", "step", "step_scaler", "table1")
-    units = {"simulate": "ms per 50-s run", "step": "µs per call", "step_scaler": "µs per call",
-             "table1": "s wall"}  # fmt: skip
-    print(f"# issue 7 side by side — {platform.machine()}, Python {platform.python_version()}, "
-          f"numpy {np.__version__}; base = {trees['base']}, {rounds} rounds")  # fmt: skip
+    per_call = "µs per call"
+    units = {"simulate": "ms per 50-s run", "step": per_call, "step_scaler": per_call}
+    units["table1"] = "s wall"
+    print(f"# issue 7 side by side — {machine()}; base = {trees['base']}, {rounds} rounds")
     for tree in trees.values():  # fill both Numba caches before timing
         _child(tree, "simulate")
     res: dict[tuple[str, str], list[float]] = {}

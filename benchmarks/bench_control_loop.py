@@ -16,11 +16,11 @@ jitter σ ≤ 0.5 ms and no overruns on an idle machine.
 from __future__ import annotations
 
 import argparse
-import platform
 import time
 
 import numpy as np
 
+from _base import machine
 from velscale.cli.experiment_cmds import _Bench, measure_table3, run_loop
 from velscale.control._kernels import cascade_step_plain
 from velscale.control._records import plain
@@ -65,8 +65,7 @@ def main() -> None:
     block = args.block
     loop_s = args.loop_seconds if args.loop_seconds is not None else (1.0 if args.quick else 10.0)
 
-    print(f"# control-loop benchmark — {platform.processor() or platform.machine()}, "
-          f"Python {platform.python_version()}, numpy {np.__version__}")  # fmt: skip
+    print(f"# control-loop benchmark — {machine()}")
     print(f"{n} timed steps per method, the methods taken in turn in blocks of {block}\n")
     timings = measure_table3(n, variants=VARIANTS, block=block)
     kern = kernel_timing(n)
@@ -76,23 +75,31 @@ def main() -> None:
     print("|---|---|---|---|---|---|")
     for v in VARIANTS:
         tm = timings[v]
-        print(f"| CascadeController.step, {v} | {tm.median_s * 1e6:.1f} | {tm.mean_s * 1e6:.1f} | "
-              f"{tm.p99_s * 1e6:.1f} | {tm.f_hz:.0f} | {tm.f_hz / f_i:.2f} |")  # fmt: skip
-    print(f"| compiled cascade_step, I | {np.median(kern) * 1e6:.1f} | {kern.mean() * 1e6:.1f} | "
-          f"{np.percentile(kern, 99) * 1e6:.1f} | {1 / kern.mean():.0f} | "
-          f"{(1 / kern.mean()) / f_i:.2f} |")  # fmt: skip
+        print(
+            f"| CascadeController.step, {v} | {tm.median_s * 1e6:.1f} | {tm.mean_s * 1e6:.1f} | "
+            f"{tm.p99_s * 1e6:.1f} | {tm.f_hz:.0f} | {tm.f_hz / f_i:.2f} |"
+        )
+    print(
+        f"| compiled cascade_step, I | {np.median(kern) * 1e6:.1f} | {kern.mean() * 1e6:.1f} | "
+        f"{np.percentile(kern, 99) * 1e6:.1f} | {1 / kern.mean():.0f} | "
+        f"{(1 / kern.mean()) / f_i:.2f} |"
+    )
     print("\npaper Table 3: method I 164.52 Hz, method II (MATLAB quadprog) 84.57 Hz, ratio 0.51")
     ok_f = f_i >= 20000
     ok_r = timings["II"].f_hz / f_i >= 0.95
-    print(f"target step ≥ 20 kHz for I: {'met' if ok_f else 'MISSED'} ({f_i:.0f} Hz); "
-          f"f(II)/f(I) ≥ 0.95: {'met' if ok_r else 'MISSED'}")  # fmt: skip
+    print(
+        f"target step ≥ 20 kHz for I: {'met' if ok_f else 'MISSED'} ({f_i:.0f} Hz); "
+        f"f(II)/f(I) ≥ 0.95: {'met' if ok_r else 'MISSED'}"
+    )
 
     if loop_s > 0:
         rep, _ = run_loop("I", rate=165.0, duration=loop_s)
-        print(f"\nreal-time loop, method I, 165 Hz for {loop_s:g} s: achieved {rep.achieved_hz:.2f} Hz, "
-              f"jitter σ = {rep.jitter_s * 1e3:.3f} ms, max release delay "
-              f"{rep.max_release_delay_s * 1e3:.3f} ms, step mean {rep.step_mean_s * 1e6:.0f} µs, "
-              f"max {rep.step_max_s * 1e6:.0f} µs, overruns {rep.overruns}")  # fmt: skip
+        print(
+            f"\nreal-time loop, method I, 165 Hz for {loop_s:g} s: achieved {rep.achieved_hz:.2f} Hz, "
+            f"jitter σ = {rep.jitter_s * 1e3:.3f} ms, max release delay "
+            f"{rep.max_release_delay_s * 1e3:.3f} ms, step mean {rep.step_mean_s * 1e6:.0f} µs, "
+            f"max {rep.step_max_s * 1e6:.0f} µs, overruns {rep.overruns}"
+        )
         ok_j = rep.jitter_s <= 5e-4 and rep.overruns == 0
         print(f"target jitter ≤ 0.5 ms and no overruns: {'met' if ok_j else 'MISSED'}")
 

@@ -49,6 +49,7 @@ def per_call(n: int) -> dict[str, dict[str, float]]:
     c = [np.ascontiguousarray(hold[k // 50]) for k in range(n)]
     prev = [np.ascontiguousarray(v) for v in rng.uniform(-1.0, 1.0, (n, 4)) * m]
     zero = np.zeros(4)
+    cl, pl, zl = [x.tolist() for x in c], [x.tolist() for x in prev], zero.tolist()
     lim1 = ScalingLimits(LIMITS.nu_max, LIMITS.a_max)
     dts = [float(d) for d in dt]
     b1 = VelocityScaler(lim1, "I")
@@ -65,6 +66,11 @@ def per_call(n: int) -> dict[str, dict[str, float]]:
         ),
         "scale_jerk (pure law, rest memory)": (
             lambda k: scale_jerk(c[k], prev[k], zero, LIMITS, dts[k]),
+            None,
+        ),
+        # the same rows as lists: not `scale_jerk`'s one-row fast path (its benefit, measured)
+        "scale_jerk, lists in (the general path)": (
+            lambda k: scale_jerk(cl[k], pl[k], zl, LIMITS, dts[k]),
             None,
         ),
     }
@@ -166,8 +172,11 @@ def time_to_target(n_cases: int, jitter: float, from_zero: bool) -> dict[str, fl
             if phase == from_zero:  # from 0: phase-synchronised only; else the fallback
                 phased += phase
                 r_ruckig.append(t_ours / t_r)
-    res = {"cases": float(len(r_opt)), "opt_median": float(np.median(r_opt)),
-           "opt_max": float(np.max(r_opt))}  # fmt: skip
+    res = {
+        "cases": float(len(r_opt)),
+        "opt_median": float(np.median(r_opt)),
+        "opt_max": float(np.max(r_opt)),
+    }
     if r_ruckig:
         res.update(
             ruckig_cases=float(len(r_ruckig)),
@@ -278,14 +287,21 @@ def main(argv: list[str] | None = None) -> int:
         )
     step_ratio = stats["VelocityScaler.step, method I-jerk"]["median"] / base
     law_ratio = stats["scale_jerk (pure law, rest memory)"]["median"] / base_law
+    lists = stats["scale_jerk, lists in (the general path)"]["median"]
+    fast = stats["scale_jerk (pure law, rest memory)"]["median"]
+    print(f"\nscale_jerk's one-row fast path: the general path takes {lists / fast:.1f}× its time")
 
     print("\n### time to reach a constant target (sampled at 1 ms; jitter = ±dt fraction)\n")
-    print("| start | jitter | cases | ours / phase optimum (median, max) | "
-          "Ruckig cases | ours / Ruckig (median, max) |")  # fmt: skip
+    print(
+        "| start | jitter | cases | ours / phase optimum (median, max) | "
+        "Ruckig cases | ours / Ruckig (median, max) |"
+    )
     print("|---|---:|---:|---:|---:|---:|")
     worst_phase = 0.0
-    for from_zero, label in ((True, "ν0 = 0 (Ruckig phase-synchronised)"),
-                             (False, "ν0 ≠ 0 (Ruckig falls back to time sync)")):  # fmt: skip
+    for from_zero, label in (
+        (True, "ν0 = 0 (Ruckig phase-synchronised)"),
+        (False, "ν0 ≠ 0 (Ruckig falls back to time sync)"),
+    ):
         for jitter in (0.0, 0.5):
             r = time_to_target(n_cases, jitter, from_zero)
             rk = (
@@ -304,9 +320,12 @@ def main(argv: list[str] | None = None) -> int:
     checks = [
         ("VelocityScaler.step I-jerk ≤ 2× method I", step_ratio <= 2.0, f"{step_ratio:.2f}×"),
         ("scale_jerk ≤ 2× scale_method_one (pure laws)", law_ratio <= 2.0, f"{law_ratio:.2f}×"),
-        ("time to target ≤ 1.1× Ruckig phase-synchronised (worst case)",
-         0.0 < worst_phase <= 1.1, f"{worst_phase:.4f}×"),
-    ]  # fmt: skip
+        (
+            "time to target ≤ 1.1× Ruckig phase-synchronised (worst case)",
+            0.0 < worst_phase <= 1.1,
+            f"{worst_phase:.4f}×",
+        ),
+    ]
     for name, ok, val in checks:
         print(f"- {'PASS' if ok else 'MISS'} {name}: {val}")
     return 0

@@ -83,8 +83,10 @@ def main(argv: list[str] | None = None) -> int:
     print(
         "HF = content above 1 Hz (brick-wall rfft on the 6-ms grid), RMS over [T_start, t_end].\n"
     )
-    print("| law | T_j = a_max/j_max (s) | J_p (m) | J_p / I | HF RMS τ [X, M, N] | "
-          "HF τ / I (mean) | HF RMS a_s [u, p, q, r] | HF a_s / I (mean) |")  # fmt: skip
+    print(
+        "| law | T_j = a_max/j_max (s) | J_p (m) | J_p / I | HF RMS τ [X, M, N] | "
+        "HF τ / I (mean) | HF RMS a_s [u, p, q, r] | HF a_s / I (mean) |"
+    )
     print("|---|---:|---:|---:|---|---:|---|---:|")
 
     def row(name: str, tj: str, fig: dict[str, Any]) -> tuple[float, float, float]:

@@ -20,14 +20,11 @@ rounds, a CI smoke run without ``--base``).
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import statistics
-import subprocess
-import sys
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parents[1]
+import _base
+from _base import HERE, machine
 
 WORKER = r"""
 import sys, time
@@ -46,27 +43,15 @@ for line in sys.stdin:
 """
 
 
-class Worker:
+class Worker(_base.Worker):
     """A process of one checkout that times ``simulate`` on request."""
 
     def __init__(self, tree: Path) -> None:
-        env = dict(os.environ, PYTHONPATH=str(tree / "src"))
-        self.proc = subprocess.Popen(
-            [sys.executable, "-c", WORKER], env=env, cwd=tree, text=True,
-            stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-        )  # fmt: skip
+        super().__init__(tree, WORKER)
 
     def times(self, method: str, n: int) -> list[float]:
-        assert self.proc.stdin is not None
-        assert self.proc.stdout is not None
-        self.proc.stdin.write(f"{method} {n}\n")
-        self.proc.stdin.flush()
-        return [float(v) for v in self.proc.stdout.readline().split()]
-
-    def close(self) -> None:
-        if self.proc.stdin is not None:
-            self.proc.stdin.close()
-        self.proc.wait(timeout=60)
+        """Thread CPU times of `n` runs of ``simulate(paper_simulation(method))``, s."""
+        return [float(v) for v in self.ask(f"{method} {n}").split()]
 
 
 def side_by_side(
@@ -96,9 +81,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="4 rounds of 2 runs (CI smoke)")
     args = ap.parse_args(argv)
     rounds, batch = (4, 2) if args.quick else (args.rounds, args.batch)
-    print(f"# compiled loop with I-jerk ({platform.processor() or platform.machine()}, "
-          f"{os.cpu_count()} CPUs, Python {platform.python_version()}); "
-          f"{rounds} rounds x {batch} runs, medians of thread CPU time per 50-s run\n")  # fmt: skip
+    print(
+        f"# compiled loop with I-jerk ({machine()}); "
+        f"{rounds} rounds x {batch} runs, medians of thread CPU time per 50-s run\n"
+    )
     new = Worker(HERE)
     try:
         jerk, one, ratio = side_by_side(new, new, "I-jerk", "I", rounds, batch)

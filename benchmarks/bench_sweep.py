@@ -52,7 +52,8 @@ import tempfile
 import time
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parents[1]
+from _base import HERE, checkout_env, load_average, run_in
+
 STUDY = HERE / "examples" / "sweeps" / "beyond_the_paper.toml"
 
 #: One contender in a child process: argv = spec file, store, executor, n; prints one JSON line.
@@ -96,36 +97,36 @@ def study_spec(path: Path, n_runs: int, t_end: float, task_size: int) -> Path:
     import tomllib
 
     doc = tomllib.loads(STUDY.read_text(encoding="utf-8"))
-    doc.update(name="bench", samples=max(1, -(-n_runs // 3)), task_size=task_size,
-               windows=[[5.0, t_end], [min(30.0, t_end / 2), t_end]],
-               scenario={"base": doc["scenario"], "time": {"t_end": t_end}})  # fmt: skip
+    doc.update(
+        name="bench",
+        samples=max(1, -(-n_runs // 3)),
+        task_size=task_size,
+        windows=[[5.0, t_end], [min(30.0, t_end / 2), t_end]],
+        scenario={"base": doc["scenario"], "time": {"t_end": t_end}},
+    )
     path.write_text(json.dumps(doc), encoding="utf-8")
     return path
 
 
 def child(spec: Path, store: Path, kind: str, n: int) -> dict:
     """Run one contender in a fresh process; its JSON figures plus the wall time seen from here."""
-    env = dict(os.environ, PYTHONPATH=str(HERE / "src"))
     t0 = time.perf_counter()
-    out = subprocess.run([sys.executable, "-c", CHILD, str(spec), str(store), kind, str(n)],
-                         env=env, check=True, capture_output=True, text=True, cwd=HERE)  # fmt: skip
-    res = json.loads(out.stdout.strip().splitlines()[-1])
+    out = run_in(HERE, ["-c", CHILD, str(spec), str(store), kind, str(n)])
+    res = json.loads(out.strip().splitlines()[-1])
     res["wall"] = time.perf_counter() - t0
     return res
-
-
-def load() -> str:
-    return ", ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
 def header(mode: str) -> None:
     import numpy as np
 
     print(f"# bench_sweep ({mode})")
-    print(f"- machine: {platform.machine()}, {os.cpu_count()} CPUs "
-          f"({len(os.sched_getaffinity(0))} usable), {platform.system()} {platform.release()}; "
-          f"python {platform.python_version()}, numpy {np.__version__}")  # fmt: skip
-    print(f"- load average at start (1, 5, 15 min): {load()}")
+    print(
+        f"- machine: {platform.machine()}, {os.cpu_count()} CPUs "
+        f"({len(os.sched_getaffinity(0))} usable), {platform.system()} {platform.release()}; "
+        f"python {platform.python_version()}, numpy {np.__version__}"
+    )
+    print(f"- load average at start (1, 5, 15 min): {load_average()}")
 
 
 def ratios(args: argparse.Namespace) -> int:
@@ -138,9 +139,11 @@ def ratios(args: argparse.Namespace) -> int:
     with tempfile.TemporaryDirectory(prefix="velscale-bench-sweep-") as tmp:
         spec = study_spec(Path(tmp) / "spec.json", n_runs, t_end, args.task_size)
         n_actual = 3 * max(1, -(-n_runs // 3))
-        print(f"- spec: {n_actual} runs of {t_end:g} s (the study's draws, tau_s = 0.01 s, RK4 x 5), "
-              f"task_size {args.task_size}; {rounds} round(s), each contender a fresh process "
-              "into a fresh store, the order rotated every round")  # fmt: skip
+        print(
+            f"- spec: {n_actual} runs of {t_end:g} s (the study's draws, tau_s = 0.01 s, RK4 x 5), "
+            f"task_size {args.task_size}; {rounds} round(s), each contender a fresh process "
+            "into a fresh store, the order rotated every round"
+        )
         print()
         # fill the Numba cache once (a first compile must not land on one contender)
         child(study_spec(Path(tmp) / "warm.json", 3, 6.0, 3), Path(tmp) / "warm", "workers", 1)
@@ -151,23 +154,30 @@ def ratios(args: argparse.Namespace) -> int:
                 kind, n = CONTENDERS[name]
                 out = child(spec, Path(tmp) / f"{r}-{kind}{n}", kind, n)
                 res[name].append(out)
-                print(f"  round {r + 1}: {name:26s} {out['n']} runs in {out['wall']:6.2f} s "
-                      f"(start-up {out['t_ready']:.2f} s, {out['cpu'] / out['t_run']:.2f} cores, "
-                      f"load {load()})", file=sys.stderr)  # fmt: skip
-    print(f"- load average at end: {load()}")
+                print(
+                    f"  round {r + 1}: {name:26s} {out['n']} runs in {out['wall']:6.2f} s "
+                    f"(start-up {out['t_ready']:.2f} s, {out['cpu'] / out['t_run']:.2f} cores, "
+                    f"load {load_average()})",
+                    file=sys.stderr,
+                )
+    print(f"- load average at end: {load_average()}")
     print()
     med = statistics.median
-    print("| executor | wall s | start-up s | runs/s end to end | runs/s after start-up "
-          "| cores it got | runs per CPU-s (process tree) | runs per CPU-s (the runs) |")  # fmt: skip
+    print(
+        "| executor | wall s | start-up s | runs/s end to end | runs/s after start-up "
+        "| cores it got | runs per CPU-s (process tree) | runs per CPU-s (the runs) |"
+    )
     print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for name in names:
         rs = res[name]
-        print(f"| {name} | {med(x['wall'] for x in rs):.2f} | {med(x['t_ready'] for x in rs):.2f} "
-              f"| {med(x['n'] / x['wall'] for x in rs):.1f} "
-              f"| {med(x['n'] / x['t_run'] for x in rs):.1f} "
-              f"| {med(x['tree_cpu'] / x['wall'] for x in rs):.2f} "
-              f"| {med(x['n'] / x['tree_cpu'] for x in rs):.1f} "
-              f"| {med(x['n'] / x['cpu'] for x in rs):.1f} |")  # fmt: skip
+        print(
+            f"| {name} | {med(x['wall'] for x in rs):.2f} | {med(x['t_ready'] for x in rs):.2f} "
+            f"| {med(x['n'] / x['wall'] for x in rs):.1f} "
+            f"| {med(x['n'] / x['t_run'] for x in rs):.1f} "
+            f"| {med(x['tree_cpu'] / x['wall'] for x in rs):.2f} "
+            f"| {med(x['n'] / x['tree_cpu'] for x in rs):.1f} "
+            f"| {med(x['n'] / x['cpu'] for x in rs):.1f} |"
+        )
     print()
     print(
         '(medians over the rounds; "cores it got": CPU time of the contender\'s whole process '
@@ -182,21 +192,27 @@ def ratios(args: argparse.Namespace) -> int:
         e2e = [y["wall"] / x["wall"] for x, y in pairs]
         run = [y["t_run"] / x["t_run"] for x, y in pairs]
         eff = [(x["n"] / x["tree_cpu"]) / (y["n"] / y["tree_cpu"]) for x, y in pairs]
-        print(f"- {a} / {b}: {med(e2e):.2f} end to end (rounds {min(e2e):.2f}-{max(e2e):.2f}), "
-              f"{med(run):.2f} after start-up (rounds {min(run):.2f}-{max(run):.2f}); "
-              f"runs per CPU-second {med(eff):.2f} (rounds {min(eff):.2f}-{max(eff):.2f}); "
-              f"target >= {target} (end to end, on a machine with the cores free)")  # fmt: skip
+        print(
+            f"- {a} / {b}: {med(e2e):.2f} end to end (rounds {min(e2e):.2f}-{max(e2e):.2f}), "
+            f"{med(run):.2f} after start-up (rounds {min(run):.2f}-{max(run):.2f}); "
+            f"runs per CPU-second {med(eff):.2f} (rounds {min(eff):.2f}-{max(eff):.2f}); "
+            f"target >= {target} (end to end, on a machine with the cores free)"
+        )
 
     ratio_line("process pool (workers=2)", "in-process (workers=1)", 1.8)
     ratio_line("Dask LocalCluster(2)", "process pool (workers=2)", 0.9)
     pool = res[names[1]] if len(names) > 1 else res[names[0]]
     size = med(x["size"] for x in pool)
     n = pool[0]["n"]
-    print(f"- store: {n} rows of {t_end:g}-s runs = {size / 1e6:.3f} MB -> "
-          f"{size * 1e4 / n / 1e6:.2f} MB per 10^4 runs (extrapolated from {n} rows; target <= 10 MB)")  # fmt: skip
+    print(
+        f"- store: {n} rows of {t_end:g}-s runs = {size / 1e6:.3f} MB -> "
+        f"{size * 1e4 / n / 1e6:.2f} MB per 10^4 runs (extrapolated from {n} rows; target <= 10 MB)"
+    )
     one = res[names[0]]
-    print(f"- one run in the in-process sweep: {med(x['cpu'] / x['n'] for x in one) * 1e3:.2f} ms "
-          "of CPU (cpu_s: preparation and its share of the compiled call)")  # fmt: skip
+    print(
+        f"- one run in the in-process sweep: {med(x['cpu'] / x['n'] for x in one) * 1e3:.2f} ms "
+        "of CPU (cpu_s: preparation and its share of the compiled call)"
+    )
     if not args.full:
         print(
             "- the full 10^4-run measurement: python benchmarks/bench_sweep.py --full (idle machine)"
@@ -210,11 +226,23 @@ def full(args: argparse.Namespace) -> int:
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "velscale"]
     with tempfile.TemporaryDirectory(prefix="velscale-bench-full-") as tmp:
         store = Path(tmp) / "store"
-        argv = [*cmd, "sweep", str(STUDY), "--samples", str(args.full_samples), "--out", str(store),
-                "--progress", "none", "--json"]  # fmt: skip
-        print(f"- command: velscale sweep {STUDY.relative_to(HERE)} --samples {args.full_samples} --out STORE "
-              "--progress none --json (all CPUs)")  # fmt: skip
-        env = dict(os.environ, PYTHONPATH=str(HERE / "src"))
+        argv = [
+            *cmd,
+            "sweep",
+            str(STUDY),
+            "--samples",
+            str(args.full_samples),
+            "--out",
+            str(store),
+            "--progress",
+            "none",
+            "--json",
+        ]
+        print(
+            f"- command: velscale sweep {STUDY.relative_to(HERE)} --samples {args.full_samples} --out STORE "
+            "--progress none --json (all CPUs)"
+        )
+        env = checkout_env(HERE)
         t0 = time.perf_counter()
         out = subprocess.run(argv, check=True, capture_output=True, text=True, cwd=HERE, env=env)
         wall = time.perf_counter() - t0
@@ -225,11 +253,13 @@ def full(args: argparse.Namespace) -> int:
         size = st.size_bytes()
         cpu = sum(st.read().column("cpu_s").to_pylist())
     n = summary["n_done"]
-    print(f"- load average after it: {load()}")
+    print(f"- load average after it: {load_average()}")
     print()
-    print(f"- {n} runs of 50 s on {summary['n_workers']} workers ({summary['executor']}): "
-          f"{wall:.1f} s end to end = {n / wall:.1f} runs/s; {wall * 1e4 / n:.1f} s per 10^4 runs "
-          "(target <= 120 s)")  # fmt: skip
+    print(
+        f"- {n} runs of 50 s on {summary['n_workers']} workers ({summary['executor']}): "
+        f"{wall:.1f} s end to end = {n / wall:.1f} runs/s; {wall * 1e4 / n:.1f} s per 10^4 runs "
+        "(target <= 120 s)"
+    )
     print(f"- statuses: {summary['status_counts']}")
     print(f"- the runs' CPU time: {cpu:.1f} s ({n / cpu:.1f} runs per CPU-second of the runs)")
     print(f"- store: {size / 1e6:.2f} MB for {n} rows, measured (target <= 10 MB per 10^4 runs)")
@@ -244,11 +274,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--full", action="store_true", help="the 10^4-run measurement (idle machine)")
     ap.add_argument("--runs", type=int, default=None, help="runs per contender (default 600)")
     ap.add_argument("--rounds", type=int, default=None, help="interleaved rounds (default 3)")
-    ap.add_argument("--task-size", type=int, default=None,
-                    help="runs per task (default 50; --quick: 4)")  # fmt: skip
+    ap.add_argument(
+        "--task-size", type=int, default=None, help="runs per task (default 50; --quick: 4)"
+    )
     ap.add_argument("--no-dask", action="store_true", help="skip the Dask LocalCluster")
-    ap.add_argument("--full-samples", type=int, default=3334,
-                    help="setups of the --full sweep (default 3334: 10 002 runs)")  # fmt: skip
+    ap.add_argument(
+        "--full-samples",
+        type=int,
+        default=3334,
+        help="setups of the --full sweep (default 3334: 10 002 runs)",
+    )
     args = ap.parse_args(argv)
     args.task_size = args.task_size or (4 if args.quick else 50)
     return full(args) if args.full else ratios(args)

@@ -14,15 +14,12 @@ without the bumpless start, on a vehicle that sinks while dormant. Prints the ar
 from __future__ import annotations
 
 import argparse
-import os
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
-HERE = Path(__file__).resolve().parents[1]
+from _base import HERE, add_base_option, base_tree, run_in
 
 DUMP = r"""
 import sys, math
@@ -65,33 +62,23 @@ print(len(out), "arrays")
 """
 
 
-def _dump(tree: Path, out: Path) -> None:
-    env = dict(os.environ, PYTHONPATH=str(tree / "src"))
-    subprocess.run([sys.executable, "-c", DUMP, str(out)], env=env, check=True, cwd=tree,
-                   capture_output=True)  # fmt: skip
+def _differs(x: np.ndarray, y: np.ndarray) -> bool:
+    """True unless `x` and `y` have the same shape and the same values (NaN equal to NaN)."""
+    return x.shape != y.shape or not np.array_equal(x, y, equal_nan=True)
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument(
-        "--base",
-        type=Path,
-        default=None,
-        help="checkout of the base commit (default with --quick: this checkout, a smoke run)",
-    )
+    add_base_option(ap)
     ap.add_argument("--quick", action="store_true", help="CI smoke (allows no --base)")
     args = ap.parse_args()
-    if args.base is None:
-        if not args.quick:
-            ap.error("--base is required (a checkout of the base commit)")
-        args.base = HERE
+    base = base_tree(ap, args)
     with tempfile.TemporaryDirectory() as tmp:
         a, b = Path(tmp) / "base.npz", Path(tmp) / "new.npz"
-        _dump(args.base.resolve(), a)
-        _dump(HERE, b)
+        run_in(base, ["-c", DUMP, str(a)])
+        run_in(HERE, ["-c", DUMP, str(b)])
         x, y = np.load(a), np.load(b)
-        bad = [k for k in x.files
-               if x[k].shape != y[k].shape or not np.array_equal(x[k], y[k], equal_nan=True)]  # fmt: skip
+        bad = [k for k in x.files if _differs(x[k], y[k])]
         print(f"{len(x.files)} arrays compared; differing: {bad if bad else 'none'}")
     return 1 if bad else 0
 
