@@ -21,9 +21,9 @@ import time
 import numpy as np
 
 from _base import machine
-from velscale.cli.experiment_cmds import _Bench, measure_table3, run_loop
 from velscale.control._kernels import cascade_step_plain
 from velscale.control._records import plain
+from velscale.sim.airship_loop import Bench, measure_table3, run_loop
 
 VARIANTS = ("I", "II", "II-qp", "saturation")
 
@@ -34,7 +34,7 @@ def kernel_timing(n: int) -> np.ndarray:
     Called the way `CascadeController.step` calls it (`cascade_step_plain` on the plain nested tuple
     of the controller's `CascadeState`), without the input checks and the result record.
     """
-    b = _Bench("I")
+    b = Bench("I")
     dt = b.scenario.dt
     warm = int(np.ceil(b.scenario.t_start / dt)) + 10
     t = np.arange(1, warm + n + 1) * dt
