@@ -1,0 +1,101 @@
+"""What each type-identity fast path buys (issue 7 item 5): the same call with and without it.
+
+A fast path tests ``type(x) is np.ndarray`` (and float64, the shape, ``type(dt) is float``) and goes
+straight to one compiled call; anything else takes the general path, which converts and validates
+first. Each pair below makes the same call on the same seeded rows, once as float64 arrays (the fast
+path) and once as lists (the general path), interleaved in rounds in one process
+(`bench_scaling.timed_interleaved`), and prints the medians and general / fast:
+
+- `velscale.scaling.scale_method_one` (the fast path of `velscale.scaling.laws.scale_law`);
+- `velscale.scaling.scale_method_two_qp` (its one-row path; needs DAQP, extra ``qp``);
+- `velscale.scaling.jerk.scale_jerk` (its one-row path);
+- `velscale.scaling.VelocityScaler.step` (the compiled step of the block);
+- `velscale.control._common.vec` (the per-step check of the controllers' vectors).
+
+Run: ``.venv/bin/python benchmarks/bench_fast_paths.py [--quick]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from _base import machine
+from bench_scaling import timed_interleaved
+from velscale.control._common import vec
+from velscale.scaling import ScalingLimits, VelocityScaler, scale_method_one
+from velscale.scaling.jerk import JerkLimits, scale_jerk
+
+Case = tuple[Callable[[int], Any], Callable[[], None] | None]
+
+
+def pairs(n: int) -> dict[str, tuple[Case, Case]]:
+    """name -> (fast case, general case), on the same seeded rows."""
+    rng = np.random.default_rng(7)
+    lim = ScalingLimits([1.0, 0.5, 0.5, 0.5], [1.0, 2.0, 2.0, 2.0])
+    jlim = JerkLimits(nu_max=lim.nu_max, a_max=lim.a_max, j_max=20.0)
+    c = [np.ascontiguousarray(v) for v in rng.normal(scale=1.2, size=(n, 4)) * lim.nu_max]
+    prev = [np.ascontiguousarray(v) for v in rng.uniform(-1.0, 1.0, (n, 4)) * lim.nu_max]
+    dt = [float(d) for d in rng.uniform(0.008, 0.012, n)]
+    t = [float(v) for v in np.cumsum(dt)]
+    cl, pl = [x.tolist() for x in c], [x.tolist() for x in prev]
+    zero, zl = np.zeros(4), [0.0] * 4
+    six = [np.ascontiguousarray(v) for v in rng.normal(size=(n, 6))]
+    sixl = [x.tolist() for x in six]
+    fast_block, general_block = VelocityScaler(lim, "I"), VelocityScaler(lim, "I")
+    out: dict[str, tuple[Case, Case]] = {
+        "scale_method_one": (
+            (lambda k: scale_method_one(c[k], prev[k], lim, dt[k]), None),
+            (lambda k: scale_method_one(cl[k], pl[k], lim, dt[k]), None),
+        ),
+        "scale_jerk": (
+            (lambda k: scale_jerk(c[k], prev[k], zero, jlim, dt[k]), None),
+            (lambda k: scale_jerk(cl[k], pl[k], zl, jlim, dt[k]), None),
+        ),
+        "VelocityScaler.step": (
+            (lambda k: fast_block.step(t[k], c[k]), lambda: fast_block.reset(0.0)),
+            (lambda k: general_block.step(t[k], cl[k]), lambda: general_block.reset(0.0)),
+        ),
+        "control._common.vec": (
+            (lambda k: vec("eta", six[k], 6, "m, rad"), None),
+            (lambda k: vec("eta", sixl[k], 6, "m, rad"), None),
+        ),
+    }
+    try:
+        import daqp  # noqa: F401
+
+        from velscale.scaling import scale_method_two_qp
+    except ImportError:
+        return out
+    out["scale_method_two_qp"] = (
+        (lambda k: scale_method_two_qp(c[k], prev[k], lim, dt[k]), None),
+        (lambda k: scale_method_two_qp(cl[k], pl[k], lim, dt[k]), None),
+    )
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="1000 calls per contender (CI smoke)")
+    args = ap.parse_args(argv)
+    n = 1000 if args.quick else 20_000
+    cases: dict[str, Case] = {}
+    for name, (fast, general) in pairs(n).items():
+        cases[f"{name} (fast)"] = fast
+        cases[f"{name} (general)"] = general
+    times = timed_interleaved(cases, n, warmup=min(300, n))
+    med = {name: float(np.median(v)) for name, v in times.items()}
+    print(f"# type-identity fast paths — {machine()}; {n} calls per contender, interleaved\n")
+    print("| call | fast path median µs | general path median µs | general / fast |")
+    print("|---|---:|---:|---:|")
+    for name in pairs(2):
+        f, g = med[f"{name} (fast)"], med[f"{name} (general)"]
+        print(f"| {name} | {f:.2f} | {g:.2f} | {g / f:.1f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
