@@ -168,12 +168,12 @@ TINY = 2.2250738585072014e-308
 
 
 @_kernel
-def dt_ok(lim3, dt):
-    """dt finite, dt and every a_i dt, j_im dt normal floats (`lim3`: the packed limits, rows `ROWS`)."""
+def dt_ok(lim, dt):
+    """dt finite, dt and every a_i dt, j_im dt normal floats (`lim`: `JerkKernelLimits`)."""
     ok = dt >= TINY and dt < np.inf
     for i in range(4):
-        ok &= lim3[1, i] * dt >= TINY
-        ok &= lim3[2, i] * dt >= TINY
+        ok &= lim.a_max[i] * dt >= TINY
+        ok &= lim.j_max[i] * dt >= TINY
     return ok
 
 
@@ -197,6 +197,7 @@ def law_row(lim3, c, prev, prev_rate, dt, out, out_rate):
 
     Returns ``(status, s_v, s_a, amp, rate)``; `out`, `out_rate` untouched when status ≠ 0.
     """
+    lim = kernel_limits(lim3)
     for i in range(4):
         if not np.isfinite(c[i]):
             return 1 + i, 1.0, 1.0, 0, 0
@@ -204,21 +205,21 @@ def law_row(lim3, c, prev, prev_rate, dt, out, out_rate):
         if not np.isfinite(prev[i]):
             return 5 + i, 1.0, 1.0, 0, 0
     for i in range(4):
-        if not lim3[3, i] <= prev[i] <= lim3[0, i]:
+        if not lim.nu_min[i] <= prev[i] <= lim.nu_max[i]:
             return 9 + i, 1.0, 1.0, 0, 0
-    if not dt_ok(lim3, dt):
+    if not dt_ok(lim, dt):
         return STATUS_BAD_DT, 1.0, 1.0, 0, 0
     for i in range(4):
         r = prev_rate[i]
         if not np.isfinite(r):
             return STATUS_RATE + i, 1.0, 1.0, 0, 0
-        if abs(r) > lim3[1, i]:
+        if abs(r) > lim.a_max[i]:
             return STATUS_RATE + 4 + i, 1.0, 1.0, 0, 0
-        m = lim3[0, i]
-        room = m - prev[i] if r > 0.0 else (prev[i] - lim3[3, i] if r < 0.0 else m)
-        if r * r > 2.0 * lim3[2, i] * (room + _ULPS * m) * (1.0 + WALL_SLACK):
+        m = lim.nu_max[i]
+        room = m - prev[i] if r > 0.0 else (prev[i] - lim.nu_min[i] if r < 0.0 else m)
+        if r * r > 2.0 * lim.j_max[i] * (room + _ULPS * m) * (1.0 + WALL_SLACK):
             return STATUS_RATE + 8 + i, 1.0, 1.0, 0, 0
-    s_v, s_a, amp, rate = jerk_row(c, prev, prev_rate, kernel_limits(lim3), dt, out, out_rate)
+    s_v, s_a, amp, rate = jerk_row(c, prev, prev_rate, lim, dt, out, out_rate)
     return STATUS_OK, s_v, s_a, amp, rate
 
 
@@ -239,9 +240,10 @@ def _block_step(lim3, state, c, t, hold, out):
     On an invalid sample the memory (ν̄_s, a_s) is kept; with `hold`, `out` gets the last output
     ν̄_s and the clock advances when t and its interval are valid (as for the other laws).
     """
+    lim = kernel_limits(lim3)
     dt = t - state[0]
     time_ok = np.isfinite(t) and dt > 0.0
-    dt_good = time_ok and dt_ok(lim3, dt)
+    dt_good = time_ok and dt_ok(lim, dt)
     st = STATUS_OK
     for i in range(4):
         if not np.isfinite(c[i]):
@@ -257,9 +259,7 @@ def _block_step(lim3, state, c, t, hold, out):
                 state[0] = t
         return st, 1.0, 1.0, 0, 0, dt
     rate_out = np.empty(4)
-    s_v, s_a, amp, rate = jerk_row(
-        c, state[1:5], state[5:9], kernel_limits(lim3), dt, out, rate_out
-    )
+    s_v, s_a, amp, rate = jerk_row(c, state[1:5], state[5:9], lim, dt, out, rate_out)
     state[0] = t
     for i in range(4):
         state[1 + i] = out[i]
