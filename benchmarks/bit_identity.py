@@ -39,6 +39,15 @@ put("simII_heavy_bump", simulate(paper_simulation("II", bumpless=True, t_end=20.
 for m in ("I", "II", "saturation"):
     put(f"exp{m}", simulate(paper_experiment(m)))
 put("exp_nonoise", simulate(paper_experiment("II", noise=False)))
+# the jerk-limited law (issue 11): closed loop, and the pure law on a seeded batch
+put("simI-jerk", simulate(paper_simulation("I-jerk")))
+put("expI-jerk", simulate(paper_experiment("I-jerk")))
+from velscale.scaling.jerk import JerkLimits, scale_jerk
+rng = np.random.default_rng(11)
+jl = JerkLimits(nu_max=[1.0, 0.5, 0.5, 0.5], a_max=[1.0, 2.0, 2.0, 2.0], j_max=20.0)
+js = scale_jerk(rng.normal(scale=1.5, size=(500, 4)), rng.uniform(-0.4, 0.4, (500, 4)), np.zeros(4), jl, 0.01)
+for f in ("nu_s", "a_s", "s_v", "s_a", "amp_mask", "rate_mask"):
+    out[f"jerk_batch.{f}"] = np.asarray(getattr(js, f))
 # Python step path with and without scaler
 W = math.pi / 25
 def ref(t):
