@@ -175,9 +175,9 @@ class JerkLimits:
         rows += [-rows[0], np.zeros(4)]  # the symmetric box D_ν, no deadband (`JK.ROWS`)
         lim3 = np.ascontiguousarray(np.stack(rows))
         lim3.setflags(write=False)
-        object.__setattr__(self, "nu_max", lim3[0])
-        object.__setattr__(self, "a_max", lim3[1])
-        object.__setattr__(self, "j_max", lim3[2])
+        named = JK.JerkKernelLimits(*lim3)  # views of the rows, by name
+        for name in ("nu_max", "a_max", "j_max"):
+            object.__setattr__(self, name, getattr(named, name))
         object.__setattr__(self, "_lim3", lim3)
 
     @classmethod
