@@ -105,7 +105,9 @@ def per_call(n: int) -> dict[str, dict[str, float]]:
     }
 
 
-def ruckig_duration(ruckig: Any, nu0: Any, target: Any, lim: JerkLimits) -> tuple[float, bool]:
+def _ruckig_trajectory(ruckig: Any, nu0: Any, target: Any, lim: JerkLimits) -> Any:
+    """Ruckig's velocity-interface trajectory from `nu0` (zero acceleration) to `target`, with
+    phase synchronisation requested and the limits of `lim`."""
     inp = ruckig.InputParameter(4)
     inp.control_interface = ruckig.ControlInterface.Velocity
     inp.synchronization = ruckig.Synchronization.Phase
@@ -118,6 +120,11 @@ def ruckig_duration(ruckig: Any, nu0: Any, target: Any, lim: JerkLimits) -> tupl
     inp.max_jerk = list(lim.j_max)
     traj = ruckig.Trajectory(4)
     ruckig.Ruckig(4).calculate(inp, traj)
+    return traj
+
+
+def ruckig_duration(ruckig: Any, nu0: Any, target: Any, lim: JerkLimits) -> tuple[float, bool]:
+    traj = _ruckig_trajectory(ruckig, nu0, target, lim)
     d = (np.asarray(target) - nu0) / lim.nu_max
     phase = True
     for s in np.linspace(0.05, 0.95, 7) * traj.duration:
@@ -188,18 +195,7 @@ def time_to_target(n_cases: int, jitter: float, from_zero: bool) -> dict[str, fl
 
 def ruckig_samples(ruckig: Any, nu0: Any, target: Any, lim: JerkLimits, t: Any) -> Any:
     """Velocity and acceleration of Ruckig's phase-requested profile at times `t` (held at the end)."""
-    inp = ruckig.InputParameter(4)
-    inp.control_interface = ruckig.ControlInterface.Velocity
-    inp.synchronization = ruckig.Synchronization.Phase
-    inp.current_velocity = list(nu0)
-    inp.current_acceleration = [0.0] * 4
-    inp.target_velocity = list(target)
-    inp.target_acceleration = [0.0] * 4
-    inp.max_velocity = list(lim.nu_max)
-    inp.max_acceleration = list(lim.a_max)
-    inp.max_jerk = list(lim.j_max)
-    traj = ruckig.Trajectory(4)
-    ruckig.Ruckig(4).calculate(inp, traj)
+    traj = _ruckig_trajectory(ruckig, nu0, target, lim)
     v = np.empty((len(t), 4))
     a = np.empty((len(t), 4))
     for k, tk in enumerate(t):
