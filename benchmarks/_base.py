@@ -37,12 +37,15 @@ def add_base_option(ap: argparse.ArgumentParser) -> None:
 
 
 def base_tree(ap: argparse.ArgumentParser, args: argparse.Namespace) -> Path:
-    """The resolved ``--base``; without it, this checkout with ``--quick``, else a usage error."""
+    """The resolved ``--base`` (a checkout, or its ``src`` folder as some benchmarks took it);
+    without it, this checkout with ``--quick``, else a usage error."""
     if args.base is None:
         if not getattr(args, "quick", False):
             ap.error("--base is required (a checkout of the base commit)")
         return HERE
     base = Path(args.base).resolve()
+    if base.name == "src" and (base / "velscale").is_dir():
+        base = base.parent
     if not (base / "src" / "velscale").is_dir():
         ap.error(f"--base {args.base}: not a velscale checkout (no src/velscale)")
     return base
