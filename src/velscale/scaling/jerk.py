@@ -175,9 +175,9 @@ class JerkLimits:
         rows += [-rows[0], np.zeros(4)]  # the symmetric box D_ν, no deadband (`JK.ROWS`)
         lim3 = np.ascontiguousarray(np.stack(rows))
         lim3.setflags(write=False)
-        object.__setattr__(self, "nu_max", lim3[0])
-        object.__setattr__(self, "a_max", lim3[1])
-        object.__setattr__(self, "j_max", lim3[2])
+        named = JK.JerkKernelLimits(*lim3)  # views of the rows, by name
+        for name in ("nu_max", "a_max", "j_max"):
+            object.__setattr__(self, name, getattr(named, name))
         object.__setattr__(self, "_lim3", lim3)
 
     @classmethod
@@ -330,9 +330,14 @@ def scale_jerk(
     JK.jerk_batch(cf, pf, rf, lim.kernel, df, out, out_rate, s_v, s_a, amp, rate)
     if shape == ():
         return JerkStep(
-            out[0], out_rate[0], float(s_v[0]), float(s_a[0]), int(amp[0]), int(rate[0]),
+            out[0],
+            out_rate[0],
+            float(s_v[0]),
+            float(s_a[0]),
+            int(amp[0]),
+            int(rate[0]),
             float(df[0]),
-        )  # fmt: skip
+        )
     return JerkStep(
         out.reshape(*shape, 4),
         out_rate.reshape(*shape, 4),
