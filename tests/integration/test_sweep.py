@@ -155,7 +155,7 @@ time = {{ t_end = 3.0 }}
 
 [[vary]]
 path = "t_end"
-values = [3.0, 3.5, 4.0, 4.5, 200.0]
+values = [3.0, 3.5, 4.0, 4.5, 1000.0]  # the two 1000-s runs come last and take ~0.3 s each
 """
 
 
@@ -169,7 +169,7 @@ def test_resume_after_kill_gives_the_rows_of_an_uninterrupted_sweep(tmp_path):
                             env=env)  # fmt: skip
     seen = 0
     assert proc.stderr is not None
-    for line in proc.stderr:  # one line per finished task; the last two runs take ~0.15 s each
+    for line in proc.stderr:  # one line per finished task
         if line.startswith("sweep: "):
             seen += 1
         if seen == 3:
