@@ -147,6 +147,13 @@ def test_batch_equals_row_by_row(seq, name) -> None:  # type: ignore[no-untyped-
         assert batch.s_a[k] == row.s_a
         assert batch.amp_mask[k] == row.amp_mask
         assert batch.rate_mask[k] == row.rate_mask
+    # one dt for all rows: methods I and II take the flat, vectorised loop (`_flat.law_batch_flat`)
+    one = law(cmds, prevs, lim, float(dts[0]))
+    for k in range(len(dts)):
+        row = law(cmds[k], prevs[k], lim, float(dts[0]))
+        np.testing.assert_array_equal(one.nu_s[k], row.nu_s)
+        assert (one.s_v[k], one.s_a[k]) == (row.s_v, row.s_a)
+        assert (one.amp_mask[k], one.rate_mask[k]) == (row.amp_mask, row.rate_mask)
     # a shared previous output and a scalar dt broadcast without changing anything
     shared = law(cmds, prev0, lim, float(dts[0]))
     for k in range(len(dts)):

@@ -25,6 +25,7 @@ from velscale.errors import ValidationError
 from velscale.scaling import _entries as E
 from velscale.scaling import _kernels as K
 from velscale.scaling._axes import ball_message, box_message, entry_message, expand, label, reduced
+from velscale.scaling._flat import law_batch_flat
 from velscale.scaling.limits import ScalingLimits, dt_error, real_array
 from velscale.scaling.registry import Law, get_law
 from velscale.scaling.step import ScalingStep
@@ -149,6 +150,23 @@ def _checks(law: Law, nubar_s_prev: Any, dt: Any, ramp: bool = False) -> int:
     return K.COMMAND if nubar_s_prev is None and dt is None else K.PREV_DT
 
 
+#: Laws with a flat, vectorised batch loop (`velscale.scaling._flat.law_batch_flat`).
+_FLAT_CODES = (get_law("I").code, get_law("II").code)
+
+
+def _flat_batch(b: Batch, lim: Any, c: FloatArray, p: FloatArray) -> bool:
+    """True when a batch can take `law_batch_flat`: the paper's limits (not `general`), one dt for
+    every row and C-contiguous rows of c and p (chosen once per call, not per row)."""
+    return (
+        not lim.general
+        and c.shape[0] > 0
+        and c.shape[-1] == 4
+        and b.d.size == 1
+        and c.flags.c_contiguous
+        and p.flags.c_contiguous
+    )
+
+
 _F64 = np.dtype(np.float64)
 _FLOATS = (float, np.float64)
 _METHOD_I, _METHOD_II, _SATURATION = get_law("I"), get_law("II"), get_law("saturation")
@@ -230,6 +248,9 @@ def _scale(
     lim = b.limits.kernel
     if law.code is None:
         k, st = E.law_batch_with(law.row, checks, c, p, lim, d, out.reshape(rows, n), flat)
+    elif law.code in _FLAT_CODES and _flat_batch(b, lim, c, p):
+        cf, pf, of = c.reshape(-1), p.reshape(-1), out.reshape(-1)
+        k, st = law_batch_flat(law.code, checks, cf, pf, lim, float(d[0]), of, flat)
     else:
         k, st = E.law_batch(law.code, checks, c, p, lim, d, out.reshape(rows, n), flat)
     if st:
