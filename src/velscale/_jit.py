@@ -38,16 +38,23 @@ def njit(
 
 
 def source_digest(modules: Iterable[str]) -> str:
-    """SHA-256 (hex) of the source files of the named modules, in order."""
+    """SHA-256 (hex) of the source files of the named modules, in order; a module that lists the
+    modules its kernels come from in ``KERNEL_SOURCES`` (e.g. `velscale.scaling._kernels`, which
+    re-exports kernels split over several files) brings their sources too."""
     import hashlib
     import importlib
 
     h = hashlib.sha256()
     for name in modules:
-        path = getattr(importlib.import_module(name), "__file__", None)
-        if path:
-            with open(path, "rb") as fh:
-                h.update(fh.read())
+        mod = importlib.import_module(name)
+        for part in (
+            mod,
+            *(importlib.import_module(m) for m in getattr(mod, "KERNEL_SOURCES", ())),
+        ):
+            path = getattr(part, "__file__", None)
+            if path:
+                with open(path, "rb") as fh:
+                    h.update(fh.read())
     return h.hexdigest()
 
 
