@@ -96,8 +96,8 @@ def _call_row(row, c, prev, lim, dt, out):
     return row(c, prev, lim, dt, out)
 
 
-def _bodies(call: Any) -> tuple[Any, Any, Any]:
-    """The one-row, one-sample and sequence bodies around ``call(law, c, prev, lim, dt, out)``.
+def _bodies(call: Any) -> tuple[Any, Any, Any, Any]:
+    """The one-row, one-sample, sequence and batch bodies around ``call(law, c, prev, lim, dt, out)``.
 
     Made twice: with `apply_law` (`law` a built-in code; cached) and with `_call_row` (`law` a user's
     row kernel; compiled per process). One source, no type dispatch inside compiled code.
@@ -161,11 +161,25 @@ def _bodies(call: Any) -> tuple[Any, Any, Any]:
                 return k
         return -1
 
-    return row, step, run
+    @_kernel
+    def batch(law, checks, c, prev, lim, dt, out, diag):
+        """`row` over the rows of (n, m) `c`, `prev` and (n,) `dt`, filling `out` and `diag`.
+
+        Returns ``(-1, 0)``, or ``(k, status)`` of the first bad row (later rows are not computed).
+        """
+        for k in range(c.shape[0]):
+            st, diag.s_v[k], diag.s_a[k], diag.amp[k], diag.rate[k] = row(
+                law, checks, c[k], prev[k], lim, dt[k], out[k]
+            )
+            if st != OK:
+                return k, st
+        return -1, 0
+
+    return row, step, run, batch
 
 
-_row, _step, _run = _bodies(apply_law)
-_row_user, _step_user, _run_user = _bodies(_call_row)
+_row, _step, _run, _batch_general = _bodies(apply_law)  # `_batch_general`: limits of `_general`
+_row_user, _step_user, _run_user, _batch_user = _bodies(_call_row)
 
 
 @njit
@@ -212,18 +226,6 @@ def _batch(code, checks, c, prev, lim, dt, out, diag):
     return -1, 0
 
 
-@_kernel
-def _batch_general(code, checks, c, prev, lim, dt, out, diag):
-    """`_batch` for limits with nu_min, a_decel or a deadband (`_kernels._general`)."""
-    for k in range(c.shape[0]):
-        st, diag.s_v[k], diag.s_a[k], diag.amp[k], diag.rate[k] = _row(
-            code, checks, c[k], prev[k], lim, dt[k], out[k]
-        )
-        if st != OK:
-            return k, st
-    return -1, 0
-
-
 @njit
 def law_batch(code, checks, c, prev, lim, dt, out, diag):
     """`_batch` over a built-in law; the code is fixed outside the row loop (so that it vectorises)."""
@@ -245,13 +247,7 @@ def law_batch(code, checks, c, prev, lim, dt, out, diag):
 @njit
 def law_batch_with(row, checks, c, prev, lim, dt, out, diag):
     """`law_batch` for a user's row kernel (compiled once per process; no rare branch)."""
-    for k in range(c.shape[0]):
-        st, diag.s_v[k], diag.s_a[k], diag.amp[k], diag.rate[k] = _row_user(
-            row, checks, c[k], prev[k], lim, dt[k], out[k]
-        )
-        if st != OK:
-            return k, st
-    return -1, 0
+    return _batch_user(row, checks, c, prev, lim, dt, out, diag)
 
 
 @njit

@@ -25,6 +25,7 @@ from velscale._jit import njit, refresh_stale_cache
 from velscale.scaling._kernels import (
     _ONE,
     _RATIO_CAP,
+    _TWO,
     _WIDE,
     MEMORY,
     OK,
@@ -43,8 +44,10 @@ def _t4(v):
 
 
 @_kernel
-def _rows_one(memory, c, prev, lim, dt, out, diag):
-    """Method I on every row (as `_kernels._method_one`); (all rows valid but for dt, any wide)."""
+def _rows(code, memory, c, prev, lim, dt, out, diag):
+    """Method I (`code` = `_ONE`, as `_kernels._method_one`) or II (as `_kernels._method_two`) on
+    every row; `code` and `memory` are constants at each call, so the loop has no branch left.
+    Returns (all rows valid but for dt, some row needs the rare branch)."""
     nu, inv_nu, inv_a = _t4(lim.nu_max), _t4(lim.inv_nu_max), _t4(lim.inv_a_max)
     a = _t4(lim.a_max)
     w = (a[0] * dt, a[1] * dt, a[2] * dt, a[3] * dt)  # ν̃_i = a_im τ_s (13)
@@ -64,60 +67,33 @@ def _rows_one(memory, c, prev, lim, dt, out, diag):
             r_v = max(r_v, m * inv_nu[i])
         q = 1.0 / r_v  # formed always, selected: no branch in the loop
         s_v = q if amp != 0 else 1.0  # (14); exactly 1 for a command inside D_ν
-        r_a = 1.0
         rate = np.int64(0)
-        for i in range(4):
-            d = abs(s_v * c[j + i] - prev[j + i])  # |Δ*_i| (15)-(16)
-            rate |= np.int64(d > w[i]) << i
-            r_a = max(r_a, d * inv_dt * inv_a[i])  # |Δ*_i| / ν̃_i (17)
-        q = 1.0 / r_a
-        s_a = q if rate != 0 else 1.0  # (17)
-        for i in range(4):
-            p = prev[j + i]
-            x = p + s_a * (s_v * c[j + i] - p)  # (18)-(19)
-            out[j + i] = _into_box(x, p, nu[i])
-        big = max(r_v, r_a) > _RATIO_CAP
+        if code == _ONE:
+            r_a = 1.0
+            for i in range(4):
+                d = abs(s_v * c[j + i] - prev[j + i])  # |Δ*_i| (15)-(16)
+                rate |= np.int64(d > w[i]) << i
+                r_a = max(r_a, d * inv_dt * inv_a[i])  # |Δ*_i| / ν̃_i (17)
+            q = 1.0 / r_a
+            s_a = q if rate != 0 else 1.0  # (17)
+            for i in range(4):
+                p = prev[j + i]
+                x = p + s_a * (s_v * c[j + i] - p)  # (18)-(19)
+                out[j + i] = _into_box(x, p, nu[i])
+            big = max(r_v, r_a) > _RATIO_CAP
+        else:
+            s_a = 1.0
+            for i in range(4):
+                v = s_v * c[j + i]  # ν*_ic (15)
+                p = prev[j + i]
+                lo = p - w[i]
+                hi = p + w[i]
+                rate |= np.int64((v > hi) | (v < lo)) << i
+                out[j + i] = _into_box(min(max(v, lo), hi), p, nu[i])  # (22 corrected)
+            big = r_v > _RATIO_CAP
         wide |= big
         diag.s_v[k] = _WIDE if big else s_v
         diag.s_a[k] = s_a
-        diag.amp[k] = amp
-        diag.rate[k] = rate
-    return ok, wide
-
-
-@_kernel
-def _rows_two(memory, c, prev, lim, dt, out, diag):
-    """Method II on every row (as `_kernels._method_two`); (all rows valid but for dt, any wide)."""
-    nu, inv_nu = _t4(lim.nu_max), _t4(lim.inv_nu_max)
-    a = _t4(lim.a_max)
-    w = (a[0] * dt, a[1] * dt, a[2] * dt, a[3] * dt)  # ν̃_i = a_im τ_s (13)
-    ok = True
-    wide = False
-    for k in range(diag.s_v.shape[0]):
-        j = 4 * k
-        r_v = 1.0
-        amp = np.int64(0)
-        for i in range(4):
-            x = c[j + i]
-            p = prev[j + i]
-            ok &= np.isfinite(x) & ((abs(p) <= nu[i]) if memory else np.isfinite(p))
-            m = abs(x)
-            amp |= np.int64(m > nu[i]) << i
-            r_v = max(r_v, m * inv_nu[i])
-        q = 1.0 / r_v
-        s_v = q if amp != 0 else 1.0  # (14)
-        rate = np.int64(0)
-        for i in range(4):
-            v = s_v * c[j + i]  # ν*_ic (15)
-            p = prev[j + i]
-            lo = p - w[i]
-            hi = p + w[i]
-            rate |= np.int64((v > hi) | (v < lo)) << i
-            out[j + i] = _into_box(min(max(v, lo), hi), p, nu[i])  # (22 corrected)
-        big = r_v > _RATIO_CAP
-        wide |= big
-        diag.s_v[k] = _WIDE if big else s_v
-        diag.s_a[k] = 1.0
         diag.amp[k] = amp
         diag.rate[k] = rate
     return ok, wide
@@ -136,13 +112,13 @@ def law_batch_flat(code, checks, c, prev, lim, dt, out, diag):
     memory = checks == MEMORY
     if code == _ONE:
         if memory:
-            ok, wide = _rows_one(True, c, prev, lim, dt, out, diag)
+            ok, wide = _rows(_ONE, True, c, prev, lim, dt, out, diag)
         else:
-            ok, wide = _rows_one(False, c, prev, lim, dt, out, diag)
+            ok, wide = _rows(_ONE, False, c, prev, lim, dt, out, diag)
     elif memory:
-        ok, wide = _rows_two(True, c, prev, lim, dt, out, diag)
+        ok, wide = _rows(_TWO, True, c, prev, lim, dt, out, diag)
     else:
-        ok, wide = _rows_two(False, c, prev, lim, dt, out, diag)
+        ok, wide = _rows(_TWO, False, c, prev, lim, dt, out, diag)
     n = diag.s_v.shape[0]
     if not (ok and dt_ok(lim, dt)):
         for k in range(n):
