@@ -27,7 +27,7 @@ from velscale.scaling import _kernels as K
 from velscale.scaling._axes import ball_message, box_message, entry_message, expand, label, reduced
 from velscale.scaling._flat import law_batch_flat
 from velscale.scaling.limits import ScalingLimits, dt_error, real_array
-from velscale.scaling.registry import Law, get_law
+from velscale.scaling.registry import Law, four_axes_only, get_law
 from velscale.scaling.step import ScalingStep
 
 __all__ = ["scale_law", "scale_method_one", "scale_method_two", "scale_saturation"]
@@ -104,11 +104,8 @@ def prepare(law: Law, nubar_c: Any, nubar_s_prev: Any, limits: Any, dt: Any) -> 
     `nubar_c`. Values are checked in the compiled call (`velscale.scaling._kernels.status`).
     """
     limits = check_limits(limits)
-    if law.code is None and limits.n != 4:
-        raise ValidationError(
-            f"method = {law.name!r} is a user-registered law, whose row kernel takes 4 axes; the "
-            f"limits have {limits.n} ({', '.join(limits.axes)}): use a built-in law"
-        )
+    if (refusal := four_axes_only(law, limits)) is not None:
+        raise ValidationError(refusal)
     c, six_c = reduced("nubar_c", nubar_c, limits=limits)
     if nubar_s_prev is None and not law.memory:
         p, six_p = c, six_c

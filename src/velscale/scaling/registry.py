@@ -9,10 +9,12 @@ on disk. A law added with `register_law` has no code: it is called through its c
 which Numba compiles once per process (a function taking a kernel as argument cannot be cached).
 
 A row kernel has the signature ``row(c, prev, lim, dt, out) -> (s_v, s_a, amp_mask, rate_mask)``:
-`c`, `prev`, `out` are (4,) arrays [u, p, q, r], `lim` a `velscale.scaling._kernels.KernelLimits`
-(``lim.nu_max[i]``, ``lim.a_max[i]``, their reciprocals ``lim.inv_nu_max[i]``, ``lim.inv_a_max[i]``),
-`dt` the interval τ_s, s. The inputs are validated before the call (finite; with memory, `prev` in D_ν
-and dt satisfying the interval rule); the kernel writes ν̄_s into `out` (see ``docs/extending.md``).
+`c`, `prev`, `out` are (4,) arrays [u, p, q, r] (for a law registered with ``any_axes=True``: (n,)
+arrays of the limits' n named axes, n = len(lim.nu_max)), `lim` a
+`velscale.scaling._kernels.KernelLimits` (``lim.nu_max[i]``, ``lim.a_max[i]``, their reciprocals
+``lim.inv_nu_max[i]``, ``lim.inv_a_max[i]``), `dt` the interval τ_s, s. The inputs are validated
+before the call (finite; with memory, `prev` in D_ν and dt satisfying the interval rule); the kernel
+writes ν̄_s into `out` (see ``docs/extending.md``).
 
 *Memory.* A law's memory is a record of 4-vectors kept by the stateful block after the time of the
 previous sample, named by `Law.memory_fields`: ``("nu_s",)`` (the previous output) for every law with
@@ -104,6 +106,9 @@ class Law:
     block : LawBlock or None
         The law's own block entries when its memory is more than ν̄_s; None: the common entries of
         `velscale.scaling._entries` with `row` or `code`.
+    any_axes : bool
+        A user's row kernel that reads n = len(c) axes (``ScalingLimits(axes=...)``, issue 8); False:
+        it assumes the paper's 4 axes, and limits of n ≠ 4 axes are refused for it.
     """
 
     name: str
@@ -114,6 +119,7 @@ class Law:
     code: int | None = None
     memory_fields: tuple[str, ...] = ("nu_s",)
     block: LawBlock | None = None
+    any_axes: bool = False
 
     @property
     def state_size(self) -> int:
@@ -150,6 +156,7 @@ def register_law(
     memory: bool = True,
     limit_fields: tuple[str, ...] = ("nu_max", "a_max"),
     aliases: tuple[str, ...] = (),
+    any_axes: bool = False,
 ) -> Law:
     """Register a scaling law under `name`; it is then accepted wherever a method name is.
 
@@ -166,6 +173,11 @@ def register_law(
         The `ScalingLimits` fields the law reads.
     aliases : tuple of str
         Other spellings.
+    any_axes : bool
+        True when `row` handles any number of axes: it loops over ``len(c)`` (or
+        ``len(lim.nu_max)``), not over 4, and then runs with limits of named axes
+        (``ScalingLimits(axes=...)``), getting (n,) arrays and an n-column `lim`. Default False: the
+        law runs on the paper's 4 axes only.
 
     Returns
     -------
@@ -190,7 +202,20 @@ def register_law(
             memory=bool(memory),
             limit_fields=tuple(limit_fields),
             aliases=tuple(aliases),
+            any_axes=bool(any_axes),
         )
+    )
+
+
+def four_axes_only(law: Law, limits: Any) -> str | None:
+    """The message refusing `limits` of n ≠ 4 axes for a user's law that reads 4 axes only; None
+    when the law can run on them (a built-in law, a law with its own block, ``any_axes=True``)."""
+    if law.code is not None or law.block is not None or law.any_axes or limits.n == 4:
+        return None
+    return (
+        f"method = {law.name!r} is a user-registered law, whose row kernel takes 4 axes; the "
+        f"limits have {limits.n} ({', '.join(limits.axes)}): use a built-in law, or register a "
+        "kernel that loops over len(c) axes with register_law(..., any_axes=True)"
     )
 
 

@@ -27,7 +27,7 @@ from velscale.scaling._axes import (
 )
 from velscale.scaling.laws import check_limits, mask_dtype
 from velscale.scaling.limits import AXES, RATE_UNITS, ScalingLimits, dt_message, real_array
-from velscale.scaling.registry import get_law
+from velscale.scaling.registry import four_axes_only, get_law
 from velscale.scaling.step import ScalingStep
 
 __all__ = ["VelocityScaler"]
@@ -146,19 +146,15 @@ class VelocityScaler:
     ) -> None:
         self._limits = check_limits(limits)
         self._law = law = get_law(method)
-        if law.code is None and law.block is None and self._limits.n != 4:
-            raise ValidationError(
-                f"method = {law.name!r} is a user-registered law, whose row kernel takes 4 axes; "
-                f"the limits have {self._limits.n} ({', '.join(self._limits.axes)}): use a "
-                "built-in law"
-            )
+        if (refusal := four_axes_only(law, self._limits)) is not None:
+            raise ValidationError(refusal)
         self._ws = self._fast = None  # the lean call of a built-in law: made below (`_packed`)
         if law.block is None:
             self._row = law.kernel_arg  # what the compiled step takes for this law
             builtin = law.code is not None
             self._step = E.scaler_step if builtin else E.scaler_step_with
             self._run = E.scaler_run if builtin else E.scaler_run_with
-            if self._limits.n != 4:  # n axes (issue 8): the entries that read views of the rows
+            if builtin and self._limits.n != 4:  # n axes (issue 8): entries reading row views
                 self._step, self._run = E.scaler_step_n, E.scaler_run_n
             self._packed = self._limits.packed
         else:  # a law with its own entries (memory beyond ν̄_s): same argument list
