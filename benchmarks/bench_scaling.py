@@ -231,23 +231,30 @@ def per_call_cases(s: dict[str, Any]) -> dict[str, Callable[[int], Any]]:
     return cases
 
 
+PER_ROW_DT = "scale_method_one(C, P, limits, D), D = one dt per row (the row loop)"
+
+
 def batch_case(n: int, repeat: int, other: Any = None) -> list[tuple[str, float, float]]:
     """(name, median ms, peak extra memory / input bytes) for the batch contenders."""
     rng = np.random.default_rng(1)
     C = rng.normal(scale=1.2, size=(n, 4)) * LIMITS.nu_max
     P = rng.uniform(-1.0, 1.0, size=(n, 4)) * LIMITS.nu_max
     m = LIMITS.nu_max
+    D = np.full(n, 0.01)
     contenders: list[tuple[str, Callable[[], Any]]] = [
         ("np.clip(C, -nu_max, nu_max), per-axis bounds (the same job)", lambda: np.clip(C, -m, m)),
         ("np.clip(C, -1.0, 1.0), scalar bounds (fastest clip)", lambda: np.clip(C, -1.0, 1.0)),
         ("scale_method_one(C, P, limits, 0.01)", lambda: scale_method_one(C, P, LIMITS, 0.01)),
         ("scale_method_two(C, P, limits, 0.01)", lambda: scale_method_two(C, P, LIMITS, 0.01)),
+        # one dt per row: the row loop around the row kernels, not the flat vectorised loop
+        (PER_ROW_DT, lambda: scale_method_one(C, P, LIMITS, D)),
     ]
     if other is not None:
         lim = other.ScalingLimits(LIMITS.nu_max, LIMITS.a_max)
         contenders += [
             ("base: scale_method_one(C, P, limits, 0.01)", lambda: other.scale_method_one(C, P, lim, 0.01)),
             ("base: scale_method_two(C, P, limits, 0.01)", lambda: other.scale_method_two(C, P, lim, 0.01)),
+            ("base: " + PER_ROW_DT, lambda: other.scale_method_one(C, P, lim, D)),
         ]  # fmt: skip
     for _name, fn in contenders:
         fn()  # compile / warm up
@@ -400,7 +407,11 @@ def main(argv: list[str] | None = None) -> int:
             checks.append(
                 (f"batch {name.split('(')[0]} ≤ 1.0× base (± noise)", r <= 1.05, f"{r:.3f}×")
             )
-    for name, ms, mem in [r for r in rows[2:] if not r[0].startswith("base")]:
+    print(f"\nmemory floor: the result arrays are {(4 * 8 + 2 * 8 + 2) / 32:.2f}× the input "
+          "(nu_s, s_v, s_a, two uint8 masks per row)")  # fmt: skip
+    for name, ms, mem in [
+        r for r in rows[2:] if not r[0].startswith("base") and r[0] != PER_ROW_DT
+    ]:
         checks.append((f"batch {name.split('(')[0]} ≤ 4× np.clip (per-axis bounds)",
                        ms / clip_ms <= 4.0, f"{ms / clip_ms:.2f}× (scalar-bound clip: "
                        f"{ms / clip_scalar_ms:.2f}×)"))  # fmt: skip
