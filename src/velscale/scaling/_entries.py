@@ -205,7 +205,8 @@ def _batch(code, checks, c, prev, lim, dt, out, diag):
     """Check and apply a built-in law to the rows of (n, 4) `c`, `prev` (any strides), (n,) `dt`.
 
     Returns ``(-1, 0)``, or ``(k, status)`` of the first bad row (later rows are not computed).
-    Rows marked for the rare branch are redone in a second pass, outside the vectorised loop.
+    Rows marked for the rare branch are redone in a second pass, outside the row loop (methods I
+    and II with one dt and contiguous rows take `velscale.scaling._flat.law_batch_flat` instead).
     """
     lim4 = _registers(lim)
     wide = 1.0
@@ -228,7 +229,7 @@ def _batch(code, checks, c, prev, lim, dt, out, diag):
 
 @njit
 def law_batch(code, checks, c, prev, lim, dt, out, diag):
-    """`_batch` over a built-in law; the code is fixed outside the row loop (so that it vectorises)."""
+    """`_batch` over a built-in law; the code is fixed outside the row loop (one branch per call)."""
     if lim.general and (code != _NONE or len(lim.nu_max) != 4):
         return _batch_general(code, checks, c, prev, lim, dt, out, diag)
     if code == _ONE:

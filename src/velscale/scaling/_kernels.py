@@ -19,8 +19,9 @@ Numba compiles that path once per process and cannot cache it).
 Inputs reach the laws validated (`valid`): finite, the limits, dt and every ν̃_i = a_im dt normal
 floats (≥ `TINY`), so 1/ν_im, 1/a_im and 1/dt are finite and > 0. The ratios of eq. (14) and (17)
 use those reciprocals (one product per axis instead of a division; the masks use exact comparisons).
-Kernels use ``error_model="numpy"`` and ``inline="always"`` (see `velscale._jit.njit`), so the batch
-loops vectorise over the four lanes.
+Kernels use ``error_model="numpy"`` and ``inline="always"`` (see `velscale._jit.njit`). The row loop
+of a batch around them stays scalar (measured: LLVM does not vectorise it); the common batch of
+methods I and II takes the flat loop of `velscale.scaling._flat`, which does.
 
 Extreme inputs: the one rare branch. The common path is exact to a few ulp while every ratio
 |ν_ic|/ν_im, |Δ*_i|/ν̃_i stays below 2¹⁰⁰⁰ (an overflowed Δ*_i gives an infinite ratio, so the same test
