@@ -234,8 +234,11 @@ def per_call_cases(s: dict[str, Any]) -> dict[str, Callable[[int], Any]]:
 PER_ROW_DT = "scale_method_one(C, P, limits, D), D = one dt per row (the row loop)"
 
 
-def batch_case(n: int, repeat: int, other: Any = None) -> list[tuple[str, float, float]]:
-    """(name, median ms, peak extra memory / input bytes) for the batch contenders."""
+def batch_case(
+    n: int, repeat: int, other: Any = None, row_loop: bool = True
+) -> list[tuple[str, float, float]]:
+    """(name, median ms, peak extra memory / input bytes) for the batch contenders (`row_loop`: also
+    one dt per row, whose row loop is one more compile on a cold cache: not in ``--quick``)."""
     rng = np.random.default_rng(1)
     C = rng.normal(scale=1.2, size=(n, 4)) * LIMITS.nu_max
     P = rng.uniform(-1.0, 1.0, size=(n, 4)) * LIMITS.nu_max
@@ -246,16 +249,17 @@ def batch_case(n: int, repeat: int, other: Any = None) -> list[tuple[str, float,
         ("np.clip(C, -1.0, 1.0), scalar bounds (fastest clip)", lambda: np.clip(C, -1.0, 1.0)),
         ("scale_method_one(C, P, limits, 0.01)", lambda: scale_method_one(C, P, LIMITS, 0.01)),
         ("scale_method_two(C, P, limits, 0.01)", lambda: scale_method_two(C, P, LIMITS, 0.01)),
-        # one dt per row: the row loop around the row kernels, not the flat vectorised loop
-        (PER_ROW_DT, lambda: scale_method_one(C, P, LIMITS, D)),
     ]
+    if row_loop:  # one dt per row: the row loop around the row kernels, not the flat loop
+        contenders.append((PER_ROW_DT, lambda: scale_method_one(C, P, LIMITS, D)))
     if other is not None:
         lim = other.ScalingLimits(LIMITS.nu_max, LIMITS.a_max)
         contenders += [
             ("base: scale_method_one(C, P, limits, 0.01)", lambda: other.scale_method_one(C, P, lim, 0.01)),
             ("base: scale_method_two(C, P, limits, 0.01)", lambda: other.scale_method_two(C, P, lim, 0.01)),
-            ("base: " + PER_ROW_DT, lambda: other.scale_method_one(C, P, lim, D)),
         ]  # fmt: skip
+        if row_loop:
+            contenders.append(("base: " + PER_ROW_DT, lambda: other.scale_method_one(C, P, lim, D)))
     for _name, fn in contenders:
         fn()  # compile / warm up
     times: dict[str, list[float]] = {name: [] for name, _ in contenders}
@@ -349,7 +353,7 @@ def main(argv: list[str] | None = None) -> int:
             f"{st['p99']:.2f} | {st['max']:.1f} | {st['median'] / base:.2f} |"
         )
 
-    rows = batch_case(nbatch, repeat=3 if args.quick else 7, other=other)
+    rows = batch_case(nbatch, repeat=3 if args.quick else 7, other=other, row_loop=not args.quick)
     clip_ms, clip_scalar_ms = rows[0][1], rows[1][1]
     print(f"\n### batch of {nbatch:,} vehicles × 4 (median of repeats)\n")
     print(
