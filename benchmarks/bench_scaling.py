@@ -251,24 +251,35 @@ def per_call_cases(s: dict[str, Any]) -> dict[str, Callable[[int], Any]]:
     return cases
 
 
-def batch_case(n: int, repeat: int, other: Any = None) -> list[tuple[str, float, float]]:
-    """(name, median ms, peak extra memory / input bytes) for the batch contenders."""
+PER_ROW_DT = "scale_method_one(C, P, limits, D), D = one dt per row (the row loop)"
+
+
+def batch_case(
+    n: int, repeat: int, other: Any = None, row_loop: bool = True
+) -> list[tuple[str, float, float]]:
+    """(name, median ms, peak extra memory / input bytes) for the batch contenders (`row_loop`: also
+    one dt per row, whose row loop is one more compile on a cold cache: not in ``--quick``)."""
     rng = np.random.default_rng(1)
     C = rng.normal(scale=1.2, size=(n, 4)) * LIMITS.nu_max
     P = rng.uniform(-1.0, 1.0, size=(n, 4)) * LIMITS.nu_max
     m = LIMITS.nu_max
+    D = np.full(n, 0.01)
     contenders: list[tuple[str, Callable[[], Any]]] = [
         ("np.clip(C, -nu_max, nu_max), per-axis bounds (the same job)", lambda: np.clip(C, -m, m)),
         ("np.clip(C, -1.0, 1.0), scalar bounds (fastest clip)", lambda: np.clip(C, -1.0, 1.0)),
         ("scale_method_one(C, P, limits, 0.01)", lambda: scale_method_one(C, P, LIMITS, 0.01)),
         ("scale_method_two(C, P, limits, 0.01)", lambda: scale_method_two(C, P, LIMITS, 0.01)),
     ]
+    if row_loop:  # one dt per row: the row loop around the row kernels, not the flat loop
+        contenders.append((PER_ROW_DT, lambda: scale_method_one(C, P, LIMITS, D)))
     if other is not None:
         lim = other.ScalingLimits(LIMITS.nu_max, LIMITS.a_max)
         contenders += [
             ("base: scale_method_one(C, P, limits, 0.01)", lambda: other.scale_method_one(C, P, lim, 0.01)),
             ("base: scale_method_two(C, P, limits, 0.01)", lambda: other.scale_method_two(C, P, lim, 0.01)),
         ]  # fmt: skip
+        if row_loop:
+            contenders.append(("base: " + PER_ROW_DT, lambda: other.scale_method_one(C, P, lim, D)))
     for _name, fn in contenders:
         fn()  # compile / warm up
     times: dict[str, list[float]] = {name: [] for name, _ in contenders}
@@ -363,7 +374,7 @@ def main(argv: list[str] | None = None) -> int:
             f"{st['p99']:.2f} | {st['max']:.1f} | {st['median'] / base:.2f} |"
         )
 
-    rows = batch_case(nbatch, repeat=3 if args.quick else 7, other=other)
+    rows = batch_case(nbatch, repeat=3 if args.quick else 7, other=other, row_loop=not args.quick)
     clip_ms, clip_scalar_ms = rows[0][1], rows[1][1]
     print(f"\n### batch of {nbatch:,} vehicles × 4 (median of repeats)\n")
     print(
@@ -433,7 +444,11 @@ def main(argv: list[str] | None = None) -> int:
             checks.append(
                 (f"batch {name.split('(')[0]} ≤ 1.0× base (± noise)", r <= 1.05, f"{r:.3f}×")
             )
-    for name, ms, mem in [r for r in rows[2:] if not r[0].startswith("base")]:
+    print(f"\nmemory floor: the result arrays are {(4 * 8 + 2 * 8 + 2) / 32:.2f}× the input "
+          "(nu_s, s_v, s_a, two uint8 masks per row)")  # fmt: skip
+    for name, ms, mem in [
+        r for r in rows[2:] if not r[0].startswith("base") and r[0] != PER_ROW_DT
+    ]:
         checks.append((f"batch {name.split('(')[0]} ≤ 4× np.clip (per-axis bounds)",
                        ms / clip_ms <= 4.0, f"{ms / clip_ms:.2f}× (scalar-bound clip: "
                        f"{ms / clip_scalar_ms:.2f}×)"))  # fmt: skip

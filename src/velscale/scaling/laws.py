@@ -25,8 +25,9 @@ from velscale.errors import ValidationError
 from velscale.scaling import _entries as E
 from velscale.scaling import _kernels as K
 from velscale.scaling._axes import ball_message, box_message, entry_message, expand, label, reduced
+from velscale.scaling._flat import law_batch_flat
 from velscale.scaling.limits import ScalingLimits, dt_error, real_array
-from velscale.scaling.registry import Law, get_law
+from velscale.scaling.registry import Law, four_axes_only, get_law
 from velscale.scaling.step import ScalingStep
 
 __all__ = ["scale_law", "scale_method_one", "scale_method_two", "scale_saturation"]
@@ -103,11 +104,8 @@ def prepare(law: Law, nubar_c: Any, nubar_s_prev: Any, limits: Any, dt: Any) -> 
     `nubar_c`. Values are checked in the compiled call (`velscale.scaling._kernels.status`).
     """
     limits = check_limits(limits)
-    if law.code is None and limits.n != 4:
-        raise ValidationError(
-            f"method = {law.name!r} is a user-registered law, whose row kernel takes 4 axes; the "
-            f"limits have {limits.n} ({', '.join(limits.axes)}): use a built-in law"
-        )
+    if (refusal := four_axes_only(law, limits)) is not None:
+        raise ValidationError(refusal)
     c, six_c = reduced("nubar_c", nubar_c, limits=limits)
     if nubar_s_prev is None and not law.memory:
         p, six_p = c, six_c
@@ -147,6 +145,23 @@ def _checks(law: Law, nubar_s_prev: Any, dt: Any, ramp: bool = False) -> int:
     if law.memory:
         return K.PREV_DT if ramp else K.MEMORY
     return K.COMMAND if nubar_s_prev is None and dt is None else K.PREV_DT
+
+
+#: Laws with a flat, vectorised batch loop (`velscale.scaling._flat.law_batch_flat`).
+_FLAT_CODES = (get_law("I").code, get_law("II").code)
+
+
+def _flat_batch(b: Batch, lim: Any, c: FloatArray, p: FloatArray) -> bool:
+    """True when a batch can take `law_batch_flat`: the paper's limits (not `general`), one dt for
+    every row and C-contiguous rows of c and p (chosen once per call, not per row)."""
+    return (
+        not lim.general
+        and c.shape[0] > 0
+        and c.shape[-1] == 4
+        and b.d.size == 1
+        and c.flags.c_contiguous
+        and p.flags.c_contiguous
+    )
 
 
 _F64 = np.dtype(np.float64)
@@ -230,6 +245,9 @@ def _scale(
     lim = b.limits.kernel
     if law.code is None:
         k, st = E.law_batch_with(law.row, checks, c, p, lim, d, out.reshape(rows, n), flat)
+    elif law.code in _FLAT_CODES and _flat_batch(b, lim, c, p):
+        cf, pf, of = c.reshape(-1), p.reshape(-1), out.reshape(-1)
+        k, st = law_batch_flat(law.code, checks, cf, pf, lim, float(d[0]), of, flat)
     else:
         k, st = E.law_batch(law.code, checks, c, p, lim, d, out.reshape(rows, n), flat)
     if st:
