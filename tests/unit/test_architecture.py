@@ -10,11 +10,6 @@ SRC = Path(__file__).resolve().parents[2] / "src" / "velscale"
 MODULES = sorted(SRC.rglob("*.py"))
 #: Outside the scaling package (whose own modules turn a law's name into its code).
 OUTSIDE_SCALING = [p for p in MODULES if "scaling" not in p.relative_to(SRC).parts]
-#: TEMPORARY exception to the module-size rule only, by name: these two modules are being split on
-#: other branches of this session (`batch`: scaling/_kernels.py, `step`: scaling/scaler.py). The lead
-#: removes this set after merging the splits; nothing else may be added to it.
-SPLIT_ELSEWHERE = {Path("scaling") / "_kernels.py", Path("scaling") / "scaler.py"}
-
 
 def test_no_function_takes_more_than_12_parameters() -> None:
     worst = []
@@ -40,14 +35,8 @@ def test_no_module_over_500_lines() -> None:
         f"{p.relative_to(SRC)} ({n})"
         for p in MODULES
         if (n := p.read_text(encoding="utf-8").count("\n")) > 500
-        and p.relative_to(SRC) not in SPLIT_ELSEWHERE
     ]
     assert not big
-
-
-def test_the_size_exception_names_only_existing_modules() -> None:
-    # a stale entry (a module renamed or split away) must be removed, not kept as a blanket pass
-    assert all((SRC / rel).is_file() for rel in SPLIT_ELSEWHERE)
 
 
 def _reads_law_code(path: Path) -> bool:
