@@ -6,15 +6,14 @@
 rows (the row loop of `_entries.law_batch`, around the row kernels, stays scalar: 23 ns a row
 against about 10 here; benchmarks/bench_scaling.py).
 
-The loop bodies restate `velscale.scaling._kernels._method_one` (eq. 14-19) and `_method_two`
-(eq. 14-15, 20-22 corrected) operation for operation, in the same order and with the same
-rounding, so every result is bit for bit that of the row kernels (tests: "batch = rows" and the
-flat-batch cases of ``tests/unit/test_scaling_batch_flat.py``). They are written out here, not
-called, because the row kernels take row arrays: inlined into a loop, those calls keep LLVM from
-vectorising it. What may be hoisted out of the loop is what does not change the value: 1/dt and
-ν̃_i = a_im dt (eq. 13) are the same numbers for every row. Rows that need the rare branch
-(`_kernels._wide`) and the search for the first bad row (`_kernels.status`) are done after the
-loop, outside it.
+The loop body is the law's own: `_kernels.method_one_row` (eq. 14-19) or `method_two_row` (eq.
+14-15, 20-22 corrected), the functions the row kernels `_method_one` / `_method_two` call, so every
+result is bit for bit that of the row kernels (tests: "batch = rows" and the flat-batch cases of
+``tests/unit/test_scaling_batch_flat.py``). They take and return values (4-tuples), not row arrays:
+inlined into this loop, a call taking row views would count references per row and keep LLVM from
+vectorising it. `sample_constants` (1/dt and ν̃_i = a_im dt, eq. 13) is formed once per call: the
+same numbers for every row. Rows that need the rare branch (`_kernels._wide`) and the search for the
+first bad row (`_kernels.status`) are done after the loop, outside it.
 """
 
 from __future__ import annotations
@@ -29,9 +28,11 @@ from velscale.scaling._kernels import (
     _WIDE,
     MEMORY,
     OK,
-    _into_box,
     _wide,
     dt_ok,
+    method_one_row,
+    method_two_row,
+    sample_constants,
     status,
 )
 
@@ -39,63 +40,34 @@ _kernel = njit(inline="always", error_model="numpy")
 
 
 @_kernel
-def _t4(v):
-    return (v[0], v[1], v[2], v[3])
-
-
-@_kernel
 def _rows(code, memory, c, prev, lim, dt, out, diag):
-    """Method I (`code` = `_ONE`, as `_kernels._method_one`) or II (as `_kernels._method_two`) on
-    every row; `code` and `memory` are constants at each call, so the loop has no branch left.
+    """Method I (`code` = `_ONE`) or II on every row, through the law's one body
+    (`_kernels.method_one_row` / `method_two_row`, which the row kernels call too); `code`
+    and `memory` are constants at each call, so the loop has no branch left.
     Returns (all rows valid but for dt, some row needs the rare branch)."""
-    nu, inv_nu, inv_a = _t4(lim.nu_max), _t4(lim.inv_nu_max), _t4(lim.inv_a_max)
-    a = _t4(lim.a_max)
-    w = (a[0] * dt, a[1] * dt, a[2] * dt, a[3] * dt)  # ν̃_i = a_im τ_s (13)
-    inv_dt = 1.0 / dt
+    k = sample_constants(lim, dt)  # the same numbers for every row
+    nu = k[0]
     ok = True
     wide = False
-    for k in range(diag.s_v.shape[0]):
-        j = 4 * k
-        r_v = 1.0
-        amp = np.int64(0)
+    for r in range(diag.s_v.shape[0]):
+        j = 4 * r
         for i in range(4):
             x = c[j + i]
             p = prev[j + i]
             ok &= np.isfinite(x) & ((abs(p) <= nu[i]) if memory else np.isfinite(p))
-            m = abs(x)
-            amp |= np.int64(m > nu[i]) << i
-            r_v = max(r_v, m * inv_nu[i])
-        q = 1.0 / r_v  # formed always, selected: no branch in the loop
-        s_v = q if amp != 0 else 1.0  # (14); exactly 1 for a command inside D_ν
-        rate = np.int64(0)
+        cj = (c[j], c[j + 1], c[j + 2], c[j + 3])
+        pj = (prev[j], prev[j + 1], prev[j + 2], prev[j + 3])
         if code == _ONE:
-            r_a = 1.0
-            for i in range(4):
-                d = abs(s_v * c[j + i] - prev[j + i])  # |Δ*_i| (15)-(16)
-                rate |= np.int64(d > w[i]) << i
-                r_a = max(r_a, d * inv_dt * inv_a[i])  # |Δ*_i| / ν̃_i (17)
-            q = 1.0 / r_a
-            s_a = q if rate != 0 else 1.0  # (17)
-            for i in range(4):
-                p = prev[j + i]
-                x = p + s_a * (s_v * c[j + i] - p)  # (18)-(19)
-                out[j + i] = _into_box(x, p, nu[i])
-            big = max(r_v, r_a) > _RATIO_CAP
+            o, s_v, s_a, amp, rate, big = method_one_row(cj, pj, k)
         else:
-            s_a = 1.0
-            for i in range(4):
-                v = s_v * c[j + i]  # ν*_ic (15)
-                p = prev[j + i]
-                lo = p - w[i]
-                hi = p + w[i]
-                rate |= np.int64((v > hi) | (v < lo)) << i
-                out[j + i] = _into_box(min(max(v, lo), hi), p, nu[i])  # (22 corrected)
-            big = r_v > _RATIO_CAP
+            o, s_v, s_a, amp, rate, big = method_two_row(cj, pj, k)
+        for i in range(4):
+            out[j + i] = o[i]
         wide |= big
-        diag.s_v[k] = _WIDE if big else s_v
-        diag.s_a[k] = s_a
-        diag.amp[k] = amp
-        diag.rate[k] = rate
+        diag.s_v[r] = _WIDE if big else s_v
+        diag.s_a[r] = s_a
+        diag.amp[r] = amp
+        diag.rate[r] = rate
     return ok, wide
 
 

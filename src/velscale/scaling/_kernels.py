@@ -84,16 +84,17 @@ from velscale.scaling._kernel_base import (
 )
 from velscale.scaling._paper_laws import (
     _argmax_key,
-    _clip_rate,
     _half_bound,
     _into_box,
     _method_one,
     _method_two,
-    _prescale,
     _quotient,
     _times_quotient,
     _wide,
+    method_one_row,
+    method_two_row,
     no_scaling,
+    sample_constants,
     saturation,
 )
 
@@ -179,7 +180,6 @@ __all__ = [
     "KernelLimits",
     "_argmax_key",
     "_clip",
-    "_clip_rate",
     "_common",
     "_first_of_group",
     "_general",
@@ -189,7 +189,9 @@ __all__ = [
     "_into_box",
     "_method_one",
     "_method_two",
-    "_prescale",
+    "method_one_row",
+    "method_two_row",
+    "sample_constants",
     "_project_group",
     "_quotient",
     "_times_quotient",

@@ -55,58 +55,122 @@ def _into_box(x, p, m):
 
 
 @_kernel
-def _prescale(c, lim):
-    """s_v = 1/max(1, max_i |ν_ic|/ν_im) of eq. (14), the ratio, and the amplitude mask."""
+def _t4(v):
+    return (v[0], v[1], v[2], v[3])
+
+
+@_kernel
+def sample_constants(lim, dt):
+    """What every row of one sample shares: (ν_im, 1/ν_im, ν̃_i = a_im τ_s (13), 1/a_im, 1/τ_s)."""
+    a = _t4(lim.a_max)
+    w = (a[0] * dt, a[1] * dt, a[2] * dt, a[3] * dt)
+    return _t4(lim.nu_max), _t4(lim.inv_nu_max), w, _t4(lim.inv_a_max), 1.0 / dt
+
+
+@_kernel
+def _prescale(c, nu, inv_nu):
+    """s_v = 1/max(1, max_i |ν_ic|/ν_im) of eq. (14) for the row `c` (a 4-tuple), its ratio and
+    the amplitude mask. The quotient is formed always and then selected: no branch in a loop."""
     r_v = 1.0
     amp = np.int64(0)
     for i in range(4):
         a = abs(c[i])
-        amp |= np.int64(a > lim.nu_max[i]) << i
-        r_v = max(r_v, a * lim.inv_nu_max[i])
-    return (1.0 / r_v if amp != 0 else 1.0), r_v, amp  # exactly 1 for a command inside D_ν
+        amp |= np.int64(a > nu[i]) << i
+        r_v = max(r_v, a * inv_nu[i])
+    q = 1.0 / r_v
+    return (q if amp != 0 else 1.0), r_v, amp  # exactly 1 for a command inside D_ν
+
+
+@_kernel
+def _along(c, p, s_v, s_a, nu, i):
+    """Axis i of method I's output: p_i + s_a (s_v c_i − p_i) (18)-(19), in the widened box
+    (round-off only: (19) lies in D_ν, or on the ramp from outside it)."""
+    return _into_box(p[i] + s_a * (s_v * c[i] - p[i]), p[i], nu[i])
+
+
+@_kernel
+def method_one_row(c, p, k):
+    """Method I (eq. 14-19) on one row: `c`, `p` 4-tuples (ν̄_c, ν̄_s(t−τ_s)), `k` =
+    `sample_constants`. Returns (ν̄_s as a 4-tuple, s_v, s_a, amp, rate, wide); `wide` when the
+    row needs the rare branch (`_wide`).
+
+    The one body of the law's common path: the row kernel `_method_one` calls it on its arrays,
+    the flat batch (`velscale.scaling._flat`) on every row of a flattened batch. It takes and
+    returns values, not arrays, so that a loop around it has no array to count references of and
+    vectorises.
+    """
+    nu, inv_nu, w, inv_a, inv_dt = k
+    s_v, r_v, amp = _prescale(c, nu, inv_nu)  # (14)
+    r_a = 1.0
+    rate = np.int64(0)
+    for i in range(4):
+        d = abs(s_v * c[i] - p[i])  # |Δ*_i|, (15)-(16); inf if it overflowed
+        rate |= np.int64(d > w[i]) << i  # beyond ν̃_i = a_im τ_s (13)
+        r_a = max(r_a, d * inv_dt * inv_a[i])  # |Δ*_i| / ν̃_i (17)
+    q = 1.0 / r_a
+    s_a = q if rate != 0 else 1.0  # (17)
+    out = (
+        _along(c, p, s_v, s_a, nu, 0),
+        _along(c, p, s_v, s_a, nu, 1),
+        _along(c, p, s_v, s_a, nu, 2),
+        _along(c, p, s_v, s_a, nu, 3),
+    )
+    return out, s_v, s_a, amp, rate, max(r_v, r_a) > _RATIO_CAP
+
+
+@_kernel
+def _clip(s, x, p, nu, w, i):
+    """Axis i of s·x clipped onto D_ν ∩ (p + D_a) (method II, eq. 22 corrected); `w` = ν̃ (13),
+    which may be inf (p ± inf is ±inf, no NaN)."""
+    return _into_box(min(max(s * x[i], p[i] - w[i]), p[i] + w[i]), p[i], nu[i])
+
+
+@_kernel
+def clip_rate(s, x, p, nu, w):
+    """Method II's per-axis clip of s·x (4-tuples) and its rate mask: (output 4-tuple, rate)."""
+    rate = np.int64(0)
+    for i in range(4):
+        v = s * x[i]  # ν*_ic (15)
+        rate |= np.int64((v > p[i] + w[i]) | (v < p[i] - w[i])) << i
+    out = (
+        _clip(s, x, p, nu, w, 0),
+        _clip(s, x, p, nu, w, 1),
+        _clip(s, x, p, nu, w, 2),
+        _clip(s, x, p, nu, w, 3),
+    )
+    return out, rate
+
+
+@_kernel
+def method_two_row(c, p, k):
+    """Method II (eq. 14-15, 20-22 corrected) on one row, as `method_one_row`."""
+    nu, inv_nu, w, _, _ = k
+    s_v, r_v, amp = _prescale(c, nu, inv_nu)  # (14)
+    out, rate = clip_rate(s_v, c, p, nu, w)  # (15), (22 corrected)
+    return out, s_v, 1.0, amp, rate, r_v > _RATIO_CAP
+
+
+@_kernel
+def _put(out, v):
+    for i in range(4):
+        out[i] = v[i]
 
 
 @_kernel
 def _method_one(c, prev, lim, dt, out):
     """The common path of `method_one` (s_v = `_WIDE` when the row needs the rare branch)."""
-    s_v, r_v, amp = _prescale(c, lim)  # (14)
-    inv_dt = 1.0 / dt
-    r_a = 1.0
-    rate = np.int64(0)
-    for i in range(4):
-        d = abs(s_v * c[i] - prev[i])  # |Δ*_i|, (15)-(16); inf if it overflowed
-        rate |= np.int64(d > lim.a_max[i] * dt) << i  # beyond ν̃_i = a_im τ_s (13)
-        r_a = max(r_a, d * inv_dt * lim.inv_a_max[i])  # |Δ*_i| / ν̃_i (17)
-    s_a = 1.0 / r_a if rate != 0 else 1.0  # (17)
-    for i in range(4):
-        x = prev[i] + s_a * (s_v * c[i] - prev[i])  # (18)-(19)
-        m = lim.nu_max[i]
-        out[i] = _into_box(x, prev[i], m)  # round-off only: (19) lies in D_ν (or on the ramp)
-    # a select, not an early return (which would stop the batch loop from vectorising)
-    return (_WIDE if max(r_v, r_a) > _RATIO_CAP else s_v), s_a, amp, rate
-
-
-@_kernel
-def _clip_rate(s, x, prev, lim, dt, out):
-    """out_i = s·x_i clipped onto D_ν ∩ (prev + D_a) per axis (method II), and the rate mask."""
-    rate = np.int64(0)
-    for i in range(4):
-        v = s * x[i]  # ν*_ic (15)
-        d = lim.a_max[i] * dt  # ν̃_i (13); may be inf, and prev ± inf is ±inf (no NaN)
-        lo = prev[i] - d
-        hi = prev[i] + d
-        rate |= np.int64((v > hi) | (v < lo)) << i
-        m = lim.nu_max[i]
-        out[i] = _into_box(min(max(v, lo), hi), prev[i], m)
-    return rate
+    o, s_v, s_a, amp, rate, wide = method_one_row(_t4(c), _t4(prev), sample_constants(lim, dt))
+    _put(out, o)
+    # a select, not an early return (which would stop a batch loop from vectorising)
+    return (_WIDE if wide else s_v), s_a, amp, rate
 
 
 @_kernel
 def _method_two(c, prev, lim, dt, out):
     """The common path of `method_two` (s_v = `_WIDE` when the prescale needs the rare branch)."""
-    s_v, r_v, amp = _prescale(c, lim)  # (14)
-    rate = _clip_rate(s_v, c, prev, lim, dt, out)  # (15), (22 corrected)
-    return (_WIDE if r_v > _RATIO_CAP else s_v), 1.0, amp, rate
+    o, s_v, s_a, amp, rate, wide = method_two_row(_t4(c), _t4(prev), sample_constants(lim, dt))
+    _put(out, o)
+    return (_WIDE if wide else s_v), s_a, amp, rate
 
 
 # --------------------------------------------------------------------------------------------------
@@ -177,7 +241,9 @@ def _wide(code, c, prev, lim, dt, out):
         x = c[i] if amp == 0 else _times_quotient(c[i], nu[j], mag[j], 0)
         star[i] = min(max(x, -nu[i]), nu[i])
     if code == _TWO:
-        return s_v, 1.0, amp, _clip_rate(1.0, star, prev, lim, dt, out)
+        o, rate = clip_rate(1.0, _t4(star), _t4(prev), _t4(lim.nu_max), sample_constants(lim, dt)[2])
+        _put(out, o)
+        return s_v, 1.0, amp, rate
     rate = np.int64(0)
     for i in range(4):
         h[i] = 0.5 * star[i] - 0.5 * prev[i]  # Δ*_i/2 (16)
