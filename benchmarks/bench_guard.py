@@ -140,9 +140,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=None, help="streaming time per phase")
     args = parser.parse_args(argv)
     seconds = args.seconds or (1.0 if args.quick else 20.0)
-    print(f"velscale {velscale.__version__}, Python {platform.python_version()}, "
-          f"{platform.machine()} {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}; "
-          f"{RATE_HZ:g} setpoints/s for {seconds:g} s per phase on 127.0.0.1")  # fmt: skip
+    print(
+        f"velscale {velscale.__version__}, Python {platform.python_version()}, "
+        f"{platform.machine()} {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}; "
+        f"{RATE_HZ:g} setpoints/s for {seconds:g} s per phase on 127.0.0.1"
+    )
     rng = np.random.default_rng(0)
     with tempfile.TemporaryDirectory() as tmp:
         limits = Path(tmp) / "limits.toml"
@@ -163,11 +165,24 @@ def main(argv: list[str] | None = None) -> int:
         ap = Autopilot(ap_port)
         ap.start()
         proc = subprocess.Popen(
-            [sys.executable, "-m", "velscale", "guard", "--listen", f"udpin:127.0.0.1:{listen}",
-             "--autopilot", f"udpout:127.0.0.1:{ap_port}", "--limits", str(limits),
-             "--stats-json", str(stats_path)],
-            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-        )  # fmt: skip
+            [
+                sys.executable,
+                "-m",
+                "velscale",
+                "guard",
+                "--listen",
+                f"udpin:127.0.0.1:{listen}",
+                "--autopilot",
+                f"udpout:127.0.0.1:{ap_port}",
+                "--limits",
+                str(limits),
+                "--stats-json",
+                str(stats_path),
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         assert proc.stderr is not None
         if not select.select([proc.stderr], [], [], 120)[0]:
             proc.kill()
@@ -186,14 +201,20 @@ def main(argv: list[str] | None = None) -> int:
     print(_row("sender -> autopilot (direct)", lat_d, drop_d, len(sent_d)))
     print(_row("sender -> guard -> autopilot", lat_g, drop_g, len(sent_g)))
     if lat_d.size and lat_g.size:
-        print(f"  {'difference of the percentiles':<34} "
-              f"{np.percentile(lat_g, 50) - np.percentile(lat_d, 50):9.1f} "
-              f"{np.percentile(lat_g, 99) - np.percentile(lat_d, 99):9.1f}")  # fmt: skip
+        print(
+            f"  {'difference of the percentiles':<34} "
+            f"{np.percentile(lat_g, 50) - np.percentile(lat_d, 50):9.1f} "
+            f"{np.percentile(lat_g, 99) - np.percentile(lat_d, 99):9.1f}"
+        )
     g = stats["latency_us"]
-    print(f"  {'inside the guard (recv -> send)':<34} {g['p50']:9.1f} {g['p99']:9.1f} {g['max']:9.1f}"
-          f"   over {g['count']} setpoints (target p99 <= 1000)")  # fmt: skip
-    print(f"  heartbeats forwarded: {ap.heartbeats} of {hb_sent}; guard exit code {proc.returncode}; "
-          f"setpoints scaled {stats['setpoints_scaled']}")  # fmt: skip
+    print(
+        f"  {'inside the guard (recv -> send)':<34} {g['p50']:9.1f} {g['p99']:9.1f} {g['max']:9.1f}"
+        f"   over {g['count']} setpoints (target p99 <= 1000)"
+    )
+    print(
+        f"  heartbeats forwarded: {ap.heartbeats} of {hb_sent}; guard exit code {proc.returncode}; "
+        f"setpoints scaled {stats['setpoints_scaled']}"
+    )
     return 0
 
 

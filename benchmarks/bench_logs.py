@@ -70,12 +70,18 @@ def _make_ulog(path: Path, minutes: float) -> None:
             out[name] = np.cumsum(rng.normal(scale=0.2, size=shape), axis=0).astype(np.float32)
         return out
 
-    write_ulog(path, {
-        "trajectory_setpoint": topic(50, {"position": 3, "velocity": 3, "acceleration": 3,
-                                          "yaw": 1, "yawspeed": 1}),
-        "vehicle_local_position": topic(100, {"x": 1, "y": 1, "z": 1, "vx": 1, "vy": 1, "vz": 1}),
-        "sensor_combined": topic(200, {"gyro_rad": 3, "accelerometer_m_s2": 3}),
-    })  # fmt: skip
+    write_ulog(
+        path,
+        {
+            "trajectory_setpoint": topic(
+                50, {"position": 3, "velocity": 3, "acceleration": 3, "yaw": 1, "yawspeed": 1}
+            ),
+            "vehicle_local_position": topic(
+                100, {"x": 1, "y": 1, "z": 1, "vx": 1, "vy": 1, "vz": 1}
+            ),
+            "sensor_combined": topic(200, {"gyro_rad": 3, "accelerometer_m_s2": 3}),
+        },
+    )
 
 
 def _median(fn: Any, repeats: int) -> tuple[float, list[float]]:
@@ -122,8 +128,14 @@ def _fresh(argv: list[str], src: str | None = None) -> tuple[float, float, float
         env["PYTHONPATH"] = src
     before = os.times()
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, "-c", _CHILD, *argv], check=True, env=env,
-                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    proc = subprocess.run(
+        [sys.executable, "-c", _CHILD, *argv],
+        check=True,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     wall = time.perf_counter() - t0
     after = os.times()
     cpu = (after.children_user - before.children_user) + (
@@ -141,9 +153,11 @@ def main(argv: list[str] | None = None) -> int:
     n = 100_000 if args.quick else 1_000_000
     minutes = 1.0 if args.quick else 10.0
     repeats = 1 if args.quick else 5
-    print(f"velscale {velscale.__version__}, Python {platform.python_version()}, numpy "
-          f"{np.__version__}, pyarrow {pa.__version__}, pyulog {pyulog.__version__ if hasattr(pyulog, '__version__') else '?'}, "
-          f"{platform.machine()} {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}")  # fmt: skip
+    print(
+        f"velscale {velscale.__version__}, Python {platform.python_version()}, numpy "
+        f"{np.__version__}, pyarrow {pa.__version__}, pyulog {pyulog.__version__ if hasattr(pyulog, '__version__') else '?'}, "
+        f"{platform.machine()} {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}"
+    )
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
         csv, out = d / "log.csv", d / "scaled.csv"
@@ -155,8 +169,10 @@ def main(argv: list[str] | None = None) -> int:
         read, _ = _median(lambda: pcsv.read_csv(csv), repeats)
         scale, xs = _median(lambda: _quiet(["scale", str(csv), *LIMITS, "-o", str(out)]), repeats)
         print(f"  pyarrow read_csv alone               {read:8.3f} s")
-        print(f"  velscale scale in-process (warm)     {scale:8.3f} s   "
-              f"ratio {scale / read:5.2f} x the pyarrow read (target <= 6.5 x, i.e. 1.5 s at 0.23 s)")  # fmt: skip
+        print(
+            f"  velscale scale in-process (warm)     {scale:8.3f} s   "
+            f"ratio {scale / read:5.2f} x the pyarrow read (target <= 6.5 x, i.e. 1.5 s at 0.23 s)"
+        )
         print(f"    (all repeats: {', '.join(f'{x:.3f}' for x in xs)})")
         if not args.quick:
             # fresh processes, this checkout and the base in turn (A B A B ...): medians of 3
@@ -171,14 +187,18 @@ def main(argv: list[str] | None = None) -> int:
                     b_runs.append(_fresh(argv_b, args.base_src))
             wall, rss = statistics.median(r[0] for r in a_runs), max(r[1] for r in a_runs)
             cpu = statistics.median(r[2] for r in a_runs)
-            print(f"  velscale scale, fresh process        {wall:8.3f} s   cpu {cpu:6.3f} s   peak RSS "
-                  f"{rss:6.0f} MB (median of 3; target <= 1.5 s, <= 400 MB)")  # fmt: skip
+            print(
+                f"  velscale scale, fresh process        {wall:8.3f} s   cpu {cpu:6.3f} s   peak RSS "
+                f"{rss:6.0f} MB (median of 3; target <= 1.5 s, <= 400 MB)"
+            )
             if args.base_src:
                 bwall, brss = statistics.median(r[0] for r in b_runs), max(r[1] for r in b_runs)
                 bcpu = statistics.median(r[2] for r in b_runs)
-                print(f"  base ({args.base_src}), fresh      {bwall:8.3f} s   cpu {bcpu:6.3f} s   peak RSS "
-                      f"{brss:6.0f} MB -> speed-up {bwall / wall:5.2f} x wall, {bcpu / cpu:5.2f} x "
-                      f"cpu, memory {brss / rss:4.2f} x")  # fmt: skip
+                print(
+                    f"  base ({args.base_src}), fresh      {bwall:8.3f} s   cpu {bcpu:6.3f} s   peak RSS "
+                    f"{brss:6.0f} MB -> speed-up {bwall / wall:5.2f} x wall, {bcpu / cpu:5.2f} x "
+                    f"cpu, memory {brss / rss:4.2f} x"
+                )
         ulog = d / "flight.ulg"
         _make_ulog(ulog, minutes)
         print(
@@ -189,24 +209,34 @@ def main(argv: list[str] | None = None) -> int:
             repeats,
         )
         u_out = d / "ulog.parquet"
-        uscale, _ = _median(lambda: _quiet(["scale", str(ulog), "--nu-max", "3,3,2,1", "--a-max",
-                                            "2,2,1,2", "-o", str(u_out)]), repeats)  # fmt: skip
+        uscale, _ = _median(
+            lambda: _quiet(
+                ["scale", str(ulog), "--nu-max", "3,3,2,1", "--a-max", "2,2,1,2", "-o", str(u_out)]
+            ),
+            repeats,
+        )
         print(f"  pyulog parse of the topic alone      {parse:8.3f} s")
-        print(f"  velscale scale in-process (warm)     {uscale:8.3f} s   ratio {uscale / parse:5.2f} x "
-              f"(target <= 1 s)")  # fmt: skip
+        print(
+            f"  velscale scale in-process (warm)     {uscale:8.3f} s   ratio {uscale / parse:5.2f} x "
+            f"(target <= 1 s)"
+        )
         if not args.quick:
             uargv = ["scale", str(ulog), "--nu-max", "3,3,2,1", "--a-max", "2,2,1,2"]
             runs = [_fresh([*uargv, "-o", str(u_out)]) for _ in range(3)]
             wall, rss = statistics.median(r[0] for r in runs), max(r[1] for r in runs)
-            print(f"  velscale scale, fresh process        {wall:8.3f} s   peak RSS {rss:6.0f} MB "
-                  f"(median of 3; target <= 1 s)")  # fmt: skip
+            print(
+                f"  velscale scale, fresh process        {wall:8.3f} s   peak RSS {rss:6.0f} MB "
+                f"(median of 3; target <= 1 s)"
+            )
             if args.base_src:
                 b_out = str(d / "base.parquet")
                 _fresh([*uargv, "-o", b_out], args.base_src)  # its kernel cache, once
                 bruns = [_fresh([*uargv, "-o", b_out], args.base_src) for _ in range(3)]
                 bwall = statistics.median(r[0] for r in bruns)
-                print(f"  base, fresh process                  {bwall:8.3f} s   -> speed-up "
-                      f"{bwall / wall:5.2f} x")  # fmt: skip
+                print(
+                    f"  base, fresh process                  {bwall:8.3f} s   -> speed-up "
+                    f"{bwall / wall:5.2f} x"
+                )
     return 0
 
 

@@ -71,9 +71,16 @@ def _recv_all(sock: socket.socket, wait: float = 0.0) -> list[bytes]:
 
 def _spec() -> Any:
     return block_spec(
-        {"method": "I", "timeout": TIMEOUT, "limits": {"axes": ["vx", "vy", "vz", "yaw_rate"],
-                                                       "nu_max": NU_MAX.tolist(), "a_max": A_MAX.tolist()}}
-    )  # fmt: skip
+        {
+            "method": "I",
+            "timeout": TIMEOUT,
+            "limits": {
+                "axes": ["vx", "vy", "vz", "yaw_rate"],
+                "nu_max": NU_MAX.tolist(),
+                "a_max": A_MAX.tolist(),
+            },
+        }
+    )
 
 
 def _setpoint(mav: Any, v: np.ndarray, frame: int = 1, mask: int = VEL_MASK) -> bytes:
@@ -185,9 +192,13 @@ def test_guard_streams_10k_setpoints_with_jumps_bursts_and_a_silence() -> None:
     passed = [b for (_, b, m) in rig.received if b in set(others)]
     assert passed == others
     # the scaled and braking setpoints: limits with the guard's sample times
-    samples = [(tt, m) for (tt, b, m) in rig.received
-               if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED" and m.coordinate_frame == 1
-               and m.type_mask in (VEL_MASK, BRAKE_TYPE_MASK)]  # fmt: skip
+    samples = [
+        (tt, m)
+        for (tt, b, m) in rig.received
+        if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED"
+        and m.coordinate_frame == 1
+        and m.type_mask in (VEL_MASK, BRAKE_TYPE_MASK)
+    ]
     times = np.array([tt for tt, _ in samples])
     v = np.array([[m.vx, m.vy, m.vz, m.yaw_rate] for _, m in samples])
     braking = np.array([m.type_mask == BRAKE_TYPE_MASK for _, m in samples])
@@ -217,9 +228,19 @@ def test_guard_on_loopback_brakes_at_a_decel_within_the_asymmetric_box() -> None
     # issue 8's limits through the real sockets: climb at most 1 m/s (vz >= -1), braking at a_decel
     nu_min = np.array([-3.0, -3.0, -1.0, -1.0])
     a_decel = np.array([3.0, 3.0, 1.5, 3.0])
-    spec = block_spec({"method": "I", "timeout": TIMEOUT, "limits": {
-        "axes": ["vx", "vy", "vz", "yaw_rate"], "nu_max": NU_MAX.tolist(), "a_max": A_MAX.tolist(),
-        "nu_min": nu_min.tolist(), "a_decel": a_decel.tolist()}})  # fmt: skip
+    spec = block_spec(
+        {
+            "method": "I",
+            "timeout": TIMEOUT,
+            "limits": {
+                "axes": ["vx", "vy", "vz", "yaw_rate"],
+                "nu_max": NU_MAX.tolist(),
+                "a_max": A_MAX.tolist(),
+                "nu_min": nu_min.tolist(),
+                "a_decel": a_decel.tolist(),
+            },
+        }
+    )
     rig = Rig(spec)
     arrivals: list[float] = []
     try:
@@ -265,9 +286,9 @@ def test_guard_with_the_issue_limits_file_keeps_the_horizontal_norm_with_arrival
 
     from velscale.logs.block import block_spec
 
-    text = LIMITS_TOML.replace("[limits]", "[limits]\nnu_min = [-3.0, -3.0, -1.0, -1.0]\n"
-                               "a_decel = [3.0, 3.0, 1.5, 3.0]") + (
-        '[[limits.groups]]\naxes = ["vx", "vy"]\nnu_max = 2.0\na_max = 2.5\n')  # fmt: skip
+    text = LIMITS_TOML.replace(
+        "[limits]", "[limits]\nnu_min = [-3.0, -3.0, -1.0, -1.0]\na_decel = [3.0, 3.0, 1.5, 3.0]"
+    ) + ('[[limits.groups]]\naxes = ["vx", "vy"]\nnu_max = 2.0\na_max = 2.5\n')
     spec = block_spec(tomllib.loads(text))
     rng = np.random.default_rng(4)
     rig = Rig(spec)
@@ -283,8 +304,14 @@ def test_guard_with_the_issue_limits_file_keeps_the_horizontal_norm_with_arrival
                     rig.collect()
                 t = end
             heading, speed = (k // 100) * 2.1, 4.5 * ((k // 100) % 3) / 2
-            v = np.array([speed * np.cos(heading), speed * np.sin(heading),
-                          (-1.5, 0.2, 2.5)[(k // 100) % 3], 0.1]) + rng.normal(0.0, 0.01, 4)  # fmt: skip
+            v = np.array(
+                [
+                    speed * np.cos(heading),
+                    speed * np.sin(heading),
+                    (-1.5, 0.2, 2.5)[(k // 100) % 3],
+                    0.1,
+                ]
+            ) + rng.normal(0.0, 0.01, 4)
             rig.clock.t = t
             rig.send(_setpoint(rig.mav, v))
             arrivals.append(t)
@@ -371,11 +398,24 @@ def test_guard_cli_stops_cleanly_on_a_signal(tmp_path: Path, sig: int) -> None:
     probe.close()
     stats_path = tmp_path / "stats.json"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "velscale", "guard", "--listen", f"udpin:127.0.0.1:{listen_port}",
-         "--autopilot", f"udpout:127.0.0.1:{ap.getsockname()[1]}", "--limits", str(limits),
-         "--stats-json", str(stats_path)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "velscale",
+            "guard",
+            "--listen",
+            f"udpin:127.0.0.1:{listen_port}",
+            "--autopilot",
+            f"udpout:127.0.0.1:{ap.getsockname()[1]}",
+            "--limits",
+            str(limits),
+            "--stats-json",
+            str(stats_path),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         assert select.select([proc.stderr], [], [], 60)[0], "guard did not start"
         assert proc.stderr is not None

@@ -54,8 +54,22 @@ def test_shared_px4_ulog_rates_setpoint_round_trip_and_report(
 
     out, rep = tmp_path / "scaled.csv", tmp_path / "report"
     nu, a = [0.5, 0.5, 0.3], [2.0, 2.0, 1.0]
-    code = main(["scale", str(SHARED_ULOG), "--topic", "vehicle_rates_setpoint", "--nu-max",
-                 "0.5,0.5,0.3", "--a-max", "2,2,1", "-o", str(out), "--report", str(rep)])  # fmt: skip
+    code = main(
+        [
+            "scale",
+            str(SHARED_ULOG),
+            "--topic",
+            "vehicle_rates_setpoint",
+            "--nu-max",
+            "0.5,0.5,0.3",
+            "--a-max",
+            "2,2,1",
+            "-o",
+            str(out),
+            "--report",
+            str(rep),
+        ]
+    )
     assert code == 0
     text = capsys.readouterr().out
     assert "pitch" in text
@@ -105,25 +119,63 @@ def test_synthetic_ulog_trajectory_setpoint_with_repeats_gaps_and_nans(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     ts, vel = _irregular_trajectory()
-    log = write_ulog(tmp_path / "flight.ulg", {"trajectory_setpoint": {
-        "timestamp": ts, "position": np.full((len(ts), 3), np.nan, np.float32),
-        "velocity": vel[:, :3], "yawspeed": vel[:, 3]}})  # fmt: skip
+    log = write_ulog(
+        tmp_path / "flight.ulg",
+        {
+            "trajectory_setpoint": {
+                "timestamp": ts,
+                "position": np.full((len(ts), 3), np.nan, np.float32),
+                "velocity": vel[:, :3],
+                "yawspeed": vel[:, 3],
+            }
+        },
+    )
     out, rep = tmp_path / "scaled.parquet", tmp_path / "rep"
-    assert main(["scale", str(log), "--nu-max", "3,3,2,1", "--a-max", "2,2,1,2", "-o", str(out),
-                 "--report", str(rep), "--max-gap", "0.5"]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "scale",
+                str(log),
+                "--nu-max",
+                "3,3,2,1",
+                "--a-max",
+                "2,2,1,2",
+                "-o",
+                str(out),
+                "--report",
+                str(rep),
+                "--max-gap",
+                "0.5",
+            ]
+        )
+        == 0
+    )
     printed = capsys.readouterr().out
     assert "restarts after gaps > 0.5 s: 1" in printed
     report = json.loads((rep / "report.json").read_text(encoding="utf-8"))
     assert report["repeated_timestamps"] == 1
     assert report["repeated_rows"] == [100]
-    assert report["missing_values_held"] == {"velocity[0]": 0, "velocity[1]": 0, "velocity[2]": 0,
-                                             "yawspeed": 5}  # fmt: skip
+    assert report["missing_values_held"] == {
+        "velocity[0]": 0,
+        "velocity[1]": 0,
+        "velocity[2]": 0,
+        "yawspeed": 5,
+    }
     (restart,) = report["restarts"]
     assert restart["row"] == 300
     assert restart["gap"] == pytest.approx(1.2)
     table = pq.read_table(out)
-    assert table.column_names == ["t", "velocity[0]", "velocity[1]", "velocity[2]", "yawspeed",
-                                  "s_v", "s_a", "amp_mask", "rate_mask"]  # fmt: skip
+    assert table.column_names == [
+        "t",
+        "velocity[0]",
+        "velocity[1]",
+        "velocity[2]",
+        "yawspeed",
+        "s_v",
+        "s_a",
+        "amp_mask",
+        "rate_mask",
+    ]
     t = table.column("t").to_numpy()
     np.testing.assert_array_equal(t, ts.astype(np.float64) * 1e-6)
     s = np.column_stack([table.column(c).to_numpy() for c in table.column_names[1:5]])
@@ -141,8 +193,9 @@ def test_synthetic_ulog_trajectory_setpoint_with_repeats_gaps_and_nans(
     for i, ax in enumerate(report["axes"]):
         assert ax["max_rate_after"] == pytest.approx(rate[:, i].max(), rel=1e-12)
         raw = np.abs(held[step, i] - held[step - 1, i]) / dt[step - 1]
-        assert ax["max_rate_before"] == pytest.approx(max(raw.max(), abs(held[0, i]) / (dt[0])),
-                                                      rel=1e-9)  # fmt: skip
+        assert ax["max_rate_before"] == pytest.approx(
+            max(raw.max(), abs(held[0, i]) / (dt[0])), rel=1e-9
+        )
 
 
 def test_tlog_set_position_target_round_trip(tmp_path: Path) -> None:
@@ -153,17 +206,41 @@ def test_tlog_set_position_target_round_trip(tmp_path: Path) -> None:
     n = 400
     t = 1.7e9 + np.cumsum(rng.uniform(0.015, 0.025, n))
     v = np.cumsum(rng.normal(scale=0.5, size=(n, 4)), axis=0).astype(np.float32)
-    msgs = [(float(tk), mavlink.MAVLink_set_position_target_local_ned_message(
-        k, 1, 1, 1, 0b0000_0101_1100_0111, 0, 0, 0, *map(float, v[k, :3]), 0, 0, 0, 0, float(v[k, 3])))
-        for k, tk in enumerate(t)]  # fmt: skip
+    msgs = [
+        (
+            float(tk),
+            mavlink.MAVLink_set_position_target_local_ned_message(
+                k,
+                1,
+                1,
+                1,
+                0b0000_0101_1100_0111,
+                0,
+                0,
+                0,
+                *map(float, v[k, :3]),
+                0,
+                0,
+                0,
+                0,
+                float(v[k, 3]),
+            ),
+        )
+        for k, tk in enumerate(t)
+    ]
     log = write_tlog(tmp_path / "flight.tlog", msgs)
     out = tmp_path / "out.csv"
     assert main(["scale", str(log), "--nu-max", "2", "--a-max", "1", "-o", str(out)]) == 0
     got = _read_csv(out)
     np.testing.assert_allclose(got["t"], t, rtol=0, atol=1e-6)  # the tlog stores µs
     nu_s = np.column_stack([got[c] for c in ("vx", "vy", "vz", "yaw_rate")])
-    ref = _reference(got["t"], v.astype(np.float64), [2.0] * 4, [1.0] * 4,
-                     got["t"][0] - (got["t"][1] - got["t"][0]))  # fmt: skip
+    ref = _reference(
+        got["t"],
+        v.astype(np.float64),
+        [2.0] * 4,
+        [1.0] * 4,
+        got["t"][0] - (got["t"][1] - got["t"][0]),
+    )
     np.testing.assert_array_equal(nu_s, ref)
 
 
@@ -173,11 +250,29 @@ def test_dataflash_bin_round_trip(tmp_path: Path) -> None:
     n = 300
     us = (10_000_000 + np.cumsum(rng.integers(9_000, 11_000, n))).astype(np.uint64)
     v = np.cumsum(rng.normal(scale=0.5, size=(n, 3)), axis=0).astype(np.float32)
-    log = write_dataflash(tmp_path / "00000001.BIN", "VSET", us,
-                          {"VX": v[:, 0], "VY": v[:, 1], "YR": v[:, 2]})  # fmt: skip
+    log = write_dataflash(
+        tmp_path / "00000001.BIN", "VSET", us, {"VX": v[:, 0], "VY": v[:, 1], "YR": v[:, 2]}
+    )
     out = tmp_path / "out.csv"
-    assert main(["scale", str(log), "--message", "VSET", "--fields", "VX,VY,YR", "--nu-max",
-                 "1.5,1.5,0.5", "--a-max", "3", "-o", str(out)]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "scale",
+                str(log),
+                "--message",
+                "VSET",
+                "--fields",
+                "VX,VY,YR",
+                "--nu-max",
+                "1.5,1.5,0.5",
+                "--a-max",
+                "3",
+                "-o",
+                str(out),
+            ]
+        )
+        == 0
+    )
     got = _read_csv(out)
     t = us.astype(np.float64) * 1e-6
     np.testing.assert_allclose(got["t"], t, rtol=1e-15)
@@ -191,12 +286,19 @@ def test_csv_and_parquet_in_and_out_agree(tmp_path: Path) -> None:
     t = np.cumsum(rng.uniform(0.01, 0.03, n))
     c = rng.normal(size=(n, 4)) * 2
     src = tmp_path / "in.csv"
-    src.write_text("t,u,p,q,r\n" + "\n".join(",".join(map(repr, [float(tk), *map(float, ck)])) for tk, ck in
-                                             zip(t, c, strict=True)) + "\n")  # fmt: skip
+    src.write_text(
+        "t,u,p,q,r\n"
+        + "\n".join(
+            ",".join(map(repr, [float(tk), *map(float, ck)])) for tk, ck in zip(t, c, strict=True)
+        )
+        + "\n"
+    )
     import pyarrow as pa
 
-    pq.write_table(pa.table({"t": t, "u": c[:, 0], "p": c[:, 1], "q": c[:, 2], "r": c[:, 3]}),
-                   tmp_path / "in.parquet")  # fmt: skip
+    pq.write_table(
+        pa.table({"t": t, "u": c[:, 0], "p": c[:, 1], "q": c[:, 2], "r": c[:, 3]}),
+        tmp_path / "in.parquet",
+    )
     lim = ["--nu-max", "1,0.5,0.5,0.5", "--a-max", "2,4,4,4"]
     assert main(["scale", str(src), *lim, "-o", str(tmp_path / "a.parquet")]) == 0
     assert main(["scale", str(tmp_path / "in.parquet"), *lim, "-o", str(tmp_path / "b.csv")]) == 0
@@ -268,8 +370,12 @@ def test_scale_on_a_long_log_shows_progress_on_a_terminal_only(
 # -------------------------------------------------------------------------------------------------
 def test_limits_file_keys_of_issue_8_and_its_groups_are_read() -> None:
     base = {"axes": ["vx", "vy", "vz", "yaw_rate"], "nu_max": [3, 3, 2, 1], "a_max": [2, 2, 1, 2]}
-    ok = block_spec({"timeout": 0.5, "limits": {**base, "nu_min": [-3, -3, -1, -1],
-                                                "a_decel": 3.0, "deadband": 0.1}})  # fmt: skip
+    ok = block_spec(
+        {
+            "timeout": 0.5,
+            "limits": {**base, "nu_min": [-3, -3, -1, -1], "a_decel": 3.0, "deadband": 0.1},
+        }
+    )
     assert ok.timeout == 0.5
     assert ok.axes == ("vx", "vy", "vz", "yaw_rate")
     np.testing.assert_array_equal(ok.limits.nu_min, [-3, -3, -1, -1])
@@ -289,8 +395,10 @@ def test_scale_takes_a_limits_file(tmp_path: Path, capsys: pytest.CaptureFixture
     src.write_text("t,u,p,q,r\n0,2,0,0,0\n0.1,2,0,0,0\n0.2,2,0,0,0\n", encoding="utf-8")
     limits = tmp_path / "lim.toml"
     limits.write_text('method = "II"\n[limits]\nnu_max = [1, 1, 1, 1]\na_max = 1.0\n')
-    assert main(["scale", str(src), "--limits", str(limits), "-o", str(tmp_path / "o.csv"),
-                 "--json"]) == 0  # fmt: skip
+    assert (
+        main(["scale", str(src), "--limits", str(limits), "-o", str(tmp_path / "o.csv"), "--json"])
+        == 0
+    )
     summary = json.loads(capsys.readouterr().out)
     assert summary["method"] == "II"
     assert summary["limits_hold"]

@@ -45,13 +45,18 @@ def _log(path: Path, n: int = 1500, seed: int = 5) -> tuple[np.ndarray, np.ndarr
     t = 10.0 + np.cumsum(dt)
     heading = np.repeat(rng.uniform(-np.pi, np.pi, n // 50 + 1), 50)[:n]
     speed = np.repeat(rng.uniform(0.0, 4.5, n // 50 + 1), 50)[:n]
-    c = np.column_stack([
-        speed * np.cos(heading), speed * np.sin(heading),
-        rng.normal(0.0, 1.0, n), rng.normal(0.0, 0.6, n),
-    ])  # fmt: skip
+    c = np.column_stack(
+        [
+            speed * np.cos(heading),
+            speed * np.sin(heading),
+            rng.normal(0.0, 1.0, n),
+            rng.normal(0.0, 0.6, n),
+        ]
+    )
     c[gap, :2] = [4.0, -4.0]  # the restart value is outside the ball
-    lines = ["t,vx,vy,vz,yaw_rate"] + [",".join(repr(float(x)) for x in (tk, *row))
-                                       for tk, row in zip(t, c, strict=True)]  # fmt: skip
+    lines = ["t,vx,vy,vz,yaw_rate"] + [
+        ",".join(repr(float(x)) for x in (tk, *row)) for tk, row in zip(t, c, strict=True)
+    ]
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return t, c
 
@@ -66,8 +71,20 @@ def test_scale_takes_the_issue_limits_file_and_keeps_the_horizontal_norm(tmp_pat
     t, c = _log(src)
     limits = tmp_path / "guard.toml"
     limits.write_text(ISSUE_TOML, encoding="utf-8")
-    code = main(["scale", str(src), "--axes", ",".join(AXES), "--limits", str(limits),
-                 "-o", str(out), "--report", str(rep)])  # fmt: skip
+    code = main(
+        [
+            "scale",
+            str(src),
+            "--axes",
+            ",".join(AXES),
+            "--limits",
+            str(limits),
+            "-o",
+            str(out),
+            "--report",
+            str(rep),
+        ]
+    )
     assert code == 0
     got = _read(out)
     np.testing.assert_array_equal(got["t"], t)
@@ -101,13 +118,33 @@ def test_scale_takes_the_issue_limits_file_and_keeps_the_horizontal_norm(tmp_pat
 def test_scale_group_option_equals_the_block_with_the_group(tmp_path: Path) -> None:
     src, out = tmp_path / "sp.csv", tmp_path / "out.csv"
     t, c = _log(src, n=600, seed=9)
-    args = ["scale", str(src), "--axes", ",".join(AXES), "--method", "II", "--nu-max", "3,3,2,1",
-            "--a-max", "2,2,1,2", "--group", "vx,vy:2.0:2.5", "--max-gap", "0", "-o", str(out)]  # fmt: skip
+    args = [
+        "scale",
+        str(src),
+        "--axes",
+        ",".join(AXES),
+        "--method",
+        "II",
+        "--nu-max",
+        "3,3,2,1",
+        "--a-max",
+        "2,2,1,2",
+        "--group",
+        "vx,vy:2.0:2.5",
+        "--max-gap",
+        "0",
+        "-o",
+        str(out),
+    ]
     assert main(args) == 0
     got = _read(out)
     x = np.column_stack([got[a] for a in AXES])
-    lim = ScalingLimits([3.0, 3.0, 2.0, 1.0], [2.0, 2.0, 1.0, 2.0], axes=AXES,
-                        groups=[{"axes": ["vx", "vy"], "nu_max": 2.0, "a_max": 2.5}])  # fmt: skip
+    lim = ScalingLimits(
+        [3.0, 3.0, 2.0, 1.0],
+        [2.0, 2.0, 1.0, 2.0],
+        axes=AXES,
+        groups=[{"axes": ["vx", "vy"], "nu_max": 2.0, "a_max": 2.5}],
+    )
     block = VelocityScaler(lim, "II", t0=float(t[0] - (t[1] - t[0])))
     keep = np.r_[True, np.diff(t) > 0]  # the repeated stamp repeats the previous output
     want = block.run(t[keep], c[keep]).nu_s
@@ -119,25 +156,45 @@ def test_scale_group_option_equals_the_block_with_the_group(tmp_path: Path) -> N
     [
         (["--group", "vx,vy:2.0"], "--group = 'vx,vy:2.0' must be AXES:NU:A, e.g. vx,vy:2.0:2.5"),
         (["--group", "vx:2:2"], "--group = 'vx:2:2' names 1 axis; a group needs >= 2"),
-        (["--group", "vx,vq:2:2"], "--group: groups[0].axes[1] = 'vq' is not an axis of the "
-                                   "limits (axes: vx, vy, vz, yaw_rate)"),
-        (["--group", "vx,vy:fast:2"], "--group = 'vx,vy:fast:2': NU (the norm limit) = 'fast' is "
-                                      "not a number"),
+        (
+            ["--group", "vx,vq:2:2"],
+            "--group: groups[0].axes[1] = 'vq' is not an axis of the "
+            "limits (axes: vx, vy, vz, yaw_rate)",
+        ),
+        (
+            ["--group", "vx,vy:fast:2"],
+            "--group = 'vx,vy:fast:2': NU (the norm limit) = 'fast' is not a number",
+        ),
         (["--group", "vx,vy:2:inf"], "must be finite"),
-        (["--group", "vx,vy:-1:2"], "--group: groups[0].nu_max = -1.0 must be finite and > 0 "
-                                    "(vx, vy; m/s)"),
+        (
+            ["--group", "vx,vy:-1:2"],
+            "--group: groups[0].nu_max = -1.0 must be finite and > 0 (vx, vy; m/s)",
+        ),
         (["--group", "vx,,vy:1:1"], "an axis name is empty"),
-        (["--group", "vx,vy:1:1", "--group", "vy,vz:1:1"], "groups[1].axes[0] = 'vy' is already "
-                                                           "in groups[0]"),
+        (
+            ["--group", "vx,vy:1:1", "--group", "vy,vz:1:1"],
+            "groups[1].axes[0] = 'vy' is already in groups[0]",
+        ),
     ],
-)  # fmt: skip
+)
 def test_group_option_errors_are_one_line(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], extra: list[str], message: str
 ) -> None:
     src = tmp_path / "sp.csv"
     _log(src, n=20)
-    args = ["scale", str(src), "--axes", ",".join(AXES), "--nu-max", "3", "--a-max", "2",
-            "-o", str(tmp_path / "o.csv"), *extra]  # fmt: skip
+    args = [
+        "scale",
+        str(src),
+        "--axes",
+        ",".join(AXES),
+        "--nu-max",
+        "3",
+        "--a-max",
+        "2",
+        "-o",
+        str(tmp_path / "o.csv"),
+        *extra,
+    ]
     assert main(args) == 2
     err = capsys.readouterr().err
     assert message in err
@@ -152,21 +209,46 @@ def test_axes_option_names_and_selects_the_columns(
     _log(src, n=30)
     out = tmp_path / "o.csv"
     # --axes alone picks the columns by their header names
-    assert main(["scale", str(src), "--axes", "vy,vx", "--nu-max", "3", "--a-max", "2",
-                 "-o", str(out)]) == 0  # fmt: skip
+    assert (
+        main(
+            ["scale", str(src), "--axes", "vy,vx", "--nu-max", "3", "--a-max", "2", "-o", str(out)]
+        )
+        == 0
+    )
     assert out.read_text(encoding="utf-8").splitlines()[0].startswith("t,vy,vx,s_v")
     # with --fields it renames them (groups then use the new names)
-    assert main(["scale", str(src), "--fields", "vx,vy", "--axes", "east,north", "--nu-max", "3",
-                 "--a-max", "2", "--group", "east,north:2:2.5", "-o", str(out)]) == 0  # fmt: skip
+    assert (
+        main(
+            [
+                "scale",
+                str(src),
+                "--fields",
+                "vx,vy",
+                "--axes",
+                "east,north",
+                "--nu-max",
+                "3",
+                "--a-max",
+                "2",
+                "--group",
+                "east,north:2:2.5",
+                "-o",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert out.read_text(encoding="utf-8").splitlines()[0].startswith("t,east,north,s_v")
     capsys.readouterr()
     for extra, message in (
         (["--axes", "vx,vx"], "--axes = 'vx,vx': 'vx' is repeated"),
         (["--axes", "vx,,vy"], "--axes = 'vx,,vy': name 2 of 3 is empty"),
-        (["--fields", "vx,vy", "--axes", "a"], "--axes = 'a' has 1 name(s) but the log has 2 "
-                                               "field(s) (vx, vy)"),
+        (
+            ["--fields", "vx,vy", "--axes", "a"],
+            "--axes = 'a' has 1 name(s) but the log has 2 field(s) (vx, vy)",
+        ),
         (["--axes", "vx,nope"], "missing column(s) nope"),
-    ):  # fmt: skip
+    ):
         code = main(["scale", str(src), *extra, "--nu-max", "3", "--a-max", "2", "-o", str(out)])
         assert code == 2
         assert message in capsys.readouterr().err

@@ -46,10 +46,15 @@ def _rule_need(p: float, n: float, a: float, d: float) -> float:
 
 # -------------------------------------------------------------------------------------------------
 def test_limits_file_reads_nu_min_a_decel_deadband_through_the_one_reader(tmp_path: Path) -> None:
-    table = {"axes": AXES4, "units": ["m/s", "m/s", "m/s", "rad/s"],
-             "nu_max": [3.0, 3.0, 2.0, 1.0], "nu_min": [-3.0, -3.0, -1.0, -1.0],
-             "a_max": [2.0, 2.0, 1.0, 2.0], "a_decel": [3.0, 3.0, 1.5, 3.0],
-             "deadband": [0.05, 0.05, 0.0, 0.01]}  # fmt: skip
+    table = {
+        "axes": AXES4,
+        "units": ["m/s", "m/s", "m/s", "rad/s"],
+        "nu_max": [3.0, 3.0, 2.0, 1.0],
+        "nu_min": [-3.0, -3.0, -1.0, -1.0],
+        "a_max": [2.0, 2.0, 1.0, 2.0],
+        "a_decel": [3.0, 3.0, 1.5, 3.0],
+        "deadband": [0.05, 0.05, 0.0, 0.01],
+    }
     spec = block_spec({"method": "II", "timeout": 0.5, "limits": table})
     ref = limits_from_mapping({k: v for k, v in table.items() if k not in ("axes", "units")})
     for key in ("nu_max", "nu_min", "a_max", "a_decel", "deadband"):
@@ -58,16 +63,28 @@ def test_limits_file_reads_nu_min_a_decel_deadband_through_the_one_reader(tmp_pa
     np.testing.assert_array_equal(spec.lower, table["nu_min"])
     np.testing.assert_array_equal(spec.decel, table["a_decel"])
     # a stream of 2 fields: the block runs on those two named axes (no padding)
-    two = block_spec({"limits": {"axes": ["vz", "yaw_rate"], "nu_max": [2.0, 1.0],
-                                 "nu_min": [-1.0, -1.0], "a_max": 1.0, "a_decel": 1.5}})  # fmt: skip
+    two = block_spec(
+        {
+            "limits": {
+                "axes": ["vz", "yaw_rate"],
+                "nu_max": [2.0, 1.0],
+                "nu_min": [-1.0, -1.0],
+                "a_max": 1.0,
+                "a_decel": 1.5,
+            }
+        }
+    )
     assert two.limits.axes == ("vz", "yaw_rate")
     np.testing.assert_array_equal(two.limits.nu_min, [-1.0, -1.0])
     np.testing.assert_array_equal(two.limits.a_decel, [1.5, 1.5])
     np.testing.assert_array_equal(two.limits.deadband, 0.0)
     # the same keys from a file
     f = tmp_path / "lim.toml"
-    f.write_text('timeout = 0.5\n[limits]\naxes = ["u"]\nnu_max = 2.0\nnu_min = -1.0\n'
-                 "a_max = 1.0\na_decel = 4.0\ndeadband = 0.1\n", encoding="utf-8")  # fmt: skip
+    f.write_text(
+        'timeout = 0.5\n[limits]\naxes = ["u"]\nnu_max = 2.0\nnu_min = -1.0\n'
+        "a_max = 1.0\na_decel = 4.0\ndeadband = 0.1\n",
+        encoding="utf-8",
+    )
     one = load_block_toml(f)
     assert (one.lower.tolist(), one.decel.tolist(), one.band.tolist()) == ([-1.0], [4.0], [0.1])
 
@@ -137,19 +154,29 @@ def test_readme_guard_limits_file_loads_with_its_horizontal_speed_group(tmp_path
 
 def test_options_nu_min_a_decel_deadband_name_the_option_and_field() -> None:
     axes = ("u", "p", "q")
-    spec = spec_from_options(axes, [2.0], [1.0], "I", nu_min=[-1.0, -0.5, -0.5], a_decel=[3.0],
-                             deadband=[0.1])  # fmt: skip
+    spec = spec_from_options(
+        axes, [2.0], [1.0], "I", nu_min=[-1.0, -0.5, -0.5], a_decel=[3.0], deadband=[0.1]
+    )
     np.testing.assert_array_equal(spec.limits.nu_min, [-1.0, -0.5, -0.5])
     np.testing.assert_array_equal(spec.limits.a_decel, [3.0, 3.0, 3.0])
     for kw, message in (
-        ({"nu_min": [0.5]}, r"--nu-min: nu_min\[0\] = 0\.5 must be finite and <= 0 \(m/s\) for "
-                            r"field u"),
-        ({"a_decel": [1.0, -1.0, 1.0]}, r"--a-decel: a_decel\[1\] = -1\.0 must be finite and > 0 "
-                                        r"\(rad/s\^2\) for field p"),
+        (
+            {"nu_min": [0.5]},
+            r"--nu-min: nu_min\[0\] = 0\.5 must be finite and <= 0 \(m/s\) for "
+            r"field u",
+        ),
+        (
+            {"a_decel": [1.0, -1.0, 1.0]},
+            r"--a-decel: a_decel\[1\] = -1\.0 must be finite and > 0 "
+            r"\(rad/s\^2\) for field p",
+        ),
         ({"deadband": [1, 2]}, r"--deadband = '1,2' must have 1 or 3 value\(s\), got 2"),
-        ({"deadband": [0.0, 5.0, 0.0]}, r"--deadband: deadband\[1\] = 5\.0 must be >= 0 and < "
-                                        r"min\(nu_max\[1\], -nu_min\[1\]\) = 2\.0 \(p, rad/s\)"),
-    ):  # fmt: skip
+        (
+            {"deadband": [0.0, 5.0, 0.0]},
+            r"--deadband: deadband\[1\] = 5\.0 must be >= 0 and < "
+            r"min\(nu_max\[1\], -nu_min\[1\]\) = 2\.0 \(p, rad/s\)",
+        ),
+    ):
         with pytest.raises(ValidationError, match=message):
             spec_from_options(axes, [2.0], [1.0], "I", **kw)  # type: ignore[arg-type]
 
@@ -158,10 +185,12 @@ def test_options_nu_min_a_decel_deadband_name_the_option_and_field() -> None:
 def _stream(tmp_path: Path, seed: int = 3, n: int = 400) -> tuple[Path, np.ndarray, np.ndarray]:
     rng = np.random.default_rng(seed)
     t = np.cumsum(rng.uniform(0.005, 0.03, n))
-    c = np.column_stack([
-        np.repeat(rng.uniform(-4.0, 4.0, n // 20), 20) + rng.normal(0, 0.02, n),
-        np.where(rng.random(n) < 0.3, rng.uniform(-0.08, 0.08, n), rng.uniform(-2, 2, n)),
-    ])  # fmt: skip
+    c = np.column_stack(
+        [
+            np.repeat(rng.uniform(-4.0, 4.0, n // 20), 20) + rng.normal(0, 0.02, n),
+            np.where(rng.random(n) < 0.3, rng.uniform(-0.08, 0.08, n), rng.uniform(-2, 2, n)),
+        ]
+    )
     src = tmp_path / "in.csv"
     rows = "".join(
         f"{tk!r},{a!r},{b!r}\n" for tk, (a, b) in zip(t.tolist(), c.tolist(), strict=True)
@@ -176,10 +205,31 @@ def test_scale_with_nu_min_a_decel_deadband_report_against_an_independent_count(
     src, t, c = _stream(tmp_path)
     nu_max, nu_min, a_max, a_dec, db = [2.0, 1.0], [-1.0, -1.0], [1.0, 2.0], [3.0, 6.0], [0.0, 0.1]
     out, rep = tmp_path / "out.csv", tmp_path / "rep"
-    code = main(["scale", str(src), "--fields", "vz,yaw_rate", "-o", str(out), "--nu-max", "2,1",
-                 "--nu-min", "-1",
-                 "--a-max", "1,2", "--a-decel", "3,6", "--deadband", "0,0.1", "--max-gap", "0",
-                 "--report", str(rep), "--json"])  # fmt: skip
+    code = main(
+        [
+            "scale",
+            str(src),
+            "--fields",
+            "vz,yaw_rate",
+            "-o",
+            str(out),
+            "--nu-max",
+            "2,1",
+            "--nu-min",
+            "-1",
+            "--a-max",
+            "1,2",
+            "--a-decel",
+            "3,6",
+            "--deadband",
+            "0,0.1",
+            "--max-gap",
+            "0",
+            "--report",
+            str(rep),
+            "--json",
+        ]
+    )
     assert code == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["nu_min"] == nu_min
@@ -187,8 +237,13 @@ def test_scale_with_nu_min_a_decel_deadband_report_against_an_independent_count(
     assert summary["deadband"] == db
     assert summary["limits_hold"] is True
     # the output is the library's block with the same limits (the adapter pads 2 -> 4 exactly)
-    lim = ScalingLimits([*nu_max, 1, 1], [*a_max, 1, 1], nu_min=[*nu_min, -1, -1],
-                        a_decel=[*a_dec, 1, 1], deadband=[*db, 0, 0])  # fmt: skip
+    lim = ScalingLimits(
+        [*nu_max, 1, 1],
+        [*a_max, 1, 1],
+        nu_min=[*nu_min, -1, -1],
+        a_decel=[*a_dec, 1, 1],
+        deadband=[*db, 0, 0],
+    )
     t0 = t[0] - (t[1] - t[0])
     c4 = np.zeros((len(t), 4))
     c4[:, :2] = c
@@ -254,8 +309,23 @@ def test_scale_refuses_group_beside_a_limits_file_and_a_limits_file_with_limit_o
     )
     lim = tmp_path / "l.toml"
     lim.write_text("[limits]\nnu_max = 1.0\na_max = 1.0\n", encoding="utf-8")
-    assert main(["scale", str(src), "--fields", "vz,yaw_rate", "-o", str(tmp_path / "o.csv"),
-                 "--limits", str(lim), "--a-decel", "2"]) == 2  # fmt: skip
+    assert (
+        main(
+            [
+                "scale",
+                str(src),
+                "--fields",
+                "vz,yaw_rate",
+                "-o",
+                str(tmp_path / "o.csv"),
+                "--limits",
+                str(lim),
+                "--a-decel",
+                "2",
+            ]
+        )
+        == 2
+    )
     assert "give either --limits FILE.toml or --a-decel, not both" in capsys.readouterr().err
     assert not (tmp_path / "o.csv").exists()
 
@@ -279,8 +349,11 @@ def test_restart_after_a_gap_clips_into_the_asymmetric_box() -> None:
 
 def test_initial_output_outside_the_asymmetric_box_is_an_error() -> None:
     spec = spec_from_options(("a",), [2.0], [1.0], "I", nu_min=[-1.0])
-    with pytest.raises(ValidationError, match=r"initial\[0\] = -1\.5 must lie in the amplitude box "
-                                              r"\[-1\.0, 2\.0\]"):  # fmt: skip
+    with pytest.raises(
+        ValidationError,
+        match=r"initial\[0\] = -1\.5 must lie in the amplitude box "
+        r"\[-1\.0, 2\.0\]",
+    ):
         make_block(spec, initial=np.array([-1.5]))
     assert make_block(spec, initial=np.array([1.5])).nubar_s[0] == 1.5
 
@@ -303,8 +376,11 @@ def _brake_all(core: GuardCore, until: float) -> tuple[np.ndarray, np.ndarray]:
 
 @pytest.mark.parametrize("sign", [1.0, -1.0], ids=["positive", "negative"])
 def test_guard_brakes_at_a_decel_and_never_overshoots_zero(sign: float) -> None:
-    core = GuardCore(_guard_spec(a_decel=[3.0, 3.0, 1.5, 3.0], nu_min=[-3.0, -3.0, -1.0, -1.0]),
-                     rate=RATE, timeout=TIMEOUT)  # fmt: skip
+    core = GuardCore(
+        _guard_spec(a_decel=[3.0, 3.0, 1.5, 3.0], nu_min=[-3.0, -3.0, -1.0, -1.0]),
+        rate=RATE,
+        timeout=TIMEOUT,
+    )
     t = 0.0
     cmd = sign * np.array([3.0, 1.0, 1.0, 0.5])
     for _ in range(200):
@@ -325,10 +401,10 @@ def test_guard_brakes_at_a_decel_and_never_overshoots_zero(sign: float) -> None:
         x = x * (1.0 - f)
         expect.append(x.copy())
     np.testing.assert_allclose(vs, np.array(expect), atol=1e-12)
-    assert np.any(np.abs(np.diff(np.vstack([held, vs]), axis=0)) > np.array([2.0, 2.0, 1.0, 2.0])
-                  / RATE + 1e-9)  # fmt: skip  # faster than a_max: a_decel is used
+    change = np.abs(np.diff(np.vstack([held, vs]), axis=0))
+    assert np.any(change > np.array([2.0, 2.0, 1.0, 2.0]) / RATE + 1e-9)  # faster than a_max
     assert np.all(vs * np.sign(held) >= 0.0)  # never changes sign
-    assert np.all(np.abs(np.diff(np.vstack([held, vs]), axis=0)) <= decel / RATE + 1e-12)
+    assert np.all(change <= decel / RATE + 1e-12)  # a_decel is used
     np.testing.assert_array_equal(vs[-10:], 0.0)  # holds zero
     assert core.episodes == 1
     # a fresh setpoint resumes from the current (zero) output at a_max, direction kept (eq. 17)
@@ -398,8 +474,20 @@ def test_scale_with_the_jerk_law_equals_the_registered_block(tmp_path):
     )
     (tmp_path / "in.csv").write_text("t,u,p,q,r\n" + rows + "\n")
     out = tmp_path / "out.csv"
-    args = ["scale", str(tmp_path / "in.csv"), "-o", str(out), "--method", "I-jerk",
-            "--nu-max", "1", "--a-max", "1", "--j-max", "2"]  # fmt: skip
+    args = [
+        "scale",
+        str(tmp_path / "in.csv"),
+        "-o",
+        str(out),
+        "--method",
+        "I-jerk",
+        "--nu-max",
+        "1",
+        "--a-max",
+        "1",
+        "--j-max",
+        "2",
+    ]
     assert main(args) == 0
     got = np.loadtxt(out, delimiter=",", skiprows=1)[:, 1:5]
     lim = ScalingLimits(1.0, 1.0, j_max=2.0)

@@ -83,9 +83,15 @@ def test_asymmetric_box_and_a_decel_hold_and_the_report_counts_them(  # type: ig
     a_max = np.linspace(1.0, 4.0, k)
     a_decel = np.linspace(5.0, 2.0, k)
     db = 0.2 * np.minimum(nu_max, -nu_min) if deadband else None
-    spec = spec_from_options(tuple("abcd")[:k], nu_max.tolist(), a_max.tolist(), method,
-                             nu_min=nu_min.tolist(), a_decel=a_decel.tolist(),
-                             deadband=None if db is None else db.tolist())  # fmt: skip
+    spec = spec_from_options(
+        tuple("abcd")[:k],
+        nu_max.tolist(),
+        a_max.tolist(),
+        method,
+        nu_min=nu_min.tolist(),
+        a_decel=a_decel.tolist(),
+        deadband=None if db is None else db.tolist(),
+    )
     w = run_whatif(spec, t, cmd, where=str, max_gap=max_gap)
     assert np.all(w.nu_s <= nu_max * (1 + 1e-12))
     assert np.all(w.nu_s >= nu_min * (1 + 1e-12))

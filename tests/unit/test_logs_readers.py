@@ -27,8 +27,11 @@ def _write(tmp_path: Path, name: str, text: str) -> Path:
 def test_csv_fast_path_and_fallback_parser_agree(tmp_path: Path) -> None:
     plain = read_log(_write(tmp_path, "a.csv", "t,u,p,q,r\n" + BODY))
     # a comment with exactly as many commas as the header makes pyarrow fail: the plain parser reads it
-    odd = read_log(_write(tmp_path, "b.csv", "t,u,p,q,r\n0,1,0,0,0\n# a,b,c,d,e\n   \n"
-                          + BODY.split("\n", 1)[1]))  # fmt: skip
+    odd = read_log(
+        _write(
+            tmp_path, "b.csv", "t,u,p,q,r\n0,1,0,0,0\n# a,b,c,d,e\n   \n" + BODY.split("\n", 1)[1]
+        )
+    )
     np.testing.assert_array_equal(plain.t, odd.t)
     np.testing.assert_array_equal(plain.command, odd.command)
     assert plain.where(2) == "line 4"
@@ -76,11 +79,22 @@ def test_ulog_without_the_topic_suggests_the_setpoint_topics(tmp_path: Path) -> 
     from velscale.logs.synthetic import write_ulog
 
     ts = np.arange(1, 11, dtype=np.uint64) * 10_000
-    p = write_ulog(tmp_path / "a.ulg", {"vehicle_rates_setpoint": {
-        "timestamp": ts, "roll": np.zeros(10, np.float32), "pitch": np.zeros(10, np.float32),
-        "yaw": np.zeros(10, np.float32)}})  # fmt: skip
-    with pytest.raises(ValidationError, match=r"no data for topic 'trajectory_setpoint'; give --topic, "
-                       "e.g. vehicle_rates_setpoint"):  # fmt: skip
+    p = write_ulog(
+        tmp_path / "a.ulg",
+        {
+            "vehicle_rates_setpoint": {
+                "timestamp": ts,
+                "roll": np.zeros(10, np.float32),
+                "pitch": np.zeros(10, np.float32),
+                "yaw": np.zeros(10, np.float32),
+            }
+        },
+    )
+    with pytest.raises(
+        ValidationError,
+        match=r"no data for topic 'trajectory_setpoint'; give --topic, "
+        "e.g. vehicle_rates_setpoint",
+    ):
         read_log(p)
     s = read_log(p, topic="vehicle_rates_setpoint")
     assert s.fields == ("roll", "pitch", "yaw")
@@ -116,8 +130,12 @@ def test_whatif_rejects_backwards_time_and_a_single_timestamp() -> None:
     with pytest.raises(ValidationError, match="one timestamp only; give --dt S"):
         run_whatif(_spec(), np.array([0.0, 0.0]), np.zeros((2, 2)), where=lambda k: f"row {k}")
     with pytest.raises(ValidationError, match=r"row 1, column 'b' = inf must be finite"):
-        run_whatif(_spec(), np.array([0.0, 0.1]), np.array([[0, 0], [0, np.inf]]),
-                   where=lambda k: f"row {k}")  # fmt: skip
+        run_whatif(
+            _spec(),
+            np.array([0.0, 0.1]),
+            np.array([[0, 0], [0, np.inf]]),
+            where=lambda k: f"row {k}",
+        )
 
 
 def test_whatif_longest_stretch_and_time_fractions_by_hand() -> None:

@@ -20,12 +20,18 @@ from velscale.errors import ValidationError
 
 __all__ = ["add_arguments", "format_slow_zone", "run_slow_zone", "slow_zone_json"]
 
+#: `velscale.sim.slow_zone.RESUME_BOUND` as the help prints it (not imported: see `add_arguments`).
+_RESUME_BOUND_HELP = "0.01"
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """Add the options of the slow-zone variant to the ``experiment`` parser `p`, after its
-    ``func`` is set: with ``--slow-zone`` the command runs `run_slow_zone` instead."""
-    from velscale.sim.slow_zone import RESUME_BOUND
+    ``func`` is set: with ``--slow-zone`` the command runs `run_slow_zone` instead.
 
+    Nothing of `velscale.sim` is imported here: building the parser runs for every command, and
+    `velscale.sim` imports Numba and SciPy (≈0.4 s). The default of ``--resume-bound`` is
+    `velscale.sim.slow_zone.RESUME_BOUND`, filled in by `run_slow_zone` (a test checks the help's
+    figure against it)."""
     experiment = p.get_default("func")
 
     def dispatch(args: argparse.Namespace) -> int:
@@ -44,10 +50,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--resume-bound",
         type=float,
-        default=RESUME_BOUND,
+        default=None,
         metavar="M",
         help=f"with --slow-zone: tracking resumes once |e_p| stays below M metres to the end "
-        f"(default {RESUME_BOUND:g})",
+        f"(default {_RESUME_BOUND_HELP})",
     )
 
 
@@ -116,11 +122,11 @@ def run_slow_zone(args: argparse.Namespace) -> int:
     from velscale.plots.slow_zone import plot_slow_zone
     from velscale.scaling import canonical_method
     from velscale.sim.paper import SLOW_ZONE, paper_slow_zone
-    from velscale.sim.slow_zone import slow_zone_summary
+    from velscale.sim.slow_zone import RESUME_BOUND, slow_zone_summary
 
     if args.compare:
         raise ValidationError("--slow-zone runs one method (--method); drop --compare")
-    bound = args.resume_bound
+    bound = RESUME_BOUND if args.resume_bound is None else args.resume_bound
     if not (math.isfinite(bound) and bound > 0):
         raise ValidationError(f"--resume-bound = {bound!r} must be finite and > 0 (m)")
     method = canonical_method(args.method)

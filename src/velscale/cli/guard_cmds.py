@@ -36,25 +36,48 @@ def register(subparsers: Any) -> None:
             "resumes from the current output. SIGINT/SIGTERM stop it and print statistics."
         ),
     )
-    p.add_argument("--listen", required=True, metavar="udpin:HOST:PORT",
-                   help="where the offboard program sends (pymavlink syntax)")  # fmt: skip
-    p.add_argument("--autopilot", required=True, metavar="udpout:HOST:PORT",
-                   help="where the autopilot listens (pymavlink syntax)")  # fmt: skip
-    p.add_argument("--limits", required=True, type=in_file, metavar="FILE.toml",
-                   help="limits file: method, timeout, [limits] axes = vx,vy,vz,yaw_rate, nu_max, "
-                        "a_max, nu_min, a_decel, deadband, [[limits.groups]] (e.g. the horizontal "
-                        "speed on vx, vy)")  # fmt: skip
+    p.add_argument(
+        "--listen",
+        required=True,
+        metavar="udpin:HOST:PORT",
+        help="where the offboard program sends (pymavlink syntax)",
+    )
+    p.add_argument(
+        "--autopilot",
+        required=True,
+        metavar="udpout:HOST:PORT",
+        help="where the autopilot listens (pymavlink syntax)",
+    )
+    p.add_argument(
+        "--limits",
+        required=True,
+        type=in_file,
+        metavar="FILE.toml",
+        help="limits file: method, timeout, [limits] axes = vx,vy,vz,yaw_rate, nu_max, "
+        "a_max, nu_min, a_decel, deadband, [[limits.groups]] (e.g. the horizontal "
+        "speed on vx, vy)",
+    )
     p.add_argument(
         "--rate", type=float, default=20.0, help="braking setpoint rate, Hz (default 20)"
     )
-    p.add_argument("--timeout", type=float, default=None, metavar="S",
-                   help="override the limits file's timeout, s (default there, else 0.5)")  # fmt: skip
+    p.add_argument(
+        "--timeout",
+        type=float,
+        default=None,
+        metavar="S",
+        help="override the limits file's timeout, s (default there, else 0.5)",
+    )
     p.add_argument(
         "--stats-json", type=out_file, default=None, metavar="FILE", help="write statistics"
     )
     p.add_argument("--duration", type=float, default=None, metavar="S", help="stop after S seconds")
-    p.add_argument("--max-datagrams", type=int, default=None, metavar="N",
-                   help="stop after N datagrams (tests)")  # fmt: skip
+    p.add_argument(
+        "--max-datagrams",
+        type=int,
+        default=None,
+        metavar="N",
+        help="stop after N datagrams (tests)",
+    )
     p.add_argument("--json", action="store_true", help="print the statistics as JSON")
     p.set_defaults(func=_cmd_guard)
 
@@ -111,8 +134,13 @@ def _cmd_guard(args: argparse.Namespace) -> int:
         signal.set_wakeup_fd(old_fd)
         stats = guard.stats()
         guard.close()
-    stats["limits"] = {"axes": list(spec.axes), **spec.limit_table(), "method": spec.method,
-                       "timeout": timeout, "rate": rate}  # fmt: skip
+    stats["limits"] = {
+        "axes": list(spec.axes),
+        **spec.limit_table(),
+        "method": spec.method,
+        "timeout": timeout,
+        "rate": rate,
+    }
     if args.stats_json is not None:
         from velscale.io import atomic_write_text
 
@@ -135,18 +163,28 @@ def format_stats(stats: dict[str, Any]) -> str:
         names = sorted(set(stats[a]) | set(stats[b]))
         for n in names or ["(none)"]:
             lines.append(f"    {n:<44} {stats[a].get(n, 0):>8} / {stats[b].get(n, 0):>8}")
-    lines.append(f"setpoints scaled: {stats['setpoints_scaled']}  (passed unscaled: frame "
-                 f"{stats['setpoints_passed_unscaled_frame']}, no velocity "
-                 f"{stats['setpoints_passed_without_velocity']}, signed "
-                 f"{stats['setpoints_passed_signed']})")  # fmt: skip
-    lines.append("limited per axis (amplitude / rate): " + ", ".join(
-        f"{a} {v['amplitude']}/{v['rate']}" for a, v in stats["limited_per_axis"].items()))  # fmt: skip
-    lines.append(f"braking episodes: {stats['braking_episodes']} "
-                 f"({stats['braking_setpoints']} braking setpoints)")  # fmt: skip
+    lines.append(
+        f"setpoints scaled: {stats['setpoints_scaled']}  (passed unscaled: frame "
+        f"{stats['setpoints_passed_unscaled_frame']}, no velocity "
+        f"{stats['setpoints_passed_without_velocity']}, signed "
+        f"{stats['setpoints_passed_signed']})"
+    )
+    lines.append(
+        "limited per axis (amplitude / rate): "
+        + ", ".join(
+            f"{a} {v['amplitude']}/{v['rate']}" for a, v in stats["limited_per_axis"].items()
+        )
+    )
+    lines.append(
+        f"braking episodes: {stats['braking_episodes']} "
+        f"({stats['braking_setpoints']} braking setpoints)"
+    )
     lat = stats["latency_us"]
     if lat["count"]:
-        lines.append(f"added latency per setpoint (µs): p50 {lat['p50']:.1f}, p99 {lat['p99']:.1f}, "
-                     f"max {lat['max']:.1f} over {lat['count']}")  # fmt: skip
+        lines.append(
+            f"added latency per setpoint (µs): p50 {lat['p50']:.1f}, p99 {lat['p99']:.1f}, "
+            f"max {lat['max']:.1f} over {lat['count']}"
+        )
     else:
         lines.append("added latency per setpoint: no setpoint scaled")
     return "\n".join(lines)

@@ -31,6 +31,35 @@ from velscale.errors import ValidationError
 # in a background thread while it reads the log (`velscale.logs._preload`), and ``--help`` stays quick.
 
 
+#: The limit options of ``scale``: flag, metavar, help.
+_LIMIT_HELP = (
+    ("--nu-max", "V", "amplitude limits: one value or one per field [m/s, rad/s]"),
+    ("--a-max", "A", "rate limits: one value or one per field [m/s^2, rad/s^2]"),
+    (
+        "--nu-min",
+        "V",
+        "lower amplitude limits, <= 0 (e.g. climb 1, descend 2): one value or one per field "
+        "(default -nu_max)",
+    ),
+    (
+        "--a-decel",
+        "A",
+        "deceleration limits while a magnitude shrinks, > 0: one value or one per field "
+        "(default a_max)",
+    ),
+    (
+        "--deadband",
+        "V",
+        "commands with |c| <= deadband are taken as 0: one value or one per field (default 0)",
+    ),
+    (
+        "--j-max",
+        "J",
+        "jerk bounds for --method I-jerk, > 0: one value or one per field [m/s^3, rad/s^3]",
+    ),
+)
+
+
 def register(subparsers: Any) -> None:
     """Add the ``scale`` and ``figure3`` subcommands."""
     p = subparsers.add_parser(
@@ -51,63 +80,102 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "input", type=in_file, metavar="LOG", help="input log (.csv, .parquet, .ulg, .bin, .tlog)"
     )
-    p.add_argument("-o", "--output", type=out_file, required=True, metavar="OUT.csv",
-                   help="output stream (.csv or .parquet; - for CSV on stdout)")  # fmt: skip
+    p.add_argument(
+        "-o",
+        "--output",
+        type=out_file,
+        required=True,
+        metavar="OUT.csv",
+        help="output stream (.csv or .parquet; - for CSV on stdout)",
+    )
     p.add_argument(
         "--format", default=None, help="csv, parquet, ulog, dataflash or tlog (default: suffix)"
     )
-    p.add_argument("--fields", default=None, metavar="F1,F2,...",
-                   help="commanded fields (default: u,p,q,r for CSV/Parquet; "
-                        "velocity[0],velocity[1],velocity[2],yawspeed for trajectory_setpoint; "
-                        "roll,pitch,yaw for vehicle_rates_setpoint; vx,vy,vz,yaw_rate for "
-                        "SET_POSITION_TARGET_LOCAL_NED)")  # fmt: skip
+    p.add_argument(
+        "--fields",
+        default=None,
+        metavar="F1,F2,...",
+        help="commanded fields (default: u,p,q,r for CSV/Parquet; "
+        "velocity[0],velocity[1],velocity[2],yawspeed for trajectory_setpoint; "
+        "roll,pitch,yaw for vehicle_rates_setpoint; vx,vy,vz,yaw_rate for "
+        "SET_POSITION_TARGET_LOCAL_NED)",
+    )
     p.add_argument("--topic", default=None, help="ULog topic (default trajectory_setpoint)")
     p.add_argument("--instance", type=int, default=0, help="ULog multi-instance (default 0)")
-    p.add_argument("--message", default=None,
-                   help="DataFlash/MAVLink message (tlog default SET_POSITION_TARGET_LOCAL_NED)")  # fmt: skip
-    p.add_argument("--time-field", default=None, metavar="NAME",
-                   help="time column (CSV/Parquet, s; default t), DataFlash µs field (default "
-                        "TimeUS) or tlog ms field (default: the tlog's record time)")  # fmt: skip
-    p.add_argument("--limits", type=in_file, default=None, metavar="FILE.toml",
-                   help="limits file (method, [limits] axes, units, nu_max, a_max, nu_min, "
-                        "a_decel, deadband, j_max, [[limits.groups]]); instead of the limit "
-                        "options")  # fmt: skip
-    p.add_argument("--method", default=None,
-                   help="I, II, saturation, none or I-jerk (needs --j-max) (default: I)")  # fmt: skip
-    p.add_argument("--nu-max", default=None, metavar="V",
-                   help="amplitude limits: one value or one per field [m/s, rad/s]")  # fmt: skip
-    p.add_argument("--a-max", default=None, metavar="A",
-                   help="rate limits: one value or one per field [m/s^2, rad/s^2]")  # fmt: skip
-    p.add_argument("--nu-min", default=None, metavar="V",
-                   help="lower amplitude limits, <= 0 (e.g. climb 1, descend 2): one value or one "
-                        "per field (default -nu_max)")  # fmt: skip
-    p.add_argument("--a-decel", default=None, metavar="A",
-                   help="deceleration limits while a magnitude shrinks, > 0: one value or one per "
-                        "field (default a_max)")  # fmt: skip
-    p.add_argument("--deadband", default=None, metavar="V",
-                   help="commands with |c| <= deadband are taken as 0: one value or one per field "
-                        "(default 0)")  # fmt: skip
-    p.add_argument("--j-max", default=None, metavar="J",
-                   help="jerk bounds for --method I-jerk, > 0: one value or one per field "
-                        "[m/s^3, rad/s^3]")  # fmt: skip
-    p.add_argument("--axes", default=None, metavar="A1,A2,...",
-                   help="names of the block's axes, one per field (default: the field names); for "
-                        "a CSV/Parquet without --fields they are the columns to scale (names from "
-                        "the header)")  # fmt: skip
-    p.add_argument("--group", action="append", default=None, metavar="AXES:NU:A",
-                   help="a norm group on named axes (issue 8): the Euclidean norm of AXES stays "
-                        "<= NU and the norm of its change per second <= A, direction kept, e.g. "
-                        "--group vx,vy:2.0:2.5 (horizontal speed); repeatable, disjoint")  # fmt: skip
-    p.add_argument("--dt", type=float, default=None, metavar="S",
-                   help="constant sampling interval, s (instead of the t column; a t column "
-                        "is then copied through unchanged)")  # fmt: skip
-    p.add_argument("--max-gap", type=float, default=0.5, metavar="S",
-                   help="a longer interval restarts the block from the logged value (default 0.5 s; "
-                        "PX4 leaves offboard below 2 Hz); 0 = never")  # fmt: skip
-    p.add_argument("--initial", default=None, metavar="V1,V2,...",
-                   help="output before the first row, inside the limits (default zeros)")  # fmt: skip
-    p.add_argument("--report", type=out_dir, default=None, metavar="DIR",
-                   help="write DIR/report.json and DIR/report.png")  # fmt: skip
+    p.add_argument(
+        "--message",
+        default=None,
+        help="DataFlash/MAVLink message (tlog default SET_POSITION_TARGET_LOCAL_NED)",
+    )
+    p.add_argument(
+        "--time-field",
+        default=None,
+        metavar="NAME",
+        help="time column (CSV/Parquet, s; default t), DataFlash µs field (default "
+        "TimeUS) or tlog ms field (default: the tlog's record time)",
+    )
+    p.add_argument(
+        "--limits",
+        type=in_file,
+        default=None,
+        metavar="FILE.toml",
+        help="limits file (method, [limits] axes, units, nu_max, a_max, nu_min, "
+        "a_decel, deadband, j_max, [[limits.groups]]); instead of the limit "
+        "options",
+    )
+    p.add_argument(
+        "--method",
+        default=None,
+        help="I, II, saturation, none or I-jerk (needs --j-max) (default: I)",
+    )
+    for flag, metavar, text in _LIMIT_HELP:
+        p.add_argument(flag, default=None, metavar=metavar, help=text)
+    p.add_argument(
+        "--axes",
+        default=None,
+        metavar="A1,A2,...",
+        help="names of the block's axes, one per field (default: the field names); for "
+        "a CSV/Parquet without --fields they are the columns to scale (names from "
+        "the header)",
+    )
+    p.add_argument(
+        "--group",
+        action="append",
+        default=None,
+        metavar="AXES:NU:A",
+        help="a norm group on named axes (issue 8): the Euclidean norm of AXES stays "
+        "<= NU and the norm of its change per second <= A, direction kept, e.g. "
+        "--group vx,vy:2.0:2.5 (horizontal speed); repeatable, disjoint",
+    )
+    p.add_argument(
+        "--dt",
+        type=float,
+        default=None,
+        metavar="S",
+        help="constant sampling interval, s (instead of the t column; a t column "
+        "is then copied through unchanged)",
+    )
+    p.add_argument(
+        "--max-gap",
+        type=float,
+        default=0.5,
+        metavar="S",
+        help="a longer interval restarts the block from the logged value (default 0.5 s; "
+        "PX4 leaves offboard below 2 Hz); 0 = never",
+    )
+    p.add_argument(
+        "--initial",
+        default=None,
+        metavar="V1,V2,...",
+        help="output before the first row, inside the limits (default zeros)",
+    )
+    p.add_argument(
+        "--report",
+        type=out_dir,
+        default=None,
+        metavar="DIR",
+        help="write DIR/report.json and DIR/report.png",
+    )
     p.add_argument("--json", action="store_true", help="print a JSON summary on stdout")
     p.set_defaults(func=_cmd_scale)
 
@@ -120,8 +188,14 @@ def register(subparsers: Any) -> None:
             "of methods I and II, computed with the library's own laws."
         ),
     )
-    f.add_argument("-o", "--output", type=out_file, required=True, metavar="FIG.png",
-                   help="image file; the format follows the suffix (png, pdf, svg)")  # fmt: skip
+    f.add_argument(
+        "-o",
+        "--output",
+        type=out_file,
+        required=True,
+        metavar="FIG.png",
+        help="image file; the format follows the suffix (png, pdf, svg)",
+    )
     f.add_argument("--nu-c", default=None, metavar="U,P", help="command (u, p)")
     f.add_argument("--prev", default=None, metavar="U,P", help="previous output (u, p)")
     f.add_argument("--nu-max", default=None, metavar="U,P", help="amplitude limits (u, p)")
@@ -251,14 +325,22 @@ def _cmd_scale(args: argparse.Namespace) -> int:
     # (`velscale.logs._preload`); the ULog and MAVLink readers are Python loops: no overlap there
     preload = _preload.start(args.method, fmt)
     try:
-        stream = read_log(args.input, format=fmt, fields=fields, time_field=args.time_field,
-                          topic=args.topic, instance=args.instance, message=args.message,
-                          need_time=dt is None)  # fmt: skip
+        stream = read_log(
+            args.input,
+            format=fmt,
+            fields=fields,
+            time_field=args.time_field,
+            topic=args.topic,
+            instance=args.instance,
+            message=args.message,
+            need_time=dt is None,
+        )
     finally:
         preload.join()  # never left running (also when the log is refused)
     from velscale.logs import whatif
     from velscale.logs.block import load_block_toml, spec_from_options
     from velscale.logs.output import write_stream
+    from velscale.logs.summary import irregularities_text, scale_summary
     from velscale.scaling.limits import dt_message
 
     if args.limits is None:  # a bad method name before the limits are built
@@ -295,8 +377,7 @@ def _cmd_scale(args: argparse.Namespace) -> int:
         nu_opt, a_opt = values.pop("nu_max"), values.pop("a_max")
         if nu_opt is None or a_opt is None:  # checked above; restated for the type checker
             raise ValidationError("give --nu-max and --a-max, or --limits FILE.toml")
-        spec = spec_from_options(axes, nu_opt, a_opt, args.method or "I", groups=groups,
-                                 **values)  # fmt: skip
+        spec = spec_from_options(axes, nu_opt, a_opt, args.method or "I", groups=groups, **values)
     initial = None
     if args.initial is not None:
         initial = np.asarray(_floats("--initial", args.initial, (len(axes),)))
@@ -305,9 +386,16 @@ def _cmd_scale(args: argparse.Namespace) -> int:
         if rule:
             raise ValidationError(rule)
     progress = Progress(f"velscale scale {args.input.name}", stream.n)
-    w = whatif.run_whatif(spec, stream.t, stream.command, where=_where(stream), dt=dt,
-                          initial=initial, max_gap=max_gap or None,
-                          progress=progress.update if progress.enabled else None)  # fmt: skip
+    w = whatif.run_whatif(
+        spec,
+        stream.t,
+        stream.command,
+        where=lambda k: f"{stream.path}: {stream.where(k)}",
+        dt=dt,
+        initial=initial,
+        max_gap=max_gap or None,
+        progress=progress.update if progress.enabled else None,
+    )
     if progress.enabled:
         progress.update(stream.n)
     t_out = w.t - dt if dt is not None else w.t
@@ -328,15 +416,21 @@ def _cmd_scale(args: argparse.Namespace) -> int:
         report.wait()  # the write's error is the one to report
         raise
     report_axes, report_groups = report.result()
-    summary = _summary(args, stream, spec, w, report_axes, report_groups)
+    summary = scale_summary(
+        stream, args.output, spec, w, report_axes, report_groups, args.max_gap or None
+    )
     if args.report is not None:
         from velscale.io import atomic_write_text
         from velscale.plots.whatif import save_whatif_figure
 
         args.report.mkdir(parents=True, exist_ok=True)
         atomic_write_text(args.report / "report.json", json.dumps(summary, indent=2) + "\n")
-        save_whatif_figure(args.report / "report.png", spec, w,
-                           title=f"{args.input.name}: {stream.source}, method {spec.method}")  # fmt: skip
+        save_whatif_figure(
+            args.report / "report.png",
+            spec,
+            w,
+            title=f"{args.input.name}: {stream.source}, method {spec.method}",
+        )
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
@@ -344,7 +438,7 @@ def _cmd_scale(args: argparse.Namespace) -> int:
             f"wrote {args.output}: {stream.n} rows, method {spec.method}, amplitude limited in "
             f"{summary['amplitude_limited_rows']}, rate limited in {summary['rate_limited_rows']}"
         )
-        print(_irregularities(summary))
+        print(irregularities_text(summary))
         print(whatif.summary_table(report_axes))
         if report_groups:
             print(whatif.group_table(report_groups))
@@ -353,78 +447,17 @@ def _cmd_scale(args: argparse.Namespace) -> int:
     return 0
 
 
-def _where(stream: Any) -> Any:
-    path = stream.path
-
-    def where(k: int) -> str:
-        return f"{path}: {stream.where(k)}"
-
-    return where
-
-
-def _summary(
-    args: argparse.Namespace,
-    stream: Any,
-    spec: Any,
-    w: Any,
-    axes: list[Any],
-    groups: list[Any],
-) -> dict[str, Any]:
-    from velscale.logs.whatif import limits_hold
-
-    finite_dt = w.dt[np.isfinite(w.dt)]
-    names = list(spec.axes)
-    return {
-        "input": str(args.input),
-        "format": stream.format,
-        "source": stream.source,
-        "fields": list(stream.fields),
-        "output": str(args.output),
-        "method": spec.method,
-        "rows": stream.n,
-        "t_start": float(w.t[0]),
-        "t_end": float(w.t[-1]),
-        "dt_min": float(finite_dt.min()) if finite_dt.size else None,
-        "dt_median": float(np.median(finite_dt)) if finite_dt.size else None,
-        "dt_max": float(finite_dt.max()) if finite_dt.size else None,
-        **spec.limit_table(),
-        "units": list(spec.units),
-        "max_gap": args.max_gap or None,
-        "missing_values_held": dict(zip(names, w.missing.astype(int).tolist(), strict=True)),
-        "repeated_timestamps": int(w.repeated.size),
-        "repeated_rows": [int(r) for r in w.repeated[:20]],
-        "restarts": w.restarts,
-        "amplitude_limited_rows": int(np.count_nonzero(w.amp_mask)),
-        "rate_limited_rows": int(np.count_nonzero(w.rate_mask)),
-        "max_abs_nu_s": {a["axis"]: a["max_abs_after"] for a in axes},
-        "max_rate": {a["axis"]: a["max_rate_after"] for a in axes},
-        "limits_hold": limits_hold(axes, groups),
-        "axes": axes,
-        "groups": groups,
-    }
-
-
-def _irregularities(summary: dict[str, Any]) -> str:
-    missing = {k: v for k, v in summary["missing_values_held"].items() if v}
-    parts = [
-        f"{summary['rows']} rows over {summary['t_end'] - summary['t_start']:.6g} s "
-        f"({summary['source']}); dt median {summary['dt_median']:.4g} s, max {summary['dt_max']:.4g} s",
-        "missing values held: " + (", ".join(f"{k} {v}" for k, v in missing.items()) or "none"),
-        f"repeated timestamps: {summary['repeated_timestamps']}",
-        f"restarts after gaps > {summary['max_gap']} s: {len(summary['restarts'])}"
-        + "".join(f"\n  row {r['row']}: t {r['t_before']:.6g} -> {r['t_after']:.6g} s "
-                  f"(gap {r['gap']:.3g} s)" for r in summary["restarts"][:10]),
-    ]  # fmt: skip
-    return "\n".join(parts)
-
-
 def _cmd_figure3(args: argparse.Namespace) -> int:
     from velscale.plots.scaling import FIG3_DEFAULTS, save_figure3
     from velscale.scaling.limits import AXES, VELOCITY_UNITS, dt_message
 
     kwargs: dict[str, Any] = {}
-    for key, option in (("nubar_c", "nu_c"), ("nubar_s_prev", "prev"), ("nu_max", "nu_max"),
-                        ("a_max", "a_max")):  # fmt: skip
+    for key, option in (
+        ("nubar_c", "nu_c"),
+        ("nubar_s_prev", "prev"),
+        ("nu_max", "nu_max"),
+        ("a_max", "a_max"),
+    ):
         text = getattr(args, option)
         if text is not None:
             kwargs[key] = _floats("--" + option.replace("_", "-"), text, (2,))

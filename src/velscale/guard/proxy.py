@@ -351,21 +351,37 @@ class Guard:
         if m.get_signed():
             self.signed_passed += 1  # a signed message cannot be re-signed without the key
             return None
-        cmd = np.array([
-            0.0 if mask & _VEL_IGNORE[0] else m.vx,
-            0.0 if mask & _VEL_IGNORE[1] else m.vy,
-            0.0 if mask & _VEL_IGNORE[2] else m.vz,
-            0.0 if mask & _YAW_RATE_IGNORE else m.yaw_rate,
-        ], dtype=np.float64)  # fmt: skip
+        cmd = np.array(
+            [
+                0.0 if mask & _VEL_IGNORE[0] else m.vx,
+                0.0 if mask & _VEL_IGNORE[1] else m.vy,
+                0.0 if mask & _VEL_IGNORE[2] else m.vz,
+                0.0 if mask & _YAW_RATE_IGNORE else m.yaw_rate,
+            ],
+            dtype=np.float64,
+        )
         if not np.isfinite(cmd).all():
             cmd = np.where(np.isfinite(cmd), cmd, 0.0)  # a NaN field means "not commanded"
         res = self.core.setpoint(t, cmd)
         v = res.nu_s
         new = self._setpoint_cls(
-            m.time_boot_ms, m.target_system, m.target_component, m.coordinate_frame, mask,
-            m.x, m.y, m.z, float(v[0]), float(v[1]), float(v[2]), m.afx, m.afy, m.afz, m.yaw,
+            m.time_boot_ms,
+            m.target_system,
+            m.target_component,
+            m.coordinate_frame,
+            mask,
+            m.x,
+            m.y,
+            m.z,
+            float(v[0]),
+            float(v[1]),
+            float(v[2]),
+            m.afx,
+            m.afy,
+            m.afz,
+            m.yaw,
             float(v[3]),
-        )  # fmt: skip
+        )
         hdr = m.get_header()
         enc = self._enc
         enc.seq, enc.srcSystem, enc.srcComponent = hdr.seq, hdr.srcSystem, hdr.srcComponent
@@ -383,10 +399,23 @@ class Guard:
         v = res.nu_s
         elapsed_ms = round((now - self._template_t) * 1000.0)
         msg = self._setpoint_cls(
-            (int(tmpl.time_boot_ms) + elapsed_ms) & 0xFFFFFFFF, tmpl.target_system,
-            tmpl.target_component, tmpl.coordinate_frame, BRAKE_TYPE_MASK, 0.0, 0.0, 0.0,
-            float(v[0]), float(v[1]), float(v[2]), 0.0, 0.0, 0.0, 0.0, float(v[3]),
-        )  # fmt: skip
+            (int(tmpl.time_boot_ms) + elapsed_ms) & 0xFFFFFFFF,
+            tmpl.target_system,
+            tmpl.target_component,
+            tmpl.coordinate_frame,
+            BRAKE_TYPE_MASK,
+            0.0,
+            0.0,
+            0.0,
+            float(v[0]),
+            float(v[1]),
+            float(v[2]),
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            float(v[3]),
+        )
         enc = self._enc
         enc.seq = (enc.seq + 1) & 0xFF
         self.autopilot.send(bytes(msg.pack(enc)))

@@ -45,12 +45,9 @@ __all__ = [
 ]
 
 #: Units guessed from well-known field names (PX4 topics, MAVLink messages, the paper's axes).
-KNOWN_UNITS = {
-    "u": "m/s", "v": "m/s", "w": "m/s", "p": "rad/s", "q": "rad/s", "r": "rad/s",
-    "vx": "m/s", "vy": "m/s", "vz": "m/s", "yaw_rate": "rad/s", "yawspeed": "rad/s",
-    "velocity[0]": "m/s", "velocity[1]": "m/s", "velocity[2]": "m/s",
-    "roll": "rad/s", "pitch": "rad/s", "yaw": "rad/s",
-}  # fmt: skip
+_SPEEDS = ("u", "v", "w", "vx", "vy", "vz", "velocity[0]", "velocity[1]", "velocity[2]")
+_RATES = ("p", "q", "r", "yaw_rate", "yawspeed", "roll", "pitch", "yaw")
+KNOWN_UNITS = {**dict.fromkeys(_SPEEDS, "m/s"), **dict.fromkeys(_RATES, "rad/s")}
 
 #: The per-axis limit vectors of a table.
 LIMIT_FIELDS = ("nu_max", "a_max", "nu_min", "a_decel", "deadband", "j_max")
@@ -142,8 +139,10 @@ class BlockSpec:
             key: v.tolist() for key in LIMIT_FIELDS if (v := getattr(lim, key)) is not None
         }
         if lim.groups:  # axes by name, radii
-            table["groups"] = [{"axes": [lim.axes[i] for i in g.index], "nu_max": g.nu_max,
-                                "a_max": g.a_max} for g in lim.groups]  # fmt: skip
+            table["groups"] = [
+                {"axes": [lim.axes[i] for i in g.index], "nu_max": g.nu_max, "a_max": g.a_max}
+                for g in lim.groups
+            ]
         return table
 
 
@@ -347,8 +346,7 @@ def spec_from_options(
     k = len(axes)
     units = tuple(KNOWN_UNITS.get(a, "units") for a in axes)
     given: dict[str, FloatArray] = {}
-    raw = {"nu_max": nu_max, "a_max": a_max, "nu_min": nu_min, "a_decel": a_decel,
-           "deadband": deadband, "j_max": j_max}  # fmt: skip
+    raw = dict(zip(LIMIT_FIELDS, (nu_max, a_max, nu_min, a_decel, deadband, j_max), strict=True))
     for key, values in raw.items():
         if values is None:
             continue
@@ -387,10 +385,10 @@ def _make_spec(
     v: dict[str, FloatArray],
     groups: Any = (),
 ) -> BlockSpec:
-    return BlockSpec(axes=axes, units=units, nu_max=v["nu_max"], a_max=v["a_max"],
-                     nu_min=v.get("nu_min"), a_decel=v.get("a_decel"), deadband=v.get("deadband"),
-                     j_max=v.get("j_max"), groups=tuple(groups), method=method,
-                     timeout=timeout)  # fmt: skip
+    limits: dict[str, Any] = {key: v.get(key) for key in LIMIT_FIELDS}  # nu_max, a_max: given
+    return BlockSpec(
+        axes=axes, units=units, groups=tuple(groups), method=method, timeout=timeout, **limits
+    )
 
 
 def make_block(
@@ -461,9 +459,8 @@ def feasible(limits: ScalingLimits, c: FloatArray) -> tuple[FloatArray, int]:
 
 
 def _without_deadband(lim: ScalingLimits) -> ScalingLimits:
-    return ScalingLimits(lim.nu_max, lim.a_max, nu_min=lim.nu_min, a_decel=lim.a_decel,
-                         j_max=lim.j_max, groups=lim.groups, axes=lim.axes,
-                         units=lim.units)  # fmt: skip
+    kept = {k: getattr(lim, k) for k in ("nu_min", "a_decel", "j_max", "groups", "axes", "units")}
+    return ScalingLimits(lim.nu_max, lim.a_max, **kept)
 
 
 def start_braking(block: VelocityScaler, t: float, period: float, timeout: float) -> ScalingStep:

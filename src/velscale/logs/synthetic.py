@@ -21,9 +21,13 @@ from velscale.logs._extras import require
 
 __all__ = ["write_dataflash", "write_tlog", "write_ulog"]
 
-_ULOG_TYPES = {np.dtype(np.float32): "float", np.dtype(np.float64): "double",
-               np.dtype(np.uint64): "uint64_t", np.dtype(np.int32): "int32_t",
-               np.dtype(np.uint8): "uint8_t"}  # fmt: skip
+_ULOG_TYPES = {
+    np.dtype(np.float32): "float",
+    np.dtype(np.float64): "double",
+    np.dtype(np.uint64): "uint64_t",
+    np.dtype(np.int32): "int32_t",
+    np.dtype(np.uint8): "uint8_t",
+}
 
 
 def write_ulog(path: str | Path, topics: dict[str, dict[str, np.ndarray]]) -> Path:
@@ -53,8 +57,9 @@ def write_ulog(path: str | Path, topics: dict[str, dict[str, np.ndarray]]) -> Pa
                 cols.append((name, a))
         fmt = ULog.MessageFormat(f"{topic}:{''.join(parts)}".encode(), None)
         log._message_formats[topic] = fmt
-        add = ULog._MessageAddLogged(struct.pack("<BH", 0, msg_id) + topic.encode(), None,
-                                     log._message_formats)  # fmt: skip
+        add = ULog._MessageAddLogged(
+            struct.pack("<BH", 0, msg_id) + topic.encode(), None, log._message_formats
+        )
         rec = np.empty(len(cols[0][1]), dtype=add.dtype)
         for name, a in cols:
             rec[name] = a

@@ -234,10 +234,14 @@ def run_whatif(
             restart(block, float(t_run[a]), x)
             out[a] = x
             amp[a] = moved
-            restarts.append({
-                "row": a, "t_before": float(t_run[a - 1]), "t_after": float(t_run[a]),
-                "gap": float(intervals[a]),
-            })  # fmt: skip
+            restarts.append(
+                {
+                    "row": a,
+                    "t_before": float(t_run[a - 1]),
+                    "t_after": float(t_run[a]),
+                    "gap": float(intervals[a]),
+                }
+            )
             first_row = a + 1
         count = int(np.count_nonzero(stepped[first_row:b]))
         contiguous = count == b - first_row
@@ -261,10 +265,20 @@ def run_whatif(
     intervals[~stepped] = np.nan  # no interval on repeated and restart rows
     dts = intervals
     return WhatIf(
-        t=t_run, command=cmd, nu_s=out, s_v=s_v, s_a=s_a, amp_mask=amp,
-        rate_mask=rate, dt=dts, t0=t0, initial=x0, missing=missing,
-        repeated=np.flatnonzero(repeated), restarts=restarts,
-    )  # fmt: skip
+        t=t_run,
+        command=cmd,
+        nu_s=out,
+        s_v=s_v,
+        s_a=s_a,
+        amp_mask=amp,
+        rate_mask=rate,
+        dt=dts,
+        t0=t0,
+        initial=x0,
+        missing=missing,
+        repeated=np.flatnonzero(repeated),
+        restarts=restarts,
+    )
 
 
 def rate_use(x: FloatArray, x0: float, dt: FloatArray, a: float, d: float) -> tuple[Any, Any]:
@@ -332,16 +346,26 @@ def axis_report(spec: BlockSpec, w: WhatIf) -> list[dict[str, Any]]:
         amp_i |= rate_i
         amp_i &= stepped
         longest, start = _longest_run(amp_i, weights)
-        rows.append({
-            "axis": name, "unit": unit, "nu_max": vmax, "nu_min": vmin, "a_max": amax,
-            "a_decel": dmax, "deadband": float(spec.band[i]), **counts,
-            "max_abs_before": max_v_b, "max_abs_after": max_v_a,
-            "max_rate_before": max_a_b, "max_rate_after": max_a_a,
-            "time_amplitude_limited": t_amp / total if total else 0.0,
-            "time_rate_limited": t_rate / total if total else 0.0,
-            "longest_limited_s": longest,
-            "longest_limited_from_t": float(w.t[start]) if start >= 0 else None,
-        })  # fmt: skip
+        rows.append(
+            {
+                "axis": name,
+                "unit": unit,
+                "nu_max": vmax,
+                "nu_min": vmin,
+                "a_max": amax,
+                "a_decel": dmax,
+                "deadband": float(spec.band[i]),
+                **counts,
+                "max_abs_before": max_v_b,
+                "max_abs_after": max_v_a,
+                "max_rate_before": max_a_b,
+                "max_rate_after": max_a_a,
+                "time_amplitude_limited": t_amp / total if total else 0.0,
+                "time_rate_limited": t_rate / total if total else 0.0,
+                "longest_limited_s": longest,
+                "longest_limited_from_t": float(w.t[start]) if start >= 0 else None,
+            }
+        )
     return rows
 
 
@@ -353,8 +377,11 @@ def group_report(spec: BlockSpec, w: WhatIf) -> list[dict[str, Any]]:
     rows = []
     for g in spec.limits.groups:
         idx = list(g.index)
-        row: dict[str, Any] = {"axes": [spec.axes[i] for i in idx], "nu_max": g.nu_max,
-                               "a_max": g.a_max}  # fmt: skip
+        row: dict[str, Any] = {
+            "axes": [spec.axes[i] for i in idx],
+            "nu_max": g.nu_max,
+            "a_max": g.a_max,
+        }
         for when, tol in (("before", 0.0), ("after", 1.0)):
             v = (w.command if when == "before" else w.nu_s)[:, idx]
             norm = np.sqrt(np.einsum("ij,ij->i", v, v))
