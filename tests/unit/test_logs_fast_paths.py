@@ -91,3 +91,27 @@ def test_preload_for_a_python_reader_runs_at_join_in_the_callers_thread() -> Non
     background = _preload.start("I", "csv")
     assert background._thread is not None
     background.join()
+
+
+def test_building_the_cli_parser_imports_no_numba_scipy_or_matplotlib() -> None:
+    """Every command builds the whole parser first: a heavy import there (the slow-zone option's
+    default once imported `velscale.sim`, hence Numba and SciPy) delays ``velscale scale``'s
+    background load of the block and every ``--help``."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from velscale.cli import build_parser; build_parser(); "
+        "print(sorted({'numba', 'scipy', 'matplotlib', 'velscale.sim'} & set(sys.modules)))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True
+    )
+    assert out.stdout.strip() == "[]"
+
+
+def test_the_slow_zone_help_states_the_resume_bound_it_uses() -> None:
+    from velscale.cli import _slow_zone
+    from velscale.sim.slow_zone import RESUME_BOUND
+
+    assert float(_slow_zone._RESUME_BOUND_HELP) == RESUME_BOUND
