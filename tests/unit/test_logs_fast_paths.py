@@ -115,3 +115,60 @@ def test_the_slow_zone_help_states_the_resume_bound_it_uses() -> None:
     from velscale.sim.slow_zone import RESUME_BOUND
 
     assert float(_slow_zone._RESUME_BOUND_HELP) == RESUME_BOUND
+
+
+def _table(n: int):  # type: ignore[no-untyped-def]
+    import pyarrow as pa
+
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=n) * 10.0 ** rng.integers(-300, 300, n)
+    x[:3] = [0.0, -0.0, 5e-324]
+    return pa.table(
+        {
+            "t": np.cumsum(rng.uniform(0.001, 0.02, n)),
+            "x": x,
+            "mask": rng.integers(0, 256, n).astype(np.uint8),
+        }
+    )
+
+
+@pytest.mark.parametrize("rows", [1, 7, 64, 1000])
+def test_the_csv_written_in_blocks_is_the_one_pass_text(
+    rows: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import io
+
+    import pyarrow.csv as pcsv
+
+    from velscale.logs import output
+
+    monkeypatch.setattr(output, "CSV_ROWS", rows)
+    monkeypatch.setattr(output, "CSV_AHEAD", 2)
+    table = _table(300)
+    one = io.BytesIO()
+    pcsv.write_csv(table, one, pcsv.WriteOptions(include_header=False, quoting_style="needed"))
+    blocks = io.BytesIO()
+    output._write_csv_rows(blocks, table)
+    assert blocks.getvalue() == one.getvalue()
+
+
+def test_a_failing_csv_write_stops_the_formatting_and_raises(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from velscale.logs import output
+
+    monkeypatch.setattr(output, "CSV_ROWS", 10)
+
+    class Full:
+        calls = 0
+
+        def write(self, data: bytes) -> int:
+            self.calls += 1
+            if self.calls == 3:
+                raise OSError(28, "No space left on device")
+            return len(data)
+
+    sink = Full()
+    with pytest.raises(OSError, match="No space left"):
+        output._write_csv_rows(sink, _table(1000))  # type: ignore[arg-type]
+    assert sink.calls == 3

@@ -121,26 +121,29 @@ def read_csv(
         line_bytes = max(1, len(head)) / max(1, head.count(b"\n"))
         store = _Columns(has_t, len(wanted), int(size / line_bytes * 1.05) + 1024)
         try:
-            reader = pcsv.open_csv(
-                fh,
-                # one parsing thread: memory stays bounded whatever the machine's load (measured: no
-                # slower than the threaded reader here, the float conversion is not the bottleneck)
-                # 256 kB blocks: as fast as pyarrow's 1 MB default (CPU time measured on 10^6 rows)
-                # and about 25 MB less memory held by its allocator afterwards
-                read_options=pcsv.ReadOptions(
-                    column_names=col_names, use_threads=False, block_size=_CSV_BLOCK
-                ),
-                parse_options=pcsv.ParseOptions(invalid_row_handler=_skip_row),
-                convert_options=pcsv.ConvertOptions(
-                    include_columns=cols,
-                    column_types=dict.fromkeys(cols, pa.float64()),
-                    null_values=NULL_VALUES,
-                    strings_can_be_null=True,
-                ),
-            )
-            for batch in reader:
-                store.append([column_numpy(pa, batch.column(j)) for j in range(len(cols))])
-            del reader
+            # read by pyarrow's own file, not through this Python one: no GIL taken per block for
+            # the I/O (the block loads in a background thread meanwhile, `velscale.logs._preload`)
+            with pa.OSFile(str(path)) as src:
+                src.seek(data_start)
+                reader = pcsv.open_csv(
+                    src,
+                    # one parsing thread: memory stays bounded whatever the machine's load (no
+                    # slower than the threaded reader here); 256 kB blocks: as fast as pyarrow's
+                    # 1 MB default and about 25 MB less memory held by its allocator afterwards
+                    read_options=pcsv.ReadOptions(
+                        column_names=col_names, use_threads=False, block_size=_CSV_BLOCK
+                    ),
+                    parse_options=pcsv.ParseOptions(invalid_row_handler=_skip_row),
+                    convert_options=pcsv.ConvertOptions(
+                        include_columns=cols,
+                        column_types=dict.fromkeys(cols, pa.float64()),
+                        null_values=NULL_VALUES,
+                        strings_can_be_null=True,
+                    ),
+                )
+                for batch in reader:
+                    store.append([column_numpy(pa, batch.column(j)) for j in range(len(cols))])
+                del reader
         except (pa.ArrowInvalid, pa.ArrowTypeError):
             fh.seek(0)
             text = fh.read().decode("utf-8-sig", errors="strict")

@@ -1,21 +1,33 @@
 """Writing a scaled stream: CSV (pyarrow's writer) or Parquet, atomically (`velscale.io`).
 
 `write_stream` is the one writer of `velscale scale`'s output. Formatting the floats (shortest
-round-trip text) is most of a CSV write; it runs in one thread: formatting blocks of rows in two
-threads cost 17 % more CPU and 50 MB more memory for no gain in wall time on a loaded 2-core machine
-(10⁶ rows, measured side by side).
+round-trip text) is most of a CSV write, and pyarrow formats outside the GIL: so blocks of
+`CSV_ROWS` rows are formatted by two threads into memory buffers, at most `CSV_AHEAD` blocks ahead of
+the writing, while the calling thread writes them to the file in order (the text is the same bytes
+as one pass over the table: each value is formatted alone). The memory held is a few blocks, not a
+copy of the output.
 """
 
 from __future__ import annotations
 
 import os
 import stat
+from collections import deque
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
+from typing import IO, Any
 
 from velscale._validate import FloatArray
 from velscale.errors import ValidationError
 from velscale.io import atomic_path, is_stdout
 from velscale.logs._extras import require
+
+#: Rows per block of a CSV output formatted by one thread (≈ 2 MB of text for 9 columns).
+CSV_ROWS = 1 << 14
+#: Blocks formatted ahead of the writing (the memory held: about this many blocks).
+CSV_AHEAD = 4
+#: Threads formatting CSV blocks.
+CSV_THREADS = 2
 
 
 def _written_in_place(path: Path) -> bool:
@@ -46,8 +58,32 @@ def write_stream(path: Path, columns: dict[str, FloatArray]) -> Path:
         return path
     if suffix not in (".csv", ".txt", "") and not _written_in_place(path):
         raise ValidationError(f"{path}: output suffix {suffix!r} must be .csv or .parquet")
-    pcsv = require("pyarrow.csv", "logs", "writing a CSV log")
     with atomic_path(path) as tmp, open(tmp, "wb") as fh:
         fh.write((",".join(columns) + "\n").encode("utf-8"))
-        pcsv.write_csv(table, fh, pcsv.WriteOptions(include_header=False, quoting_style="needed"))
+        _write_csv_rows(fh, table)
     return path
+
+
+def _write_csv_rows(fh: IO[bytes], table: Any) -> None:
+    """The rows of `table` as CSV text (no header) into `fh`, formatted in blocks by
+    `CSV_THREADS` threads (module docstring); an error or interrupt cancels the blocks not begun."""
+    pa = require("pyarrow", "logs", "writing a CSV log")
+    pcsv = require("pyarrow.csv", "logs", "writing a CSV log")
+    options = pcsv.WriteOptions(include_header=False, quoting_style="needed")
+
+    def text(start: int) -> Any:
+        sink = pa.BufferOutputStream()
+        pcsv.write_csv(table.slice(start, CSV_ROWS), sink, options)
+        return sink.getvalue()
+
+    pool = ThreadPoolExecutor(CSV_THREADS, thread_name_prefix="velscale-csv")
+    pending: deque[Future[Any]] = deque()
+    try:
+        for start in range(0, table.num_rows, CSV_ROWS):
+            pending.append(pool.submit(text, start))
+            if len(pending) > CSV_AHEAD:
+                fh.write(pending.popleft().result())
+        while pending:
+            fh.write(pending.popleft().result())
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
