@@ -172,3 +172,23 @@ def test_a_failing_csv_write_stops_the_formatting_and_raises(
     with pytest.raises(OSError, match="No space left"):
         output._write_csv_rows(sink, _table(1000))  # type: ignore[arg-type]
     assert sink.calls == 3
+
+
+def test_a_csv_block_wider_than_its_buffer_is_formatted_again(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import io
+
+    import pyarrow as pa
+    import pyarrow.csv as pcsv
+
+    from velscale.logs import output
+
+    monkeypatch.setattr(output, "CSV_ROWS", 16)
+    monkeypatch.setattr(output, "_text_width", lambda pa, dtype: 1)  # buffers far too small
+    table = _table(100).append_column("name", pa.array([f"row {k}" for k in range(100)]))
+    one = io.BytesIO()
+    pcsv.write_csv(table, one, pcsv.WriteOptions(include_header=False, quoting_style="needed"))
+    blocks = io.BytesIO()
+    output._write_csv_rows(blocks, table)
+    assert blocks.getvalue() == one.getvalue()

@@ -109,6 +109,14 @@ def _hold_missing(command: FloatArray, initial: FloatArray) -> tuple[FloatArray,
     return np.take_along_axis(filled, idx, axis=0)[1:], counts
 
 
+def _intervals(t: FloatArray) -> FloatArray:
+    """t_k − t_(k−1) for k >= 1 (row 0 left to the caller), in one array: also the validation's."""
+    out = np.empty(t.shape[0])
+    with np.errstate(over="ignore", invalid="ignore"):
+        np.subtract(t[1:], t[:-1], out=out[1:])
+    return out
+
+
 def run_whatif(
     spec: BlockSpec,
     t: FloatArray | None,
@@ -175,8 +183,8 @@ def run_whatif(
         if not t_ok.all():
             r = int(np.argmax(~t_ok))
             raise ValidationError(f"{where(r)}, t = {float(t_run[r])!r} must be finite (s)")
-        with np.errstate(over="ignore", invalid="ignore"):
-            steps = np.diff(t_run)
+        intervals = _intervals(t_run)
+        steps = intervals[1:]  # the logged intervals (row 0's is set below)
         if (steps < 0).any():
             r = int(np.argmax(steps < 0)) + 1
             raise ValidationError(
@@ -185,7 +193,6 @@ def run_whatif(
             )
         j = int(np.argmax(steps > 0)) if n > 1 else 0
         has_step = n > 1 and bool(steps[j] > 0)
-        del steps
         if not has_step:
             raise ValidationError(
                 f"{where(0)}: one row only; give --dt S for its interval"
@@ -197,10 +204,10 @@ def run_whatif(
             first = min(first, max_gap)
         with np.errstate(over="ignore", invalid="ignore"):
             t0 = float(t_run[0] - first)
-    intervals = np.empty(n)
+    if dt is not None:
+        intervals = _intervals(t_run)
     with np.errstate(over="ignore", invalid="ignore"):
         intervals[0] = t_run[0] - t0
-        np.subtract(t_run[1:], t_run[:-1], out=intervals[1:])
     repeated = intervals == 0.0
     gap = intervals > max_gap if (max_gap is not None and dt is None) else np.zeros(n, bool)
     gap[0] = False
