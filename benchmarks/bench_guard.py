@@ -1,16 +1,25 @@
-"""Benchmark of ``velscale guard`` on loopback (issue 9 targets), side by side in one process.
+"""Benchmark of ``velscale guard`` on loopback (issue 9 targets): the latency it adds per setpoint, end
+to end, and the messages it drops, at 200 setpoints/s.
 
 A scripted offboard sender streams SET_POSITION_TARGET_LOCAL_NED velocity setpoints at 200 Hz (plus
-a heartbeat at 1 Hz) to a scripted autopilot on 127.0.0.1, first directly and then through the guard
-(``velscale guard`` in a subprocess). The setpoint index rides in ``time_boot_ms`` (the guard keeps
-it), so every message is matched: one-way latency direct vs through the guard (p50/p99/max, µs),
-messages dropped, and the guard's own added latency per setpoint (receive → send inside the guard,
-from its ``--stats-json``).
+a heartbeat at 1 Hz) on 127.0.0.1 and sends every setpoint twice, back to back: once through the
+guard (``velscale guard`` in a subprocess, with issue 9's limits file) and once directly, to a
+scripted autopilot with two sockets. The setpoint index rides in ``time_boot_ms`` (the guard keeps
+it), so each setpoint's two copies are matched. Each arrival is stamped by the kernel when the
+datagram reaches the autopilot's socket (``SO_TIMESTAMPNS``; user-space stamps where that option is
+missing), so the recorder's own scheduling is not in the figures. The added latency of setpoint k is
+
+    (arrival through the guard − its send) − (arrival direct − its send),
+
+end to end (the guard's wake-up, parsing, scaling, re-encoding and the extra loopback hop); its
+p50/p99/max are the issue's figure. Also printed: the one-way latencies of both paths, the setpoints
+that never arrived through the guard (dropped), the heartbeats forwarded, the guard's own
+receive → send latency (its ``--stats-json``) and the load average before and after.
 
 Targets: added latency p99 ≤ 1 ms on loopback, no dropped message at 200 setpoints/s.
 
-Usage: ``python benchmarks/bench_guard.py [--quick] [--seconds S]`` (``--quick``: CI smoke, 1 s).
-Timings only; nothing here gates CI.
+Usage: ``python benchmarks/bench_guard.py [--quick] [--seconds S]`` (``--quick``: CI smoke, 1 s;
+default 20 s = 4000 setpoints). Timings only; nothing here gates CI.
 """
 
 from __future__ import annotations
@@ -22,6 +31,7 @@ import platform
 import select
 import signal
 import socket
+import struct
 import subprocess
 import sys
 import tempfile
@@ -61,35 +71,67 @@ def _free_port() -> int:
     return int(port)
 
 
-class Autopilot(threading.Thread):
-    """Receives on 127.0.0.1:port and stamps every setpoint by its index (time_boot_ms)."""
+#: Linux's SO_TIMESTAMPNS (= SCM_TIMESTAMPNS): receive times as struct timespec (CLOCK_REALTIME).
+_SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35)
 
-    def __init__(self, port: int):
+
+class Autopilot(threading.Thread):
+    """Receives on 127.0.0.1 (one socket per path) and stamps the first arrival of every setpoint
+    by its index (time_boot_ms), in ns of ``time.time_ns``'s clock."""
+
+    def __init__(self) -> None:
         super().__init__(daemon=True)
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
-        self.sock.bind(("127.0.0.1", port))
-        self.parser = mavlink.MAVLink(None)
-        self.recv_ns: dict[int, int] = {}
+        self.socks = {}
+        self.kernel_stamps = True
+        for path in ("guard", "direct"):
+            sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
+            try:
+                sock.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 1)
+            except OSError:
+                self.kernel_stamps = False
+            sock.bind(("127.0.0.1", 0))
+            self.socks[path] = sock
+        self.parsers = {path: mavlink.MAVLink(None) for path in self.socks}
+        self.recv_ns: dict[str, dict[int, int]] = {path: {} for path in self.socks}
         self.heartbeats = 0
         self.running = True
 
+    def port(self, path: str) -> int:
+        return int(self.socks[path].getsockname()[1])
+
+    def _stamp(self, ancillary: list[tuple[int, int, bytes]]) -> int:
+        for level, kind, data in ancillary:
+            if level == socket.SOL_SOCKET and kind == _SO_TIMESTAMPNS and len(data) >= 16:
+                sec, nsec = struct.unpack("qq", data[:16])
+                return sec * 1_000_000_000 + nsec
+        return time.time_ns()
+
     def run(self) -> None:
+        by_fd = {sock.fileno(): path for path, sock in self.socks.items()}
         while self.running:
-            if not select.select([self.sock], [], [], 0.05)[0]:
-                continue
-            data = self.sock.recv(65535)
-            t = time.perf_counter_ns()
-            for m in self.parser.parse_buffer(data) or []:
-                if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED" and m.type_mask != 1479:
-                    self.recv_ns.setdefault(int(m.time_boot_ms), t)
-                elif m.get_type() == "HEARTBEAT":
-                    self.heartbeats += 1
+            ready, _, _ = select.select(list(self.socks.values()), [], [], 0.05)
+            for sock in ready:
+                path = by_fd[sock.fileno()]
+                data, ancillary, _, _ = sock.recvmsg(65535, 256)
+                t = self._stamp(ancillary)
+                for m in self.parsers[path].parse_buffer(data) or []:
+                    if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED" and m.type_mask != 1479:
+                        self.recv_ns[path].setdefault(int(m.time_boot_ms), t)
+                    elif m.get_type() == "HEARTBEAT" and path == "guard":
+                        self.heartbeats += 1
+
+    def close(self) -> None:
+        self.running = False
+        self.join()
+        for sock in self.socks.values():
+            sock.close()
 
 
 def _stream(
-    dest: tuple[str, int], seconds: float, rng: np.random.Generator
-) -> tuple[dict[int, int], int]:
+    guard: tuple[str, int], direct: tuple[str, int], seconds: float, rng: np.random.Generator
+) -> tuple[dict[int, int], dict[int, int], int]:
+    """Send the setpoints at RATE_HZ, each to the guard and then directly; their send times (ns)."""
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     mav = mavlink.MAVLink(None, srcSystem=42, srcComponent=191)
     n = int(seconds * RATE_HZ)
@@ -103,7 +145,8 @@ def _stream(
         packets.append(bytes(msg.pack(mav)))
         mav.seq = (mav.seq + 1) & 0xFF
     hb = bytes(mavlink.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3).pack(mav))
-    sent: dict[int, int] = {}
+    sent_guard: dict[int, int] = {}
+    sent_direct: dict[int, int] = {}
     heartbeats = 0
     t0 = time.perf_counter()
     for k, pkt in enumerate(packets):
@@ -113,107 +156,109 @@ def _stream(
             if left <= 0:
                 break
             time.sleep(min(left, 0.002))
-        sent[k] = time.perf_counter_ns()
-        sock.sendto(pkt, dest)
+        sent_guard[k] = time.time_ns()
+        sock.sendto(pkt, guard)
+        sent_direct[k] = time.time_ns()
+        sock.sendto(pkt, direct)
         if k % int(RATE_HZ) == 0:
-            sock.sendto(hb, dest)
+            sock.sendto(hb, guard)
             heartbeats += 1
     sock.close()
-    return sent, heartbeats
+    return sent_guard, sent_direct, heartbeats
 
 
-def _latency(sent: dict[int, int], got: dict[int, int]) -> tuple[np.ndarray, int]:
-    lat = np.array([got[k] - sent[k] for k in sent if k in got], dtype=np.float64) / 1000.0
-    return lat, sum(1 for k in sent if k not in got)
+def _row(name: str, us: np.ndarray, note: str = "") -> str:
+    if us.size == 0:
+        return f"  {name:<40} no setpoint arrived"
+    p50, p99, mx = np.percentile(us, 50), np.percentile(us, 99), us.max()
+    return f"  {name:<40} {p50:9.1f} {p99:9.1f} {mx:9.1f}   {note}"
 
 
-def _row(name: str, lat: np.ndarray, dropped: int, total: int) -> str:
-    if lat.size == 0:
-        return f"  {name:<34} no message arrived ({dropped} dropped)"
-    p50, p99, mx = np.percentile(lat, 50), np.percentile(lat, 99), lat.max()
-    return f"  {name:<34} {p50:9.1f} {p99:9.1f} {mx:9.1f}   dropped {dropped} of {total}"
+def _start_guard(listen: int, autopilot: int, limits: Path, stats: Path) -> subprocess.Popen[str]:
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "velscale",
+            "guard",
+            "--listen",
+            f"udpin:127.0.0.1:{listen}",
+            "--autopilot",
+            f"udpout:127.0.0.1:{autopilot}",
+            "--limits",
+            str(limits),
+            "--stats-json",
+            str(stats),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    assert proc.stderr is not None
+    if not select.select([proc.stderr], [], [], 120)[0]:
+        proc.kill()
+        raise SystemExit("the guard did not start")
+    proc.stderr.readline()  # its start-up line: listening
+    return proc
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="CI smoke: 1 s of streaming")
-    parser.add_argument("--seconds", type=float, default=None, help="streaming time per phase")
+    parser.add_argument("--seconds", type=float, default=None, help="streaming time")
     args = parser.parse_args(argv)
     seconds = args.seconds or (1.0 if args.quick else 20.0)
+    load_before = os.getloadavg()
     print(
         f"velscale {velscale.__version__}, Python {platform.python_version()}, "
-        f"{platform.machine()} {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}; "
-        f"{RATE_HZ:g} setpoints/s for {seconds:g} s per phase on 127.0.0.1"
+        f"{platform.machine()} {os.cpu_count()} cores; {RATE_HZ:g} setpoints/s for {seconds:g} s "
+        f"on 127.0.0.1, each sent through the guard and directly"
     )
     rng = np.random.default_rng(0)
     with tempfile.TemporaryDirectory() as tmp:
         limits = Path(tmp) / "limits.toml"
         limits.write_text(LIMITS, encoding="utf-8")
         stats_path = Path(tmp) / "stats.json"
-        # phase 1: direct
-        ap_port = _free_port()
-        ap = Autopilot(ap_port)
+        ap = Autopilot()
         ap.start()
-        sent_d, _ = _stream(("127.0.0.1", ap_port), seconds, rng)
-        time.sleep(0.3)
-        lat_d, drop_d = _latency(sent_d, ap.recv_ns)
-        ap.running = False
-        ap.join()
-        ap.sock.close()
-        # phase 2: through the guard
-        ap_port, listen = _free_port(), _free_port()
-        ap = Autopilot(ap_port)
-        ap.start()
-        proc = subprocess.Popen(
-            [
-                sys.executable,
-                "-m",
-                "velscale",
-                "guard",
-                "--listen",
-                f"udpin:127.0.0.1:{listen}",
-                "--autopilot",
-                f"udpout:127.0.0.1:{ap_port}",
-                "--limits",
-                str(limits),
-                "--stats-json",
-                str(stats_path),
-            ],
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.PIPE,
-            text=True,
+        listen = _free_port()
+        proc = _start_guard(listen, ap.port("guard"), limits, stats_path)
+        sent_g, sent_d, hb_sent = _stream(
+            ("127.0.0.1", listen), ("127.0.0.1", ap.port("direct")), seconds, rng
         )
-        assert proc.stderr is not None
-        if not select.select([proc.stderr], [], [], 120)[0]:
-            proc.kill()
-            raise SystemExit("the guard did not start")
-        proc.stderr.readline()
-        sent_g, hb_sent = _stream(("127.0.0.1", listen), seconds, rng)
         time.sleep(0.3)
-        lat_g, drop_g = _latency(sent_g, ap.recv_ns)
         proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=30)
-        ap.running = False
-        ap.join()
-        ap.sock.close()
+        ap.close()
         stats = json.loads(stats_path.read_text(encoding="utf-8"))
-    print("\none-way latency, µs                        p50       p99       max")
-    print(_row("sender -> autopilot (direct)", lat_d, drop_d, len(sent_d)))
-    print(_row("sender -> guard -> autopilot", lat_g, drop_g, len(sent_g)))
-    if lat_d.size and lat_g.size:
-        print(
-            f"  {'difference of the percentiles':<34} "
-            f"{np.percentile(lat_g, 50) - np.percentile(lat_d, 50):9.1f} "
-            f"{np.percentile(lat_g, 99) - np.percentile(lat_d, 99):9.1f}"
-        )
+    got_g, got_d = ap.recv_ns["guard"], ap.recv_ns["direct"]
+    both = [k for k in sent_g if k in got_g and k in got_d]
+    one_g = np.array([got_g[k] - sent_g[k] for k in both], dtype=np.float64) / 1000.0
+    one_d = np.array([got_d[k] - sent_d[k] for k in both], dtype=np.float64) / 1000.0
+    dropped = [k for k in sent_g if k not in got_g]
+    stamps = "kernel receive stamps" if ap.kernel_stamps else "user-space receive stamps"
+    print(
+        f"\nlatency per setpoint, µs ({stamps}; {len(both)} setpoints)      p50       p99       max"
+    )
+    print(_row("sender -> autopilot, direct", one_d))
+    print(_row("sender -> guard -> autopilot", one_g))
+    print(_row("ADDED by the guard, end to end", one_g - one_d, "target p99 <= 1000"))
     g = stats["latency_us"]
     print(
-        f"  {'inside the guard (recv -> send)':<34} {g['p50']:9.1f} {g['p99']:9.1f} {g['max']:9.1f}"
-        f"   over {g['count']} setpoints (target p99 <= 1000)"
+        f"  {'inside the guard (recv -> send)':<40} {g['p50']:9.1f} {g['p99']:9.1f} {g['max']:9.1f}"
+        f"   over {g['count']} setpoints"
     )
     print(
-        f"  heartbeats forwarded: {ap.heartbeats} of {hb_sent}; guard exit code {proc.returncode}; "
-        f"setpoints scaled {stats['setpoints_scaled']}"
+        f"\nsetpoints sent {len(sent_g)}, arrived through the guard {len(got_g)}, DROPPED "
+        f"{len(dropped)} (target 0); heartbeats forwarded {ap.heartbeats} of {hb_sent}; "
+        f"setpoints scaled {stats['setpoints_scaled']}; guard exit code {proc.returncode}"
+    )
+    load_after = os.getloadavg()
+    print(
+        "load average (1, 5, 15 min): before "
+        + ", ".join(f"{x:.2f}" for x in load_before)
+        + "; after "
+        + ", ".join(f"{x:.2f}" for x in load_after)
     )
     return 0
 
