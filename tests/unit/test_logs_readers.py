@@ -170,7 +170,7 @@ def test_guard_endpoint_syntax_is_checked() -> None:
     pytest.importorskip("pymavlink")
     from velscale.guard import open_endpoint
 
-    with pytest.raises(ValidationError, match="must be udpin:HOST:PORT or udpout:HOST:PORT"):
-        open_endpoint("tcp:127.0.0.1:5760")
+    with pytest.raises(ValidationError, match="must be udpin:HOST:PORT, udpout:HOST:PORT, tcpin"):
+        open_endpoint("udpbcast:127.0.0.1:5760")
     with pytest.raises(ValidationError, match="port 70000 must be <= 65535"):
         open_endpoint("udpout:127.0.0.1:70000")

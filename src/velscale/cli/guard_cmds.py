@@ -27,26 +27,31 @@ def register(subparsers: Any) -> None:
         help="MAVLink offboard guard: scale velocity setpoints on their way to the autopilot",
         description=(
             "A proxy between an offboard program and a PX4/ArduPilot autopilot (MAVLink 2, common "
-            "dialect, UDP). Every SET_POSITION_TARGET_LOCAL_NED whose type_mask uses the velocity "
+            "dialect, over UDP or TCP). Every SET_POSITION_TARGET_LOCAL_NED whose type_mask uses the velocity "
             "fields (frames LOCAL_NED, LOCAL_OFFSET_NED, BODY_NED, BODY_OFFSET_NED) has (vx, vy, vz, "
             "yaw_rate) scaled by the block with its arrival time as the sample time; every other "
             "message passes both ways unchanged. When no setpoint arrives for the limits file's "
             "timeout, the guard sends braking setpoints at --rate Hz that decelerate to zero at "
             "the deceleration limits (a_decel, default a_max) and then hold zero; a fresh setpoint "
-            "resumes from the current output. SIGINT/SIGTERM stop it and print statistics."
+            "resumes from the current output. SIGINT/SIGTERM stop it and print statistics. "
+            "Endpoints in pymavlink's syntax: udpin:HOST:PORT (bind; answer the last sender), "
+            "udpout:HOST:PORT (send there), tcpin:HOST:PORT (listen; one connection at a time), "
+            "tcp:HOST:PORT (connect at start, again each second if the peer closes). Serial ports, "
+            "udpbcast: and log files are not supported: the guard is a network proxy."
         ),
     )
     p.add_argument(
         "--listen",
         required=True,
         metavar="udpin:HOST:PORT",
-        help="where the offboard program sends (pymavlink syntax)",
+        help="where the offboard program sends: udpin:HOST:PORT or tcpin:HOST:PORT",
     )
     p.add_argument(
         "--autopilot",
         required=True,
         metavar="udpout:HOST:PORT",
-        help="where the autopilot listens (pymavlink syntax)",
+        help="where the autopilot listens: udpout:HOST:PORT or tcp:HOST:PORT (e.g. ArduPilot "
+        "SITL's tcp:127.0.0.1:5760)",
     )
     p.add_argument(
         "--limits",

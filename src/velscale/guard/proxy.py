@@ -1,15 +1,16 @@
-"""The MAVLink offboard guard on the wire: two UDP endpoints and the forwarding loop.
+"""The MAVLink offboard guard on the wire: the forwarding loop between two ends.
 
-``Guard`` sits between an offboard program (``--listen``, e.g. ``udpin:127.0.0.1:14550``) and the
-autopilot (``--autopilot``, e.g. ``udpout:127.0.0.1:14560``). Datagrams are parsed with pymavlink
-(MAVLink 2, common dialect; MAVLink 1 frames are read too):
+``Guard`` sits between an offboard program (``--listen``, e.g. ``udpin:127.0.0.1:14550`` or
+``tcpin:127.0.0.1:5761``) and the autopilot (``--autopilot``, e.g. ``udpout:127.0.0.1:14560`` or
+ArduPilot SITL's ``tcp:127.0.0.1:5760``); the ends are `velscale.guard.endpoints`. What arrives is
+parsed with pymavlink (MAVLink 2, common dialect; MAVLink 1 frames are read too):
 
 - a ``SET_POSITION_TARGET_LOCAL_NED`` in a scaled frame (`SCALED_FRAMES`) whose type_mask uses a
   velocity field is re-encoded with (vx, vy, vz, yaw_rate) from `GuardCore.setpoint` (ignored fields
   enter the block as 0 and keep their bits); its sender's system, component and sequence number
   are kept;
 - every other message, in both directions, is forwarded as the bytes received (a datagram without a
-  setpoint is forwarded whole, byte for byte);
+  setpoint is forwarded whole, byte for byte; from a TCP end, each frame as pymavlink completes it);
 - when the offboard stream is stale the guard sends braking setpoints itself (`GuardCore.brake`),
   with the last setpoint's target and frame and a velocity-only type_mask.
 
@@ -22,7 +23,6 @@ to the return of ``sendto`` (``time.perf_counter_ns``).
 from __future__ import annotations
 
 import contextlib
-import errno
 import select
 import socket
 import time
@@ -32,11 +32,11 @@ from typing import Any
 
 import numpy as np
 
-from velscale.errors import ValidationError
 from velscale.guard.core import AXES, GuardCore
+from velscale.guard.endpoints import Endpoint, TcpEndpoint, open_endpoint
 from velscale.logs._extras import require
 
-__all__ = ["SCALED_FRAMES", "Endpoint", "Guard", "open_endpoint"]
+__all__ = ["SCALED_FRAMES", "Endpoint", "Guard", "TcpEndpoint", "open_endpoint"]
 
 #: MAV_FRAME values whose velocities are scaled: LOCAL_NED, LOCAL_OFFSET_NED, BODY_NED, BODY_OFFSET_NED.
 SCALED_FRAMES = frozenset({1, 7, 8, 9})
@@ -46,98 +46,6 @@ _YAW_RATE_IGNORE = 2048
 #: Velocity + yaw rate only (positions, accelerations and yaw ignored): the braking setpoints.
 BRAKE_TYPE_MASK = 1 | 2 | 4 | 64 | 128 | 256 | 1024
 _SETPOINT_ID = 84  # SET_POSITION_TARGET_LOCAL_NED
-_MAX_DATAGRAM = 65535
-
-
-class Endpoint:
-    """One UDP end: ``udpin`` binds and answers the last sender; ``udpout`` sends to a fixed address.
-
-    Parameters
-    ----------
-    text : str
-        ``udpin:HOST:PORT`` (or ``udp:``, as in pymavlink's ``mavlink_connection``) or
-        ``udpout:HOST:PORT``.
-    """
-
-    def __init__(self, text: str):
-        kind, _, rest = text.partition(":")
-        host, _, port_text = rest.rpartition(":")
-        kind = kind.lower()
-        if kind not in ("udpin", "udp", "udpout") or not host or not port_text.isdigit():
-            raise ValidationError(
-                f"endpoint {text!r} must be udpin:HOST:PORT or udpout:HOST:PORT (pymavlink syntax; "
-                "the guard speaks UDP only)"
-            )
-        port = int(port_text)
-        if port > 65535:
-            raise ValidationError(f"endpoint {text!r}: port {port} must be <= 65535")
-        self.text = text
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 21)
-        self.server = kind in ("udpin", "udp")
-        try:
-            addr = (socket.gethostbyname(host), port)
-        except OSError as exc:
-            self.sock.close()
-            raise ValidationError(f"endpoint {text!r}: unknown host {host!r} ({exc})") from None
-        if self.server:
-            self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-            try:
-                self.sock.bind(addr)
-            except OSError as exc:
-                self.sock.close()
-                raise ValidationError(
-                    f"endpoint {text!r}: cannot listen ({exc.strerror})"
-                ) from None
-            self.peer: tuple[str, int] | None = None
-        else:
-            self.peer = addr
-        self.sock.setblocking(False)
-
-    @property
-    def address(self) -> tuple[str, int]:
-        """The local (host, port) of the socket."""
-        host, port = self.sock.getsockname()
-        return str(host), int(port)
-
-    def fileno(self) -> int:
-        """For select."""
-        return self.sock.fileno()
-
-    def recv(self) -> bytes | None:
-        """One datagram, or None when none is waiting."""
-        try:
-            data, addr = self.sock.recvfrom(_MAX_DATAGRAM)
-        except (BlockingIOError, InterruptedError):
-            return None
-        except OSError as exc:  # ICMP port unreachable from a peer not yet up
-            if exc.errno in (errno.ECONNREFUSED, errno.EAGAIN):
-                return None
-            raise
-        if self.server:
-            self.peer = addr
-        return data
-
-    def send(self, data: bytes) -> bool:
-        """Send to the peer; False when there is none yet (udpin before the first datagram)."""
-        if self.peer is None:
-            return False
-        try:
-            self.sock.sendto(data, self.peer)
-        except OSError as exc:
-            if exc.errno in (errno.ECONNREFUSED, errno.EAGAIN, errno.ENOBUFS):
-                return False
-            raise
-        return True
-
-    def close(self) -> None:
-        """Close the socket."""
-        self.sock.close()
-
-
-def open_endpoint(text: str) -> Endpoint:
-    """`Endpoint` for `text` (a `ValidationError` naming it when the syntax or the port is bad)."""
-    return Endpoint(text)
 
 
 class Guard:
@@ -147,7 +55,7 @@ class Guard:
     ----------
     core : GuardCore
         Scaling and braking.
-    offboard, autopilot : Endpoint
+    offboard, autopilot : Endpoint or TcpEndpoint
         The two ends.
     clock : callable
         Seconds, monotonic (default ``time.monotonic``): arrival times τ_s and braking schedule.
@@ -156,8 +64,8 @@ class Guard:
     def __init__(
         self,
         core: GuardCore,
-        offboard: Endpoint,
-        autopilot: Endpoint,
+        offboard: Endpoint | TcpEndpoint,
+        autopilot: Endpoint | TcpEndpoint,
         *,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
@@ -229,8 +137,11 @@ class Guard:
         wait = timeout
         if due is not None:
             wait = max(0.0, min(timeout, due - self.clock()))
-        ends: list[Any] = [self.offboard, self.autopilot, self._wake_r]
-        r, _, _ = select.select(ends, [], [], wait)
+        for end in (self.offboard, self.autopilot):
+            if isinstance(end, TcpEndpoint):
+                end.maintain()  # a ``tcp:`` end whose peer closed connects again
+        ends: list[Any] = [e for e in (self.offboard, self.autopilot) if e.fileno() >= 0]
+        r, _, _ = select.select([*ends, self._wake_r], [], [], wait)
         handled = 0
         if self._wake_r in r:
             try:
@@ -279,7 +190,7 @@ class Guard:
         self._wake_w.close()
 
     # -------------------------------------------------------------------------------------------
-    def _drain(self, end: Endpoint) -> int:
+    def _drain(self, end: Endpoint | TcpEndpoint) -> int:
         n = 0
         from_offboard = end is self.offboard
         while True:
@@ -293,19 +204,24 @@ class Guard:
             else:
                 self._from_autopilot(data)
 
-    def _parse(self, parser: Any, data: bytes, counts: Counter[str]) -> list[Any]:
+    def _parse(self, parser: Any, data: bytes, counts: Counter[str], stream: bool) -> list[Any]:
         try:
             msgs = parser.parse_buffer(data) or []
         except Exception:  # pymavlink raises on some malformed frames even when robust
             msgs = []
-        if not msgs:
+        if not msgs and not stream:  # on a stream the bytes may end inside a frame
             counts["UNPARSED_DATAGRAM"] += 1
         for m in msgs:
             counts[m.get_type()] += 1
         return msgs
 
     def _from_autopilot(self, data: bytes) -> None:
-        msgs = self._parse(self._parse_ap, data, self.to_offboard)
+        stream = self.autopilot.stream
+        msgs = self._parse(self._parse_ap, data, self.to_offboard, stream)
+        if stream:  # the frames pymavlink completed, each as received
+            data = b"".join(bytes(m.get_msgbuf()) for m in msgs)
+            if not data:
+                return
         if self.offboard.send(data):
             for m in msgs:
                 self.sent_to_offboard[m.get_type()] += 1
@@ -315,7 +231,12 @@ class Guard:
             self.no_peer_dropped += 1
 
     def _from_offboard(self, data: bytes, t_recv_ns: int) -> None:
-        msgs = self._parse(self._parse_off, data, self.to_autopilot)
+        stream = self.offboard.stream
+        msgs = self._parse(self._parse_off, data, self.to_autopilot, stream)
+        if stream:  # the frames pymavlink completed, each as received
+            data = b"".join(bytes(m.get_msgbuf()) for m in msgs)
+            if not data:
+                return
         if not any(m.get_msgId() == _SETPOINT_ID for m in msgs):
             self.autopilot.send(data)  # byte for byte
             for m in msgs:
