@@ -7,7 +7,8 @@ Measures, on this machine, with seeded, pre-generated inputs:
   and the ratio to the pyarrow read; ``velscale scale`` end to end in a fresh process (wall time and
   the child's own peak RSS, ``VmHWM``, and its CPU time); with ``--base-src DIR`` the same command from
   another checkout's ``src`` (e.g. ``git worktree add /tmp/base d160499``, then ``--base-src
-  /tmp/base/src``) in turn with this one, for the speed-up;
+  /tmp/base/src``) in turn with this one, for the speed-up, and its output compared with this one's
+  (byte for byte; the ULog's Parquet table by value): a difference ends the run with an error;
 * a 10-minute synthetic PX4 ULog (trajectory_setpoint at 50 Hz, vehicle_local_position at 100 Hz,
   sensor_combined at 200 Hz; written with pyulog's writer): pyulog's parse of the topic alone,
   ``velscale scale`` in-process and in a fresh process (and the base's, with ``--base-src``).
@@ -15,8 +16,9 @@ Measures, on this machine, with seeded, pre-generated inputs:
 Targets: 10⁶-row CSV end to end ≤ 1.5 s and peak memory ≤ 400 MB (stated for a machine where the
 pyarrow read takes ≈ 0.23 s, i.e. ≤ 6.5× the pyarrow read); the 10-minute ULog ≤ 1 s.
 
-Usage: ``python benchmarks/bench_logs.py [--quick] [--base-src DIR]`` (``--quick``: CI smoke with
-10⁵ rows, a 1-minute ULog, one repeat, no fresh processes). Timings only; nothing here gates CI.
+Usage: ``python benchmarks/bench_logs.py [--quick] [--base-src DIR] [--rounds N]`` (``--quick``: CI
+smoke with 10⁵ rows, a 1-minute ULog, one repeat, no fresh processes; ``--rounds``: fresh processes
+per contender, default 5). Timings only; nothing here gates CI.
 """
 
 from __future__ import annotations
@@ -145,10 +147,54 @@ def _fresh(argv: list[str], src: str | None = None) -> tuple[float, float, float
     return wall, peak[-1] if peak else float("nan"), cpu
 
 
+def _fresh_pair(
+    argv: list[str],
+    out: Path,
+    base_out: Path,
+    base_src: str | None,
+    rounds: int,
+    target_s: float,
+    target_mb: float | None,
+) -> None:
+    """``velscale ARGV -o OUT`` in fresh processes, `rounds` times, in turn with the base's (A B A B
+    ...; the base's kernel cache loaded once first); prints medians and minima, the peak RSS and the
+    ratios of the medians."""
+    if base_src:
+        _fresh([*argv, "-o", str(base_out)], base_src)
+    a_runs, b_runs = [], []
+    for _ in range(rounds):
+        a_runs.append(_fresh([*argv, "-o", str(out)]))
+        if base_src:
+            b_runs.append(_fresh([*argv, "-o", str(base_out)], base_src))
+    mem = f", <= {target_mb:g} MB" if target_mb else ""
+    rows = [("velscale scale, fresh process", a_runs)]
+    if base_src:
+        rows.append((f"base ({base_src})", b_runs))
+    for name, runs in rows:
+        wall = statistics.median(r[0] for r in runs)
+        cpu = statistics.median(r[2] for r in runs)
+        print(
+            f"  {name:<36} {wall:8.3f} s (min {min(r[0] for r in runs):.3f})   cpu {cpu:6.3f} s   "
+            f"peak RSS {max(r[1] for r in runs):6.0f} MB"
+        )
+    print(f"    (medians of {rounds}; target <= {target_s:g} s{mem})")
+    if base_src:
+        ratio = [
+            statistics.median(r[i] for r in b_runs) / statistics.median(r[i] for r in a_runs)
+            for i in (0, 2)
+        ]
+        brss, arss = max(r[1] for r in b_runs), max(r[1] for r in a_runs)
+        print(
+            f"    base / this: wall {ratio[0]:5.2f} x, cpu {ratio[1]:5.2f} x, peak RSS "
+            f"{brss / arss:4.2f} x"
+        )
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="CI smoke: small inputs, one repeat")
     parser.add_argument("--base-src", default=None, help="src folder of a checkout to compare with")
+    parser.add_argument("--rounds", type=int, default=5, help="fresh processes per contender")
     args = parser.parse_args(argv)
     n = 100_000 if args.quick else 1_000_000
     minutes = 1.0 if args.quick else 10.0
@@ -175,30 +221,15 @@ def main(argv: list[str] | None = None) -> int:
         )
         print(f"    (all repeats: {', '.join(f'{x:.3f}' for x in xs)})")
         if not args.quick:
-            # fresh processes, this checkout and the base in turn (A B A B ...): medians of 3
-            argv_a = ["scale", str(csv), *LIMITS, "-o", str(out)]
-            argv_b = ["scale", str(csv), *LIMITS, "-o", str(d / "base.csv")]
-            if args.base_src:
-                _fresh(argv_b, args.base_src)  # the base's kernel cache, once
-            a_runs, b_runs = [], []
-            for _ in range(3):
-                a_runs.append(_fresh(argv_a))
-                if args.base_src:
-                    b_runs.append(_fresh(argv_b, args.base_src))
-            wall, rss = statistics.median(r[0] for r in a_runs), max(r[1] for r in a_runs)
-            cpu = statistics.median(r[2] for r in a_runs)
-            print(
-                f"  velscale scale, fresh process        {wall:8.3f} s   cpu {cpu:6.3f} s   peak RSS "
-                f"{rss:6.0f} MB (median of 3; target <= 1.5 s, <= 400 MB)"
+            base = d / "base.csv"
+            _fresh_pair(
+                ["scale", str(csv), *LIMITS], out, base, args.base_src, args.rounds, 1.5, 400.0
             )
             if args.base_src:
-                bwall, brss = statistics.median(r[0] for r in b_runs), max(r[1] for r in b_runs)
-                bcpu = statistics.median(r[2] for r in b_runs)
-                print(
-                    f"  base ({args.base_src}), fresh      {bwall:8.3f} s   cpu {bcpu:6.3f} s   peak RSS "
-                    f"{brss:6.0f} MB -> speed-up {bwall / wall:5.2f} x wall, {bcpu / cpu:5.2f} x "
-                    f"cpu, memory {brss / rss:4.2f} x"
-                )
+                same = out.read_bytes() == base.read_bytes()
+                print(f"  output byte-identical to the base's: {'yes' if same else 'NO'}")
+                if not same:
+                    raise SystemExit("the CSV output differs from the base's")
         ulog = d / "flight.ulg"
         _make_ulog(ulog, minutes)
         print(
@@ -222,21 +253,17 @@ def main(argv: list[str] | None = None) -> int:
         )
         if not args.quick:
             uargv = ["scale", str(ulog), "--nu-max", "3,3,2,1", "--a-max", "2,2,1,2"]
-            runs = [_fresh([*uargv, "-o", str(u_out)]) for _ in range(3)]
-            wall, rss = statistics.median(r[0] for r in runs), max(r[1] for r in runs)
-            print(
-                f"  velscale scale, fresh process        {wall:8.3f} s   peak RSS {rss:6.0f} MB "
-                f"(median of 3; target <= 1 s)"
-            )
+            b_out = d / "base.parquet"
+            _fresh_pair(uargv, u_out, b_out, args.base_src, args.rounds, 1.0, None)
             if args.base_src:
-                b_out = str(d / "base.parquet")
-                _fresh([*uargv, "-o", b_out], args.base_src)  # its kernel cache, once
-                bruns = [_fresh([*uargv, "-o", b_out], args.base_src) for _ in range(3)]
-                bwall = statistics.median(r[0] for r in bruns)
-                print(
-                    f"  base, fresh process                  {bwall:8.3f} s   -> speed-up "
-                    f"{bwall / wall:5.2f} x"
-                )
+                import pyarrow.parquet as pq
+
+                same = pq.read_table(u_out).equals(pq.read_table(b_out))
+                print(f"  output table identical to the base's: {'yes' if same else 'NO'}")
+                if not same:
+                    raise SystemExit("the ULog output differs from the base's")
+    load = ", ".join(f"{x:.2f}" for x in os.getloadavg())
+    print(f"\nload average (1, 5, 15 min) at the end: {load}")
     return 0
 
 
