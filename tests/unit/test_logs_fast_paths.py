@@ -192,3 +192,17 @@ def test_a_csv_block_wider_than_its_buffer_is_formatted_again(
     blocks = io.BytesIO()
     output._write_csv_rows(blocks, table)
     assert blocks.getvalue() == one.getvalue()
+
+
+def test_the_background_warm_up_shortens_the_switch_interval_until_join() -> None:
+    import sys
+
+    before = sys.getswitchinterval()
+    pre = _preload.Preload("I", background=True)
+    assert sys.getswitchinterval() == min(before, _preload.SWITCH_INTERVAL)
+    pre.join()
+    assert sys.getswitchinterval() == before
+    pre.join()  # a second join changes nothing
+    assert sys.getswitchinterval() == before
+    _preload.Preload("I", background=False).join()
+    assert sys.getswitchinterval() == before

@@ -17,9 +17,13 @@ while the main thread writes the output, which keeps the writing, its signals an
 from __future__ import annotations
 
 import contextlib
+import sys
 import threading
 from collections.abc import Callable
 from typing import Any
+
+#: The interpreter's switch interval (s) while the warm-up runs in the background (`Preload`).
+SWITCH_INTERVAL = 0.0005
 
 
 class Preload:
@@ -29,7 +33,13 @@ class Preload:
     def __init__(self, method: str | None, *, background: bool = True):
         self._method = method or "I"
         self._thread: threading.Thread | None = None
+        self._interval: float | None = None
         if background:
+            # the reader takes the GIL back after each block it parsed; while the warm-up (pure
+            # Python imports) holds it, that wait lasts up to the switch interval (5 ms by
+            # default, 360 times for 10^6 rows): shorter while both run, restored by `join`
+            self._interval = sys.getswitchinterval()
+            sys.setswitchinterval(min(self._interval, SWITCH_INTERVAL))
             self._thread = threading.Thread(target=self._run, name="velscale-preload", daemon=True)
             self._thread.start()
 
@@ -48,12 +58,16 @@ class Preload:
             warm_report()
 
     def join(self) -> None:
-        """Wait for the warm-up to finish (it never raises); run it here if it was not started."""
+        """Wait for the warm-up to finish (it never raises); run it here if it was not started.
+        The interpreter's switch interval is restored."""
         if self._thread is None:
             self._thread = threading.current_thread()
             self._run()
         elif self._thread is not threading.current_thread():
             self._thread.join()
+        if self._interval is not None:
+            sys.setswitchinterval(self._interval)
+            self._interval = None
 
 
 def start(method: str | None, fmt: str = "csv") -> Preload:
