@@ -5,8 +5,9 @@ Measures, on this machine, with seeded, pre-generated inputs:
 * a 10⁶-row CSV (t, u, p, q, r; jittery 100 Hz): pyarrow's CSV reader alone (the floor), and
   ``velscale scale`` in-process (``cli.main``, warm: imports and the compiled kernel loaded) — medians
   and the ratio to the pyarrow read; ``velscale scale`` end to end in a fresh process (wall time and
-  the child's own peak RSS, ``VmHWM``, and its CPU time); with ``--base-src DIR`` the same command from
-  another checkout's ``src`` (e.g. ``git worktree add /tmp/base d160499``, then ``--base-src
+  the child's own peak RSS, ``VmHWM``, and its CPU time), also with the block loaded after the read
+  instead of during it (`velscale.logs._preload`; to judge that overlap); with ``--base-src DIR``
+  the same command from another checkout's ``src`` (e.g. ``git worktree add /tmp/base d160499``, then ``--base-src
   /tmp/base/src``) in turn with this one, for the speed-up, and its output compared with this one's
   (byte for byte; the ULog's Parquet table by value): a difference ends the run with an error;
 * a 10-minute synthetic PX4 ULog (trajectory_setpoint at 50 Hz, vehicle_local_position at 100 Hz,
@@ -103,8 +104,11 @@ def _quiet(argv: list[str]) -> None:
 
 
 _CHILD = """
-import sys
+import os, sys
 from velscale.cli import main
+if os.environ.get("BENCH_SEQUENTIAL"):  # the variant: the block loads after the read, not during it
+    from velscale.logs import _preload
+    _preload.start = lambda method, fmt="csv": _preload.Preload(method, background=False)
 code = main(sys.argv[1:])
 peak = 0.0
 try:  # the high-water mark of this process image (after exec), kB
@@ -118,7 +122,9 @@ sys.exit(code)
 """
 
 
-def _fresh(argv: list[str], src: str | None = None) -> tuple[float, float, float]:
+def _fresh(
+    argv: list[str], src: str | None = None, sequential: bool = False
+) -> tuple[float, float, float]:
     """Wall time, peak RSS (MB) and CPU time (user + system, s) of ``velscale ARGV`` in a fresh
     interpreter (on a loaded machine the CPU time is the steadier figure).
 
@@ -128,6 +134,8 @@ def _fresh(argv: list[str], src: str | None = None) -> tuple[float, float, float
     env = dict(os.environ)
     if src is not None:
         env["PYTHONPATH"] = src
+    if sequential:
+        env["BENCH_SEQUENTIAL"] = "1"
     before = os.times()
     t0 = time.perf_counter()
     proc = subprocess.run(
@@ -155,19 +163,26 @@ def _fresh_pair(
     rounds: int,
     target_s: float,
     target_mb: float | None,
+    sequential: bool = False,
 ) -> None:
     """``velscale ARGV -o OUT`` in fresh processes, `rounds` times, in turn with the base's (A B A B
-    ...; the base's kernel cache loaded once first); prints medians and minima, the peak RSS and the
-    ratios of the medians."""
+    ...; the base's kernel cache loaded once first), and with `sequential` this checkout with the
+    block loaded after the read instead of during it; prints medians and minima, the peak RSS and
+    the ratios of the medians."""
     if base_src:
         _fresh([*argv, "-o", str(base_out)], base_src)
-    a_runs, b_runs = [], []
+    a_runs, b_runs, s_runs = [], [], []
+    seq_out = out.with_name("sequential" + out.suffix)
     for _ in range(rounds):
         a_runs.append(_fresh([*argv, "-o", str(out)]))
         if base_src:
             b_runs.append(_fresh([*argv, "-o", str(base_out)], base_src))
+        if sequential:
+            s_runs.append(_fresh([*argv, "-o", str(seq_out)], sequential=True))
     mem = f", <= {target_mb:g} MB" if target_mb else ""
     rows = [("velscale scale, fresh process", a_runs)]
+    if sequential:
+        rows.append(("  the same, block loaded after the read", s_runs))
     if base_src:
         rows.append((f"base ({base_src})", b_runs))
     for name, runs in rows:
@@ -223,7 +238,14 @@ def main(argv: list[str] | None = None) -> int:
         if not args.quick:
             base = d / "base.csv"
             _fresh_pair(
-                ["scale", str(csv), *LIMITS], out, base, args.base_src, args.rounds, 1.5, 400.0
+                ["scale", str(csv), *LIMITS],
+                out,
+                base,
+                args.base_src,
+                args.rounds,
+                1.5,
+                400.0,
+                sequential=True,
             )
             if args.base_src:
                 same = out.read_bytes() == base.read_bytes()
