@@ -8,8 +8,9 @@ Measures, on this machine, with seeded, pre-generated inputs:
   the child's own peak RSS, ``VmHWM``, and its CPU time), also with the block loaded after the read
   instead of during it (`velscale.logs._preload`; to judge that overlap); with ``--base-src DIR``
   the same command from another checkout's ``src`` (e.g. ``git worktree add /tmp/base d160499``,
-  then ``--base-src /tmp/base/src``) in turn with this one, for the speed-up, and its output compared with this one's
-  (byte for byte; the ULog's Parquet table by value): a difference ends the run with an error;
+  then ``--base-src /tmp/base/src``) in turn with this one, for the speed-up, and its output
+  compared with this one's (byte for byte; the ULog's Parquet table by value): a difference ends
+  the run with an error;
 * a 10-minute synthetic PX4 ULog (trajectory_setpoint at 50 Hz, vehicle_local_position at 100 Hz,
   sensor_combined at 200 Hz; written with pyulog's writer): pyulog's parse of the topic alone,
   ``velscale scale`` in-process and in a fresh process (and the base's, with ``--base-src``).
