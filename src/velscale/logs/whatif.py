@@ -109,6 +109,14 @@ def _hold_missing(command: FloatArray, initial: FloatArray) -> tuple[FloatArray,
     return np.take_along_axis(filled, idx, axis=0)[1:], counts
 
 
+def _intervals(t: FloatArray) -> FloatArray:
+    """t_k − t_(k−1) for k >= 1 (row 0 left to the caller), in one array: also the validation's."""
+    out = np.empty(t.shape[0])
+    with np.errstate(over="ignore", invalid="ignore"):
+        np.subtract(t[1:], t[:-1], out=out[1:])
+    return out
+
+
 def run_whatif(
     spec: BlockSpec,
     t: FloatArray | None,
@@ -175,8 +183,8 @@ def run_whatif(
         if not t_ok.all():
             r = int(np.argmax(~t_ok))
             raise ValidationError(f"{where(r)}, t = {float(t_run[r])!r} must be finite (s)")
-        with np.errstate(over="ignore", invalid="ignore"):
-            steps = np.diff(t_run)
+        intervals = _intervals(t_run)
+        steps = intervals[1:]  # the logged intervals (row 0's is set below)
         if (steps < 0).any():
             r = int(np.argmax(steps < 0)) + 1
             raise ValidationError(
@@ -185,7 +193,6 @@ def run_whatif(
             )
         j = int(np.argmax(steps > 0)) if n > 1 else 0
         has_step = n > 1 and bool(steps[j] > 0)
-        del steps
         if not has_step:
             raise ValidationError(
                 f"{where(0)}: one row only; give --dt S for its interval"
@@ -197,10 +204,10 @@ def run_whatif(
             first = min(first, max_gap)
         with np.errstate(over="ignore", invalid="ignore"):
             t0 = float(t_run[0] - first)
-    intervals = np.empty(n)
+    if dt is not None:
+        intervals = _intervals(t_run)
     with np.errstate(over="ignore", invalid="ignore"):
         intervals[0] = t_run[0] - t0
-        np.subtract(t_run[1:], t_run[:-1], out=intervals[1:])
     repeated = intervals == 0.0
     gap = intervals > max_gap if (max_gap is not None and dt is None) else np.zeros(n, bool)
     gap[0] = False
@@ -234,10 +241,14 @@ def run_whatif(
             restart(block, float(t_run[a]), x)
             out[a] = x
             amp[a] = moved
-            restarts.append({
-                "row": a, "t_before": float(t_run[a - 1]), "t_after": float(t_run[a]),
-                "gap": float(intervals[a]),
-            })  # fmt: skip
+            restarts.append(
+                {
+                    "row": a,
+                    "t_before": float(t_run[a - 1]),
+                    "t_after": float(t_run[a]),
+                    "gap": float(intervals[a]),
+                }
+            )
             first_row = a + 1
         count = int(np.count_nonzero(stepped[first_row:b]))
         contiguous = count == b - first_row
@@ -261,10 +272,20 @@ def run_whatif(
     intervals[~stepped] = np.nan  # no interval on repeated and restart rows
     dts = intervals
     return WhatIf(
-        t=t_run, command=cmd, nu_s=out, s_v=s_v, s_a=s_a, amp_mask=amp,
-        rate_mask=rate, dt=dts, t0=t0, initial=x0, missing=missing,
-        repeated=np.flatnonzero(repeated), restarts=restarts,
-    )  # fmt: skip
+        t=t_run,
+        command=cmd,
+        nu_s=out,
+        s_v=s_v,
+        s_a=s_a,
+        amp_mask=amp,
+        rate_mask=rate,
+        dt=dts,
+        t0=t0,
+        initial=x0,
+        missing=missing,
+        repeated=np.flatnonzero(repeated),
+        restarts=restarts,
+    )
 
 
 def rate_use(x: FloatArray, x0: float, dt: FloatArray, a: float, d: float) -> tuple[Any, Any]:
@@ -332,16 +353,26 @@ def axis_report(spec: BlockSpec, w: WhatIf) -> list[dict[str, Any]]:
         amp_i |= rate_i
         amp_i &= stepped
         longest, start = _longest_run(amp_i, weights)
-        rows.append({
-            "axis": name, "unit": unit, "nu_max": vmax, "nu_min": vmin, "a_max": amax,
-            "a_decel": dmax, "deadband": float(spec.band[i]), **counts,
-            "max_abs_before": max_v_b, "max_abs_after": max_v_a,
-            "max_rate_before": max_a_b, "max_rate_after": max_a_a,
-            "time_amplitude_limited": t_amp / total if total else 0.0,
-            "time_rate_limited": t_rate / total if total else 0.0,
-            "longest_limited_s": longest,
-            "longest_limited_from_t": float(w.t[start]) if start >= 0 else None,
-        })  # fmt: skip
+        rows.append(
+            {
+                "axis": name,
+                "unit": unit,
+                "nu_max": vmax,
+                "nu_min": vmin,
+                "a_max": amax,
+                "a_decel": dmax,
+                "deadband": float(spec.band[i]),
+                **counts,
+                "max_abs_before": max_v_b,
+                "max_abs_after": max_v_a,
+                "max_rate_before": max_a_b,
+                "max_rate_after": max_a_a,
+                "time_amplitude_limited": t_amp / total if total else 0.0,
+                "time_rate_limited": t_rate / total if total else 0.0,
+                "longest_limited_s": longest,
+                "longest_limited_from_t": float(w.t[start]) if start >= 0 else None,
+            }
+        )
     return rows
 
 
@@ -353,8 +384,11 @@ def group_report(spec: BlockSpec, w: WhatIf) -> list[dict[str, Any]]:
     rows = []
     for g in spec.limits.groups:
         idx = list(g.index)
-        row: dict[str, Any] = {"axes": [spec.axes[i] for i in idx], "nu_max": g.nu_max,
-                               "a_max": g.a_max}  # fmt: skip
+        row: dict[str, Any] = {
+            "axes": [spec.axes[i] for i in idx],
+            "nu_max": g.nu_max,
+            "a_max": g.a_max,
+        }
         for when, tol in (("before", 0.0), ("after", 1.0)):
             v = (w.command if when == "before" else w.nu_s)[:, idx]
             norm = np.sqrt(np.einsum("ij,ij->i", v, v))
