@@ -23,7 +23,6 @@ import numpy as np
 from velscale._jit import njit, refresh_stale_cache
 from velscale.scaling._kernels import (
     _ONE,
-    _RATIO_CAP,
     _TWO,
     _WIDE,
     MEMORY,

@@ -241,7 +241,9 @@ def _wide(code, c, prev, lim, dt, out):
         x = c[i] if amp == 0 else _times_quotient(c[i], nu[j], mag[j], 0)
         star[i] = min(max(x, -nu[i]), nu[i])
     if code == _TWO:
-        o, rate = clip_rate(1.0, _t4(star), _t4(prev), _t4(lim.nu_max), sample_constants(lim, dt)[2])
+        o, rate = clip_rate(
+            1.0, _t4(star), _t4(prev), _t4(lim.nu_max), sample_constants(lim, dt)[2]
+        )
         _put(out, o)
         return s_v, 1.0, amp, rate
     rate = np.int64(0)
