@@ -11,6 +11,7 @@ MODULES = sorted(SRC.rglob("*.py"))
 #: Outside the scaling package (whose own modules turn a law's name into its code).
 OUTSIDE_SCALING = [p for p in MODULES if "scaling" not in p.relative_to(SRC).parts]
 
+
 def test_no_function_takes_more_than_12_parameters() -> None:
     worst = []
     for path in MODULES:
