@@ -98,7 +98,8 @@ def test_validation_names_field_index_and_unit() -> None:
 
 def test_kernel_record_layout() -> None:
     rec = SIM.kernel_record()
-    assert len(rec) == 9
+    assert len(rec) == 10
+    assert rec.diagonal  # diagonal M, M⁻¹, S_act: the kernels skip the zero products
     np.testing.assert_array_equal(rec.M, SIM.M)
     np.testing.assert_array_equal(rec.M_inv, SIM.M_inv)
     np.testing.assert_array_equal(rec.S_act, SIM.S_act)

@@ -45,6 +45,9 @@ class PlantModel(NamedTuple):
     work: NDArray[
         np.float64
     ]  #: (8, 6) scratch of `plant_rhs` / `plant_step_rk4` (one loop at a time)
+    #: M, M⁻¹ and S_act have only zeros off the diagonal (every preset): `plant_step_rk4` then
+    #: skips the products with those zeros (`rk4_diagonal`, bit for bit the full products)
+    diagonal: bool = False
 
 
 class Attitude(NamedTuple):
@@ -238,12 +241,135 @@ def plant_rhs(eta, nu, tau, tau_dist, deta, dnu, plant):
         dnu[i] = acc
 
 
+def is_diagonal(*matrices: NDArray[np.float64]) -> bool:
+    """True when every square matrix has only zeros (±0) off its diagonal (`PlantModel.diagonal`)."""
+    return all(not np.any(m - np.diag(np.diag(m))) for m in matrices)
+
+
+@njit(inline="always")
+def rhs_diagonal(e, n, tau, tau_dist, plant):
+    """`plant_rhs` for a `PlantModel` with diagonal M, M⁻¹, S_act: (η̇, ν̇) as two 6-tuples.
+
+    `e`, `n` are η, ν as 6-tuples. The same operations in the same order as `plant_rhs`, without the
+    products with the zero entries: for finite operands those are ±0, and a sum started at 0.0
+    (``acc = 0.0; acc += A[i, j] x_j``, as M ν and M⁻¹ f are) never changes when ±0 is added, so
+    a₁, a₂ and ν̇ are bit for bit those of `plant_rhs`; the force f_i (S_act τ added the same way,
+    but not started at 0.0) can differ only in the sign of a zero, which 0.0 + M⁻¹_ii f_i removes.
+    A non-finite operand (0·∞ = NaN in the full products) is left to the caller (`rk4_diagonal`).
+    """
+    M, M_inv, S, d_l, d_q = plant.M, plant.M_inv, plant.S_act, plant.d_l, plant.d_q
+    u, v, w, p, q, r = n
+    att = attitude(e)
+    sf, cf, st, ct, sp, cp = att.sf, att.cf, att.st, att.ct, att.sp, att.cp
+    de0, de1, de2 = rotate_body_to_global3(sf, cf, st, ct, sp, cp, u, v, w)  # J(η)ν (eq. 2)
+    de3, de4, de5 = body_rates_to_euler(sf, cf, st, ct, p, q, r)
+    # a = M ν (diagonal)
+    a1x = 0.0 + M[0, 0] * u
+    a1y = 0.0 + M[1, 1] * v
+    a1z = 0.0 + M[2, 2] * w
+    a2x = 0.0 + M[3, 3] * p
+    a2y = 0.0 + M[4, 4] * q
+    a2z = 0.0 + M[5, 5] * r
+    # −C(ν)ν = [a₁×ν₂, a₁×ν₁ + a₂×ν₂]
+    f0 = a1y * r - a1z * q
+    f1 = a1z * p - a1x * r
+    f2 = a1x * q - a1y * p
+    f3 = a1y * w - a1z * v + a2y * r - a2z * q
+    f4 = a1z * u - a1x * w + a2z * p - a2x * r
+    f5 = a1x * v - a1y * u + a2x * q - a2y * p
+    # − D(ν)ν + τ_dist + S_act τ (diagonal)
+    f0 = f0 - (d_l[0] + d_q[0] * abs(u)) * u + tau_dist[0] + S[0, 0] * tau[0]
+    f1 = f1 - (d_l[1] + d_q[1] * abs(v)) * v + tau_dist[1] + S[1, 1] * tau[1]
+    f2 = f2 - (d_l[2] + d_q[2] * abs(w)) * w + tau_dist[2] + S[2, 2] * tau[2]
+    f3 = f3 - (d_l[3] + d_q[3] * abs(p)) * p + tau_dist[3] + S[3, 3] * tau[3]
+    f4 = f4 - (d_l[4] + d_q[4] * abs(q)) * q + tau_dist[4] + S[4, 4] * tau[4]
+    f5 = f5 - (d_l[5] + d_q[5] * abs(r)) * r + tau_dist[5] + S[5, 5] * tau[5]
+    # − g(η)
+    wb = plant.W - plant.B_f
+    f0 -= wb * st
+    f1 += wb * ct * sf
+    f2 += wb * ct * cf
+    f3 -= plant.BG * plant.B_f * ct * sf
+    f4 -= plant.BG * plant.B_f * st
+    dn = (
+        0.0 + M_inv[0, 0] * f0, 0.0 + M_inv[1, 1] * f1, 0.0 + M_inv[2, 2] * f2,
+        0.0 + M_inv[3, 3] * f3, 0.0 + M_inv[4, 4] * f4, 0.0 + M_inv[5, 5] * f5,
+    )  # fmt: skip
+    return (de0, de1, de2, de3, de4, de5), dn
+
+
+@njit(inline="always")
+def _axpy(x, a, y):
+    """x + a·y of 6-tuples (the stage states of RK4)."""
+    return (
+        x[0] + a * y[0], x[1] + a * y[1], x[2] + a * y[2],
+        x[3] + a * y[3], x[4] + a * y[4], x[5] + a * y[5],
+    )  # fmt: skip
+
+
+@njit(inline="always")
+def _add_twice(acc, y):
+    """acc + 2·y of 6-tuples (the RK4 weights of stages 2 and 3)."""
+    return (
+        acc[0] + 2.0 * y[0], acc[1] + 2.0 * y[1], acc[2] + 2.0 * y[2],
+        acc[3] + 2.0 * y[3], acc[4] + 2.0 * y[4], acc[5] + 2.0 * y[5],
+    )  # fmt: skip
+
+
+@njit(inline="always")
+def _rk4_end(x, h6, acc, y):
+    """x + h/6·(acc + y) of 6-tuples (the RK4 update)."""
+    return (
+        x[0] + h6 * (acc[0] + y[0]), x[1] + h6 * (acc[1] + y[1]), x[2] + h6 * (acc[2] + y[2]),
+        x[3] + h6 * (acc[3] + y[3]), x[4] + h6 * (acc[4] + y[4]), x[5] + h6 * (acc[5] + y[5]),
+    )  # fmt: skip
+
+
+@njit(inline="always")
+def rk4_diagonal(eta, nu, tau, tau_dist, dt, n_sub, plant):
+    """`plant_step_rk4`'s substeps with `rhs_diagonal`, the state in registers; True when done.
+
+    The same operations in the same order as the array code of `plant_step_rk4` (0.5·h·x is
+    (0.5·h)·x and h/6·x is (h/6)·x there too). Writes `eta`, `nu` only when the new state is finite:
+    with finite operands every value equals the full products' (`rhs_diagonal`), and a non-finite
+    value anywhere in the substeps reaches the new state (no operation here turns ∞ or NaN into a
+    finite number), so a finite new state is exact; otherwise it returns False and leaves `eta`,
+    `nu` for the full products (where 0·∞ may spread NaN differently).
+    """
+    h = dt / n_sub
+    hh = 0.5 * h
+    h6 = h / 6.0
+    e = (eta[0], eta[1], eta[2], eta[3], eta[4], eta[5])
+    n = (nu[0], nu[1], nu[2], nu[3], nu[4], nu[5])
+    for _ in range(n_sub):
+        de, dn = rhs_diagonal(e, n, tau, tau_dist, plant)  # stage 1
+        acc_e, acc_n = de, dn
+        de, dn = rhs_diagonal(_axpy(e, hh, de), _axpy(n, hh, dn), tau, tau_dist, plant)  # 2
+        acc_e, acc_n = _add_twice(acc_e, de), _add_twice(acc_n, dn)
+        de, dn = rhs_diagonal(_axpy(e, hh, de), _axpy(n, hh, dn), tau, tau_dist, plant)  # 3
+        acc_e, acc_n = _add_twice(acc_e, de), _add_twice(acc_n, dn)
+        de, dn = rhs_diagonal(_axpy(e, h, de), _axpy(n, h, dn), tau, tau_dist, plant)  # 4
+        e = _rk4_end(e, h6, acc_e, de)
+        n = _rk4_end(n, h6, acc_n, dn)
+    for i in range(6):
+        if not (math.isfinite(e[i]) and math.isfinite(n[i])):
+            return False
+    for i in range(6):
+        eta[i] = e[i]
+        nu[i] = n[i]
+    return True
+
+
 @njit
 def plant_step_rk4(eta, nu, tau, tau_dist, dt, n_sub, plant):
     """Advance `eta`, `nu` in place over `dt` with classic RK4, `n_sub` equal substeps, τ held (spec §2, §9).
 
     Rows 0-5 of ``plant.work`` hold the stage state and derivatives; row 7 is used by `plant_rhs`.
+    A ``plant.diagonal`` model runs `rk4_diagonal` (the same bits without the products with zeros),
+    which hands a step whose new state would be non-finite back to the full products here.
     """
+    if plant.diagonal and rk4_diagonal(eta, nu, tau, tau_dist, dt, n_sub, plant):
+        return
     work = plant.work
     h = dt / n_sub
     e_t = work[0]

@@ -216,6 +216,7 @@ class RigidBody:
             float(self.B_f),
             float(self.BG),
             np.zeros((0, 6)),
+            _k.is_diagonal(self.M, self.M_inv, self.S_act),
         )
 
     def kernel_record(self) -> PlantModel:
@@ -225,7 +226,8 @@ class RigidBody:
         -------
         PlantModel
             ``M``, ``M_inv``, ``S_act`` (6, 6), ``d_l``, ``d_q`` (6,), ``W`` (N), ``B_f`` (N), ``BG``
-            (m) and ``work`` (8, 6) scratch. The arrays are fresh writable float64 copies, so each
+            (m), ``work`` (8, 6) scratch and ``diagonal`` (M, M⁻¹, S_act diagonal: the kernels skip
+            the products with their zeros, bit for bit the same results). The arrays are fresh writable float64 copies, so each
             record can be used by one loop at a time (``work`` is not shareable between concurrently
             running loops).
         """
