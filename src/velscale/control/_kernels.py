@@ -431,7 +431,17 @@ def cascade_step(t, eta_m, ref, c):
     and the `CascadeState` `c` (advanced in place; its ``out`` buffers hold the sample's ν̄_c, ν̄_s,
     ν_c, ν_s, τ, ν̂). Dormant for t < T_start (ν_s = 0, τ = 0, observer running); the scaling memory
     is reset at the first active sample (`start_scaler`). Returns a `CascadeSample`.
+
+    The body is `cascade_step_inline`, which the simulator's loops inline instead of calling this.
     """
+    return cascade_step_inline(t, eta_m, ref, c)
+
+
+@njit(inline="always")
+def cascade_step_inline(t, eta_m, ref, c):
+    """`cascade_step`, inlined into its compiled caller (the loops of `velscale.sim._loop` and
+    `velscale.sim._batch`): the same operations, without a call that passes the whole
+    `CascadeState` per sample (≈7 % of the controller's time, `benchmarks/profile_simulation.py`)."""
     o = c.out
     a_m = attitude(eta_m)  # sines and cosines of the measured attitude, for every block
     dt = observe(t, eta_m, a_m, c)

@@ -39,7 +39,7 @@ from numba.typed import List
 from numpy.typing import NDArray
 
 from velscale._jit import njit, refresh_stale_cache
-from velscale.control._kernels import cascade_step
+from velscale.control._kernels import cascade_step_inline
 from velscale.control._records import Reference
 from velscale.sim import _loop
 from velscale.sim.scenario import Scenario
@@ -161,7 +161,9 @@ def run_one(run: BatchRun) -> None:
         # the sample of `velscale.sim._loop.run_chunk`: measure, then the cascade (spec §3 steps 1-5, 7)
         for i in range(6):
             eta_m[i] = eta[i] + inp.noise[k, i]
-        r = cascade_step(t[k], eta_m, Reference(inp.p_d[k], inp.dp_d[k], inp.ddp_d[k]), run.ctrl)
+        r = cascade_step_inline(
+            t[k], eta_m, Reference(inp.p_d[k], inp.dp_d[k], inp.ddp_d[k]), run.ctrl
+        )
         # e = η_d − η (eq. 28), angle differences wrapped (spec §7)
         ex = inp.p_d[k, 0] - eta[0]
         ey = inp.p_d[k, 1] - eta[1]

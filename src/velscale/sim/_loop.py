@@ -1,4 +1,4 @@
-"""The compiled closed loop: per control sample, `cascade_step` then `plant_step_rk4` (spec §3).
+"""The compiled closed loop: per control sample, `cascade_step` (inlined), then `plant_step_rk4` (§3).
 
 Everything random or time-dependent (sample times, references, measurement noise, disturbance) is
 generated before the loop into a `LoopInputs` record; the loop only reads it and writes into the
@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from velscale._jit import njit, refresh_stale_cache
-from velscale.control._kernels import cascade_step
+from velscale.control._kernels import cascade_step_inline
 from velscale.control._records import Reference
 from velscale.vehicle._kernels import plant_step_rk4
 
@@ -87,7 +87,7 @@ def run_chunk(k0, k1, inp, plant, state, ctrl, logs):
     for k in range(k0, k1):
         for i in range(6):
             eta_m[i] = eta[i] + inp.noise[k, i]
-        r = cascade_step(t[k], eta_m, Reference(inp.p_d[k], inp.dp_d[k], inp.ddp_d[k]), ctrl)
+        r = cascade_step_inline(t[k], eta_m, Reference(inp.p_d[k], inp.dp_d[k], inp.ddp_d[k]), ctrl)
         for i in range(6):
             logs.eta[k, i] = eta[i]
             logs.nu[k, i] = nu[i]
