@@ -76,3 +76,27 @@ def test_a_paper_run_is_the_same_with_and_without_the_diagonal_path(
     full = simulate(sc)
     for name in ("eta", "nu", "tau", "nu_hat", "nubar_s"):
         assert _bits(getattr(fast, name).ravel()) == _bits(getattr(full, name).ravel()), name
+
+
+def test_the_controllers_diagonal_product_equals_the_full_sum_bit_for_bit() -> None:
+    # B̂τ and B̂⁺J⁻¹v of the ADR (spec §6) take `matrix_product`'s diagonal branch for every preset
+    from velscale.control import ADRController
+    from velscale.control._kernels import matrix_product
+
+    adr = ADRController(SIM)
+    assert adr._obs.diagonal
+    assert adr._law.diagonal
+    a = np.random.default_rng(5).normal(size=(6, 6))
+    assert ADRController(SIM.replace(M_A=SIM.M_A + 0.05 * a @ a.T))._law.diagonal  # B̂ uses diag(M)
+    rng = np.random.default_rng(9)
+    specials = np.array([np.inf, -np.inf, np.nan, -0.0, 0.0])
+    for A in (adr.B_hat, adr.B_pinv, np.diag([1.0, -0.0, 2.5, 0.0, -3.0, 1e-300])):
+        for trial in range(400):
+            x = rng.normal(size=6) * rng.choice([0.0, 1e-300, 1.0, 1e300])
+            if trial % 2:
+                mask = rng.random(6) < 0.2
+                x[mask] = rng.choice(specials, int(mask.sum()))
+            full, fast = np.empty(6), np.empty(6)
+            matrix_product(False, A, x, full)
+            matrix_product(True, A, x, fast)
+            assert _bits(fast) == _bits(full), (A, x)

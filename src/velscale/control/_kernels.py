@@ -192,6 +192,30 @@ def eso2_update(y, b, omega_o, dt, z):
 
 
 @njit(inline="always")
+def matrix_product(diagonal, A, x, out):
+    """out = A x for a (6, 6) `A` and a (6,) `x`: out_i = 0.0 + A_i0 x_0 + … + A_i5 x_5, in order.
+
+    With ``diagonal`` (A has only zeros off its diagonal) and a finite `x`, out_i = 0.0 + A_ii x_i:
+    the skipped terms are ±0, and a sum started at 0.0 never changes when ±0 is added (it is never
+    −0), so the bits are those of the full sum. A non-finite `x` takes the full sum (0·∞ = NaN).
+    `out` must not alias `x`.
+    """
+    if diagonal:
+        finite = True
+        for j in range(6):
+            finite &= math.isfinite(x[j])
+        if finite:
+            for i in range(6):
+                out[i] = 0.0 + A[i, i] * x[i]
+            return
+    for i in range(6):
+        acc = 0.0
+        for j in range(6):
+            acc += A[i, j] * x[j]
+        out[i] = acc
+
+
+@njit(inline="always")
 def adr_observe(t, eta_m, obs, nu_s, tau, nu_hat, work):
     """`adr_observe_at` at the attitude of `eta_m`; returns dt."""
     return adr_observe_at(t, eta_m, attitude(eta_m), obs, nu_s, tau, nu_hat, work)
@@ -215,10 +239,7 @@ def adr_observe_at(t, eta_m, a_m, obs, nu_s, tau, nu_hat, work):
         tmp = work[2]
         for i in range(6):
             xi[i] = eta_v[i] - eta_prev[i]
-            acc = 0.0
-            for j in range(6):
-                acc += B_hat[i, j] * tau[j]
-            tmp[i] = acc
+        matrix_product(obs.diagonal, B_hat, tau, tmp)  # B̂τ_k
         a_k = attitude(eta_prev)  # J(η_k) of both products
         body_to_global_at(a_k, tmp, b)
         eso_update(xi, b, obs.omega_o, dt, z)
@@ -260,12 +281,7 @@ def adr_control_at(active, a_m, nu_cmd, law, z, nu_s, tau, work):
         nu_s[i] = nu_cmd[i]
         v[i] = law.omega_c * z[1, i] + z[2, i]
     global_to_body_at(a_m, v, wb)
-    B_pinv = law.B_pinv
-    for i in range(6):
-        acc = 0.0
-        for j in range(6):
-            acc += B_pinv[i, j] * wb[j]
-        tau[i] = acc
+    matrix_product(law.diagonal, law.B_pinv, wb, tau)  # τ = B̂⁺ J⁻¹(η) v
 
 
 @njit

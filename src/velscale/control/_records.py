@@ -69,6 +69,9 @@ class ObserverState(NamedTuple):
     eta_prev: FloatArray  #: (6,) η measured at the previous sample
     t_prev: FloatArray  #: (1,) time of the previous sample, s
     dt_last: FloatArray  #: (1,) interval of the last observer update, s
+    #: B̂ has only zeros off the diagonal (every preset): B̂τ skips the products with them
+    #: (`velscale.control._kernels.matrix_product`, bit for bit the full product)
+    diagonal: bool = False
 
 
 class ADRLaw(NamedTuple):
@@ -76,6 +79,7 @@ class ADRLaw(NamedTuple):
 
     omega_c: float  #: controller bandwidth, rad/s
     B_pinv: FloatArray  #: (6, 6) B̂⁺
+    diagonal: bool = False  #: B̂⁺ has only zeros off the diagonal (as `ObserverState.diagonal`)
 
 
 class SFADRState(NamedTuple):

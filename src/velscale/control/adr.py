@@ -42,6 +42,7 @@ from velscale.control._common import check_eso_dt, check_time, eta_vec, ro, time
 from velscale.control._records import ADRLaw, ObserverState, SFADRState
 from velscale.control.gains import ADR_SIM, ADRGains
 from velscale.errors import ValidationError
+from velscale.vehicle._kernels import is_diagonal
 from velscale.vehicle.model import RigidBody
 
 
@@ -194,8 +195,9 @@ class ADRController:
             np.zeros(6),
             np.zeros(1),
             np.zeros(1),
+            is_diagonal(self.B_hat),
         )
-        self._law = ADRLaw(float(gains.omega_c), self.B_pinv)
+        self._law = ADRLaw(float(gains.omega_c), self.B_pinv, is_diagonal(self.B_pinv))
         self._work = np.zeros((6, 6))
         self._nu_s = np.zeros(6)
         self._tau = np.zeros(6)

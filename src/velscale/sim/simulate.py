@@ -213,19 +213,21 @@ def loop_inputs(sc: Scenario) -> tuple[_loop.LoopInputs, FloatArray, FloatArray]
 
 
 def empty_logs(n: int) -> _loop.Logs:
-    """Logs for `n` samples: NaN (zeros for the integer masks) until written."""
+    """Logs for `n` samples, not initialised: the loops write rows 0, 1, … in order, every row of a
+    finished run, and `finish` truncates a failed run before its first unwritten row (filling them
+    with NaN first cost ≈2 % of a paper run)."""
     return _loop.Logs(
-        eta=np.full((n, 6), np.nan),
-        nu=np.full((n, 6), np.nan),
-        eta_meas=np.full((n, 6), np.nan),
-        nubar_c=np.full((n, 4), np.nan),
-        nubar_s=np.full((n, 4), np.nan),
-        tau=np.full((n, 6), np.nan),
-        nu_hat=np.full((n, 6), np.nan),
-        s_v=np.full(n, np.nan),
-        s_a=np.full(n, np.nan),
-        amp_mask=np.zeros(n, dtype=np.int64),
-        rate_mask=np.zeros(n, dtype=np.int64),
+        eta=np.empty((n, 6)),
+        nu=np.empty((n, 6)),
+        eta_meas=np.empty((n, 6)),
+        nubar_c=np.empty((n, 4)),
+        nubar_s=np.empty((n, 4)),
+        tau=np.empty((n, 6)),
+        nu_hat=np.empty((n, 6)),
+        s_v=np.empty(n),
+        s_a=np.empty(n),
+        amp_mask=np.empty(n, dtype=np.int64),
+        rate_mask=np.empty(n, dtype=np.int64),
     )
 
 
