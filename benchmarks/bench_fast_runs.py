@@ -1,6 +1,7 @@
 """Issue 10 item 2 ("fast runs") side by side: this checkout against a base commit.
 
-Run: ``.venv/bin/python benchmarks/bench_fast_runs.py --base /tmp/base-perf [--rounds R] [--quick]``
+Run: ``.venv/bin/python benchmarks/bench_fast_runs.py --base /tmp/base-perf [--rounds R] [--quick]
+[--cpu] [--repeats N] [--only simulate,row,task]``
 (``git worktree add /tmp/base-perf <commit>`` makes the base checkout).
 
 Two versions of the package cannot live in one process, so every figure is measured by a short child
@@ -8,7 +9,8 @@ process per checkout (``PYTHONPATH=<checkout>/src``, the same interpreter), the 
 turn for several rounds (the machine is shared: the ratios of figures taken side by side are what
 counts). Per checkout it prints the best and the median over the rounds, and the ratio new/base:
 
-- ``simulate()`` of the paper run (`paper_simulation("I")`, 50 s, 5001 samples), ms, best of 5 per child;
+- ``simulate()`` of the paper run (`paper_simulation("I")`, 50 s, 5001 samples), ms, best of 5 per child
+  (``--repeats``);
 - the plant alone: `plant_step_rk4` over the 5000 control periods with the run's logged τ, µs per RK4
   substep (5 per period), best of 5;
 - the controller alone: `cascade_step` on the run's logged measurements, µs per control sample;
@@ -18,7 +20,9 @@ counts). Per checkout it prints the best and the median over the rounds, and the
 - the cold JIT: ``velscale table1`` as a process with an empty ``NUMBA_CACHE_DIR`` (compiles every
   kernel it uses), minus the same command with the cache filled, s (one per round).
 
-Target (issue 10): one 50-s paper run ≤ 15 ms. ``--quick`` without ``--base`` (the CI smoke, a few
+On a loaded machine ``--cpu`` times with the process's CPU clock (`time.process_time`; the loops
+run on the calling thread), which leaves out the time a child waits for a core: its best-of figures
+are stable where the wall clock's are not. Target (issue 10): one 50-s paper run ≤ 15 ms. ``--quick`` without ``--base`` (the CI smoke, a few
 seconds) times this checkout alone (the run and the controller sample). Timings only; nothing here
 gates CI.
 """
@@ -42,12 +46,15 @@ CHILD = r"""
 import sys, time
 import numba, numpy as np
 what = sys.argv[1]
+clock = time.process_time if sys.argv[2] == "cpu" else time.perf_counter
+REPEATS = int(sys.argv[3])
 from velscale.sim import paper_simulation, simulate
 
-def best(fn, n=5):
+def best(fn, n=None):
+    n = REPEATS if n is None else n
     b = 1e9
     for _ in range(n):
-        t0 = time.perf_counter(); fn(); b = min(b, time.perf_counter() - t0)
+        t0 = clock(); fn(); b = min(b, clock() - t0)
     return b
 
 sc = paper_simulation("I")
@@ -64,7 +71,7 @@ elif what == "task":
     w = ((5.0, 50.0), (25.0, 50.0))
     scs = [paper_simulation(m) for m in ("I", "II", "saturation") for _ in range(7)]
     run_batch(scs[:3], windows=w)
-    print(best(lambda: run_batch(scs, windows=w), 3) * 1e3 / len(scs))
+    print(best(lambda: run_batch(scs, windows=w), max(3, REPEATS // 5)) * 1e3 / len(scs))
 elif what in ("plant", "controller"):
     from velscale.control._kernels import cascade_step
     from velscale.control._records import Reference
@@ -103,6 +110,10 @@ elif what in ("plant", "controller"):
 """
 
 
+CLOCK = "wall"  #: the child's clock: "wall" (perf_counter) or "cpu" (process_time, `--cpu`)
+REPEATS = 5  #: timed calls per child, the best is kept (`--repeats`)
+
+
 def _child(tree: Path, what: str, cache_dir: str | None = None) -> float:
     env = dict(os.environ, PYTHONPATH=str(tree / "src"))
     if cache_dir is not None:
@@ -112,7 +123,7 @@ def _child(tree: Path, what: str, cache_dir: str | None = None) -> float:
         subprocess.run([sys.executable, "-m", "velscale", "table1"], env=env, check=True,
                        capture_output=True, cwd=tree)  # fmt: skip
         return time.perf_counter() - t0
-    out = subprocess.run([sys.executable, "-c", CHILD, what], env=env, check=True,
+    out = subprocess.run([sys.executable, "-c", CHILD, what, CLOCK, str(REPEATS)], env=env, check=True,
                          capture_output=True, text=True, cwd=tree)  # fmt: skip
     return float(out.stdout.split()[-1])
 
@@ -132,7 +143,14 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="one round, no cold JIT (CI smoke)")
     ap.add_argument("--rounds", type=int, default=None)
     ap.add_argument("--no-cold", action="store_true", help="skip the cold-JIT figure")
+    ap.add_argument("--cpu", action="store_true",
+                    help="time with the process's CPU clock (process_time), not the wall clock: on "
+                         "a shared machine the time the process waits for a core is left out")  # fmt: skip
+    ap.add_argument("--repeats", type=int, default=5, help="timed calls per child (best kept)")
+    ap.add_argument("--only", default="", help="comma-separated figures (simulate,plant,...)")
     args = ap.parse_args()
+    global CLOCK, REPEATS
+    CLOCK, REPEATS = ("cpu" if args.cpu else "wall"), max(1, args.repeats)
     if args.base is None:
         if not args.quick:
             ap.error("--base is required (a checkout of the base commit)")
@@ -144,12 +162,15 @@ def main() -> int:
         whats = ["simulate", "controller"]
     if not (args.quick or args.no_cold):
         whats.append("cold")
+    if args.only:
+        whats = [w for w in whats if w in args.only.split(",")]
     units = {"simulate": "ms per 50-s run", "plant": "µs per RK4 substep",
              "controller": "µs per control sample", "row": "ms per sweep row (run + metrics)",
              "task": "ms per run in a task of 21 rows",
              "cold": "s of JIT compile in `velscale table1`"}  # fmt: skip
     print(f"# fast runs side by side — {platform.machine()}, Python {platform.python_version()}, "
-          f"numpy {np.__version__}; base = {trees['base']}, {rounds} rounds; load average "
+          f"numpy {np.__version__}; base = {trees['base']}, {rounds} rounds, {CLOCK} clock, best of "
+          f"{REPEATS} per child; load average "
           f"{', '.join(f'{x:.2f}' for x in os.getloadavg())}")  # fmt: skip
     if trees["base"] == HERE:
         del trees["base"]

@@ -80,7 +80,7 @@ def test_kernel_record_layout_and_live_outputs() -> None:
         assert a.flags.c_contiguous
         assert a.flags.writeable
     assert rec.observer.z.shape == (3, 6)
-    assert rec.work.shape == (6, 6)
+    assert rec.work.shape == (8, 6)  # rows 6-7: the attitude kept for the next sample
 
 
 def test_step_equals_the_compiled_kernel() -> None:

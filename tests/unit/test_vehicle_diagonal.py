@@ -100,3 +100,28 @@ def test_the_controllers_diagonal_product_equals_the_full_sum_bit_for_bit() -> N
             matrix_product(False, A, x, full)
             matrix_product(True, A, x, fast)
             assert _bits(fast) == _bits(full), (A, x)
+
+
+def test_the_kept_attitude_is_used_only_for_the_same_nonzero_angles() -> None:
+    # the observer's J(η_k) reads the attitude kept at the previous sample (work rows 6-7)
+    from velscale.control._kernels import attitude_of_previous, keep_attitude
+
+    work = np.zeros((8, 6))
+    eta = np.array([1.0, 2.0, 3.0, 0.3, -0.2, 2.9])
+    assert attitude_of_previous(eta, work) == VK.attitude(eta)  # zeros kept: computed
+    keep_attitude(eta, VK.attitude(eta), work)
+    work[7] += 1.0  # mark the kept values: a hit returns them
+    assert attitude_of_previous(eta, work) == tuple(VK.attitude(eta)[i] + 1.0 for i in range(6))
+    for i, v in ((3, 0.30000000000000004), (4, 0.0), (5, np.nan)):
+        other = eta.copy()
+        other[i] = v
+        keep_attitude(other, VK.attitude(other), work)
+        work[7] += 1.0
+        hit = v == v and v != 0.0
+        got = attitude_of_previous(other, work)
+        assert (got != VK.attitude(other)) == hit or v != v
+    signed = np.array([0.0, 0.0, 0.0, -0.0, 0.1, 0.2])
+    keep_attitude(np.array([0, 0, 0, 0.0, 0.1, 0.2]), VK.attitude(np.zeros(6)), work)
+    assert _bits(np.array(attitude_of_previous(signed, work))) == _bits(
+        np.array(VK.attitude(signed))
+    )  # −0.0 == 0.0, but sin(−0.0) = −0.0: not taken from the kept rows

@@ -146,7 +146,7 @@ class CascadeState(NamedTuple):
     scaler: ScalerState
     adr: ADRLaw
     out: CascadeBuffers
-    work: FloatArray  #: (6, 6) scratch rows of the kernels
+    work: FloatArray  #: (8, 6) scratch rows of the kernels (6-7: `_kernels.keep_attitude`)
 
 
 class CascadeSample(NamedTuple):

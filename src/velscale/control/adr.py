@@ -198,7 +198,7 @@ class ADRController:
             is_diagonal(self.B_hat),
         )
         self._law = ADRLaw(float(gains.omega_c), self.B_pinv, is_diagonal(self.B_pinv))
-        self._work = np.zeros((6, 6))
+        self._work = np.zeros((8, 6))  # scratch rows of the kernels; 6-7: the kept attitude
         self._nu_s = np.zeros(6)
         self._tau = np.zeros(6)
         self._nu_hat = np.zeros(6)
