@@ -116,3 +116,16 @@ def test_from_dict_round_trip_and_errors():
         trajectory_from_dict({"kind": "eq24", "ax": 1.0})
     with pytest.raises(ConfigError, match=r"trajectory\.w"):
         trajectory_from_dict({"kind": "eq24", "w": 0.0})
+
+
+def test_desired_attitude_is_desired_angles_without_the_rates() -> None:
+    # what the simulator logs as η_d's angles: the same bits as desired_angles' first output
+    from velscale.sim.trajectories import desired_attitude
+
+    t = np.linspace(0.0, 50.0, 501)
+    ref = SimulationTrajectory()(t)
+    for sigma, psi0 in ((1, None), (-1, 7.0)):
+        full, _ = desired_angles(ref.dp, ref.ddp, sigma=sigma, psi0=psi0)
+        np.testing.assert_array_equal(desired_attitude(ref.dp, sigma=sigma, psi0=psi0), full)
+    dp = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [-1.0, -1.0, 0.0]])  # a vertical sample
+    np.testing.assert_array_equal(desired_attitude(dp), desired_angles(dp, np.zeros((3, 3)))[0])

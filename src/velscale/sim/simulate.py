@@ -27,7 +27,7 @@ from velscale.scaling import ScalingLimits
 from velscale.sim import _loop
 from velscale.sim.results import SimResult
 from velscale.sim.scenario import BYTES_PER_SAMPLE, Scenario
-from velscale.sim.trajectories import desired_angles
+from velscale.sim.trajectories import desired_attitude
 from velscale.vehicle import THETA_GUARD
 
 FloatArray = NDArray[np.float64]
@@ -203,8 +203,9 @@ def loop_inputs(sc: Scenario) -> tuple[_loop.LoopInputs, FloatArray, FloatArray]
         noise[:, :3] = sc.noise.position_std * rng.standard_normal((n, 3))
         noise[:, 3:] = sc.noise.angle_std * rng.standard_normal((n, 3))
     tau_dist = disturbance_at(sc, t)
-    eta_od, _ = desired_angles(dp_d, ddp_d, sigma=sc.sigma, psi0=float(sc.eta0[5]))
-    eta_d = np.concatenate([p_d, eta_od], axis=1)
+    eta_d = np.empty((n, 6))
+    eta_d[:, :3] = p_d
+    eta_d[:, 3:] = desired_attitude(dp_d, sigma=sc.sigma, psi0=float(sc.eta0[5]))
     dt_log = np.empty(n)
     dt_log[0] = sc.dt
     dt_log[1:] = np.diff(t)

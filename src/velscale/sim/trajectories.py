@@ -376,6 +376,35 @@ def desired_angles(
     if v.shape != a.shape:
         raise ValidationError(f"dp and ddp must have the same shape, got {v.shape} and {a.shape}")
     s = float(sigma)
+    rho2, rho, flat, theta, psi = _angles(v, s, psi0)
+    safe = np.where(flat, 1.0, rho2)
+    dpsi = np.where(flat, 0.0, (a[:, 1] * v[:, 0] - v[:, 1] * a[:, 0]) / safe)
+    drho = np.where(flat, 0.0, (v[:, 0] * a[:, 0] + v[:, 1] * a[:, 1]) / np.sqrt(safe))
+    den = rho2 + v[:, 2] ** 2
+    dtheta = np.where(
+        den > 0.0, -s * (a[:, 2] * rho - v[:, 2] * drho) / np.where(den > 0, den, 1.0), 0.0
+    )
+    zeros = np.zeros_like(psi)
+    return np.stack([zeros, theta, psi], axis=1), np.stack([zeros, dtheta, dpsi], axis=1)
+
+
+def desired_attitude(dp: ArrayLike, *, sigma: int = 1, psi0: float | None = None) -> FloatArray:
+    """[φ_d, θ_d, ψ_d] of `desired_angles` without the rates (rad, shape (N, 3)): what the
+    simulator logs as η_d's angles, the same values (one implementation, `_angles`)."""
+    if sigma not in (1, -1):
+        raise ValidationError(f"sigma = {sigma!r} must be +1 or -1")
+    v = np.atleast_2d(finite_array("dp", dp, shape=(3,), unit="m/s"))
+    _, _, _, theta, psi = _angles(v, float(sigma), psi0)
+    out = np.zeros((psi.size, 3))
+    out[:, 1] = theta
+    out[:, 2] = psi
+    return out
+
+
+def _angles(
+    v: FloatArray, s: float, psi0: float | None
+) -> tuple[FloatArray, FloatArray, NDArray[np.bool_], FloatArray, FloatArray]:
+    """ρ², ρ, the samples with ρ = 0, θ_d and the continuous ψ_d of `desired_angles` (eq. 25-27)."""
     rho2 = v[:, 0] ** 2 + v[:, 1] ** 2
     rho = np.sqrt(rho2)
     flat = rho <= 1e-12
@@ -388,12 +417,4 @@ def desired_angles(
     if psi0 is not None:
         psi = psi + 2.0 * np.pi * np.round((float(psi0) - psi[0]) / (2.0 * np.pi))
     theta = np.arctan2(-s * v[:, 2], rho)
-    safe = np.where(flat, 1.0, rho2)
-    dpsi = np.where(flat, 0.0, (a[:, 1] * v[:, 0] - v[:, 1] * a[:, 0]) / safe)
-    drho = np.where(flat, 0.0, (v[:, 0] * a[:, 0] + v[:, 1] * a[:, 1]) / np.sqrt(safe))
-    den = rho2 + v[:, 2] ** 2
-    dtheta = np.where(
-        den > 0.0, -s * (a[:, 2] * rho - v[:, 2] * drho) / np.where(den > 0, den, 1.0), 0.0
-    )
-    zeros = np.zeros_like(psi)
-    return np.stack([zeros, theta, psi], axis=1), np.stack([zeros, dtheta, dpsi], axis=1)
+    return rho2, rho, flat, theta, psi
