@@ -13,7 +13,8 @@ counts). Per checkout it prints the best and the median over the rounds, and the
   (``--repeats``);
 - the plant alone: `plant_step_rk4` over the 5000 control periods with the run's logged τ, µs per RK4
   substep (5 per period), best of 5;
-- the controller alone: `cascade_step` on the run's logged measurements, µs per control sample;
+- the controller alone: the cascade sample on the run's logged measurements as the loops call it
+  (``cascade_step_inline``, inlined; `cascade_step` before it existed), µs per control sample;
 - one sweep row: ``run_batch([scenario], windows=((5, 50), (25, 50)))`` (simulation and metrics), ms;
 - a task: ``run_batch`` of 21 paper runs (7 each of I, II, saturation), ms per run (best of 3; from
   the sweep2 branch on one compiled call for them all, the metrics in the loop);
@@ -73,8 +74,9 @@ elif what == "task":
     run_batch(scs[:3], windows=w)
     print(best(lambda: run_batch(scs, windows=w), max(3, REPEATS // 5)) * 1e3 / len(scs))
 elif what in ("plant", "controller"):
-    from velscale.control._kernels import cascade_step
+    from velscale.control import _kernels as CK
     from velscale.control._records import Reference
+    cascade_step = getattr(CK, "cascade_step_inline", CK.cascade_step)  # as the loops call it
     from velscale.sim import controller_for
     from velscale.sim.simulate import loop_inputs
     from velscale.vehicle._kernels import plant_step_rk4
@@ -103,7 +105,7 @@ elif what in ("plant", "controller"):
         recs = []
         def one():
             loop(inp, recs.pop(), res.eta_meas)
-        for _ in range(6):
+        for _ in range(REPEATS + 1):  # a fresh controller per timed call
             recs.append(controller_for(sc).kernel_record())
         one()
         print(best(one) * 1e6 / inp.t.size)
