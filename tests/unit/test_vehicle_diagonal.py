@@ -81,7 +81,7 @@ def test_a_paper_run_is_the_same_with_and_without_the_diagonal_path(
 def test_the_controllers_diagonal_product_equals_the_full_sum_bit_for_bit() -> None:
     # B̂τ and B̂⁺J⁻¹v of the ADR (spec §6) take `matrix_product`'s diagonal branch for every preset
     from velscale.control import ADRController
-    from velscale.control._kernels import matrix_product
+    from velscale.vehicle._kernels import matrix_product
 
     adr = ADRController(SIM)
     assert adr._obs.diagonal
@@ -104,7 +104,7 @@ def test_the_controllers_diagonal_product_equals_the_full_sum_bit_for_bit() -> N
 
 def test_the_kept_attitude_is_used_only_for_the_same_nonzero_angles() -> None:
     # the observer's J(η_k) reads the attitude kept at the previous sample (work rows 6-7)
-    from velscale.control._kernels import attitude_of_previous, keep_attitude
+    from velscale.vehicle._kernels import attitude_of_previous, keep_attitude
 
     work = np.zeros((8, 6))
     eta = np.array([1.0, 2.0, 3.0, 0.3, -0.2, 2.9])

@@ -34,11 +34,13 @@ from velscale.scaling._jerk import CASCADE_CODE as JERK_CODE
 from velscale.scaling._jerk import cascade_scale
 from velscale.scaling._kernels import apply_law, registers_packed, unpack_limits
 from velscale.vehicle._kernels import (
-    Attitude,
     attitude,
+    attitude_of_previous,
     body_to_global_at,
     euler_rates_to_body,
     global_to_body_at,
+    keep_attitude,
+    matrix_product,
     rotate_body_to_global3,
 )
 
@@ -193,60 +195,6 @@ def eso2_update(y, b, omega_o, dt, z):
 
 
 @njit(inline="always")
-def matrix_product(diagonal, A, x, out):
-    """out = A x for a (6, 6) `A` and a (6,) `x`: out_i = 0.0 + A_i0 x_0 + … + A_i5 x_5, in order.
-
-    With ``diagonal`` (A has only zeros off its diagonal) and a finite `x`, out_i = 0.0 + A_ii x_i:
-    the skipped terms are ±0, and a sum started at 0.0 never changes when ±0 is added (it is never
-    −0), so the bits are those of the full sum. A non-finite `x` takes the full sum (0·∞ = NaN).
-    `out` must not alias `x`.
-    """
-    if diagonal:
-        finite = True
-        for j in range(6):
-            finite &= math.isfinite(x[j])
-        if finite:
-            for i in range(6):
-                out[i] = 0.0 + A[i, i] * x[i]
-            return
-    for i in range(6):
-        acc = 0.0
-        for j in range(6):
-            acc += A[i, j] * x[j]
-        out[i] = acc
-
-
-@njit(inline="always")
-def keep_attitude(eta, a, work):
-    """Keep the `Attitude` `a` of `eta` in work rows 6-7 (row 6: φ, θ, ψ; row 7: the sines and
-    cosines) for `attitude_of_previous` at the next sample."""
-    for i in range(3):
-        work[6, i] = eta[3 + i]
-    work[7, 0], work[7, 1], work[7, 2] = a.sf, a.cf, a.st
-    work[7, 3], work[7, 4], work[7, 5] = a.ct, a.sp, a.cp
-
-
-@njit(inline="always")
-def attitude_of_previous(eta, work):
-    """`attitude(eta)`, read from work rows 6-7 when `keep_attitude` kept it for the same angles.
-
-    The kept values are used only when each of φ, θ, ψ equals the kept angle and is not zero: equal
-    non-zero floats have the same bits, so the sines and cosines are those `attitude` computes (a
-    zero is left out because −0.0 == 0.0 while sin(−0.0) = −0.0; a NaN never equals). Otherwise, as
-    after a `reset` (the rows are zeros), they are computed again. Saves the three sin/cos of η_k
-    in the observer update of every sample (η_k was the previous sample's η_m).
-    """
-    kept = True
-    for i in range(3):
-        v = eta[3 + i]
-        kept &= (v == work[6, i]) & (v != 0.0)
-    if kept:
-        w = work[7]
-        return Attitude(w[0], w[1], w[2], w[3], w[4], w[5])
-    return attitude(eta)
-
-
-@njit(inline="always")
 def adr_observe(t, eta_m, obs, nu_s, tau, nu_hat, work):
     """`adr_observe_at` at the attitude of `eta_m`; returns dt."""
     return adr_observe_at(t, eta_m, attitude(eta_m), obs, nu_s, tau, nu_hat, work)
@@ -261,7 +209,7 @@ def adr_observe_at(t, eta_m, a_m, obs, nu_s, tau, nu_hat, work):
     Then η_prev ← η_m, t_prev ← t and ν̂ = ν_s,k − J⁻¹(η_m) ẑ₂ (`a_m`: the `Attitude` of η_m).
     `obs` is an `ObserverState`.
     Returns dt. Uses work rows 0-2, and rows 6-7 keep the `Attitude` of η_m for the next sample
-    (`keep_attitude`).
+    (`velscale.vehicle._kernels.keep_attitude`).
     """
     z, eta_v, eta_prev, B_hat = obs.z, obs.eta_v, obs.eta_prev, obs.B_hat
     dt = t - obs.t_prev[0]

@@ -70,7 +70,7 @@ class ObserverState(NamedTuple):
     t_prev: FloatArray  #: (1,) time of the previous sample, s
     dt_last: FloatArray  #: (1,) interval of the last observer update, s
     #: B̂ has only zeros off the diagonal (every preset): B̂τ skips the products with them
-    #: (`velscale.control._kernels.matrix_product`, bit for bit the full product)
+    #: (`velscale.vehicle._kernels.matrix_product`, bit for bit the full product)
     diagonal: bool = False
 
 
@@ -146,7 +146,7 @@ class CascadeState(NamedTuple):
     scaler: ScalerState
     adr: ADRLaw
     out: CascadeBuffers
-    work: FloatArray  #: (8, 6) scratch rows of the kernels (6-7: `_kernels.keep_attitude`)
+    work: FloatArray  #: (8, 6) scratch rows of the kernels (6-7: `vehicle._kernels.keep_attitude`)
 
 
 class CascadeSample(NamedTuple):

@@ -185,6 +185,60 @@ def global_to_body_at(a, v, out):
 
 
 @njit(inline="always")
+def matrix_product(diagonal, A, x, out):
+    """out = A x for a (6, 6) `A` and a (6,) `x`: out_i = 0.0 + A_i0 x_0 + … + A_i5 x_5, in order.
+
+    With ``diagonal`` (A has only zeros off its diagonal) and a finite `x`, out_i = 0.0 + A_ii x_i:
+    the skipped terms are ±0, and a sum started at 0.0 never changes when ±0 is added (it is never
+    −0), so the bits are those of the full sum. A non-finite `x` takes the full sum (0·∞ = NaN).
+    `out` must not alias `x`.
+    """
+    if diagonal:
+        finite = True
+        for j in range(6):
+            finite &= math.isfinite(x[j])
+        if finite:
+            for i in range(6):
+                out[i] = 0.0 + A[i, i] * x[i]
+            return
+    for i in range(6):
+        acc = 0.0
+        for j in range(6):
+            acc += A[i, j] * x[j]
+        out[i] = acc
+
+
+@njit(inline="always")
+def keep_attitude(eta, a, work):
+    """Keep the `Attitude` `a` of `eta` in work rows 6-7 (row 6: φ, θ, ψ; row 7: the sines and
+    cosines) for `attitude_of_previous` at the next sample."""
+    for i in range(3):
+        work[6, i] = eta[3 + i]
+    work[7, 0], work[7, 1], work[7, 2] = a.sf, a.cf, a.st
+    work[7, 3], work[7, 4], work[7, 5] = a.ct, a.sp, a.cp
+
+
+@njit(inline="always")
+def attitude_of_previous(eta, work):
+    """`attitude(eta)`, read from work rows 6-7 when `keep_attitude` kept it for the same angles.
+
+    The kept values are used only when each of φ, θ, ψ equals the kept angle and is not zero: equal
+    non-zero floats have the same bits, so the sines and cosines are those `attitude` computes (a
+    zero is left out because −0.0 == 0.0 while sin(−0.0) = −0.0; a NaN never equals). Otherwise, as
+    after a `reset` (the rows are zeros), they are computed again. Saves the three sin/cos of η_k
+    in the observer update of every sample (η_k was the previous sample's η_m).
+    """
+    kept = True
+    for i in range(3):
+        v = eta[3 + i]
+        kept &= (v == work[6, i]) & (v != 0.0)
+    if kept:
+        w = work[7]
+        return Attitude(w[0], w[1], w[2], w[3], w[4], w[5])
+    return attitude(eta)
+
+
+@njit(inline="always")
 def plant_rhs(eta, nu, tau, tau_dist, deta, dnu, plant):
     """deta = J(η)ν (eq. 2), dnu = M⁻¹(S_act τ + τ_dist − C(ν)ν − D(ν)ν − g(η)) (spec §2, eq. 5).
 
