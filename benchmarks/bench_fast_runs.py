@@ -194,11 +194,12 @@ def main() -> int:
         b = np.array(res.get((what, "base"), n))
         print(f"| {what} ({units[what]}) | {b.min():.3f} | {np.median(b):.3f} | {n.min():.3f} | "
               f"{np.median(n):.3f} | {np.median(n) / np.median(b):.3f} | {n.min() / b.min():.3f} |")  # fmt: skip
-    sim = float(np.median(res[("simulate", "new")]))
-    best = float(np.min(res[("simulate", "new")]))
-    print(f"\n- one 50-s paper run: {sim:.2f} ms median, {best:.2f} ms best (target ≤ 15 ms: "
-          f"{'met' if sim <= 15.0 else 'not met'} on the median; on a loaded machine compare the "
-          "ratios)")  # fmt: skip
+    if ("simulate", "new") in res:
+        sim = float(np.median(res[("simulate", "new")]))
+        best = float(np.min(res[("simulate", "new")]))
+        print(f"\n- one 50-s paper run: {sim:.2f} ms median, {best:.2f} ms best (target ≤ 15 ms: "
+              f"{'met' if sim <= 15.0 else 'not met'} on the median; on a loaded machine compare the "
+              "ratios)")  # fmt: skip
     return 0
 
 
