@@ -35,9 +35,12 @@ from velscale.scaling._jerk import cascade_scale
 from velscale.scaling._kernels import apply_law, registers_packed, unpack_limits
 from velscale.vehicle._kernels import (
     attitude,
+    attitude_of_previous,
     body_to_global_at,
     euler_rates_to_body,
     global_to_body_at,
+    keep_attitude,
+    matrix_product,
     rotate_body_to_global3,
 )
 
@@ -205,7 +208,8 @@ def adr_observe_at(t, eta_m, a_m, obs, nu_s, tau, nu_hat, work):
     ξ_k = η_ν,k − η_k; b_k = J(η_k)B̂τ_k; ESO update (`eso_update`); η_ν += dt J(η_k)ν_s,k.
     Then η_prev ← η_m, t_prev ← t and ν̂ = ν_s,k − J⁻¹(η_m) ẑ₂ (`a_m`: the `Attitude` of η_m).
     `obs` is an `ObserverState`.
-    Returns dt. Uses work rows 0-2.
+    Returns dt. Uses work rows 0-2, and rows 6-7 keep the `Attitude` of η_m for the next sample
+    (`velscale.vehicle._kernels.keep_attitude`).
     """
     z, eta_v, eta_prev, B_hat = obs.z, obs.eta_v, obs.eta_prev, obs.B_hat
     dt = t - obs.t_prev[0]
@@ -215,11 +219,8 @@ def adr_observe_at(t, eta_m, a_m, obs, nu_s, tau, nu_hat, work):
         tmp = work[2]
         for i in range(6):
             xi[i] = eta_v[i] - eta_prev[i]
-            acc = 0.0
-            for j in range(6):
-                acc += B_hat[i, j] * tau[j]
-            tmp[i] = acc
-        a_k = attitude(eta_prev)  # J(η_k) of both products
+        matrix_product(obs.diagonal, B_hat, tau, tmp)  # B̂τ_k
+        a_k = attitude_of_previous(eta_prev, work)  # J(η_k) of both products
         body_to_global_at(a_k, tmp, b)
         eso_update(xi, b, obs.omega_o, dt, z)
         body_to_global_at(a_k, nu_s, tmp)
@@ -229,6 +230,7 @@ def adr_observe_at(t, eta_m, a_m, obs, nu_s, tau, nu_hat, work):
     obs.t_prev[0] = t
     for i in range(6):
         eta_prev[i] = eta_m[i]
+    keep_attitude(eta_m, a_m, work)
     tmp = work[2]
     global_to_body_at(a_m, z[1], tmp)
     for i in range(6):
@@ -260,12 +262,7 @@ def adr_control_at(active, a_m, nu_cmd, law, z, nu_s, tau, work):
         nu_s[i] = nu_cmd[i]
         v[i] = law.omega_c * z[1, i] + z[2, i]
     global_to_body_at(a_m, v, wb)
-    B_pinv = law.B_pinv
-    for i in range(6):
-        acc = 0.0
-        for j in range(6):
-            acc += B_pinv[i, j] * wb[j]
-        tau[i] = acc
+    matrix_product(law.diagonal, law.B_pinv, wb, tau)  # τ = B̂⁺ J⁻¹(η) v
 
 
 @njit
@@ -431,7 +428,17 @@ def cascade_step(t, eta_m, ref, c):
     and the `CascadeState` `c` (advanced in place; its ``out`` buffers hold the sample's ν̄_c, ν̄_s,
     ν_c, ν_s, τ, ν̂). Dormant for t < T_start (ν_s = 0, τ = 0, observer running); the scaling memory
     is reset at the first active sample (`start_scaler`). Returns a `CascadeSample`.
+
+    The body is `cascade_step_inline`, which the simulator's loops inline instead of calling this.
     """
+    return cascade_step_inline(t, eta_m, ref, c)
+
+
+@njit(inline="always")
+def cascade_step_inline(t, eta_m, ref, c):
+    """`cascade_step`, inlined into its compiled caller (the loops of `velscale.sim._loop` and
+    `velscale.sim._batch`): the same operations, without a call that passes the whole
+    `CascadeState` per sample (≈7 % of the controller's time, `benchmarks/profile_simulation.py`)."""
     o = c.out
     a_m = attitude(eta_m)  # sines and cosines of the measured attitude, for every block
     dt = observe(t, eta_m, a_m, c)
