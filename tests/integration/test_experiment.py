@@ -10,8 +10,9 @@ import pytest
 from velscale import realtime as _realtime
 from velscale.analysis import experiment_summary
 from velscale.cli import main
-from velscale.cli.experiment_cmds import run_loop, start_memory
+from velscale.cli.experiment_cmds import start_memory
 from velscale.sim import paper_experiment, simulate
+from velscale.sim.airship_loop import run_loop
 
 A_MAX = np.array([0.1, 0.4, 0.4, 0.4])
 NU_MAX = np.array([0.25, 0.2, 0.2, 0.2])

@@ -34,12 +34,6 @@ from velscale.cli._args import out_dir
 from velscale.cli._compare import compare_to_method_one, format_comparison, start_memory
 from velscale.cli.simulation_cmds import _run, _write_json
 from velscale.errors import ValidationError
-from velscale.sim.airship_loop import (
-    PAPER_TABLE3,
-    measure_table3,
-    run_loop,
-    table3_json,
-)
 
 EXPERIMENT_METHODS = ("I", "II", "saturation", "I-jerk")
 
@@ -223,6 +217,8 @@ def format_experiment(summary: dict[str, Any]) -> str:
 # ---------------------------------------------------------------------------- table3 and loop
 def format_table3(data: dict[str, Any]) -> str:
     """Markdown: our f and σ beside the paper's Table 3."""
+    from velscale.sim.airship_loop import PAPER_TABLE3
+
     lines = [
         "Table 3 (paper §5): achievable control-loop frequency, velscale vs the paper",
         "| method | f [Hz] | σ [s] | f / f(I) | paper f [Hz] | paper σ [s] |",
@@ -245,6 +241,8 @@ def format_table3(data: dict[str, Any]) -> str:
 
 
 def _cmd_table3(args: argparse.Namespace) -> int:
+    from velscale.sim.airship_loop import measure_table3, table3_json
+
     timings = measure_table3(args.iterations)
     data = table3_json(timings)
     if args.out is not None:
@@ -258,6 +256,8 @@ def _cmd_table3(args: argparse.Namespace) -> int:
 
 def _cmd_loop(args: argparse.Namespace) -> int:
     from dataclasses import asdict
+
+    from velscale.sim.airship_loop import run_loop
 
     def started() -> None:  # one line before the first tick; nothing during the loop (jitter)
         print(
