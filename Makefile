@@ -55,6 +55,9 @@ bench-smoke: $(STAMP)
 	$(PY) benchmarks/bench_architecture.py --quick
 	$(PY) benchmarks/bit_identity.py --quick
 	$(PY) benchmarks/bench_sweep.py --quick
+	$(PY) benchmarks/bench_fast_runs.py --quick
+	$(PY) benchmarks/bench_fast_paths.py --quick
+	$(PY) benchmarks/sizes.py
 
 ## lint: ruff + mypy
 lint: $(STAMP)
