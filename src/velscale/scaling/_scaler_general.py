@@ -57,16 +57,20 @@ class GeneralSteps:
             and nubar_c.shape == (self._n,)
             and nubar_c.dtype is _F64
         ):
-            out = _empty(self._n)
-            st, s_v, s_a, amp, rate, dt = self._step(
-                self._row, self._limit_arg, self._state, nubar_c, t, self._hold, out
-            )
-            if not st:
-                if self._timeout is not None:
-                    self._fresh = (t, nubar_c.copy())
-                return _new(ScalingStep, (out, s_v, s_a, amp, rate, dt, False, self._faults, False))
-            return self._invalid(st, t, nubar_c, out, dt, False)
+            return self._compiled_step(t, nubar_c)
         return self._step_general(t, nubar_c)
+
+    def _compiled_step(self, t: float, nubar_c: Any) -> ScalingStep:
+        """One call of the law's compiled step for a float64 n-vector and a float `t`."""
+        out = _empty(self._n)
+        st, s_v, s_a, amp, rate, dt = self._step(
+            self._row, self._limit_arg, self._state, nubar_c, t, self._hold, out
+        )
+        if not st:
+            if self._timeout is not None:
+                self._fresh = (t, nubar_c.copy())
+            return _new(ScalingStep, (out, s_v, s_a, amp, rate, dt, False, self._faults, False))
+        return self._invalid(st, t, nubar_c, out, dt, False)
 
     def _step_general(self, t: Any, nubar_c: Any) -> ScalingStep:
         lim = self._limits
@@ -77,15 +81,7 @@ class GeneralSteps:
             and nubar_c.shape == (lim.n,)
             and lim.custom
         ):
-            out = _empty(lim.n)
-            st, s_v, s_a, amp, rate, dt = self._step(
-                self._row, self._limit_arg, self._state, nubar_c, t, self._hold, out
-            )
-            if not st:
-                if self._timeout is not None:
-                    self._fresh = (t, nubar_c.copy())
-                return _new(ScalingStep, (out, s_v, s_a, amp, rate, dt, False, self._faults, False))
-            return self._invalid(st, t, nubar_c, out, dt, False)
+            return self._compiled_step(t, nubar_c)
         six = np.shape(nubar_c)[-1:] == (6,) and not lim.custom
         try:
             if isinstance(t, complex | np.complexfloating | bool | np.bool_):
