@@ -302,7 +302,7 @@ def is_diagonal(*matrices: NDArray[np.float64]) -> bool:
 
 @njit(inline="always")
 def rhs_diagonal(e, n, tau, tau_dist, plant):
-    """`plant_rhs` for a `PlantModel` with diagonal M, M⁻¹, S_act: (η̇, ν̇) as two 6-tuples.
+    """`plant_rhs` (eq. 2 and 5, spec §2) for diagonal M, M⁻¹, S_act: (η̇, ν̇) as two 6-tuples.
 
     `e`, `n` are η, ν as 6-tuples. The same operations in the same order as `plant_rhs`, without the
     products with the zero entries: for finite operands those are ±0, and a sum started at 0.0
