@@ -4,6 +4,8 @@ restored)."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -108,6 +110,59 @@ def test_building_the_cli_parser_imports_no_numba_scipy_or_matplotlib() -> None:
         [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, check=True
     )
     assert out.stdout.strip() == "[]"
+
+
+def test_the_scale_command_imports_neither_scipy_nor_cffi_and_they_import_afterwards(
+    tmp_path: Path,
+) -> None:
+    """Numba's code generator imports SciPy (to ask about BLAS) and cffi when it starts; the
+    warm-up of ``velscale scale`` hides both (`_preload.UNUSED_BY_KERNELS`): a fresh process
+    scales a log without loading them, and imports them normally afterwards."""
+    import subprocess
+    import sys
+
+    log = tmp_path / "log.csv"
+    log.write_text("t,u,p,q,r\n0.01,0,0,0,0\n0.02,1,1,1,1\n0.03,2,-2,0,1\n", encoding="utf-8")
+    code = (
+        "import sys; from velscale.cli import main; "
+        f"code = main(['scale', {str(log)!r}, '--nu-max', '1', '--a-max', '2', "
+        f"'-o', {str(tmp_path / 'out.csv')!r}]); "
+        "loaded = sorted({'scipy', 'cffi'} & set(sys.modules)); "
+        "import scipy.linalg, cffi; "
+        "print(code, loaded, 'numba.np.arraymath' in sys.modules)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True
+    )
+    assert out.stdout.strip().splitlines()[-1] == "0 [] True"
+
+
+def test_the_hidden_packages_fail_to_import_only_while_hidden() -> None:
+    import importlib
+    import sys
+
+    finder = _preload._Unused(["velscale_no_such_package_either", "json"])
+    sys.meta_path.insert(0, finder)
+    try:
+        with pytest.raises(ModuleNotFoundError, match="velscale loads its compiled kernels"):
+            importlib.import_module("json.nothing_here")
+        importlib.import_module("csv")  # another name: found as usual
+    finally:
+        _preload._show(finder)
+    assert finder not in sys.meta_path
+    _preload._show(finder)  # removing it twice is a no-op
+    assert importlib.import_module("json.decoder").__name__ == "json.decoder"
+
+
+def test_nothing_is_hidden_once_numba_started_its_code_generator() -> None:
+    import sys
+
+    import numba.np.arraymath  # noqa: F401  (this test process: Numba is up)
+
+    before = list(sys.meta_path)
+    pre = _preload.Preload("I", background=True)
+    pre.join()
+    assert sys.meta_path == before
 
 
 def test_the_slow_zone_help_states_the_resume_bound_it_uses() -> None:

@@ -9,6 +9,17 @@ it runs the block: the two overlap. The warm-up runs the block once on one zero 
 limits (the same compiled entry as the real run: the law is an argument of it) and the report's
 kernels on one row; a failure there is ignored, since the real call reports it with its own message.
 
+Numba's code generator, when it starts (the first cache load), imports two optional packages when
+they are installed: SciPy (``numba.np.arraymath`` only asks whether ``scipy.linalg.cython_blas``
+exists, to let ``np.correlate``/``np.convolve`` call BLAS; importing ``scipy.linalg`` costs ≈ 0.15 s
+of CPU, a third of the warm-up) and cffi (``numba.core.typing.cffi_utils``, to type cffi functions,
+≈ 0.02 s). No kernel of the block or the report calls either. So while the warm-up starts Numba's
+code generator, these two imports fail (`_Unused`, a finder on ``sys.meta_path``, installed and
+removed in the calling thread); Numba then records for this process that np.correlate/np.convolve
+use their loop and cffi functions cannot be typed (only for functions compiled here later on; the
+cached machine code of the block does not change), and SciPy/cffi import normally afterwards. Where
+Numba's code generator already started in this process, nothing is hidden.
+
 `Background` runs a pure computation (the report's compiled kernels release the GIL) in a thread
 while the main thread writes the output, which keeps the writing, its signals and its guards
 (`velscale.io`) in the main thread.
@@ -17,13 +28,55 @@ while the main thread writes the output, which keeps the writing, its signals an
 from __future__ import annotations
 
 import contextlib
+import importlib.abc
 import sys
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 #: The interpreter's switch interval (s) while the warm-up runs in the background (`Preload`).
 SWITCH_INTERVAL = 0.0005
+
+#: Optional packages Numba's code generator imports when it starts, none of which the block's or
+#: the report's kernels use, each with the Numba module that imports it (module docstring).
+UNUSED_BY_KERNELS = {"scipy": "numba.np.arraymath", "cffi": "numba.core.typing.cffi_utils"}
+
+
+class _Unused(importlib.abc.MetaPathFinder):
+    """A finder that makes the import of the top-level packages `names` (and their submodules)
+    fail with ModuleNotFoundError while it is on ``sys.meta_path``."""
+
+    def __init__(self, names: Sequence[str]):
+        self.names = frozenset(names)
+
+    def find_spec(self, fullname: str, path: Any = None, target: Any = None) -> None:
+        if fullname.partition(".")[0] in self.names:
+            raise ModuleNotFoundError(
+                f"{fullname} is not imported while velscale loads its compiled kernels",
+                name=fullname,
+            )
+        return None
+
+
+def _hide_unused() -> _Unused | None:
+    """Install an `_Unused` finder for the packages of `UNUSED_BY_KERNELS` that neither this
+    process nor Numba has imported yet (None when there is none); `_show` removes it."""
+    names = [
+        name
+        for name, user in UNUSED_BY_KERNELS.items()
+        if name not in sys.modules and user not in sys.modules
+    ]
+    if not names:
+        return None
+    finder = _Unused(names)
+    sys.meta_path.insert(0, finder)
+    return finder
+
+
+def _show(finder: _Unused | None) -> None:
+    if finder is not None:
+        with contextlib.suppress(ValueError):
+            sys.meta_path.remove(finder)
 
 
 class Preload:
@@ -34,12 +87,14 @@ class Preload:
         self._method = method or "I"
         self._thread: threading.Thread | None = None
         self._interval: float | None = None
+        self._hidden: _Unused | None = None
         if background:
             # the reader takes the GIL back after each block it parsed; while the warm-up (pure
             # Python imports) holds it, that wait lasts up to the switch interval (5 ms by
             # default, 360 times for 10^6 rows): shorter while both run, restored by `join`
             self._interval = sys.getswitchinterval()
             sys.setswitchinterval(min(self._interval, SWITCH_INTERVAL))
+            self._hidden = _hide_unused()  # here, not in the thread: sys.meta_path is shared
             self._thread = threading.Thread(target=self._run, name="velscale-preload", daemon=True)
             self._thread.start()
 
@@ -59,12 +114,22 @@ class Preload:
 
     def join(self) -> None:
         """Wait for the warm-up to finish (it never raises); run it here if it was not started.
-        The interpreter's switch interval is restored."""
+        The interpreter's switch interval is restored, and the packages hidden during the warm-up
+        (`UNUSED_BY_KERNELS`) import again."""
         if self._thread is None:
             self._thread = threading.current_thread()
-            self._run()
+            self._hidden = _hide_unused()
+            try:
+                self._run()
+            finally:
+                self._release()
         elif self._thread is not threading.current_thread():
             self._thread.join()
+        self._release()
+
+    def _release(self) -> None:
+        _show(self._hidden)
+        self._hidden = None
         if self._interval is not None:
             sys.setswitchinterval(self._interval)
             self._interval = None
