@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import gc
 import importlib
 import os
 import signal
@@ -293,3 +294,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                 detail = f" ({exc})" if str(exc) else ""
                 _say(prefix, f"error: out of memory{detail}")
             return EXIT_RUNTIME
+        finally:
+            if argv is None:  # the console script or ``python -m velscale``: the process ends next
+                _freeze_for_exit()
+
+
+def _freeze_for_exit() -> None:
+    """Move every object into the garbage collector's permanent generation: the interpreter's
+    shutdown then does not traverse them (Numba's registries and the loaded kernels are a large
+    object graph: 0.1-0.3 s of a ``velscale scale``, benchmarks/bench_logs.py). Only for a process
+    that ends after `main` (`main` called without `argv`); atexit handlers still run."""
+    gc.freeze()
