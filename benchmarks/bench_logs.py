@@ -110,7 +110,7 @@ from velscale.cli import main
 if os.environ.get("BENCH_SEQUENTIAL"):  # the variant: the block loads after the read, not during it
     from velscale.logs import _preload
     _preload.start = lambda method, fmt="csv": _preload.Preload(method, background=False)
-code = main(sys.argv[1:])
+code = main()  # as the console script: argv from sys.argv (and the GC frozen for the exit)
 peak = 0.0
 try:  # the high-water mark of this process image (after exec), kB
     for line in open("/proc/self/status"):

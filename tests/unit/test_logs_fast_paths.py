@@ -137,6 +137,29 @@ def test_the_scale_command_imports_neither_scipy_nor_cffi_and_they_import_afterw
     assert out.stdout.strip().splitlines()[-1] == "0 [] True"
 
 
+@pytest.mark.parametrize("entry", [True, False])
+def test_only_a_cli_process_freezes_the_gc_for_its_exit(entry: bool, tmp_path: Path) -> None:
+    """`velscale.cli.main` without argv (the console script, ``python -m velscale``) moves the
+    objects into the GC's permanent generation when it ends (the shutdown then skips Numba's
+    object graph); called with argv (a program, a test) it leaves the GC alone."""
+    import subprocess
+    import sys
+
+    log = tmp_path / "log.csv"
+    log.write_text("t,u,p,q,r\n0.01,0,0,0,0\n0.02,1,1,1,1\n", encoding="utf-8")
+    argv = ["scale", str(log), "--nu-max", "1", "--a-max", "2", "-o", str(tmp_path / "o.csv")]
+    call = "main()" if entry else f"main({argv!r})"
+    code = (
+        f"import gc, sys; sys.argv = ['velscale', *{argv!r}]; from velscale.cli import main; "
+        f"code = {call}; print(code, gc.get_freeze_count() > 0)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True
+    )
+    assert out.stdout.strip().splitlines()[-1] == f"0 {entry}"
+    assert (tmp_path / "o.csv").read_text(encoding="utf-8").startswith("t,u,p,q,r,s_v,")
+
+
 def test_the_hidden_packages_fail_to_import_only_while_hidden() -> None:
     import importlib
     import sys
