@@ -406,19 +406,20 @@ def _cmd_scale(args: argparse.Namespace) -> int:
         columns[name] = w.nu_s[:, i]
     columns.update(s_v=w.s_v, s_a=w.s_a, amp_mask=w.amp_mask, rate_mask=w.rate_mask)
 
-    def reports() -> tuple[list[Any], list[Any]]:
-        return whatif.axis_report(spec, w), whatif.group_report(spec, w)
+    def reports() -> tuple[list[Any], list[Any], dict[str, Any]]:
+        axes_rows, group_rows = whatif.axis_report(spec, w), whatif.group_report(spec, w)
+        summary = scale_summary(
+            stream, args.output, spec, w, axes_rows, group_rows, args.max_gap or None
+        )
+        return axes_rows, group_rows, summary
 
-    report = _preload.Background(reports)  # while the output is written
+    report = _preload.Background(reports)  # the report and its summary, while the output is written
     try:
         write_stream(args.output, columns)
     except BaseException:
         report.wait()  # the write's error is the one to report
         raise
-    report_axes, report_groups = report.result()
-    summary = scale_summary(
-        stream, args.output, spec, w, report_axes, report_groups, args.max_gap or None
-    )
+    report_axes, report_groups, summary = report.result()
     if args.report is not None:
         from velscale.io import atomic_write_text
         from velscale.plots.whatif import save_whatif_figure
