@@ -15,6 +15,9 @@ Measures, on this machine, with seeded, pre-generated inputs:
   sensor_combined at 200 Hz; written with pyulog's writer): pyulog's parse of the topic alone,
   ``velscale scale`` in-process and in a fresh process (and the base's, with ``--base-src``).
 
+Each fresh-process comparison ends with a ``TARGET ...: met / NOT met`` line for this checkout
+(median wall time, peak RSS, and the load average then: the wall time is for an idle machine).
+
 Targets: 10⁶-row CSV end to end ≤ 1.5 s and peak memory ≤ 400 MB (stated for a machine where the
 pyarrow read takes ≈ 0.23 s, i.e. ≤ 6.5× the pyarrow read); the 10-minute ULog ≤ 1 s.
 
@@ -164,6 +167,7 @@ def _fresh_pair(
     rounds: int,
     target_s: float,
     target_mb: float | None,
+    label: str,
     sequential: bool = False,
 ) -> None:
     """``velscale ARGV -o OUT`` in fresh processes, `rounds` times, in turn with the base's (A B A B
@@ -194,6 +198,16 @@ def _fresh_pair(
             f"peak RSS {max(r[1] for r in runs):6.0f} MB"
         )
     print(f"    (medians of {rounds}; target <= {target_s:g} s{mem})")
+    wall = statistics.median(r[0] for r in a_runs)
+    peak = max(r[1] for r in a_runs)
+    verdict = [
+        f"end to end {wall:.3f} s <= {target_s:g} s: {'met' if wall <= target_s else 'NOT met'}"
+    ]
+    if target_mb:
+        verdict.append(
+            f"peak RSS {peak:.0f} MB <= {target_mb:g} MB: {'met' if peak <= target_mb else 'NOT met'}"
+        )
+    print(f"  TARGET {label}: {'; '.join(verdict)} (load {os.getloadavg()[0]:.2f})")
     if base_src:
         ratio = [
             statistics.median(r[i] for r in b_runs) / statistics.median(r[i] for r in a_runs)
@@ -246,6 +260,7 @@ def main(argv: list[str] | None = None) -> int:
                 args.rounds,
                 1.5,
                 400.0,
+                f"{n}-row CSV",
                 sequential=True,
             )
             if args.base_src:
@@ -277,7 +292,16 @@ def main(argv: list[str] | None = None) -> int:
         if not args.quick:
             uargv = ["scale", str(ulog), "--nu-max", "3,3,2,1", "--a-max", "2,2,1,2"]
             b_out = d / "base.parquet"
-            _fresh_pair(uargv, u_out, b_out, args.base_src, args.rounds, 1.0, None)
+            _fresh_pair(
+                uargv,
+                u_out,
+                b_out,
+                args.base_src,
+                args.rounds,
+                1.0,
+                None,
+                f"{minutes:g}-minute ULog",
+            )
             if args.base_src:
                 import pyarrow.parquet as pq
 
