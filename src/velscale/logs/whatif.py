@@ -46,8 +46,10 @@ __all__ = [
     "warm_report",
 ]
 
-#: Rows per compiled call (between two progress updates).
-CHUNK = 1 << 17
+#: Rows per compiled call (between two progress updates). Each call's results (≈ 60 bytes a row)
+#: are copied into the output: 2^15 rows keep them in the cache (2^17: ≈ 10 % slower in a fresh
+#: process, benchmarks/bench_logs.py).
+CHUNK = 1 << 15
 
 
 @dataclass(frozen=True, slots=True, kw_only=True, eq=False)
