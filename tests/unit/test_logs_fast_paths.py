@@ -160,6 +160,23 @@ def test_only_a_cli_process_freezes_the_gc_for_its_exit(entry: bool, tmp_path: P
     assert (tmp_path / "o.csv").read_text(encoding="utf-8").startswith("t,u,p,q,r,s_v,")
 
 
+def test_the_warm_up_at_join_hides_them_too_and_restores_sys_meta_path() -> None:
+    """The ULog and MAVLink readers' warm-up runs at `Preload.join`, in the caller's thread."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; before = list(sys.meta_path); from velscale.logs import _preload; "
+        "_preload.start('II', 'ulog').join(); "
+        "print(sorted({'scipy', 'cffi'} & set(sys.modules)), sys.meta_path == before, "
+        "'velscale.scaling' in sys.modules)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True
+    )
+    assert out.stdout.strip().splitlines()[-1] == "[] True True"
+
+
 def test_the_hidden_packages_fail_to_import_only_while_hidden() -> None:
     import importlib
     import sys
