@@ -194,6 +194,29 @@ def test_the_hidden_packages_fail_to_import_only_while_hidden() -> None:
     assert importlib.import_module("json.decoder").__name__ == "json.decoder"
 
 
+def test_an_interrupted_join_still_shows_the_hidden_packages_and_restores_the_interval(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import sys
+
+    def hide() -> _preload._Unused:
+        finder = _preload._Unused(["velscale_no_such_package"])
+        sys.meta_path.insert(0, finder)
+        return finder
+
+    def interrupted(self: _preload.Preload) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(_preload, "_hide_unused", hide)
+    monkeypatch.setattr(_preload.Preload, "_run", interrupted)
+    before = sys.getswitchinterval()
+    pre = _preload.Preload("I", background=False)
+    with pytest.raises(KeyboardInterrupt):
+        pre.join()
+    assert not any(isinstance(f, _preload._Unused) for f in sys.meta_path)
+    assert sys.getswitchinterval() == before
+
+
 def test_nothing_is_hidden_once_numba_started_its_code_generator() -> None:
     import sys
 

@@ -116,16 +116,15 @@ class Preload:
         """Wait for the warm-up to finish (it never raises); run it here if it was not started.
         The interpreter's switch interval is restored, and the packages hidden during the warm-up
         (`UNUSED_BY_KERNELS`) import again."""
-        if self._thread is None:
-            self._thread = threading.current_thread()
-            self._hidden = _hide_unused()
-            try:
+        try:
+            if self._thread is None:
+                self._thread = threading.current_thread()
+                self._hidden = _hide_unused()
                 self._run()
-            finally:
-                self._release()
-        elif self._thread is not threading.current_thread():
-            self._thread.join()
-        self._release()
+            elif self._thread is not threading.current_thread():
+                self._thread.join()
+        finally:  # also when interrupted (SIGINT, SIGTERM) while waiting
+            self._release()
 
     def _release(self) -> None:
         _show(self._hidden)
