@@ -60,28 +60,40 @@ _DOUBLE = 200
 
 
 @_kernel
-def _inner_mu1(c, p, lo, hi, idx, m, mu2, r1sq, x):
-    """μ1*(μ2) = argmax over μ1 ≥ 0 of the dual with μ2 fixed: 0 when ‖x(0, μ2)‖ ≤ R1, else the root
-    of the nonincreasing ‖x(μ1, μ2)‖² − R1² (bracketed by doubling, then bisected)."""
-    s1, _ = _group_eval(c, p, lo, hi, idx, m, 0.0, mu2, x)
-    if s1 <= r1sq:
+def _fits_amplitude(c, p, lo, hi, idx, m, mu1, mu2, r1sq, r2sq, x):
+    """‖x(μ1, μ2)‖ ≤ R1 (μ2 fixed): the inner test of `_project_group`."""
+    s1, _ = _group_eval(c, p, lo, hi, idx, m, mu1, mu2, x)
+    return s1 <= r1sq
+
+
+@_kernel
+def _fits_rate(c, p, lo, hi, idx, m, mu2, _unused, r1sq, r2sq, x):
+    """‖x(μ1*(μ2), μ2) − p‖ ≤ R2 with μ1*(μ2) the inner root: the outer test of `_project_group`."""
+    mu1 = _root(_fits_amplitude, c, p, lo, hi, idx, m, mu2, r1sq, r2sq, x)
+    _, s2 = _group_eval(c, p, lo, hi, idx, m, mu1, mu2, x)
+    return s2 <= r2sq
+
+
+@_kernel
+def _root(fits, c, p, lo, hi, idx, m, fixed, r1sq, r2sq, x):
+    """The smallest multiplier μ ≥ 0 with ``fits(μ, fixed)`` (a monotone test of the dual's
+    derivative): 0 when it fits at 0, else bracketed by doubling and bisected; the feasible side."""
+    if fits(c, p, lo, hi, idx, m, 0.0, fixed, r1sq, r2sq, x):
         return 0.0
     a, b = 0.0, 1.0
     for _k in range(_DOUBLE):
-        s1, _ = _group_eval(c, p, lo, hi, idx, m, b, mu2, x)
-        if s1 <= r1sq:
+        if fits(c, p, lo, hi, idx, m, b, fixed, r1sq, r2sq, x):
             break
         a, b = b, 2.0 * b
     for _k in range(_BISECT):
         mid = 0.5 * (a + b)
         if mid <= a or mid >= b:
             break
-        s1, _ = _group_eval(c, p, lo, hi, idx, m, mid, mu2, x)
-        if s1 <= r1sq:
+        if fits(c, p, lo, hi, idx, m, mid, fixed, r1sq, r2sq, x):
             b = mid
         else:
             a = mid
-    return b  # the feasible side
+    return b
 
 
 @_kernel
@@ -92,29 +104,10 @@ def _project_group(c, p, lo, hi, idx, m, r1, r2, out):
     s1, s2 = _group_eval(c, p, lo, hi, idx, m, 0.0, 0.0, out)  # no ball active: the clip
     if s1 <= r1sq and s2 <= r2sq:
         return
-    # the outer multiplier μ2 of the rate ball: φ'(μ2) = ‖x(μ1*(μ2), μ2) − p‖² − R2², nonincreasing
-    mu1 = _inner_mu1(c, p, lo, hi, idx, m, 0.0, r1sq, out)
-    _, s2 = _group_eval(c, p, lo, hi, idx, m, mu1, 0.0, out)
-    if s2 > r2sq:
-        a, b = 0.0, 1.0
-        for _k in range(_DOUBLE):
-            mu1 = _inner_mu1(c, p, lo, hi, idx, m, b, r1sq, out)
-            _, s2 = _group_eval(c, p, lo, hi, idx, m, mu1, b, out)
-            if s2 <= r2sq:
-                break
-            a, b = b, 2.0 * b
-        for _k in range(_BISECT):
-            mid = 0.5 * (a + b)
-            if mid <= a or mid >= b:
-                break
-            mu1 = _inner_mu1(c, p, lo, hi, idx, m, mid, r1sq, out)
-            _, s2 = _group_eval(c, p, lo, hi, idx, m, mu1, mid, out)
-            if s2 <= r2sq:
-                b = mid
-            else:
-                a = mid
-        mu1 = _inner_mu1(c, p, lo, hi, idx, m, b, r1sq, out)
-        _group_eval(c, p, lo, hi, idx, m, mu1, b, out)
+    # the outer multiplier μ2 of the rate ball, then the inner μ1*(μ2) of the amplitude ball
+    mu2 = _root(_fits_rate, c, p, lo, hi, idx, m, 0.0, r1sq, r2sq, out)
+    mu1 = _root(_fits_amplitude, c, p, lo, hi, idx, m, mu2, r1sq, r2sq, out)
+    _group_eval(c, p, lo, hi, idx, m, mu1, mu2, out)
     # feasibility to round-off: pull toward p (feasible) by the largest θ ∈ [0, 1] that keeps
     # ‖θd‖ ≤ R2 and ‖p + θd‖ ≤ R1, d = x − p (both sets convex and containing p)
     dd, pd, pp = 0.0, 0.0, 0.0
@@ -145,42 +138,34 @@ def _general(code, c, prev, lim, dt, out):
     """Saturation, method I and method II on n axes with nu_min, a_decel, the deadband and norm
     groups (issue 8; not in the paper). n = len(lim.nu_max); `lim.group` names each axis's group.
 
-    Deadband: |ν_ic| ≤ deadband_i → 0, before the limits. Amplitude: the box [nu_min, nu_max] and per
-    group g the ball ‖x_g‖ ≤ ν_g. Saturation clips per axis, then scales each group onto its ball
-    (scaling toward 0 stays in the box, which contains 0). The prescale s_v is the largest factor in
-    (0, 1] that puts s_v ν̄_c in the box and in every ball (eq. 14 with the box asymmetric and the
-    balls: s_v ≤ ν_g/‖ν̄_c,g‖); the direction is kept.
+    Deadband: |ν_ic| ≤ deadband_i → 0 first. Amplitude: the box [nu_min, nu_max] and per group g the
+    ball ‖x_g‖ ≤ ν_g. Saturation clips per axis, then scales each group onto its ball (toward 0,
+    which the box contains). s_v is the largest factor in (0, 1] that puts s_v ν̄_c in the box and in
+    every ball (eq. 14: s_v ≤ ν_g/‖ν̄_c,g‖); the direction is kept.
 
     Method I: one s_a, the largest in (0, 1] with prev + s_a Δ* in every axis's `rate_interval`
-    (eq. 17 with the exact zero-crossing rule) and in every rate ball, s_a ≤ a_g τ/‖Δ*_g‖; the step
-    keeps its direction (eq. 18-19).
+    (eq. 17 with the exact zero crossing) and in every rate ball, s_a ≤ a_g τ/‖Δ*_g‖ (eq. 18-19).
 
-    Method II: the exact Euclidean projection of ν̄*_c = s_v ν̄_c onto the admissible set of the
-    sample: per axis the interval B_i = [nu_min_i, nu_max_i] ∩ `rate_interval` (widened to prev),
-    per group the amplitude ball and the rate ball ‖x_g − p_g‖ ≤ a_g τ. Groups are disjoint and the
-    cost is separable, so the problem splits into one clip per ungrouped axis and one problem per
-    group, min ½‖x − c‖² over B ∩ {‖x‖ ≤ R1} ∩ {‖x − p‖ ≤ R2} (`_project_group`). Its Lagrangian
-    with multipliers μ1, μ2 ≥ 0 of the balls, minimised over the box, is separable again:
-    x(μ) = clip((c + μ2 p)/(1 + μ1 + μ2), B) (the quadratic per axis has its vertex there). The
-    dual g(μ1, μ2) is concave with ∂g/∂μ1 = ½(‖x(μ)‖² − R1²), ∂g/∂μ2 = ½(‖x(μ) − p‖² − R2²).
-    Maximising over μ1 for fixed μ2 keeps concavity in μ2, so both one-dimensional derivatives are
-    monotone: μ1*(μ2) is the root of the first (0 if negative at 0), found by bisection, and μ2 the
-    root of ‖x(μ1*(μ2), μ2) − p‖² − R2² (0 if negative at 0), by an outer bisection. At the dual
-    optimum x(μ) satisfies the KKT conditions and is the unique projection. Degenerate cases: a ball
-    that only touches the rest (e.g. ‖proj_B(0)‖ = R1) has an unbounded multiplier: the bracket
-    stops after `_DOUBLE` doublings; the result is then made feasible to round-off by pulling it
-    toward p, which is feasible (the largest θ with p + θ(x − p) in both balls).
+    Method II: the Euclidean projection of ν̄*_c onto the admissible set: per axis the interval
+    B_i = [nu_min_i, nu_max_i] ∩ `rate_interval` (widened to prev), per group the amplitude ball and
+    the rate ball ‖x_g − p_g‖ ≤ a_g τ. Groups are disjoint and the cost separable: one clip per
+    ungrouped axis, one problem min ½‖x − c‖² over B ∩ {‖x‖ ≤ R1} ∩ {‖x − p‖ ≤ R2} per group
+    (`_project_group`). Its Lagrangian with multipliers μ1, μ2 ≥ 0, minimised over the box, is
+    x(μ) = clip((c + μ2 p)/(1 + μ1 + μ2), B); the dual is concave with ∂g/∂μ1 = ½(‖x(μ)‖² − R1²),
+    ∂g/∂μ2 = ½(‖x(μ) − p‖² − R2²), both monotone after maximising over μ1 for fixed μ2: μ1*(μ2) and
+    μ2 are roots found by nested bisection (`_root`), and x(μ) at the dual optimum is the unique
+    projection (KKT). A ball that only touches the rest has an unbounded multiplier: the bracket
+    stops after `_DOUBLE` doublings and the result is pulled toward p (feasible) to round-off.
 
-    From a previous output outside the box or a ball (limits lowered: set_limits) the box is
-    widened to it, as in `_into_box`, and the ball to its norm, R1 = max(ν_g, ‖p_g‖): the output
-    moves toward the limits at the rate limits and the distance never grows. Exact while the
-    ratios stay inside the float range; beyond, the limits still hold.
+    From a previous output outside the box or a ball (set_limits lowered them) the box is widened to
+    it, as in `_into_box`, and the ball to its norm, R1 = max(ν_g, ‖p_g‖): the output moves toward
+    the limits at the rate limits. Exact while the ratios stay in the float range; beyond, the
+    limits still hold.
     """
     n = len(lim.nu_max)
     x = np.empty(n)
-    w = np.zeros(
-        (8, n)
-    )  # per group id: 0 ‖x_g‖², 1 ν_g, 2 a_g; per axis: 3 lo, 4 hi; 5 prev ‖p_g‖²
+    # per group id: 0 ‖x_g‖², 1 ν_g, 2 a_g, 5 ‖p_g‖², 6 ‖Δ*_g‖²; per axis: 3 lo, 4 hi
+    w = np.zeros((8, n))
     idx = np.empty(n, dtype=np.int64)
     amp = np.int64(0)
     s_v = 1.0

@@ -45,8 +45,8 @@ from velscale.scaling._general import (
     _clip,
     _general,
     _group_eval,
-    _inner_mu1,
     _project_group,
+    _root,
     rate_interval,
 )
 from velscale.scaling._kernel_base import (
@@ -185,12 +185,12 @@ __all__ = [
     "_general",
     "_group_eval",
     "_half_bound",
-    "_inner_mu1",
     "_into_box",
     "_method_one",
     "_method_two",
     "_project_group",
     "_quotient",
+    "_root",
     "_times_quotient",
     "_wide",
     "apply_law",
