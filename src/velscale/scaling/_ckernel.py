@@ -1,12 +1,9 @@
 """The block's lean step as a C callable: `scaler_fast` behind a Numba ``@cfunc`` on raw pointers.
 
-`velscale.scaling._cstep` (a small CPython extension) calls it through its address, so that one
-`VelocityScaler.step` costs one C call instead of a Numba dispatch (issue 8, the step target). The
-body wraps the pointers as arrays and calls the same compiled `velscale.scaling._entries.scaler_fast`
-the Numba path calls: the law's maths stays in one place and the results are the same bits.
-
-Imported only when a block makes its lean call (`velscale.scaling.scaler`); compiled once and cached
-on disk like every kernel (`velscale._jit`).
+`velscale.scaling._cstep` calls it through its address, so that one `VelocityScaler.step` is one C
+call instead of a Numba dispatch. The body wraps the pointers as arrays and calls the compiled
+`velscale.scaling._entries.scaler_fast` the Numba path calls: the same maths, the same bits. Imported
+when a block makes its lean call; cached on disk like every kernel.
 """
 
 from __future__ import annotations

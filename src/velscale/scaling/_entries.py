@@ -1,11 +1,10 @@
 """The compiled entry points of the scaling package for Python: one row, a batch, the stateful block.
 
-Each takes either the code of a built-in law (`velscale.scaling.registry`; compiled once and cached
-on disk) or, in its ``*_with`` twin, the compiled row kernel of a user's law (a kernel passed as an
-argument: Numba compiles that path once per process and cannot cache it). The validation of the
-inputs happens in the same call (`velscale.scaling._kernels.status`); the limits come as
-`ScalingLimits.packed` (one array: the cheapest argument to pass from Python), the block's memory as
-its state vector [t_prev, ν̄_s(t_prev)], and both are turned into named records at once.
+Each takes the code of a built-in law (`velscale.scaling.registry`; cached on disk) or, in its
+``*_with`` twin, a user's compiled row kernel (compiled once per process: a kernel argument cannot
+be cached). Validation happens in the same call (`velscale.scaling._kernels.status`); the limits
+come as `ScalingLimits.packed`, the block's memory as its state vector [t_prev, ν̄_s(t_prev)], both
+turned into named records at once.
 """
 
 from __future__ import annotations
@@ -41,15 +40,10 @@ _kernel = njit(inline="always", error_model="numpy")
 
 
 class ScalerMemory(NamedTuple):
-    """The memory of the stateful block: views of its state vector (`STATE_SIZE` entries)."""
+    """The memory of the stateful block: views of its state vector [t, ν̄_s] (1 + n entries)."""
 
     t: Any  #: (1,) time of the previous sample, s
     nu_s: Any  #: (n,) previous output ν̄_s, m/s and rad/s (n = 4 for the paper's axes)
-
-
-#: Length of the state vector behind `ScalerMemory` for the paper's axes: [t, ν̄_s (4)]; 1 + n for
-#: n axes.
-STATE_SIZE = 5
 
 
 class RowDiagnostics(NamedTuple):
@@ -97,11 +91,8 @@ def _call_row(row, c, prev, lim, dt, out):
 
 
 def _bodies(call: Any) -> tuple[Any, Any, Any, Any]:
-    """The one-row, one-sample, sequence and batch bodies around ``call(law, c, prev, lim, dt, out)``.
-
-    Made twice: with `apply_law` (`law` a built-in code; cached) and with `_call_row` (`law` a user's
-    row kernel; compiled per process). One source, no type dispatch inside compiled code.
-    """
+    """The one-row, one-sample, sequence and batch bodies around ``call(law, c, prev, lim, dt, out)``:
+    made with `apply_law` (`law` a built-in code) and with `_call_row` (a user's row kernel)."""
 
     @_kernel
     def row(law, checks, c, prev, lim, dt, out):
@@ -115,12 +106,12 @@ def _bodies(call: Any) -> tuple[Any, Any, Any, Any]:
 
     @_kernel
     def step(law, lim, mem, c, t, hold, out):
-        """One sample of the stateful block: dt = t − t_prev (eq. 13), the law, the memory advances.
-
-        With invalid input the memory is kept and, when `hold` is true, `out` gets the last valid
-        output (and t_prev advances if t and its interval were valid). Status `BAD_TIME`: t not
-        finite or not later than t_prev; `BAD_DT`: dt breaks `dt_ok`. Returns
+        """One sample of the block: dt = t − t_prev (eq. 13), the law, the memory advances:
         ``(status, s_v, s_a, amp, rate, dt)``.
+
+        Invalid input keeps the memory; with `hold`, `out` gets the last valid output (t_prev
+        advances if t and dt were valid). `BAD_TIME`: t not finite or not after t_prev; `BAD_DT`:
+        dt breaks `dt_ok`.
         """
         dt = t - mem.t[0]
         time_ok = np.isfinite(t) and dt > 0.0
@@ -148,11 +139,8 @@ def _bodies(call: Any) -> tuple[Any, Any, Any, Any]:
 
     @_kernel
     def run(law, lim, mem, c, t, hold, out, diag, st, dt):
-        """`step` over a time-major sequence `c` (n, 4), `t` (n,), filling `diag`, `st` and `dt`.
-
-        Returns -1, or the index of the first invalid sample when `hold` is false (the memory then
-        stays at the last valid sample and later samples are not computed).
-        """
+        """`step` over a time-major sequence `c` (n, 4), `t` (n,), filling `diag`, `st` and `dt`:
+        -1, or without `hold` the index of the first invalid sample (later ones not computed)."""
         for k in range(c.shape[0]):
             st[k], diag.s_v[k], diag.s_a[k], diag.amp[k], diag.rate[k], dt[k] = step(
                 law, lim, mem, c[k], t[k], hold, out[k]
@@ -163,10 +151,8 @@ def _bodies(call: Any) -> tuple[Any, Any, Any, Any]:
 
     @_kernel
     def batch(law, checks, c, prev, lim, dt, out, diag):
-        """`row` over the rows of (n, m) `c`, `prev` and (n,) `dt`, filling `out` and `diag`.
-
-        Returns ``(-1, 0)``, or ``(k, status)`` of the first bad row (later rows are not computed).
-        """
+        """`row` over the rows of (n, m) `c`, `prev` and (n,) `dt`, filling `out` and `diag`:
+        ``(-1, 0)``, or ``(k, status)`` of the first bad row (later rows are not computed)."""
         for k in range(c.shape[0]):
             st, diag.s_v[k], diag.s_a[k], diag.amp[k], diag.rate[k] = row(
                 law, checks, c[k], prev[k], lim, dt[k], out[k]
@@ -184,13 +170,10 @@ _row_user, _step_user, _run_user, _batch_user = _bodies(_call_row)
 
 @njit
 def law_row(code, checks, c, prev, packed, dt, out):
-    """`_row` for a built-in law, limits as `ScalingLimits.packed` (the cheapest call from Python)."""
-    return _row(code, checks, c, prev, registers_packed(packed), dt, out)
-
-
-@njit
-def law_row_n(code, checks, c, prev, packed, dt, out):
-    """`law_row` for limits on n ≠ 4 axes (issue 8): views of the rows of `packed` (`_general`)."""
+    """`_row` for a built-in law, limits as `ScalingLimits.packed` (the cheapest call from Python);
+    4 axes in registers, n ≠ 4 as views of the rows of `packed` (issue 8)."""
+    if packed.shape[1] == 4:
+        return _row(code, checks, c, prev, registers_packed(packed), dt, out)
     return _row(code, checks, c, prev, unpack_limits(packed), dt, out)
 
 
@@ -202,12 +185,8 @@ def law_row_with(row, checks, c, prev, packed, dt, out):
 
 @_kernel
 def _batch(code, checks, c, prev, lim, dt, out, diag):
-    """Check and apply a built-in law to the rows of (n, 4) `c`, `prev` (any strides), (n,) `dt`.
-
-    Returns ``(-1, 0)``, or ``(k, status)`` of the first bad row (later rows are not computed).
-    Rows marked for the rare branch are redone in a second pass, outside the row loop (methods I
-    and II with one dt and contiguous rows take `velscale.scaling._flat.law_batch_flat` instead).
-    """
+    """`batch` of a built-in law on 4 axes in registers; rows marked for the rare branch are redone
+    in a second pass, outside the row loop (one dt and contiguous rows take `_flat.law_batch_flat`)."""
     lim4 = _registers(lim)
     wide = 1.0
     for k in range(c.shape[0]):
@@ -269,15 +248,10 @@ def check_row(checks, c, prev, packed, dt):
 
 @njit
 def scaler_step(code, packed, state, c, t, hold, out):
-    """`_step` from Python for a built-in law: `packed` is `ScalingLimits.packed`, `state` the
-    block's vector [t_prev, ν̄_s(t_prev)]."""
-    return _step(code, registers_packed(packed), _memory(state), c, t, hold, out)
-
-
-@njit
-def scaler_step_n(code, packed, state, c, t, hold, out):
-    """`scaler_step` for limits on n ≠ 4 axes (issue 8): views of the rows of `packed`, state
-    [t_prev, ν̄_s (n)]."""
+    """`_step` from Python for a built-in law: `packed` is `ScalingLimits.packed` (n axes, as in
+    `law_row`), `state` the block's vector [t_prev, ν̄_s(t_prev)] (1 + n entries)."""
+    if packed.shape[1] == 4:
+        return _step(code, registers_packed(packed), _memory(state), c, t, hold, out)
     return _step(code, unpack_limits(packed), _memory(state), c, t, hold, out)
 
 
@@ -290,14 +264,10 @@ def scaler_step_with(row, packed, state, c, t, hold, out):
 @njit
 def scaler_run(code, packed, state, c, t, hold, out, diag, st, dt):
     """`scaler_step` over a time-major sequence (see `_bodies`)."""
-    lim = registers_packed(packed)
-    return _run(code, lim, _memory(state), c, t, hold, out, diag, st, dt)
-
-
-@njit
-def scaler_run_n(code, packed, state, c, t, hold, out, diag, st, dt):
-    """`scaler_run` for limits on n ≠ 4 axes (issue 8)."""
-    return _run(code, unpack_limits(packed), _memory(state), c, t, hold, out, diag, st, dt)
+    mem = _memory(state)
+    if packed.shape[1] == 4:
+        return _run(code, registers_packed(packed), mem, c, t, hold, out, diag, st, dt)
+    return _run(code, unpack_limits(packed), mem, c, t, hold, out, diag, st, dt)
 
 
 @njit
@@ -310,13 +280,11 @@ def scaler_run_with(row, packed, state, c, t, hold, out, diag, st, dt):
 # the block's lean call: one workspace vector, the sample, a new output
 # --------------------------------------------------------------------------------------------------
 
-#: Header of a block's workspace (`workspace`): the law's code, the hold flag (1.0: hold), the number
-#: of axes n, the length of the state vector and the number of rows of the packed limits; then the
-#: state [t_prev, ν̄_s] and the packed limits (`ScalingLimits.packed`, row by row).
+#: Header of a block's workspace (`workspace`): law code, hold flag (1.0: hold), number of axes n,
+#: length of the state, rows of the packed limits; then the state and `ScalingLimits.packed`.
 WS_CODE, WS_HOLD, WS_AXES, WS_STATE, WS_ROWS, WS_HEADER = 0, 1, 2, 3, 4, 5
 
-#: Status of `scaler_fast` for a command whose length is not n (e.g. a 6-vector): the caller takes
-#: its general path, which reads such a command; nothing was changed.
+#: Status of `scaler_fast` for a command whose length is not n (e.g. a 6-vector); nothing changed.
 BAD_LENGTH = 15
 
 
@@ -332,12 +300,8 @@ def workspace(code: int, hold: bool, state: Any, packed: Any) -> Any:
 
 @njit
 def scaler_fast(ws, c, t, out):
-    """`scaler_step` of a built-in law with everything but the sample in one vector (`workspace`).
-
-    The block's 1 kHz call: one array of state and limits instead of four arguments is what Numba's
-    dispatch is cheapest for (`fast_step` compiles it for one signature). Same statuses and result
-    as `scaler_step`, plus `BAD_LENGTH`.
-    """
+    """`scaler_step` of a built-in law with everything but the sample in one vector (`workspace`),
+    the cheapest call to dispatch; same statuses and result, plus `BAD_LENGTH`."""
     n = c.shape[0]
     size = int(ws[WS_STATE])
     end = WS_HEADER + size
@@ -355,10 +319,9 @@ _FAST_SIGNATURE = (
 
 
 def fast_step() -> Any:
-    """`scaler_fast` compiled for its one signature (C-contiguous float64 vectors and a float t), with
-    further compilation disabled: Numba's own dispatch is then the type test of the fast path, and
-    any other input (float32, strided, read-only) raises TypeError, for which the caller has a
-    general path. None under ``NUMBA_DISABLE_JIT=1`` (the caller then always takes that path)."""
+    """`scaler_fast` compiled for its one signature (C-contiguous float64 vectors, a float t) with
+    compilation disabled: other input raises TypeError (the caller's general path). None without
+    the JIT."""
     fast: Any = scaler_fast
     if not hasattr(fast, "compile"):
         return None
@@ -376,9 +339,8 @@ _C_STEP: Any = ...  # `c_step`'s answer, once resolved
 
 def c_step() -> Any:
     """The C call path of the block's lean step (`velscale.scaling._cstep.step`, bound to the
-    ``@cfunc`` `velscale.scaling._ckernel.step_kernel`), or None: without the JIT, when the optional
-    extension was not built (no C compiler at install), or with ``VELSCALE_NO_C_STEP`` set (read
-    once, at the first block). The block then uses `fast_step` (same results, bit for bit)."""
+    ``@cfunc`` `velscale.scaling._ckernel.step_kernel`), or None (no JIT, extension not built, or
+    ``VELSCALE_NO_C_STEP`` set at the first block): the block then uses `fast_step`, same bits."""
     global _C_STEP
     if _C_STEP is ...:
         _C_STEP = _load_c_step()
@@ -413,14 +375,11 @@ C_STEP_ABI = 1
 refresh_stale_cache(
     [
         law_row,
-        law_row_n,
         law_batch,
         check_batch,
         check_row,
         scaler_step,
-        scaler_step_n,
         scaler_run,
-        scaler_run_n,
         scaler_fast,
     ],
     ("velscale.scaling._kernels", "velscale._jit"),

@@ -15,12 +15,25 @@ import numpy as np
 
 from velscale.errors import ValidationError
 from velscale.scaling._checks import TINY, real_array
-from velscale.scaling._names import derived_unit
+from velscale.scaling._names import derived_unit, sequence
 
-__all__ = ["NormGroup", "bind_groups"]
+__all__ = ["NormGroup", "bind_groups", "check_keys"]
 
 
-@dataclass(frozen=True, slots=True, eq=False, init=False)
+def check_keys(
+    where: str, table: Any, keys: tuple[str, ...], required: tuple[str, ...], needs: str
+) -> None:
+    """Refuse a key of `table` not in `keys` or a missing `required` one; `needs` says what the
+    table needs (``{where}.a_max is missing (the table needs nu_max and a_max)``)."""
+    unknown = [k for k in table if k not in keys]
+    if unknown:
+        raise ValidationError(f"{where}.{unknown[0]}: unknown key (allowed: {', '.join(keys)})")
+    for key in required:
+        if key not in table:
+            raise ValidationError(f"{where}.{key} is missing ({needs})")
+
+
+@dataclass(frozen=True, slots=True, init=False)
 class NormGroup:
     """A Euclidean-norm limit on a set of axes (issue 8 item 4): ‖ν_g‖ ≤ nu_max, ‖Δν_g‖ ≤ a_max τ_s.
 
@@ -55,11 +68,7 @@ class NormGroup:
     index: tuple[int, ...]
 
     def __init__(self, axes: Any, nu_max: Any, a_max: Any, *, index: tuple[int, ...] = ()) -> None:
-        if isinstance(axes, str | bytes) or not hasattr(axes, "__iter__"):
-            raise ValidationError(
-                f"axes = {axes!r} must be a sequence of axis names or indices (>= 2 axes)"
-            )
-        names = tuple(axes)
+        names = sequence("axes", axes, "a sequence of axis names or indices (>= 2 axes)")
         for i, a in enumerate(names):
             ok = isinstance(a, str) or (
                 isinstance(a, int | np.integer) and not isinstance(a, bool | np.bool_)
@@ -89,19 +98,6 @@ class NormGroup:
         object.__setattr__(self, "axes", names)
         object.__setattr__(self, "index", tuple(int(i) for i in index))
 
-    def __eq__(self, other: object) -> bool:
-        if not isinstance(other, NormGroup):
-            return NotImplemented
-        return (self.axes, self.nu_max, self.a_max, self.index) == (
-            other.axes,
-            other.nu_max,
-            other.a_max,
-            other.index,
-        )
-
-    def __hash__(self) -> int:
-        return hash((self.axes, self.nu_max, self.a_max, self.index))
-
     def __repr__(self) -> str:
         return f"NormGroup(axes={self.axes!r}, nu_max={self.nu_max!r}, a_max={self.a_max!r})"
 
@@ -110,21 +106,11 @@ def _bind(k: int, value: Any, axes: tuple[str, ...], units: tuple[str, ...]) -> 
     """`value` (a `NormGroup` or a mapping with axes, nu_max, a_max) bound to `axes`: its index
     resolved; messages prefixed ``groups[k].`` and naming the axes and units."""
     where = f"groups[{k}]"
-    if isinstance(value, NormGroup):
+    if isinstance(value, NormGroup):  # its axes are str or int (checked when it was made)
         g = value
-        if not g.index and not all(isinstance(a, str | int) for a in g.axes):
-            raise ValidationError(f"{where}.axes = {g.axes!r} must be axis names or indices")
     elif hasattr(value, "keys"):
-        unknown = [key for key in value if key not in ("axes", "nu_max", "a_max")]
-        if unknown:
-            raise ValidationError(
-                f"{where}.{unknown[0]}: unknown key (allowed: axes, nu_max, a_max)"
-            )
-        for key in ("axes", "nu_max", "a_max"):
-            if key not in value:
-                raise ValidationError(
-                    f"{where}.{key} is missing (a group needs axes, nu_max, a_max)"
-                )
+        keys = ("axes", "nu_max", "a_max")
+        check_keys(where, value, keys, keys, "a group needs axes, nu_max, a_max")
         try:
             g = NormGroup(value["axes"], value["nu_max"], value["a_max"])
         except ValidationError as exc:
@@ -184,11 +170,9 @@ def bind_groups(
         return ()
     if isinstance(groups, NormGroup) or hasattr(groups, "keys"):
         groups = (groups,)
-    if isinstance(groups, str | bytes) or not hasattr(groups, "__iter__"):
-        raise ValidationError(f"groups = {groups!r} must be a sequence of NormGroup or tables")
     out: list[NormGroup] = []
     owner: dict[int, int] = {}
-    for k, value in enumerate(groups):
+    for k, value in enumerate(sequence("groups", groups, "a sequence of NormGroup or tables")):
         g = _bind(k, value, names, units)
         for i, j in enumerate(g.index):
             if j in owner:

@@ -19,6 +19,7 @@ __all__ = [
     "VELOCITY_UNITS",
     "axes_units",
     "derived_unit",
+    "sequence",
 ]
 
 #: Names of the reduced axes ν̄ = [u, p, q, r] (paper eq. 6-8), in kernel order.
@@ -45,7 +46,7 @@ def derived_unit(unit: str, power: int) -> str:
     return f"{unit}/s" if power == 2 else f"{unit}/s^{power - 1}"
 
 
-def _sequence(name: str, value: Any, what: str) -> tuple[Any, ...]:
+def sequence(name: str, value: Any, what: str) -> tuple[Any, ...]:
     """`value` as a tuple; a str, bytes or non-iterable is an error saying it must be `what`."""
     if isinstance(value, str | bytes) or not hasattr(value, "__iter__"):
         raise ValidationError(f"{name} = {value!r} must be {what}")
@@ -68,7 +69,7 @@ def axes_units(axes: Any, units: Any) -> tuple[tuple[str, ...], tuple[str, ...],
                 f"{list(VELOCITY_UNITS)!r})"
             )
         return AXES, VELOCITY_UNITS, False
-    names = _sequence("axes", axes, "a sequence of axis names (str)")
+    names = sequence("axes", axes, "a sequence of axis names (str)")
     if not 1 <= len(names) <= MAX_AXES:
         raise ValidationError(f"axes has {len(names)} names; it must have 1 to {MAX_AXES}")
     for i, a in enumerate(names):
@@ -78,7 +79,7 @@ def axes_units(axes: Any, units: Any) -> tuple[tuple[str, ...], tuple[str, ...],
             raise ValidationError(f"axes[{i}] = {a!r} is repeated (axis names must be distinct)")
     if units is None:
         return names, tuple(_KNOWN_UNITS.get(a, "") for a in names), True
-    vel = _sequence("units", units, "a sequence of str, one per axis")
+    vel = sequence("units", units, "a sequence of str, one per axis")
     if len(vel) != len(names):
         raise ValidationError(
             f"units has {len(vel)} entries but axes has {len(names)} "

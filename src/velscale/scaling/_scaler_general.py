@@ -40,7 +40,7 @@ class GeneralSteps:
     _fresh: tuple[float, FloatArray]
     _hold: bool
     _law: Law
-    _limit_arg: Any  # the packed limits (`VelocityScaler._packed`)
+    _limit_arg: Any  # the packed limits (`VelocityScaler._use`)
     _limits: ScalingLimits
     _n: int
     _row: Any
@@ -60,28 +60,23 @@ class GeneralSteps:
             return self._compiled_step(t, nubar_c)
         return self._step_general(t, nubar_c)
 
-    def _compiled_step(self, t: float, nubar_c: Any) -> ScalingStep:
-        """One call of the law's compiled step for a float64 n-vector and a float `t`."""
+    def _compiled_step(self, t: float, c: Any, raw: Any = None, six: bool = False) -> ScalingStep:
+        """One call of the law's compiled step for a contiguous float64 n-vector `c` and a float `t`
+        (`raw`: the command as passed, for messages; `six`: it was a 6-vector)."""
         out = _empty(self._n)
         st, s_v, s_a, amp, rate, dt = self._step(
-            self._row, self._limit_arg, self._state, nubar_c, t, self._hold, out
+            self._row, self._limit_arg, self._state, c, t, self._hold, out
         )
-        if not st:
-            if self._timeout is not None:
-                self._fresh = (t, nubar_c.copy())
-            return _new(ScalingStep, (out, s_v, s_a, amp, rate, dt, False, self._faults, False))
-        return self._invalid(st, t, nubar_c, out, dt, False)
+        if st:
+            return self._invalid(st, t, c if raw is None else raw, out, dt, six)
+        if self._timeout is not None:
+            self._fresh = (t, c.copy())
+        nu_s = expand(out, True) if six else out
+        return _new(ScalingStep, (nu_s, s_v, s_a, amp, rate, dt, False, self._faults, False))
 
     def _step_general(self, t: Any, nubar_c: Any) -> ScalingStep:
+        """`step` of any input: read `t` and `nubar_c` (4-, 6- or n-vector), then the compiled step."""
         lim = self._limits
-        if (  # named axes, n ≠ 4: a float64 n-vector and a float go straight to the compiled call
-            type(nubar_c) is _ndarray
-            and (type(t) is float or type(t) is _F64_SCALAR)
-            and nubar_c.dtype is _F64
-            and nubar_c.shape == (lim.n,)
-            and lim.custom
-        ):
-            return self._compiled_step(t, nubar_c)
         six = np.shape(nubar_c)[-1:] == (6,) and not lim.custom
         try:
             if isinstance(t, complex | np.complexfloating | bool | np.bool_):
@@ -105,16 +100,7 @@ class GeneralSteps:
             c, six = reduced("nubar_c", arr, vw="poison", limits=lim)
         except ValidationError as exc:
             return self._reject(str(exc), six)
-        c = np.ascontiguousarray(c)
-        out = np.empty(self._n)
-        st, s_v, s_a, amp, rate, dt = self._step(
-            self._row, self._limit_arg, self._state, c, tf, self._hold, out
-        )
-        if st:
-            return self._invalid(st, tf, nubar_c, out, dt, six)
-        if self._timeout is not None:
-            self._fresh = (tf, c.copy())
-        return ScalingStep(expand(out, six), s_v, s_a, amp, rate, dt, False, self._faults)
+        return self._compiled_step(tf, np.ascontiguousarray(c), nubar_c, six)
 
     def _message(
         self, status: int, t: float, arr: Any, dt: float, six: bool, t_prev: float | None = None

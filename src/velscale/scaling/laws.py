@@ -1,17 +1,15 @@
 """The pure scaling laws: saturation, method I (eq. 14-19) and method II (eq. 20-22, corrected).
 
-Each law maps the commanded reduced velocity ν̄_c(t), the previous scaled output ν̄_s(t − τ_s), the
-limits and the interval τ_s to ν̄_s(t), and returns a `ScalingStep`. The maths lives once, in the
-compiled row kernels of `velscale.scaling._kernels`; `scale_law` validates, broadcasts and makes one
-compiled call for a row or a whole batch, for any law of `velscale.scaling.registry`.
+Each law maps the command ν̄_c(t), the previous output ν̄_s(t − τ_s), the limits and the interval τ_s
+to ν̄_s(t) in a `ScalingStep`. The maths lives once, in the compiled kernels of
+`velscale.scaling._kernels`; `scale_law` validates, broadcasts and makes one compiled call for a row
+or a batch, for any law of `velscale.scaling.registry`.
 
-Shapes: ``nubar_c`` and ``nubar_s_prev`` are (..., 4) in the order [u, p, q, r], or (..., 6) in the
-order [u, v, w, p, q, r] (see `velscale.scaling._axes`); with limits of named axes
-(``ScalingLimits(axes=...)``, issue 8) exactly (..., n), n = limits.n. ``dt`` is a scalar or
-broadcastable to the batch shape (...). Results are identical, bit for bit, to calling the law row by
-row. With norm groups (``ScalingLimits(groups=...)``) method I folds the balls into s_v and s_a,
-method II is the exact projection onto boxes ∩ balls ∩ rate constraints and saturation scales each
-group onto its ball (`velscale.scaling._kernels._general`; docs/limits.md).
+Shapes: ``nubar_c``, ``nubar_s_prev`` (..., 4) [u, p, q, r] or (..., 6) [u, v, w, p, q, r]
+(`velscale.scaling._axes`), or exactly (..., n) for named axes (issue 8); ``dt`` a scalar or
+broadcastable to the batch shape. A batch equals its rows bit for bit. Norm groups: method I folds
+the balls into s_v and s_a, method II projects onto boxes ∩ balls, saturation scales each group onto
+its ball (`velscale.scaling._general`; docs/limits.md).
 """
 
 from __future__ import annotations
@@ -76,18 +74,12 @@ class Batch(NamedTuple):
             where = _source_index(idx, self.d.shape)
             d = float(self.d[where])
             return dt_error(label("dt", where), d, lim.rate_floors, lim.units)
-        # kind 0: c not finite, 1: prev not finite, 2: prev outside D_ν, 3: outside a group's ball
-        kind, i = K.decode_status(status)
-        name = "nubar_c" if kind == 0 else "nubar_s_prev"
-        arr = self.c if kind == 0 else self.p
+        which = min(K.decode_status(status)[0], 1)  # 0: the command, 1: the previous output
+        arr = self.p if which else self.c
         src = _source_index(idx, arr.shape[:-1])
-        six = self.six[min(kind, 1)]
-        if kind < 2:
-            return ValidationError(entry_message(name, self.raw[min(kind, 1)], src, i, six, lim))
-        if kind == K.PREV_BALL:
-            return ValidationError(ball_message(name, src, i, six, arr[src], lim))
-        v, m = float(arr[(*src, i)]), float(lim.nu_max[i])
-        return ValidationError(box_message(name, src, i, six, v, m, float(lim.nu_min[i]), lim))
+        name = "nubar_s_prev" if which else "nubar_c"
+        msg = axis_message(status, name, self.raw[which], arr[src], src, self.six[which], lim)
+        return ValidationError(msg)
 
     def dt_out(self) -> Any:
         """dt for the record: a float for a scalar dt, else an array of the batch shape (...)."""
@@ -96,12 +88,27 @@ class Batch(NamedTuple):
         return self.d if self.d.shape == self.shape else np.broadcast_to(self.d, self.shape).copy()
 
 
-def prepare(law: Law, nubar_c: Any, nubar_s_prev: Any, limits: Any, dt: Any) -> Batch:
-    """Convert the inputs and fix the batch shape: that of nubar_c and nubar_s_prev broadcast together.
+def axis_message(
+    status: int, name: str, raw: Any, row: FloatArray, idx: Any, six: bool, lim: ScalingLimits
+) -> str:
+    """The message of an axis status (`velscale.scaling._kernels.axis_status`) about `name`: an entry
+    not finite, outside the amplitude box (eq. 9) or outside its group's ball; `raw` is the input as
+    passed, `row` its reduced row `idx`."""
+    kind, i = K.decode_status(status)
+    if kind < K.PREV_BOX:
+        return entry_message(name, raw, idx, i, six, lim)
+    if kind == K.PREV_BALL:
+        return ball_message(name, idx, i, six, row, lim)
+    v, m, lo = float(row[i]), float(lim.nu_max[i]), float(lim.nu_min[i])
+    return box_message(name, idx, i, six, v, m, lo, lim)
 
-    ``dt`` must broadcast to that shape (it never enlarges the batch); for a law without memory,
-    which does not use `nubar_s_prev` and `dt` (either may be None), neither may enlarge the batch of
-    `nubar_c`. Values are checked in the compiled call (`velscale.scaling._kernels.status`).
+
+def prepare(law: Law, nubar_c: Any, nubar_s_prev: Any, limits: Any, dt: Any) -> Batch:
+    """Convert the inputs and fix the batch shape: nubar_c's and nubar_s_prev's broadcast together.
+
+    ``dt`` must broadcast to it (never enlarging it); for a law without memory neither
+    `nubar_s_prev` nor `dt` (either may be None) may enlarge `nubar_c`'s. Values are checked in the
+    compiled call (`velscale.scaling._kernels.status`).
     """
     limits = check_limits(limits)
     if (refusal := four_axes_only(law, limits)) is not None:
@@ -140,6 +147,12 @@ def mask_dtype(n: int) -> type:
     return np.uint8 if n <= 8 else np.uint64
 
 
+def diagnostics(shape: tuple[int, ...], n: int) -> E.RowDiagnostics:
+    """Empty `velscale.scaling._entries.RowDiagnostics` of batch `shape` for n axes."""
+    mask = mask_dtype(n)
+    return E.RowDiagnostics(*(np.empty(shape, k) for k in (float, float, mask, mask)))
+
+
 def _checks(law: Law, nubar_s_prev: Any, dt: Any, ramp: bool = False) -> int:
     """What the kernel checks besides the command (`velscale.scaling._kernels.MEMORY`, ...)."""
     if law.memory:
@@ -165,7 +178,6 @@ def _flat_batch(b: Batch, lim: Any, c: FloatArray, p: FloatArray) -> bool:
 
 
 _F64 = np.dtype(np.float64)
-_FLOATS = (float, np.float64)
 _METHOD_I, _METHOD_II, _SATURATION = get_law("I"), get_law("II"), get_law("saturation")
 
 
@@ -184,8 +196,7 @@ def scale_law(
     `scale_method_one` for the shapes, the errors and `ramp`.
     """
     law = get_law(method)
-    # The fast path of one float64 row of a built-in law, straight to the one compiled call (its
-    # benefit is measured in benchmarks/bench_scaling.py).
+    # one float64 row of a built-in law: straight to the compiled call (benchmarks/bench_fast_paths)
     if (
         type(nubar_c) is np.ndarray
         and type(nubar_s_prev) is np.ndarray
@@ -228,19 +239,13 @@ def _scale(
             st, s_v, s_a, amp, rate = E.law_row_with(*args)
         else:
             args = (law.code, checks, b.c, b.p, b.limits.packed, d1, out)
-            st, s_v, s_a, amp, rate = (E.law_row if n == 4 else E.law_row_n)(*args)
+            st, s_v, s_a, amp, rate = E.law_row(*args)
         if st:
             raise b.error(st, 0)
         return ScalingStep(expand(out, b.six[0]), s_v, s_a, amp, rate, dt_rec, False, 0)
     rows, c, p, d = b.flat()
     out = np.empty((*b.shape, n))
-    mask = mask_dtype(n)
-    diag = E.RowDiagnostics(
-        np.empty(b.shape),
-        np.empty(b.shape),
-        np.empty(b.shape, mask),
-        np.empty(b.shape, mask),
-    )
+    diag = diagnostics(b.shape, n)
     flat = E.RowDiagnostics(*(a.reshape(rows) for a in diag))
     lim = b.limits.kernel
     if law.code is None:
@@ -260,9 +265,8 @@ def scale_saturation(
 ) -> ScalingStep:
     """Per-component saturation ν_is = clip(ν_ic, −ν_im, ν_im), the paper's baseline (§4; spec §5.1).
 
-    There is no rate limit: `nubar_s_prev` and `dt` are accepted for the common signature and not
-    used (either may be None); when given they must be finite (dt: a valid interval, as for the other
-    laws), so that a NaN memory or dt = −1 is never accepted silently.
+    No rate limit: `nubar_s_prev` and `dt` (either may be None) are not used, but when given must be
+    finite (dt: a valid interval), so that a NaN memory or dt = −1 is never accepted silently.
 
     Parameters
     ----------
@@ -301,9 +305,8 @@ def scale_method_one(
         s_a = [\max\{1, \max_i |Δ^*_i|/ν̃_i\}]^{-1},\quad ν̃_i = a_{im} τ_s && (16), (17), (13) \\
         ν̄_s(t) &= ν̄_s(t−τ_s) + s_a Δ^* = s_a s_v ν̄_c + (1 − s_a) ν̄_s(t−τ_s) && (18), (19)
 
-    ν̄_s is a convex combination of two points of the convex box D_ν, so the amplitude limit (9)
-    holds, and |ν_is(t) − ν_is(t−τ_s)| = s_a |Δ*_i| ≤ ν̃_i, so the rate limit (12) holds. The step is
-    parallel to Δ*: all axes are slowed by the same factor.
+    ν̄_s is a convex combination of two points of the box D_ν, so (9) holds, and
+    |ν_is(t) − ν_is(t−τ_s)| = s_a |Δ*_i| ≤ ν̃_i, so (12) holds; the step is parallel to Δ*.
 
     Parameters
     ----------
@@ -316,9 +319,8 @@ def scale_method_one(
     dt : float or array_like, shape (...)
         Interval τ_s(t) > 0 since the previous output, s (may vary from call to call, Remark 3).
     ramp : bool
-        Accept a previous output outside D_ν (the limits were lowered since it was produced): the
-        output then moves from it toward D_ν along the step, at most at the rate limits (12), and is
-        clamped to D_ν only once it is inside. Default False: such a memory is an error.
+        Accept a previous output outside D_ν (limits lowered since): the output moves toward D_ν
+        along the step at most at the rate limits (12). Default False: such a memory is an error.
 
     Returns
     -------
@@ -334,9 +336,8 @@ def scale_method_one(
 
     Notes
     -----
-    A last clamp of ν̄_s to D_ν removes floating-point round-off only; in exact arithmetic it is a
-    no-op. Ratios beyond 2¹⁰⁰⁰ take the rare branch of the kernels, so (9) and (12) hold for any
-    finite input.
+    A last clamp to D_ν removes round-off only. Ratios beyond 2¹⁰⁰⁰ take the kernels' rare branch,
+    so (9) and (12) hold for any finite input.
 
     Examples
     --------
@@ -364,24 +365,16 @@ def scale_method_two(
         ν̄_s(t) = \arg\min_x \tfrac12 \|x − ν̄^*_c\|^2
         \quad\text{s.t.}\quad |x_i| ≤ ν_{im},\ |x_i − ν_{is}(t−τ_s)| ≤ ν̃_i = a_{im}τ_s .
 
-    **Why the QP is a per-component clip.** Write p = ν̄_s(t−τ_s) and c = ν̄*_c.
-    (a) Both constraint sets are boxes whose faces are normal to the coordinate axes, and so is their
-    intersection: x_i ∈ [ℓ_i, υ_i] with ℓ_i = max(−ν_im, p_i − ν̃_i), υ_i = min(ν_im, p_i + ν̃_i).
-    Because p lies in D_ν (checked on input; by induction from the reset value for the stateful block),
-    ℓ_i ≤ p_i ≤ υ_i, so the box is not empty.
-    (b) The cost ½Σ_i (x_i − c_i)² is a sum of terms that each involve one coordinate, and the
-    constraints restrict each coordinate on its own. Minimising the sum is therefore the same as
-    minimising each term over its own interval: four independent one-dimensional problems.
-    (c) On an interval, the parabola ½(x_i − c_i)² decreases towards its vertex c_i and increases past
-    it, so its minimiser is c_i itself when c_i ∈ [ℓ_i, υ_i] and the nearer end point otherwise:
-    x_i = min(max(c_i, ℓ_i), υ_i). The Lagrange multipliers confirm it: c_i − υ_i ≥ 0 on the upper
-    bound, ℓ_i − c_i ≥ 0 on the lower one, zero in between, so the KKT conditions hold, and a strictly
-    convex cost has only one minimiser. Hence the QP solution is the Euclidean projection of ν̄*_c on
-    D_ν ∩ (p + D_a), computed by one clip per axis. Since c ∈ D_ν as well, the amplitude bounds never
-    bind in exact arithmetic: method II is a per-axis rate limiter applied after s_v. ∎
-
-    Consequences: method II does not keep the direction of the step, and starting from the same p each
-    of its components is at least as close to ν*_c as method I's (|clip(Δ*_i, ±ν̃_i)| ≥ s_a|Δ*_i|).
+    **Why the QP is a per-component clip.** Write p = ν̄_s(t−τ_s), c = ν̄*_c. Both constraint sets are
+    boxes with faces normal to the axes, so their intersection is x_i ∈ [ℓ_i, υ_i],
+    ℓ_i = max(−ν_im, p_i − ν̃_i), υ_i = min(ν_im, p_i + ν̃_i), not empty because p ∈ D_ν (checked on
+    input; by induction for the block). Cost and constraints separate by coordinate, and on an
+    interval the parabola ½(x_i − c_i)² is minimised at x_i = min(max(c_i, ℓ_i), υ_i) (KKT: the
+    multipliers c_i − υ_i ≥ 0 and ℓ_i − c_i ≥ 0 on the active bound; the cost is strictly convex, so
+    the minimiser is unique). Since c ∈ D_ν the amplitude bounds never bind in exact arithmetic:
+    method II is a per-axis rate limiter after s_v, it does not keep the direction of the step, and
+    from the same p each component is at least as close to ν*_c as method I's
+    (|clip(Δ*_i, ±ν̃_i)| ≥ s_a|Δ*_i|). ∎
 
     Parameters
     ----------
@@ -415,10 +408,9 @@ def scale_method_two(
     Notes
     -----
     Deviation from the printed paper (controller spec §5.3): eq. (21) minimises over
-    Δν̄*_s(t) = ν̄*_c(t) − ν̄_s(t−τ_s), which is data, not an unknown, and eq. (22) centres the rate box
-    on ν*_ic(t−τ_s), which does not enforce (10): after a jump of the command the second sample could
-    move by the whole jump. Here the unknown is ν̄_s(t), the cost ½‖ν̄_s(t) − ν̄*_c(t)‖² and the box is
-    centred on the previous *output* ν̄_s(t−τ_s); the redundant |x_i| ≤ ν_im is kept. Pinned by
+    Δν̄*_s = ν̄*_c − ν̄_s(t−τ_s), which is data, and eq. (22) centres the rate box on ν*_ic(t−τ_s),
+    which does not enforce (10). Here the unknown is ν̄_s(t), the cost ½‖ν̄_s(t) − ν̄*_c(t)‖², the box
+    centred on the previous *output*; the redundant |x_i| ≤ ν_im is kept. Pinned by
     ``tests/unit/test_scaling_laws.py::test_method_two_rate_box_is_centred_on_the_previous_output``.
     """
     return scale_law(_METHOD_II, nubar_c, nubar_s_prev, limits, dt, ramp=ramp)

@@ -1,11 +1,9 @@
 """The limits of the scaling block: amplitude ν_im (eq. 9) and rate a_im (eq. 10) per axis.
 
-`ScalingLimits` is the validated, frozen record every law and block reads; `limits_from_mapping` is
-the one reader of a limits table (CLI, scenario TOML, limits file). The pieces it is built of live
-beside it and are re-exported here: the axis names and units (`velscale.scaling._names`), the checks
-of real numbers, limit vectors and the sampling interval (`velscale.scaling._checks`: `real_array`,
-`dt_message`, the one wording of the interval rule) and the norm groups
-(`velscale.scaling._groups.NormGroup`).
+`ScalingLimits` is the validated, frozen record every law and block reads; `limits_from_mapping` the
+one reader of a limits table (CLI, scenario TOML, limits file). Re-exported here: the axis names and
+units (`_names`), the checks of numbers and of the sampling interval (`_checks`: `real_array`,
+`dt_message`) and the norm groups (`_groups.NormGroup`).
 """
 
 from __future__ import annotations
@@ -27,7 +25,7 @@ from velscale.scaling._checks import (
     real_array,
     vector,
 )
-from velscale.scaling._groups import NormGroup, bind_groups
+from velscale.scaling._groups import NormGroup, bind_groups, check_keys
 from velscale.scaling._kernels import BALL_RTOL, KernelLimits
 from velscale.scaling._names import (
     AXES,
@@ -59,23 +57,6 @@ __all__ = [
 ]
 
 
-#: The rows of `ScalingLimits.packed` by name (`velscale.scaling._kernels.PACKED_ROWS`): the fields of
-#: `KernelLimits`, with a_floor and general as the one row [a_floor, general, 0, ...].
-_PACKED = (
-    "nu_max",
-    "a_max",
-    "inv_nu_max",
-    "inv_a_max",
-    "nu_min",
-    "a_decel",
-    "deadband",
-    "floor_general",
-    "group",
-    "g_nu_max",
-    "g_a_max",
-)
-
-
 @dataclass(frozen=True, slots=True, eq=False, init=False)
 class ScalingLimits:
     """Amplitude and rate limits of the commanded velocity: ν̄ = [u, p, q, r] or any named axes.
@@ -83,37 +64,32 @@ class ScalingLimits:
     Parameters
     ----------
     nu_max : float or array_like, shape (n,)
-        Amplitude limits ν_im > 0 of eq. (9), [m/s, rad/s, rad/s, rad/s] for the paper's axes. A
+        Amplitude limits ν_im > 0 of eq. (9), [m/s, rad/s, rad/s, rad/s] for the paper's axes; a
         scalar applies to every axis.
     a_max : float or array_like, shape (n,)
-        Rate limits a_im > 0 of eq. (10) (read "a_im > 0", spec misprint list),
-        [m/s², rad/s², rad/s², rad/s²]. A scalar applies to every axis. With `a_decel` given, the
-        limit while the magnitude |ν_is| grows.
+        Rate limits a_im > 0 of eq. (10) (read "a_im > 0", spec misprint list), [m/s², rad/s²]; with
+        `a_decel`, the limit while |ν_is| grows.
     nu_min : float or array_like, shape (n,), optional
-        Lower amplitude limits, nu_min ≤ 0 < nu_max (e.g. climb 1 m/s, descend 2 m/s; 0 for an axis
-        that may not go negative); default −nu_max.
+        Lower amplitude limits, nu_min ≤ 0 < nu_max (e.g. climb 1 m/s, descend 2 m/s); default
+        −nu_max.
     a_decel : float or array_like, shape (n,), optional
-        Rate limits while |ν_is| shrinks (braking), > 0; default a_max. A step through zero first
-        brakes to 0 at a_decel, then accelerates at a_max (`velscale.scaling._kernels.rate_interval`).
+        Rate limits while |ν_is| shrinks (braking), > 0; default a_max. A step through zero brakes to
+        0 at a_decel, then accelerates at a_max (`velscale.scaling._general.rate_interval`).
     deadband : float or array_like, shape (n,), optional
-        |ν_ic| ≤ deadband_i is taken as 0 before the limits, 0 ≤ deadband_i < min(nu_max_i, −nu_min_i)
-        (< nu_max_i where nu_min_i = 0);
-        default 0.
+        |ν_ic| ≤ deadband_i is taken as 0 before the limits; 0 ≤ deadband_i < min(nu_max_i,
+        −nu_min_i) (< nu_max_i where nu_min_i = 0). Default 0.
     j_max : float or array_like, shape (n,), optional
-        Jerk bounds j_im > 0 of the law "I-jerk", |a_is(t) − a_is(t − τ_s)| ≤ j_im τ_s
-        (`velscale.scaling.jerk`; issue 11, not in the paper), [m/s³, rad/s³]. Required by "I-jerk",
-        not read by the other laws; default None.
+        Jerk bounds j_im > 0 of "I-jerk", |a_is(t) − a_is(t − τ_s)| ≤ j_im τ_s (issue 11, not in the
+        paper), [m/s³, rad/s³]; not read by the other laws. Default None.
     groups : sequence of NormGroup or mappings, optional
-        Norm groups (issue 8 item 4; not in the paper): ‖ν_g‖ ≤ nu_max and ‖Δν_g‖ ≤ a_max τ_s on
-        disjoint sets of ≥ 2 axes, each a `NormGroup` or ``{"axes": [...], "nu_max": x,
-        "a_max": y}``. Default none.
+        Norm groups (issue 8; not in the paper): ‖ν_g‖ ≤ nu_max and ‖Δν_g‖ ≤ a_max τ_s on disjoint
+        sets of ≥ 2 axes, each a `NormGroup` or ``{"axes": [...], "nu_max": x, "a_max": y}``.
     axes : sequence of str, optional
-        Names of the n axes (1 ≤ n ≤ 63), e.g. ``("vx", "vy", "wz")``: a command then has exactly n
-        entries, all scaled. None (default): the paper's reduced axes [u, p, q, r], with 6-vectors
-        [u, v, w, p, q, r] accepted by the laws (v, w not commanded).
+        Names of the n axes (1 ≤ n ≤ 63): a command then has exactly n entries. None (default): the
+        paper's [u, p, q, r], with 6-vectors [u, v, w, p, q, r] accepted (v, w not commanded).
     units : sequence of str, optional
-        Velocity unit of each axis (free text; rate and jerk units derived: "m/s" → "m/s^2",
-        "m/s^3"). Default: m/s for u, v, w, rad/s for p, q, r, "" (unnamed) for any other name.
+        Velocity unit per axis (rate and jerk units derived: "m/s" → "m/s^2", "m/s^3"). Default: m/s
+        for u, v, w, rad/s for p, q, r, "" for any other name.
 
     Attributes
     ----------
@@ -128,14 +104,12 @@ class ScalingLimits:
     j_max : numpy.ndarray, shape (n,), or None
         Read-only float64 copy, or None when not given.
     jerk_packed : numpy.ndarray, shape (3, n), or None
-        [ν_m; a_m; j_m], read-only: the limits as the compiled "I-jerk" entries take them
-        (`velscale.scaling._jerk`); None without `j_max`.
+        [ν_m; a_m; j_m], read-only, as the "I-jerk" entries take them; None without `j_max`.
     kernel : KernelLimits
         The record compiled callers pass to the row kernels (`velscale.scaling._kernels.apply_law`).
     packed : numpy.ndarray, shape (PACKED_ROWS, n)
-        The fields of `kernel` as rows of one read-only array (`kernel` holds views of it): the
-        cheapest form to pass from Python into a compiled call (`velscale.scaling._kernels.PACKED_ROWS`
-        lists the rows, including the groups').
+        The fields of `kernel` as rows of one read-only array (`kernel` holds views of it), the form
+        passed from Python into a compiled call (rows: `velscale.scaling._kernels.PACKED_ROWS`).
 
     Raises
     ------
@@ -187,17 +161,13 @@ class ScalingLimits:
     ) -> None:
         names, vel, custom = axes_units(axes, units)
         n = len(names)
-        # the paper's axes: messages name the unit only (as before issue 8); named axes: axis, unit
-        label = (
-            vel
-            if not custom
-            else tuple(f"{a}, {u}" if u else a for a, u in zip(names, vel, strict=True))
-        )
-        rate = tuple(derived_unit(u, 2) for u in vel)
-        jerk = tuple(derived_unit(u, 3) for u in vel)
-        if custom:
-            rate = tuple(f"{a}, {u}" if u else a for a, u in zip(names, rate, strict=True))
-            jerk = tuple(f"{a}, {u}" if u else a for a, u in zip(names, jerk, strict=True))
+
+        def tag(power: int) -> tuple[str, ...]:  # what messages name: the unit, or "axis, unit"
+            us = vel if power == 1 else tuple(derived_unit(u, power) for u in vel)
+            tagged = (f"{a}, {u}" if u else a for a, u in zip(names, us, strict=True))
+            return tuple(tagged) if custom else us
+
+        label, rate, jerk = tag(1), tag(2), tag(3)
         nu = limit_vector("nu_max", nu_max, label, n)
         a = limit_vector("a_max", a_max, rate, n)
         lo = (
@@ -235,25 +205,22 @@ class ScalingLimits:
             np.stack([nu, a, 1.0 / nu, 1.0 / a, lo, d, db, extra, g_id, g_nu, g_a])
         )
         packed.setflags(write=False)  # rows: `velscale.scaling._kernels.PACKED_ROWS`
-        rows = dict(zip(_PACKED, packed, strict=True))  # views of the rows, by name
-        del rows["floor_general"]
-        kernel = KernelLimits(**rows, a_floor=floor, general=general)
-        for name in ("nu_max", "a_max", "nu_min", "a_decel", "deadband"):
-            object.__setattr__(self, name, getattr(kernel, name))
-        object.__setattr__(self, "groups", bound_groups)
-        object.__setattr__(self, "axes", names)
-        object.__setattr__(self, "units", vel)
-        object.__setattr__(self, "custom", custom)
-        object.__setattr__(self, "kernel", kernel)
-        object.__setattr__(self, "packed", packed)
+        r = packed  # the record's arrays are views of its rows (row 7: floor, general)
+        kernel = KernelLimits(
+            r[0], r[1], r[2], r[3], r[4], r[5], r[6], floor, general, r[8], r[9], r[10]
+        )
+        fields = {name: getattr(kernel, name) for name in ("nu_max", "a_max", "nu_min", "a_decel")}
+        fields.update(deadband=kernel.deadband, groups=bound_groups, axes=names, units=vel)
+        fields.update(custom=custom, kernel=kernel, packed=packed)
         jerk_rows = None
         if j_max is not None:
             jerk_rows = np.ascontiguousarray(
                 np.stack([nu, a, limit_vector("j_max", j_max, jerk, n)])
             )
             jerk_rows.setflags(write=False)
-        object.__setattr__(self, "j_max", None if jerk_rows is None else jerk_rows[2])
-        object.__setattr__(self, "jerk_packed", jerk_rows)
+        fields.update(j_max=None if jerk_rows is None else jerk_rows[2], jerk_packed=jerk_rows)
+        for name, value in fields.items():
+            object.__setattr__(self, name, value)
 
     @property
     def n(self) -> int:
@@ -319,18 +286,25 @@ class ScalingLimits:
 
 
 #: Keys of a limits table (TOML or JSON; issue 9's limits file), in the order they are documented.
-_FIELDS = ("nu_max", "nu_min", "a_max", "a_decel", "deadband", "j_max")
-LIMIT_KEYS = ("axes", "units", *_FIELDS, "groups")
+LIMIT_KEYS = (
+    "axes",
+    "units",
+    "nu_max",
+    "nu_min",
+    "a_max",
+    "a_decel",
+    "deadband",
+    "j_max",
+    "groups",
+)
 
 
 def limits_from_mapping(data: Any, *, where: str = "limits") -> ScalingLimits:
     """`ScalingLimits` from a table such as ``{"nu_max": [1, 0.5, 0.5, 0.5], "a_max": 2}``.
 
-    The one reader of a limits table for every caller (CLI flags, scenario TOML, a limits file). Keys:
-    ``nu_max`` and ``a_max`` (required), ``nu_min``, ``a_decel``, ``deadband``, ``j_max`` (as in
-    `ScalingLimits`), ``axes`` and ``units`` (optional: named axes and their velocity units) and
-    ``groups`` (norm groups: a list of tables ``{axes = [..], nu_max = .., a_max = ..}``, in TOML
-    ``[[limits.groups]]``).
+    The one reader of a limits table (CLI flags, scenario TOML, a limits file). Keys: `LIMIT_KEYS`,
+    as the arguments of `ScalingLimits` (``nu_max``, ``a_max`` required); ``groups`` a list of tables
+    ``{axes = [..], nu_max = .., a_max = ..}`` (TOML ``[[limits.groups]]``).
 
     Parameters
     ----------
@@ -347,17 +321,8 @@ def limits_from_mapping(data: Any, *, where: str = "limits") -> ScalingLimits:
     """
     if not hasattr(data, "keys"):
         raise ValidationError(f"{where} must be a table of limits, got {type(data).__name__}")
-    unknown = [k for k in data if k not in LIMIT_KEYS]
-    if unknown:
-        raise ValidationError(
-            f"{where}.{unknown[0]}: unknown key (allowed: {', '.join(LIMIT_KEYS)})"
-        )
-    for key in ("nu_max", "a_max"):
-        if key not in data:
-            raise ValidationError(f"{where}.{key} is missing (the table needs nu_max and a_max)")
-    keys = ("nu_min", "a_decel", "deadband", "j_max", "groups", "axes", "units")
-    kwargs = {k: data[k] for k in keys if k in data}
+    check_keys(where, data, LIMIT_KEYS, ("nu_max", "a_max"), "the table needs nu_max and a_max")
     try:
-        return ScalingLimits(data["nu_max"], data["a_max"], **kwargs)
+        return ScalingLimits(**{k: data[k] for k in LIMIT_KEYS if k in data})
     except ValidationError as exc:
         raise ValidationError(f"{where}.{exc}") from None

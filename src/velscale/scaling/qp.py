@@ -7,8 +7,8 @@ solver sees it, so that it can be checked independently and extended later (weig
     subject to −ν_m ≤ x ≤ ν_m                          (D_ν, eq. 9; simple bounds)
                ν̄_s(t−τ_s) − ν̃ ≤ I x ≤ ν̄_s(t−τ_s) + ν̃  (the rate box, eq. 12 and 22 corrected)
 
-with ν̄*_c = s_v ν̄_c (eq. 14-15) and ν̃ = a_m τ_s (eq. 13). The prescale is computed here with NumPy,
-not with the compiled kernel, so the oracle shares no code with the law it checks.
+with ν̄*_c = s_v ν̄_c (eq. 14-15) and ν̃ = a_m τ_s (eq. 13). The prescale and the bounds are formed here
+(`_row_problem`), not by the law's kernel, so the oracle shares no maths with the law it checks.
 """
 
 from __future__ import annotations
@@ -30,8 +30,6 @@ from velscale.scaling.step import ScalingStep
 
 __all__ = ["scale_method_two_qp"]
 
-_EYE4 = np.eye(4)
-_BITS = np.array([1, 2, 4, 8])
 _F64 = np.dtype(np.float64)
 _EYES: dict[int, Any] = {}  # the identity (cost and constraint matrix) per number of axes
 
@@ -58,11 +56,11 @@ def _row_problem(
     upper: FloatArray,
     lower: FloatArray,
 ) -> tuple[float, int]:
-    """The QP data of `_solve` for one row, written into `target`, `upper`, `lower`: (s_v, amp).
+    """The QP data of one row, written into `target`, `upper`, `lower`: returns (s_v, amp).
 
-    The same operations as `_solve`'s NumPy expressions, element by element (so bit for bit the
-    same; none is the law's kernel): ratio |c_i|/m_i, s_v = 1/max(1, max_i ratio_i) (eq. 14),
-    −s_v c (eq. 15), ν̃ = dt a (eq. 13), the bounds [m; prev + ν̃] and [−m; prev − ν̃].
+    Not the law's kernel: s_v = 1/max(1, max_i |c_i|/m_i) (eq. 14), the linear term −s_v c of the
+    cost (eq. 15), ν̃ = dt a (eq. 13), the bounds [m; prev + ν̃] and [−m; prev − ν̃] (simple bounds
+    D_ν, then the rate rows I x); amp from |c_i| > m_i, as the law's mask.
     """
     n = c.shape[0]
     r = 1.0
@@ -89,46 +87,10 @@ def _rate_mask(lam: FloatArray, n: int) -> int:
 
 
 def _solve(
-    daqp: Any, c: Any, prev: Any, dt: Any, limits: ScalingLimits
-) -> tuple[Any, Any, Any, Any]:
-    """One QP per row of (n, 4) `c`, `prev` and (n,) `dt`: (x (n, 4), s_v (n,), amp (n,), rate (n,)).
-
-    The prescale and the bounds are formed for all rows at once with NumPy (not with the compiled
-    kernels of the law this oracle checks); the loop only fills the rate rows of the bounds and calls
-    the solver. The masks come from the same comparisons as the law's (amplitude: |ν_ic| > ν_im) and
-    from the solver's multipliers (rate: a non-zero multiplier of I x ≤ prev + ν̃ or of its lower side).
-    """
-    m = limits.nu_max
+    daqp: Any, c: Any, prev: Any, limits: ScalingLimits, dt: float, k: int = 0
+) -> tuple[Any, float, int, int]:
+    """One valid row's QP solved by DAQP: (x, s_v, amp, rate); rate from the solver's multipliers."""
     n = c.shape[0]
-    ratio = np.abs(c) / m
-    s_v = 1.0 / np.maximum(1.0, ratio.max(axis=1))  # eq. (14)
-    target = -(s_v[:, None] * c)  # the linear term −ν̄*_c of the cost, eq. (15)
-    width = dt[:, None] * limits.a_max  # eq. (13)
-    upper = np.empty((n, 8))
-    lower = np.empty((n, 8))
-    upper[:, :4] = m  # simple bounds (D_ν), then I x ≤ prev + ν̃
-    lower[:, :4] = -m
-    np.add(prev, width, out=upper[:, 4:])
-    np.subtract(prev, width, out=lower[:, 4:])
-    x = np.empty((n, 4))
-    lam = np.empty((n, 4))
-    solve = daqp.solve
-    for k in range(n):
-        xk, _fval, flag, info = solve(_EYE4, target[k], _EYE4, upper[k], lower[k])
-        if flag != 1:
-            raise VelscaleError(f"DAQP did not solve the method-II QP of row {k} (exitflag {flag})")
-        x[k] = xk
-        lam[k] = info["lam"][4:]
-    amp = ((np.abs(c) > m) @ _BITS).astype(np.uint8)
-    rate = ((lam != 0.0) @ _BITS).astype(np.uint8)
-    return x, s_v, amp, rate
-
-
-def _one_row(daqp: Any, c: Any, prev: Any, limits: ScalingLimits, dt: float) -> ScalingStep | None:
-    """`scale_method_two_qp` of one valid float64 row, or None (invalid: the general path says why)."""
-    n = c.shape[0]
-    if E.check_row(K.MEMORY, c, prev, limits.packed, dt):
-        return None
     target, upper, lower = np.empty(n), np.empty(2 * n), np.empty(2 * n)
     s_v, amp = _row_problem(c, prev, limits.nu_max, limits.a_max, dt, target, upper, lower)
     eye = _EYES.get(n)
@@ -136,8 +98,8 @@ def _one_row(daqp: Any, c: Any, prev: Any, limits: ScalingLimits, dt: float) -> 
         eye = _EYES[n] = np.eye(n)
     x, _fval, flag, info = daqp.solve(eye, target, eye, upper, lower)
     if flag != 1:
-        raise VelscaleError(f"DAQP did not solve the method-II QP of row 0 (exitflag {flag})")
-    return ScalingStep(x, s_v, 1.0, amp, _rate_mask(info["lam"], n), dt, False, 0)
+        raise VelscaleError(f"DAQP did not solve the method-II QP of row {k} (exitflag {flag})")
+    return x, s_v, amp, _rate_mask(info["lam"], n)
 
 
 def scale_method_two_qp(
@@ -181,7 +143,7 @@ def scale_method_two_qp(
             "per axis); limits with named axes or norm groups (balls: not a QP) need "
             "scale_method_two, the exact projection"
         )
-    if (  # one float64 row: the lean path (the same result; benchmarks/bench_scaling.py)
+    if (  # one float64 row: straight to the solver (benchmarks/bench_fast_paths.py)
         type(nubar_c) is np.ndarray
         and type(nubar_s_prev) is np.ndarray
         and type(dt) is float
@@ -189,31 +151,22 @@ def scale_method_two_qp(
         and nubar_c.dtype is _F64
         and nubar_s_prev.dtype is _F64
         and nubar_c.shape == nubar_s_prev.shape == limits.nu_max.shape
+        and not E.check_row(K.MEMORY, nubar_c, nubar_s_prev, limits.packed, dt)
     ):
-        r = _one_row(daqp, nubar_c, nubar_s_prev, limits, dt)
-        if r is not None:
-            return r
-    law = get_law("II")
-    b = prepare(law, nubar_c, nubar_s_prev, limits, dt)
+        x, s_v, amp, rate = _solve(daqp, nubar_c, nubar_s_prev, limits, dt)
+        return ScalingStep(x, s_v, 1.0, amp, rate, dt, False, 0)
+    b = prepare(get_law("II"), nubar_c, nubar_s_prev, limits, dt)
     _, c, p, d = b.flat()
-    lim = b.limits
     # the laws' own validation (finite, prev inside D_ν, the dt rule), without their maths
-    k, st = E.check_batch(K.MEMORY, c, p, lim.kernel, d)
+    k, st = E.check_batch(K.MEMORY, c, p, b.limits.kernel, d)
     if st:
         raise b.error(st, k)
-    x, s_v, amp, rate = _solve(daqp, c, p, d, lim)
-    nu_s = expand(x.reshape((*b.shape, 4)), b.six[0])
+    rows = [_solve(daqp, c[k], p[k], b.limits, float(d[k]), k) for k in range(c.shape[0])]
+    x = np.array([r[0] for r in rows]).reshape((*b.shape, 4))
+    kinds = ((1, np.float64), (2, np.uint8), (3, np.uint8))  # s_v, amp, rate
+    diag: list[Any] = [np.array([r[j] for r in rows], kind).reshape(b.shape) for j, kind in kinds]
+    s_a: Any = np.ones(b.shape)
     if b.shape == ():
-        return ScalingStep(
-            nu_s, float(s_v[0]), 1.0, int(amp[0]), int(rate[0]), float(d[0]), False, 0
-        )
-    return ScalingStep(
-        nu_s,
-        s_v.reshape(b.shape),
-        np.ones(b.shape),
-        amp.reshape(b.shape),
-        rate.reshape(b.shape),
-        b.dt_out(),
-        False,
-        0,
-    )
+        diag, s_a = [float(diag[0]), int(diag[1]), int(diag[2])], 1.0
+    s_v, amp, rate = diag
+    return ScalingStep(expand(x, b.six[0]), s_v, s_a, amp, rate, b.dt_out(), False, 0)

@@ -1,29 +1,23 @@
 """The registry of scaling laws: a law is a value, found by name.
 
-Each entry (`Law`) holds the law's compiled row kernel, what memory it needs and which limit fields
-it reads; `VelocityScaler(method=...)`, the pure-law API and every command that takes a method name
-look laws up here (`get_law`), with the aliases of `canonical_method`. The built-in laws ("I", "II",
-"saturation", "none") carry an integer code private to this module and `velscale.scaling._kernels`:
-compiled callers (the cascade) pass ``get_law(name).code`` to `_kernels.apply_law`, which is cached
-on disk. A law added with `register_law` has no code: it is called through its compiled row kernel,
-which Numba compiles once per process (a function taking a kernel as argument cannot be cached).
+Each entry (`Law`) holds the law's compiled row kernel, its memory and the limit fields it reads;
+every caller that takes a method name looks laws up here (`get_law`, aliases of `canonical_method`).
+The built-in laws ("I", "II", "saturation", "none") carry an integer code for
+`velscale.scaling._kernels.apply_law` (cached on disk; the compiled cascade passes
+``get_law(name).code``). A law added with `register_law` has no code: its row kernel is passed to the
+compiled entries, which Numba compiles once per process.
 
-A row kernel has the signature ``row(c, prev, lim, dt, out) -> (s_v, s_a, amp_mask, rate_mask)``:
-`c`, `prev`, `out` are (4,) arrays [u, p, q, r] (for a law registered with ``any_axes=True``: (n,)
-arrays of the limits' n named axes, n = len(lim.nu_max)), `lim` a
-`velscale.scaling._kernels.KernelLimits` (``lim.nu_max[i]``, ``lim.a_max[i]``, their reciprocals
-``lim.inv_nu_max[i]``, ``lim.inv_a_max[i]``), `dt` the interval τ_s, s. The inputs are validated
-before the call (finite; with memory, `prev` in D_ν and dt satisfying the interval rule); the kernel
-writes ν̄_s into `out` (see ``docs/extending.md``).
+A row kernel is ``row(c, prev, lim, dt, out) -> (s_v, s_a, amp_mask, rate_mask)``: `c`, `prev`,
+`out` (4,) arrays [u, p, q, r] ((n,) for ``any_axes=True``, n = len(lim.nu_max)), `lim` a
+`velscale.scaling._kernels.KernelLimits`, `dt` = τ_s in s. Inputs are validated before the call
+(finite; with memory, `prev` in D_ν and dt valid); the kernel writes ν̄_s into `out`
+(``docs/extending.md``).
 
-*Memory.* A law's memory is a record of 4-vectors kept by the stateful block after the time of the
-previous sample, named by `Law.memory_fields`: ``("nu_s",)`` (the previous output) for every law with
-the row signature above, ``("nu_s", "a_s")`` for "I-jerk", which also keeps the previous rate
-(issue 11). The block's state vector is [t_prev, *fields] (``1 + 4 len(memory_fields)`` floats). A
-law whose memory is more than ν̄_s cannot use the common row signature: it brings its own compiled
-block entries (`LawBlock`) and is not available through the pure `scale_law` (it has its own pure
-form, e.g. `velscale.scaling.jerk.scale_jerk`). Such a law has no `code` (`apply_law` does not know
-it); the compiled cascade runs it when its block has a `LawBlock.cascade_code` ("I-jerk").
+*Memory.* `Law.memory_fields` names the 4-vectors the block keeps after t_prev: ``("nu_s",)`` for
+the row signature above, ``("nu_s", "a_s")`` for "I-jerk" (issue 11), state [t_prev, *fields]. A law
+whose memory is more than ν̄_s brings its own block entries (`LawBlock`) and pure form (e.g.
+`velscale.scaling.jerk.scale_jerk`); it has no `code`, and the compiled cascade runs it when its
+block has a `LawBlock.cascade_code`.
 """
 
 from __future__ import annotations
@@ -41,10 +35,8 @@ __all__ = ["Law", "LawBlock", "canonical_method", "get_law", "law_names", "regis
 
 
 class LawBlock(NamedTuple):
-    """The stateful block's entries of a law whose memory is more than ν̄_s (e.g. "I-jerk").
-
-    `velscale.scaling.VelocityScaler` supports the memory record ``("nu_s", "a_s")`` for such a law
-    (state [t_prev, ν̄_s, a_s]); a longer record would need its `reset` and `set_limits` extended.
+    """The stateful block's entries of a law whose memory is more than ν̄_s (e.g. "I-jerk"); the
+    block supports the memory ``("nu_s", "a_s")`` (state [t_prev, ν̄_s, a_s]).
 
     Attributes
     ----------
@@ -91,8 +83,8 @@ class Law:
     row : numba dispatcher
         The compiled row kernel (signature in the module notes).
     memory : bool
-        True when the law uses the previous output and dt (a rate law); then the previous output
-        must lie in D_ν and dt must satisfy the interval rule. False: both are ignored.
+        True for a rate law (uses the previous output, which must lie in D_ν, and dt, which must
+        satisfy the interval rule); False: both are ignored.
     limit_fields : tuple of str
         The `ScalingLimits` fields the law reads (documentation and checks of callers).
     aliases : tuple of str
@@ -101,14 +93,12 @@ class Law:
         Code of a built-in law for `velscale.scaling._kernels.apply_law`; None for a user's law and
         for a law with a `block`.
     memory_fields : tuple of str
-        The stateful block's memory record after the time (module notes): ``("nu_s",)``, or
-        ``("nu_s", "a_s")`` for a law that also keeps its previous rate.
+        The block's memory after the time (module notes): ``("nu_s",)`` or ``("nu_s", "a_s")``.
     block : LawBlock or None
-        The law's own block entries when its memory is more than ν̄_s; None: the common entries of
-        `velscale.scaling._entries` with `row` or `code`.
+        The law's own block entries (memory beyond ν̄_s); None: the common entries with `row`/`code`.
     any_axes : bool
-        A user's row kernel that reads n = len(c) axes (``ScalingLimits(axes=...)``, issue 8); False:
-        it assumes the paper's 4 axes, and limits of n ≠ 4 axes are refused for it.
+        A user's row kernel that reads n = len(c) axes (issue 8); False: limits of n ≠ 4 axes are
+        refused for it.
     """
 
     name: str
@@ -174,10 +164,8 @@ def register_law(
     aliases : tuple of str
         Other spellings.
     any_axes : bool
-        True when `row` handles any number of axes: it loops over ``len(c)`` (or
-        ``len(lim.nu_max)``), not over 4, and then runs with limits of named axes
-        (``ScalingLimits(axes=...)``), getting (n,) arrays and an n-column `lim`. Default False: the
-        law runs on the paper's 4 axes only.
+        True when `row` loops over ``len(c)`` axes, not 4: it then runs with limits of named axes
+        ((n,) arrays, an n-column `lim`). Default False: the paper's 4 axes only.
 
     Returns
     -------
@@ -286,9 +274,8 @@ for _name, _row, _memory, _fields, _aliases in (
         )
     )
 
-#: "I-jerk" (issue 11; a law of this project, not of the paper): method I's direction plus a jerk
-#: bound, memory (ν̄_s, a_s); `row` is `velscale.scaling._jerk.jerk_row` (its own signature, with the
-#: previous rate), the block calls `block`, the pure form is `velscale.scaling.jerk.scale_jerk`.
+#: "I-jerk" (issue 11; not in the paper): method I's direction plus a jerk bound, memory (ν̄_s, a_s);
+#: `row` is `_jerk.jerk_row` (its own signature), the pure form `velscale.scaling.jerk.scale_jerk`.
 _add(
     Law(
         name="I-jerk",

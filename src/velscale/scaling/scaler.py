@@ -1,11 +1,9 @@
 """`VelocityScaler`, the stateful scaling block that sits between the kinematic and dynamic loops.
 
-It keeps the previous output ν̄_s(t − τ_s) (and, for "I-jerk", the previous rate a_s: the law's memory
-record, `velscale.scaling.registry.Law.memory_fields`) and the time of the previous sample, takes
-*absolute* time and derives τ_s = t − t_prev itself (eq. 13, Remark 3), so a jittery or varying
-sampling interval needs no special handling. The law is the same compiled kernel the pure functions
-call, with the validation of a sample folded in; for a built-in law on 4 axes a C call when the
-extension `velscale.scaling._cstep` was built (`_entries.c_step`; same bits as Numba's dispatch).
+It keeps the law's memory (ν̄_s(t − τ_s); for "I-jerk" also the rate a_s, `Law.memory_fields`) and the
+time of the previous sample, takes *absolute* time and derives τ_s = t − t_prev itself (eq. 13,
+Remark 3). The law is the compiled kernel the pure functions call, with the sample's validation folded
+in; for a built-in law on 4 axes a C call when `velscale.scaling._cstep` was built (same bits).
 """
 
 from __future__ import annotations
@@ -18,16 +16,9 @@ from velscale._validate import FloatArray, finite_scalar
 from velscale.errors import ValidationError
 from velscale.scaling import _entries as E
 from velscale.scaling import _kernels as K
-from velscale.scaling._axes import (
-    REDUCED_INDEX,
-    ball_message,
-    box_message,
-    entry_message,
-    expand,
-    reduced,
-)
+from velscale.scaling._axes import REDUCED_INDEX, expand, reduced
 from velscale.scaling._scaler_general import GeneralSteps
-from velscale.scaling.laws import check_limits, mask_dtype
+from velscale.scaling.laws import axis_message, check_limits, diagnostics
 from velscale.scaling.limits import AXES, RATE_UNITS, ScalingLimits, real_array
 from velscale.scaling.registry import four_axes_only, get_law
 from velscale.scaling.step import ScalingStep
@@ -56,30 +47,23 @@ class VelocityScaler(GeneralSteps):
     limits : ScalingLimits
         ν_m and a_m.
     method : str
-        A law of `velscale.scaling.registry`: method I (eq. 14-19, `scale_method_one`), method II
-        (eq. 20-22 corrected, `scale_method_two`), per-component saturation (`scale_saturation`, no
-        rate limit), "none" (ν̄_s = ν̄_c, for debugging), "I-jerk" (method I's direction plus the
-        jerk bound ``limits.j_max``, memory (ν̄_s, a_s); `velscale.scaling.jerk`, issue 11) or a law
-        added with `register_law`. Case-insensitive, with the aliases of
-        `velscale.scaling.canonical_method` ("1", "one", "method-I", "2", "two", "method-II", "sat",
-        "jerk").
+        A law of `velscale.scaling.registry` (case-insensitive, aliases of `canonical_method`):
+        "I" (eq. 14-19, `scale_method_one`), "II" (eq. 20-22 corrected, `scale_method_two`),
+        "saturation" (no rate limit), "none" (ν̄_s = ν̄_c, for debugging), "I-jerk" (method I plus
+        the jerk bound ``limits.j_max``; `velscale.scaling.jerk`, issue 11) or a registered law.
     on_invalid : {"raise", "hold"}
         What `step` and `run` do with an invalid sample (a non-finite command, also v or w of a
-        6-vector, a wrong shape, a time that is not finite or not later than the previous one, an
-        interval that breaks the dt rule of `velscale.scaling.limits.dt_message`). "raise" (default)
-        raises a `velscale.errors.ValidationError` and leaves the state untouched. "hold" — for
-        real-time loops that must not stop — returns the last valid output (which satisfies both
-        limits), sets ``held`` and increments ``faults`` in the record; a valid time (with a valid
-        interval) still advances the clock. The memory is unchanged by a held sample; for "I-jerk"
-        that includes the rate a_s, so the next valid sample continues from (ν̄_s, a_s): amplitude
-        and rate limits hold at every sample, the jerk bound not across a held sample (the output
-        stood still for it).
+        6-vector, a wrong shape, a time not finite or not later than the previous one, an interval
+        breaking the dt rule of `velscale.scaling.limits.dt_message`). "raise" (default) raises a
+        `velscale.errors.ValidationError` and leaves the state untouched. "hold" returns the last
+        valid output, sets ``held`` and increments ``faults``; a valid time still advances the
+        clock, the memory (for "I-jerk" also a_s) is unchanged. Amplitude and rate limits hold at
+        every sample; the jerk bound not across a held sample.
     t0 : float
         Time of the initial output, s (see `reset`).
     timeout : float, optional
-        Seconds without a fresh command (`step`) after which `tick` targets 0 and the output brakes
-        at the deceleration limits (stale commands, e.g. a lost link); ``math.inf`` never brakes.
-        None (default): the block keeps no command and `tick` is not available.
+        Seconds without a fresh command after which `tick` targets 0 and brakes at the deceleration
+        limits (e.g. a lost link); ``math.inf`` never brakes. None (default): no `tick`.
     nubar_s0 : array_like, shape (4,) or (6,), optional
         Initial output ν̄_s(t0), inside D_ν; default zeros.
     rate0 : array_like, shape (4,) or (6,), optional
@@ -93,18 +77,15 @@ class VelocityScaler(GeneralSteps):
 
     Notes
     -----
-    *6-vectors.* `step`, `run` and `reset` accept ν = [u, v, w, p, q, r] as well as
-    ν̄ = [u, p, q, r]; the record then carries a 6-vector with v = w = 0 (the vehicle is not commanded
-    in sway and heave, paper eq. 6-8). Internally the state is always the reduced 4-vector.
+    *6-vectors.* `step`, `run` and `reset` accept ν = [u, v, w, p, q, r] as well as ν̄ = [u, p, q, r];
+    the record then carries a 6-vector with v = w = 0 (paper eq. 6-8). The state is the 4-vector.
 
     *Named axes and norm groups (issue 8).* With ``ScalingLimits(axes=...)`` commands, `nubar_s0`
-    and the state have exactly n = ``limits.n`` entries (no 6-vector convention); norm groups are
-    kept by methods I and II as by the pure laws (docs/limits.md). `set_limits` takes limits on the
-    same axes only. "I-jerk" and user-registered laws (4-axis row kernels) refuse n ≠ 4 or groups.
+    and the state have exactly n = ``limits.n`` entries; groups are kept as by the pure laws
+    (docs/limits.md). "I-jerk" and 4-axis user laws refuse n ≠ 4 or groups.
 
-    *"I-jerk".* ``ScalingStep.s_a`` is then the planned progress σ' τ_s along Δ* and ``rate_mask``
-    marks the axes that did not reach ν̄*_c (`velscale.scaling.jerk.JerkStep`); the rate is
-    `rate_s`. Row by row the block equals `velscale.scaling.jerk.scale_jerk` bit for bit.
+    *"I-jerk".* ``s_a`` is the planned progress σ' τ_s along Δ*, ``rate_mask`` marks the axes that
+    did not reach ν̄*_c, the rate is `rate_s`; row by row equal to `scale_jerk`, bit for bit.
 
     Examples
     --------
@@ -147,47 +128,33 @@ class VelocityScaler(GeneralSteps):
         self._law = law = get_law(method)
         if (refusal := four_axes_only(law, self._limits)) is not None:
             raise ValidationError(refusal)
-        self._ws = self._fast = self._cstep = None  # the lean call of a built-in law: made below
-        if law.block is None:
-            self._row = law.kernel_arg  # what the compiled step takes for this law
-            builtin = law.code is not None
-            self._step = E.scaler_step if builtin else E.scaler_step_with
-            self._run = E.scaler_run if builtin else E.scaler_run_with
-            if builtin and self._limits.n != 4:  # n axes (issue 8): entries reading row views
-                self._step, self._run = E.scaler_step_n, E.scaler_run_n
-            self._packed = self._limits.packed
-        else:  # a law with its own entries (memory beyond ν̄_s): same argument list
-            self._row = 0
-            self._step, self._run = law.block.step, law.block.run
-            self._packed = law.block.limits(self._limits)
         if on_invalid not in ("raise", "hold"):
             raise ValidationError(f"on_invalid = {on_invalid!r} must be 'raise' or 'hold'")
         self._hold = on_invalid == "hold"
-        # the memory: [t_prev, *law.memory_fields] (`_entries.ScalerMemory` for ("nu_s",))
-        n = self._limits.n if law.block is None else 4
-        self._state = np.zeros(1 + n if law.block is None else law.state_size)
-        if law.block is None and law.code is not None and n == 4:  # the lean call: 4 axes
-            self._fast = E.fast_step()
-            self._cstep = E.c_step()  # its C call path, when built (`velscale.scaling._cstep`)
-            self._packed = self._packed  # makes the workspace; `_state` becomes a view of it
+        self._ws = self._fast = self._cstep = None
+        block = law.block
+        if block is None:  # memory [t_prev, ν̄_s] (`_entries.ScalerMemory`)
+            builtin = law.code is not None
+            self._row = law.kernel_arg  # what the compiled step takes for this law
+            self._step = E.scaler_step if builtin else E.scaler_step_with
+            self._run = E.scaler_run if builtin else E.scaler_run_with
+            self._state = np.zeros(1 + self._limits.n)
+            if builtin and self._limits.n == 4:  # the lean call (C when built) on a workspace
+                self._fast, self._cstep = E.fast_step(), E.c_step()
+            self._use(self._limits.packed)
+        else:  # a law with its own entries (memory [t_prev, *law.memory_fields]), same arguments
+            self._row, self._step, self._run = 0, block.step, block.run
+            self._state = np.zeros(law.state_size)
+            self._use(block.limits(self._limits))
         self._timeout = None if timeout is None else _timeout(timeout)
         self._faults = 0
         self.reset(t0, nubar_s0, rate0)
 
     # ---------------------------------------------------------------------------------------------
-    @property
-    def _packed(self) -> Any:
-        """The limits as the compiled entries take them (`ScalingLimits.packed` or the law block's).
-
-        Setting it (`__init__`, `set_limits`) also rebuilds the workspace of the lean call
-        (`velscale.scaling._entries.workspace`: header, state, limits in one vector) when the block
-        has one; `_state` is then a view of the new workspace, so `reset` and `run`, which write
-        `_state` in place, keep it current.
-        """
-        return self._limit_arg
-
-    @_packed.setter
-    def _packed(self, packed: Any) -> None:
+    def _use(self, packed: Any) -> None:
+        """Take `packed`, the limits as the compiled entries take them (`ScalingLimits.packed` or the
+        law block's), and rebuild the lean call's workspace (`_entries.workspace`) if the block has
+        one: `_state` is then a view of it, so `reset` and `run`, writing `_state`, keep it current."""
         self._limit_arg = packed
         self._n = int(packed.shape[-1])  # the number of axes: the columns of the packed limits
         code = self._law.code
@@ -204,15 +171,11 @@ class VelocityScaler(GeneralSteps):
     def set_limits(self, limits: ScalingLimits) -> None:
         """Change the limits in flight (e.g. entering a slow zone); the memory is kept.
 
-        When the last output lies outside the new amplitude box, the following outputs move from it
-        toward the box along the law's step, at most at the (new) rate limits: no jump, no overshoot
-        of the target, no change of sign unless the target changes sign, and the distance to the box
-        never grows. The amplitude limit (9) holds again from the sample the ramp reaches the box;
-        the rate limit (12) holds at every sample. (Saturation has no rate limit: it clips at once.)
-
-        For "I-jerk" the memory (ν̄_s, a_s) must satisfy the new limits (inside the boxes and able to
-        stop before the amplitude walls, `velscale.scaling.jerk.check_memory`); otherwise the limits
-        are not changed and the error says why (no ramp toward a lowered box yet).
+        From a last output outside the new box the outputs ramp toward it along the law's step at
+        the new rate limits (no jump, no overshoot, the distance never grows): (9) holds again once
+        the box is reached, (12) at every sample; saturation clips at once. For "I-jerk" the memory
+        (ν̄_s, a_s) must satisfy the new limits (`velscale.scaling.jerk.check_memory`), else the
+        limits are not changed.
 
         Parameters
         ----------
@@ -236,7 +199,8 @@ class VelocityScaler(GeneralSteps):
         else:
             packed = block.limits(limits)
             block.check_memory(limits, self._state[1:5], self._state[5:9], ("nubar_s", "rate_s"))
-        self._limits, self._packed = limits, packed
+        self._limits = limits
+        self._use(packed)
 
     @property
     def method(self) -> str:
@@ -272,7 +236,7 @@ class VelocityScaler(GeneralSteps):
         """`copy.deepcopy` and `pickle`: the slots, then `_state` a view of the workspace again."""
         for name, value in state[1].items():
             object.__setattr__(self, name, value)
-        if self._ws is not None:  # copied apart from the workspace it was a view of (`_packed`)
+        if self._ws is not None:  # copied apart from the workspace it was a view of (`_use`)
             self._state = self._ws[E.WS_HEADER : E.WS_HEADER + self._state.shape[0]]
 
     def __repr__(self) -> str:
@@ -292,13 +256,12 @@ class VelocityScaler(GeneralSteps):
         t0 : float
             Time of the initial output, s; the first `step` must come later.
         nubar_s0 : array_like, shape (4,) or (6,), optional
-            Initial output ν̄_s(t0) [m/s, rad/s], finite and inside the amplitude box D_ν (so that the
-            limits hold from the first step on); default zeros, as in the paper.
+            Initial output ν̄_s(t0) [m/s, rad/s], finite and inside D_ν (and the groups' balls);
+            default zeros, as in the paper.
         rate0 : array_like, shape (4,) or (6,), optional
-            Initial rate a_s(t0) [m/s², rad/s²] of a law that keeps one ("I-jerk"): a bumpless
-            start passes an estimate of the vehicle's acceleration (with `nubar_s0` its velocity).
-            It must lie in the rate box and be able to stop before the amplitude wall it points to
-            (`velscale.scaling.jerk.check_memory`). Default zeros (rest); an error for other laws.
+            Initial rate a_s(t0) [m/s², rad/s²] of "I-jerk" (e.g. the vehicle's acceleration for a
+            bumpless start), in the rate box and able to stop before the amplitude wall
+            (`velscale.scaling.jerk.check_memory`). Default zeros; an error for other laws.
 
         Raises
         ------
@@ -317,16 +280,9 @@ class VelocityScaler(GeneralSteps):
                 raise ValidationError(
                     f"nubar_s0 must have shape {shapes}, got {np.shape(nubar_s0)}"
                 )
-            for i in range(n):
-                v, m = float(x[i]), float(lim.nu_max[i])
-                lo = float(lim.nu_min[i])
-                if not np.isfinite(v):
-                    raise ValidationError(entry_message("nubar_s0", nubar_s0, (), i, six, lim))
-                if not lo <= v <= m:  # the amplitude box D_ν, asymmetric with nu_min (eq. 9)
-                    raise ValidationError(box_message("nubar_s0", (), i, six, v, m, lo, lim))
-            for g in lim.groups:  # and the groups' amplitude balls (issue 8 item 4)
-                if float(np.sqrt(np.sum(x[list(g.index)] ** 2))) > g.nu_max * (1.0 + K.BALL_RTOL):
-                    raise ValidationError(ball_message("nubar_s0", (), g.index[0], six, x, lim))
+            x = np.array(x)  # finite, in the box D_ν (eq. 9) and in the groups' balls
+            if st := E.check_row(K.MEMORY, x, x, lim.packed, 1.0):
+                raise ValidationError(axis_message(st, "nubar_s0", nubar_s0, x, (), six, lim))
         r = self._reset_rate(x, rate0)
         self._state[0] = t
         self._state[1 : 1 + n] = x
@@ -407,10 +363,8 @@ class VelocityScaler(GeneralSteps):
     def tick(self, t: float) -> ScalingStep:
         """Advance the block to time `t` without a fresh command (issue 8, stale commands).
 
-        The target is the last command given to `step` (or the reset output before any); once
-        `timeout` seconds have passed since that command, the target is 0 and the output brakes at
-        the deceleration limits; the record then has ``timed_out`` set. Time must increase as for
-        `step`.
+        The target is the last command of `step` (or the reset output); `timeout` seconds after it,
+        0, braking at the deceleration limits, with ``timed_out`` set in the record.
 
         Parameters
         ----------
@@ -436,10 +390,8 @@ class VelocityScaler(GeneralSteps):
 
     # ---------------------------------------------------------------------------------------------
     def run(self, t: Any, nubar_c: Any) -> ScalingStep:
-        """`step` over a whole time-major sequence in one compiled loop (e.g. a logged stream).
-
-        Equivalent to ``[self.step(t[k], nubar_c[k]) for k in range(n)]`` stacked into one record,
-        and continues from the current state.
+        """``[self.step(t[k], nubar_c[k]) for k in range(n)]`` stacked into one record, in one
+        compiled loop from the current state (e.g. a logged stream).
 
         Parameters
         ----------
@@ -472,12 +424,11 @@ class VelocityScaler(GeneralSteps):
             )
         c = np.ascontiguousarray(c)
         out = np.empty((n, axes))
-        mask = mask_dtype(axes)
-        diag = E.RowDiagnostics(np.empty(n), np.empty(n), np.empty(n, mask), np.empty(n, mask))
+        diag = diagnostics((n,), axes)
         status = np.zeros(n, dtype=np.int64)
         dt = np.empty(n)
         saved = self._state.copy()
-        args = (self._row, self._packed, self._state, c, tt, self._hold, out, diag, status, dt)
+        args = (self._row, self._limit_arg, self._state, c, tt, self._hold, out, diag, status, dt)
         k = self._run(*args)
         if k >= 0:
             t_prev = float(self._state[0])  # the last valid sample before k

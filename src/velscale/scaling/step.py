@@ -22,11 +22,9 @@ def _axes_of(nu_s: Any) -> int:
 
 
 class ScalingStep(NamedTuple):
-    """Result of one scaling step (or of a batch or a whole sequence of them): a new, immutable record.
+    """Result of one scaling step (or of a batch or a sequence of them): a new, immutable record.
 
-    A `typing.NamedTuple`, the cheapest frozen record to build (measured in
-    ``benchmarks/bench_scaling.py``). The arrays inside belong to the caller: nothing in velscale
-    keeps or reuses them. Compared by identity, not by value.
+    The arrays inside belong to the caller (never kept or reused); compared by identity, not value.
 
     Attributes
     ----------
