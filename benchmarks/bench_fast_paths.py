@@ -12,6 +12,8 @@ path) and once as lists (the general path), interleaved in rounds in one process
 - `velscale.scaling.VelocityScaler.step` (the compiled step of the block);
 - `velscale.control._common.vec` (the per-step check of the controllers' vectors).
 
+A second table feeds the same float64 input to each path and to what it bypasses (`bypassed`).
+
 Run: ``.venv/bin/python benchmarks/bench_fast_paths.py [--quick]``.
 """
 
@@ -77,6 +79,73 @@ def pairs(n: int) -> dict[str, tuple[Case, Case]]:
     return out
 
 
+def bypassed(n: int) -> dict[str, tuple[Case, Case]]:
+    """name -> (fast path, the same float64 input with that path bypassed): what each path buys.
+
+    Bypassed by calling the function the path skips to with the same arrays (`laws._scale`, the
+    block's `_step_general`), by a ``numpy.float64`` dt (not ``type(dt) is float``: the QP's general
+    path), or by clearing the block's C and Numba lean calls (``_cstep``, ``_fast``).
+    """
+    from velscale.scaling import get_law
+    from velscale.scaling.laws import _scale
+
+    rng = np.random.default_rng(7)
+    lim = ScalingLimits([1.0, 0.5, 0.5, 0.5], [1.0, 2.0, 2.0, 2.0])
+    jlim = ScalingLimits(lim.nu_max, lim.a_max, j_max=20.0)
+    c = [np.ascontiguousarray(v) for v in rng.normal(scale=1.2, size=(n, 4)) * lim.nu_max]
+    prev = [np.ascontiguousarray(v) for v in rng.uniform(-1.0, 1.0, (n, 4)) * lim.nu_max]
+    dt = [float(d) for d in rng.uniform(0.008, 0.012, n)]
+    t = [float(v) for v in np.cumsum(dt)]
+    law = get_law("I")
+
+    def block(limits: ScalingLimits, method: str, c_call: bool = True, lean: bool = True) -> Any:
+        b = VelocityScaler(limits, method)
+        if not c_call:
+            b._cstep = None
+        if not lean:
+            b._fast = None
+        return b
+
+    def stepping(b: Any, call: Any, cmd: list[Any]) -> Case:
+        return (lambda k: call(b)(t[k], cmd[k])), (lambda: b.reset(0.0))
+
+    slow = [0.1 * v for v in c]  # within I-jerk's reach
+
+    numba, compiled = block(lim, "I", False), block(lim, "I", False, False)
+    compiled2, general = block(lim, "I", False, False), block(lim, "I", False, False)
+    jerk, jerk_general = block(jlim, "I-jerk"), block(jlim, "I-jerk")
+    out: dict[str, tuple[Case, Case]] = {
+        "scale_law one row vs laws._scale": (
+            (lambda k: scale_method_one(c[k], prev[k], lim, dt[k]), None),
+            (lambda k: _scale(law, c[k], prev[k], lim, dt[k]), None),
+        ),
+        "step: Numba lean call vs the compiled step (no C)": (
+            stepping(numba, lambda b: b.step, c),
+            stepping(compiled, lambda b: b.step, c),
+        ),
+        "step: the compiled step vs _step_general (no C)": (
+            stepping(compiled2, lambda b: b.step, c),
+            stepping(general, lambda b: b._step_general, c),
+        ),
+        "I-jerk step vs _step_general": (
+            stepping(jerk, lambda b: b.step, slow),
+            stepping(jerk_general, lambda b: b._step_general, slow),
+        ),
+    }
+    try:
+        import daqp  # noqa: F401
+
+        from velscale.scaling import scale_method_two_qp
+    except ImportError:
+        return out
+    f64 = [np.float64(d) for d in dt]
+    out["scale_method_two_qp one row vs its batch path"] = (
+        (lambda k: scale_method_two_qp(c[k], prev[k], lim, dt[k]), None),
+        (lambda k: scale_method_two_qp(c[k], prev[k], lim, f64[k]), None),
+    )
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="1000 calls per contender (CI smoke)")
@@ -94,6 +163,18 @@ def main(argv: list[str] | None = None) -> int:
     for name in pairs(2):
         f, g = med[f"{name} (fast)"], med[f"{name} (general)"]
         print(f"| {name} | {f:.2f} | {g:.2f} | {g / f:.1f} |")
+    cases = {}
+    for name, (fast, general) in bypassed(n).items():
+        cases[f"{name} (fast)"] = fast
+        cases[f"{name} (bypassed)"] = general
+    times = timed_interleaved(cases, n, warmup=min(300, n))
+    med = {name: float(np.median(v)) for name, v in times.items()}
+    print("\n## the same float64 input with the fast path bypassed (what the path buys)\n")
+    print("| fast path vs bypass | fast median µs | bypassed median µs | bypassed / fast |")
+    print("|---|---:|---:|---:|")
+    for name in bypassed(2):
+        f, g = med[f"{name} (fast)"], med[f"{name} (bypassed)"]
+        print(f"| {name} | {f:.2f} | {g:.2f} | {g / f:.2f} |")
     return 0
 
 

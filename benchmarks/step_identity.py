@@ -39,6 +39,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="1000 samples per block")
     args = parser.parse_args(argv)
     other = B.load_other(args.base)
+    # one process holds one `velscale.scaling._cstep` (extensions are shared by name): only this
+    # checkout binds it; the other takes its Numba call path, which runs the same kernel
+    other._entries._C_STEP = None
     n = 1000 if args.quick else 20_000
     rng = np.random.default_rng(3)
     c = rng.normal(scale=1.5, size=(n, 4))
