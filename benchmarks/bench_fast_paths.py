@@ -12,7 +12,11 @@ path) and once as lists (the general path), interleaved in rounds in one process
 - `velscale.scaling.VelocityScaler.step` (the compiled step of the block);
 - `velscale.control._common.vec` (the per-step check of the controllers' vectors).
 
-A second table feeds the same float64 input to each path and to what it bypasses (`bypassed`).
+A second table feeds the same float64 input to each path and to what it bypasses (`bypassed`). On
+2026-12-15 (2 CPUs, load ≈ 6, medians, bypassed / fast): scale_law's one-row path 4.4×, the block's
+Numba lean call over its compiled step 1.34× (the path without the C extension), the compiled step
+over `_step_general` 1.9× (also for "I-jerk"), the QP's one-row path 4.5×: each path kept pays. The
+named-axes duplicate of `_step_block`'s test inside `_step_general` was removed (it bought nothing).
 
 Run: ``.venv/bin/python benchmarks/bench_fast_paths.py [--quick]``.
 """
