@@ -2,17 +2,28 @@
 
 A fast path tests ``type(x) is np.ndarray`` (and float64, the shape, ``type(dt) is float``) and goes
 straight to one compiled call; anything else takes the general path, which converts and validates
-first. Each pair below makes the same call on the same seeded rows, once as float64 arrays (the fast
-path) and once as lists (the general path), interleaved in rounds in one process
-(`bench_scaling.timed_interleaved`), and prints the medians and general / fast:
+first. Each pair below makes the same call on the same seeded float64 rows twice, interleaved in
+rounds in one process (`bench_scaling.timed_interleaved`):
 
-- `velscale.scaling.scale_method_one` (the fast path of `velscale.scaling.laws.scale_law`);
-- `velscale.scaling.scale_method_two_qp` (its one-row path; needs DAQP, extra ``qp``);
-- `velscale.scaling.jerk.scale_jerk` (its one-row path);
-- `velscale.scaling.VelocityScaler.step` (the compiled step of the block);
+- *fast*: the arrays as they are (the fast path is taken);
+- *without*: the same arrays as a view of a trivial ndarray subclass (`Plain`), which every
+  ``type(x) is np.ndarray`` test rejects, so the call takes the path it would take if the fast
+  path were deleted. The general path's conversion of the view to a base-class array (≈0.1 µs)
+  is the only work it does that the code without the fast path would not;
+
+and prints the medians and without / fast. The fast paths measured, by file:
+
+- `velscale.scaling.laws.scale_law` (``scale_method_one``; file of helper "size");
+- `velscale.scaling.qp.scale_method_two_qp`, one row (needs DAQP, extra ``qp``);
+- `velscale.scaling.jerk.scale_jerk`, one row;
+- `velscale.scaling.scaler.VelocityScaler.step` for method I, layer by layer: the C step against
+  Numba's typed dispatch of the same compiled step (the C step switched off on the instance), that
+  against ``_scaler_general._step_block``'s shortcut (both off), and that shortcut against the
+  general path; the same shortcut for "I-jerk" and ``_step_general``'s for limits of named axes;
 - `velscale.control._common.vec` (the per-step check of the controllers' vectors).
 
-Run: ``.venv/bin/python benchmarks/bench_fast_paths.py [--quick]``.
+Run: ``.venv/bin/python benchmarks/bench_fast_paths.py [--quick]``. The figures and what was kept
+are in ``benchmarks/README.md`` ("Type-identity fast paths").
 """
 
 from __future__ import annotations
@@ -32,36 +43,85 @@ from velscale.scaling.jerk import JerkLimits, scale_jerk
 Case = tuple[Callable[[int], Any], Callable[[], None] | None]
 
 
+class Plain(np.ndarray):
+    """An ndarray subclass with nothing added: the same data, but not ``type(x) is np.ndarray``."""
+
+
+def _plain(rows: list[np.ndarray]) -> list[np.ndarray]:
+    return [r.view(Plain) for r in rows]
+
+
+def _block_pair(
+    make: Callable[[], VelocityScaler],
+    t: list[float],
+    c: list[np.ndarray],
+    off: tuple[str, ...],
+    plain: bool = False,
+) -> tuple[Case, Case]:
+    """(fast, without) cases of ``VelocityScaler.step``: the block's layers `off` switched off on
+    both blocks (attributes set to None), and on the second block also the layer measured: the
+    next attribute of `LAYERS`, or with `plain` the type test of ``_step_block`` / ``_step_general``
+    (the command as a `Plain` view)."""
+    fast, without = make(), make()
+    for name in off:
+        object.__setattr__(fast, name, None)
+        object.__setattr__(without, name, None)
+    if not plain:
+        object.__setattr__(without, LAYERS[len(off)], None)
+    cw = _plain(c) if plain else c
+    return (
+        (lambda k: fast.step(t[k], c[k]), lambda: fast.reset(0.0)),
+        (lambda k: without.step(t[k], cw[k]), lambda: without.reset(0.0)),
+    )
+
+
+#: The layers of ``VelocityScaler.step`` for a built-in law, in the order it tries them: the C
+#: step, then Numba's typed dispatch of the same compiled step, then ``_step_block``.
+LAYERS = ("_cstep", "_fast")
+
+
 def pairs(n: int) -> dict[str, tuple[Case, Case]]:
-    """name -> (fast case, general case), on the same seeded rows."""
+    """name -> (fast case, case without the fast path), on the same seeded rows."""
     rng = np.random.default_rng(7)
     lim = ScalingLimits([1.0, 0.5, 0.5, 0.5], [1.0, 2.0, 2.0, 2.0])
     jlim = JerkLimits(nu_max=lim.nu_max, a_max=lim.a_max, j_max=20.0)
+    jscaling = ScalingLimits(lim.nu_max, lim.a_max, j_max=20.0)
+    named = ScalingLimits([1.0, 0.5, 0.5], [1.0, 2.0, 2.0], axes=("x", "y", "z"))
     c = [np.ascontiguousarray(v) for v in rng.normal(scale=1.2, size=(n, 4)) * lim.nu_max]
+    c3 = [np.ascontiguousarray(v[:3]) for v in c]
     prev = [np.ascontiguousarray(v) for v in rng.uniform(-1.0, 1.0, (n, 4)) * lim.nu_max]
     dt = [float(d) for d in rng.uniform(0.008, 0.012, n)]
     t = [float(v) for v in np.cumsum(dt)]
-    cl, pl = [x.tolist() for x in c], [x.tolist() for x in prev]
-    zero, zl = np.zeros(4), [0.0] * 4
+    cp, pp = _plain(c), _plain(prev)
+    zero = np.zeros(4)
+    zp = zero.view(Plain)
     six = [np.ascontiguousarray(v) for v in rng.normal(size=(n, 6))]
-    sixl = [x.tolist() for x in six]
-    fast_block, general_block = VelocityScaler(lim, "I"), VelocityScaler(lim, "I")
+    sixp = _plain(six)
     out: dict[str, tuple[Case, Case]] = {
-        "scale_method_one": (
+        "laws.scale_law (scale_method_one)": (
             (lambda k: scale_method_one(c[k], prev[k], lim, dt[k]), None),
-            (lambda k: scale_method_one(cl[k], pl[k], lim, dt[k]), None),
+            (lambda k: scale_method_one(cp[k], pp[k], lim, dt[k]), None),
         ),
-        "scale_jerk": (
+        "jerk.scale_jerk": (
             (lambda k: scale_jerk(c[k], prev[k], zero, jlim, dt[k]), None),
-            (lambda k: scale_jerk(cl[k], pl[k], zl, jlim, dt[k]), None),
+            (lambda k: scale_jerk(cp[k], pp[k], zp, jlim, dt[k]), None),
         ),
-        "VelocityScaler.step": (
-            (lambda k: fast_block.step(t[k], c[k]), lambda: fast_block.reset(0.0)),
-            (lambda k: general_block.step(t[k], cl[k]), lambda: general_block.reset(0.0)),
+        "VelocityScaler.step, I: C step": _block_pair(lambda: VelocityScaler(lim, "I"), t, c, ()),
+        "VelocityScaler.step, I: Numba typed dispatch (C step off)": _block_pair(
+            lambda: VelocityScaler(lim, "I"), t, c, ("_cstep",)
+        ),
+        "VelocityScaler.step, I: _step_block (both off)": _block_pair(
+            lambda: VelocityScaler(lim, "I"), t, c, LAYERS, plain=True
+        ),
+        "VelocityScaler.step, I-jerk: _step_block": _block_pair(
+            lambda: VelocityScaler(jscaling, "I-jerk"), t, c, LAYERS, plain=True
+        ),
+        "VelocityScaler.step, named axes: _step_general": _block_pair(
+            lambda: VelocityScaler(named, "I"), t, c3, LAYERS, plain=True
         ),
         "control._common.vec": (
             (lambda k: vec("eta", six[k], 6, "m, rad"), None),
-            (lambda k: vec("eta", sixl[k], 6, "m, rad"), None),
+            (lambda k: vec("eta", sixp[k], 6, "m, rad"), None),
         ),
     }
     try:
@@ -70,9 +130,9 @@ def pairs(n: int) -> dict[str, tuple[Case, Case]]:
         from velscale.scaling import scale_method_two_qp
     except ImportError:
         return out
-    out["scale_method_two_qp"] = (
+    out["qp.scale_method_two_qp"] = (
         (lambda k: scale_method_two_qp(c[k], prev[k], lim, dt[k]), None),
-        (lambda k: scale_method_two_qp(cl[k], pl[k], lim, dt[k]), None),
+        (lambda k: scale_method_two_qp(cp[k], pp[k], lim, dt[k]), None),
     )
     return out
 
@@ -83,16 +143,16 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     n = 1000 if args.quick else 20_000
     cases: dict[str, Case] = {}
-    for name, (fast, general) in pairs(n).items():
+    for name, (fast, without) in pairs(n).items():
         cases[f"{name} (fast)"] = fast
-        cases[f"{name} (general)"] = general
+        cases[f"{name} (without)"] = without
     times = timed_interleaved(cases, n, warmup=min(300, n))
     med = {name: float(np.median(v)) for name, v in times.items()}
     print(f"# type-identity fast paths — {machine()}; {n} calls per contender, interleaved\n")
-    print("| call | fast path median µs | general path median µs | general / fast |")
+    print("| call | fast path median µs | without it median µs | without / fast |")
     print("|---|---:|---:|---:|")
     for name in pairs(2):
-        f, g = med[f"{name} (fast)"], med[f"{name} (general)"]
+        f, g = med[f"{name} (fast)"], med[f"{name} (without)"]
         print(f"| {name} | {f:.2f} | {g:.2f} | {g / f:.1f} |")
     return 0
 

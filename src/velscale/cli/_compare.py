@@ -85,11 +85,11 @@ def start_memory(result: Any) -> Any:
     clip(ν̂ reduced, D_ν) for a bumpless start of a method with memory (I, II, I-jerk); otherwise 0
     (a zero start, or saturation / none, whose last applied command before T_start was 0).
     """
+    from velscale.control.composition import start_memory as bumpless_memory
     from velscale.scaling import get_law
 
     sc = result.scenario
     active = np.flatnonzero(result.t >= sc.t_start)
     if not (sc.bumpless and get_law(sc.method).memory) or active.size == 0:
         return np.zeros(4)
-    nu_hat = result.nu_hat[active[0], [0, 3, 4, 5]]
-    return np.clip(nu_hat, -sc.limits.nu_max, sc.limits.nu_max)
+    return bumpless_memory(result.nu_hat[active[0]], sc.limits.nu_max, True)

@@ -32,7 +32,13 @@ from velscale.control._records import (
 )
 from velscale.scaling._jerk import CASCADE_CODE as JERK_CODE
 from velscale.scaling._jerk import cascade_scale
-from velscale.scaling._kernels import apply_law, registers_packed, unpack_limits
+from velscale.scaling._kernels import (
+    apply_law,
+    expand_into,
+    reduce_into,
+    registers_packed,
+    unpack_limits,
+)
 from velscale.vehicle._kernels import (
     attitude,
     attitude_of_previous,
@@ -327,9 +333,7 @@ def start_scaler(scaler, nu_hat):
         mem[i] = 0.0
     if scaler.bumpless:
         lim = unpack_limits(scaler.limits)
-        mem[0] = nu_hat[0]
-        for i in range(1, 4):
-            mem[i] = nu_hat[2 + i]
+        reduce_into(nu_hat, mem)  # ν̄ of ν̂ into mem[:4]
         for i in range(4):
             mem[i] = min(max(mem[i], lim.nu_min[i]), lim.nu_max[i])
         if lim.general:  # norm groups (issue 8): each group scaled onto its ball, toward 0
@@ -399,10 +403,7 @@ def vfo_stage(eta_m, a_m, ref, c):
     """VFO (spec §4) → ν_c and ν̄_c = ν_c[[0, 3, 4, 5]] (spec §3 step 4); returns the `VFOGuide`."""
     o = c.out
     guide = vfo_core_at(eta_m, a_m, o.nu_hat, ref, c.vfo, o.nu_c)
-    o.nubar_c[0] = o.nu_c[0]
-    o.nubar_c[1] = o.nu_c[3]
-    o.nubar_c[2] = o.nu_c[4]
-    o.nubar_c[3] = o.nu_c[5]
+    reduce_into(o.nu_c, o.nubar_c)
     return guide
 
 
@@ -411,12 +412,7 @@ def adr_stage(active, a_m, c):
     """ADR (spec §6) on ν_s = [ū_s, 0, 0, p̄_s, q̄_s, r̄_s] (paper eq. 8; spec §3 step 5) → τ."""
     o = c.out
     cmd = c.work[5]
-    cmd[0] = o.nubar_s[0]
-    cmd[1] = 0.0
-    cmd[2] = 0.0
-    cmd[3] = o.nubar_s[1]
-    cmd[4] = o.nubar_s[2]
-    cmd[5] = o.nubar_s[3]
+    expand_into(o.nubar_s, cmd)
     adr_control_at(active, a_m, cmd, c.adr, c.observer.z, o.nu_s, o.tau, c.work)
 
 

@@ -30,6 +30,7 @@ from velscale.control._common import ro
 from velscale.control.adr import ADRController
 from velscale.control.vfo import VFOController
 from velscale.errors import ValidationError
+from velscale.scaling._axes import to_reduced
 
 __all__ = [
     "CascadeBlocks",
@@ -173,7 +174,7 @@ def start_memory(
     if not bumpless:
         return np.zeros(4)
     lo = -nu_max if nu_min is None else nu_min
-    return np.minimum(np.maximum(nu_hat[[0, 3, 4, 5]], lo), nu_max)
+    return np.minimum(np.maximum(to_reduced(nu_hat), lo), nu_max)
 
 
 def scaled_command(out: Any) -> FloatArray:
@@ -183,7 +184,7 @@ def scaled_command(out: Any) -> FloatArray:
         val = getattr(out, "nubar_s", out)
     arr = np.asarray(val, dtype=np.float64)
     if arr.shape == (6,):
-        arr = arr[[0, 3, 4, 5]]
+        arr = to_reduced(arr)
     if arr.shape != (4,) or not all(map(math.isfinite, arr.tolist())):
         raise ValidationError(
             f"scaler returned {arr!r}: must be a finite (4,) array [u, p, q, r] (m/s, rad/s)"

@@ -43,6 +43,7 @@ from velscale.control._common import check_time, eta_vec, ro, vec, warn_theta_la
 from velscale.control._records import FLAG_THETA_LARGE, Reference, VFOGuide, VFOState
 from velscale.control.gains import VFO_SIM, VFOGains
 from velscale.errors import ValidationError
+from velscale.scaling._axes import to_reduced
 
 
 def vfo_state(gains: VFOGains, sigma: int) -> VFOState:
@@ -191,7 +192,7 @@ class VFOController:
             self._warned = True
             warn_theta_large("VFO", self.gains.theta_max, t)
         nu_c = ro(self._nu_c)
-        nubar = nu_c[[0, 3, 4, 5]]
+        nubar = to_reduced(nu_c)
         nubar.setflags(write=False)
         return VFOStep(
             t,

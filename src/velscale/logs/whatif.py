@@ -31,8 +31,10 @@ from velscale._validate import FloatArray
 from velscale.errors import ValidationError
 from velscale.logs._report import RTOL, _counts, _longest_run, warm_report
 from velscale.logs.block import BlockSpec, feasible, make_block, restart
+from velscale.scaling._checks import rate_floor
+from velscale.scaling._kernels import intervals_ok
 from velscale.scaling.laws import mask_dtype
-from velscale.scaling.limits import TINY, dt_message
+from velscale.scaling.limits import dt_message
 
 __all__ = [
     "WhatIf",
@@ -213,10 +215,7 @@ def run_whatif(
     gap[0] = False
     stepped = ~repeated & ~gap
     a4 = spec.limits.rate_floors  # min(a_max, a_decel): the interval rule's rates
-    with np.errstate(over="ignore", invalid="ignore"):
-        ok = np.isfinite(intervals) & (intervals >= TINY)
-        ok &= intervals * float(a4.min()) >= TINY  # every a_i dt normal iff the smallest is
-    ok |= ~stepped
+    ok = intervals_ok(rate_floor(a4), np.ascontiguousarray(intervals)) | ~stepped  # eq. (13)
     if not ok.all():
         r = int(np.argmax(~ok))
         label = "the --dt grid interval" if dt is not None else "t - previous t"

@@ -2,7 +2,9 @@
 
 The vehicle is not commanded in sway and heave (paper eq. 6-8): a 6-vector input is reduced to its
 [u, p, q, r] entries (v and w are checked for finiteness, never scaled), and an output is expanded back
-with v = w = 0. Messages about an entry name its index in the array the caller passed.
+with v = w = 0. Messages about an entry name its index in the array the caller passed. The map itself,
+`REDUCED_INDEX`, is the compiled constant of `velscale.scaling._kernel_base` (which the compiled
+cascade reads too); this module re-exports it and `to_reduced` applies it to arrays.
 """
 
 from __future__ import annotations
@@ -13,14 +15,14 @@ import numpy as np
 
 from velscale._validate import FloatArray
 from velscale.errors import ValidationError
+from velscale.scaling._kernel_base import REDUCED_INDEX
 from velscale.scaling.limits import AXES, VELOCITY_UNITS, real_array
 
 if TYPE_CHECKING:
     from velscale.scaling.limits import ScalingLimits
 
-#: Positions of [u, p, q, r] inside [u, v, w, p, q, r] (paper eq. 6-8).
-REDUCED_INDEX = (0, 3, 4, 5)
-_REDUCED = np.array(REDUCED_INDEX)
+_REDUCED = np.array(REDUCED_INDEX)  # for NumPy's indexing (a tuple would index several dimensions)
+_REDUCED.setflags(write=False)
 SIX_AXES = ("u", "v", "w", "p", "q", "r")
 SIX_UNITS = ("m/s", "m/s", "m/s", "rad/s", "rad/s", "rad/s")
 _SHAPES = "(..., 4) [u, p, q, r] or (..., 6) [u, v, w, p, q, r]"
@@ -64,6 +66,12 @@ def reduced(
     c = arr[..., _REDUCED]
     c[~np.isfinite(arr[..., 1:3]).all(axis=-1), 0] = np.nan
     return c, True
+
+
+def to_reduced(nu: Any) -> FloatArray:
+    """ν̄ = [u, p, q, r] (..., 4), a new array, of ν = [u, v, w, p, q, r] (..., 6) (paper eq. 6-8);
+    no check (for arrays the caller built, e.g. a controller's ν_c or the observer's ν̂)."""
+    return np.asarray(nu)[..., _REDUCED]
 
 
 def expand(nu4: FloatArray, six: bool) -> FloatArray:

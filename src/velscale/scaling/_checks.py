@@ -2,28 +2,31 @@
 
 `real_array` rejects bools, complex numbers and strings before a float conversion would accept them
 silently; `limit_vector` and `vector` check a field of `velscale.scaling.ScalingLimits` entry by
-entry; `dt_message` words the one rule every sampling interval must satisfy (the compiled rule is
-`velscale.scaling._kernels.dt_ok`), `check_dt` and `dt_error` apply it.
+entry; `dt_message` words the one rule every sampling interval must satisfy (the compiled rule,
+which decides, is `velscale.scaling._kernels.interval_ok`), `check_dt` and `dt_error` apply it.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from velscale._validate import FloatArray
 from velscale.errors import ValidationError
-from velscale.scaling._kernels import TINY
+from velscale.scaling._kernels import TINY, interval_ok, intervals_ok
 from velscale.scaling._names import VELOCITY_UNITS
 
 __all__ = [
     "TINY",
+    "Rate",
     "check_dt",
     "dt_error",
     "dt_message",
     "limit_vector",
+    "rate_floor",
     "real_array",
     "vector",
 ]
@@ -88,13 +91,30 @@ def limit_vector(name: str, value: Any, units: tuple[str, ...], n: int = 4) -> F
     return arr
 
 
+#: A further rate an interval rule applies to (`dt_message`'s `more`): (field name, values per axis,
+#: units of value·dt per axis, what the product is).
+Rate = tuple[str, FloatArray, tuple[str, ...], str]
+
+
+def rate_floor(*rates: FloatArray) -> float:
+    """min(1, every entry of `rates`): the `floor` of the compiled interval rule `interval_ok`."""
+    return min([1.0, *(float(r.min()) for r in rates if r.size)])
+
+
 def dt_message(
-    label: str, dt: float, a_max: FloatArray, units: tuple[str, ...] | None = None
+    label: str,
+    dt: float,
+    a_max: FloatArray,
+    units: tuple[str, ...] | None = None,
+    *,
+    more: Sequence[Rate] = (),
 ) -> str | None:
     """The part of the interval rule `dt` breaks, as a message naming it `label`; None when valid.
 
-    The rule (compiled: `velscale.scaling._kernels.dt_ok`): dt finite and > 0, dt itself and every
-    rate bound ν̃_i = a_im dt (eq. 13) normal floats (≥ `TINY`), so that 1/dt and 1/ν̃_i are finite.
+    The rule is the compiled `velscale.scaling._kernels.interval_ok` (which decides here too): dt
+    finite and > 0, dt itself and every rate bound ν̃_i = a_im dt (eq. 13) normal floats (≥ `TINY`),
+    so that 1/dt and 1/ν̃_i are finite; a law with further rates (the jerk bound j_im dt of
+    "I-jerk") passes them in `more`, checked the same way.
 
     Parameters
     ----------
@@ -104,38 +124,62 @@ def dt_message(
         The interval, s.
     a_max : numpy.ndarray, shape (n,)
         The rates the rule applies to: min(a_max, a_decel, the group's a_max) per axis
-        (`velscale.scaling.ScalingLimits.rate_floors`).
+        (`velscale.scaling.ScalingLimits.rate_floors`), m/s², rad/s².
     units : tuple of str, optional
-        Velocity units per axis, for the message; default the paper's.
+        Velocity units per axis (of a_max·dt), for the message; default the paper's.
+    more : sequence of (name, values, units, what), optional
+        Further rates of the law (`Rate`), named `name` in the message.
     """
-    if not (math.isfinite(dt) and dt > 0.0):
-        return f"{label} = {dt!r} must be finite and > 0 (s)"
-    if not dt >= TINY:
-        return f"{label} = {dt!r} must be >= {TINY!r} (s; a normal float)"
-    for i, a in enumerate(a_max.tolist()):
-        if not a * dt >= TINY:
-            return (
-                f"{label} = {dt!r} s: a_max[{i}]*dt = {a * dt!r} must be >= {TINY!r} "
-                f"({(units or VELOCITY_UNITS)[i] or 'unnamed unit'}; a normal float, the rate "
-                "bound of eq. 13)"
-            )
-    return None
+    d = float(dt)
+    if interval_ok(rate_floor(a_max, *(r[1] for r in more)), d):
+        return None
+    if not (math.isfinite(d) and d > 0.0):
+        return f"{label} = {d!r} must be finite and > 0 (s)"
+    if not d >= TINY:
+        return f"{label} = {d!r} must be >= {TINY!r} (s; a normal float)"
+    rates: tuple[Rate, ...] = (
+        ("a_max", a_max, units or VELOCITY_UNITS, "the rate bound of eq. 13"),
+        *more,
+    )
+    for name, values, unit, what in rates:
+        for i, a in enumerate(values.tolist()):
+            if not a * d >= TINY:
+                return (
+                    f"{label} = {d!r} s: {name}[{i}]*dt = {a * d!r} must be >= {TINY!r} "
+                    f"({unit[i] or 'unnamed unit'}; a normal float, {what})"
+                )
+    return f"{label} = {d!r} is not a valid interval (s)"  # unreachable: `interval_ok` is exact
 
 
 def dt_error(
-    label: str, dt: float, a_max: FloatArray, units: tuple[str, ...] | None = None
+    label: str,
+    dt: float,
+    a_max: FloatArray,
+    units: tuple[str, ...] | None = None,
+    *,
+    more: Sequence[Rate] = (),
 ) -> ValidationError:
     """`dt_message` as an exception (for a `dt` known to break the rule)."""
-    return ValidationError(dt_message(label, dt, a_max, units) or f"{label} = {dt!r} is not valid")
+    msg = dt_message(label, dt, a_max, units, more=more)
+    return ValidationError(msg or f"{label} = {dt!r} is not valid")
 
 
 def check_dt(
-    dt: Any, a_max: FloatArray, label: str = "dt", units: tuple[str, ...] | None = None
+    dt: Any,
+    a_max: FloatArray,
+    label: str = "dt",
+    units: tuple[str, ...] | None = None,
+    *,
+    more: Sequence[Rate] = (),
 ) -> FloatArray:
-    """`dt` (scalar or array, s) as float64 after checking every entry against the interval rule."""
+    """`dt` (scalar or array, s) as float64 after checking every entry against the interval rule
+    (`dt_message`; the entries are tested by the compiled `intervals_ok`)."""
     d = real_array(label, dt, "s")
-    for idx in np.ndindex(d.shape):
-        if dt_message(label, float(d[idx]), a_max, units) is not None:
-            where = f"{label}[{', '.join(map(str, idx))}]" if idx else label
-            raise dt_error(where, float(d[idx]), a_max, units)
+    flat = np.ascontiguousarray(d).reshape(-1)
+    ok = intervals_ok(rate_floor(a_max, *(r[1] for r in more)), flat)
+    if not ok.all():
+        k = int(np.argmin(ok))
+        idx = tuple(int(i) for i in np.unravel_index(k, d.shape))
+        where = f"{label}[{', '.join(map(str, idx))}]" if idx else label
+        raise dt_error(where, float(flat[k]), a_max, units, more=more)
     return d

@@ -3,8 +3,8 @@
 `law_batch_flat` is what `velscale.scaling.laws` calls for the common batch (the paper's symmetric
 4-axis box without groups, one dt for every row, C-contiguous rows): the rows (n, 4) come as flat
 (4n,) vectors and the row loop is straight-line code with no exit, which LLVM vectorises across
-rows (the row loop of `_entries.law_batch`, around the row kernels, stays scalar: 23 ns a row
-against about 10 here; benchmarks/bench_scaling.py).
+rows (the row loop of `_entries.law_batch`, around the row kernels, stays scalar; the figures are in
+benchmarks/README.md, from benchmarks/bench_scaling.py).
 
 The loop body is the law's own: `_kernels.method_one_row` (eq. 14-19) or `method_two_row` (eq.
 14-15, 20-22 corrected), the functions the row kernels `_method_one` / `_method_two` call, so every
@@ -12,8 +12,8 @@ result is bit for bit that of the row kernels (tests: "batch = rows" and the fla
 ``tests/unit/test_scaling_batch_flat.py``). They take and return values (4-tuples), not row arrays:
 inlined into this loop, a call taking row views would count references per row and keep LLVM from
 vectorising it. `sample_constants` (1/dt and ν̃_i = a_im dt, eq. 13) is formed once per call: the
-same numbers for every row. Rows that need the rare branch (`_kernels._wide`) and the search for the
-first bad row (`_kernels.status`) are done after the loop, outside it.
+same numbers for every row. Rows that need the rare branch (`_kernels.redo_wide`) and the search for
+the first bad row (`_kernels.status`) are done after the loop, outside it.
 """
 
 from __future__ import annotations
@@ -27,10 +27,10 @@ from velscale.scaling._kernels import (
     _WIDE,
     MEMORY,
     OK,
-    _wide,
     dt_ok,
     method_one_row,
     method_two_row,
+    redo_wide,
     sample_constants,
     status,
 )
@@ -98,11 +98,8 @@ def law_batch_flat(code, checks, c, prev, lim, dt, out, diag):
                 return k, st
     if wide:  # the rare branch (`_kernels._wide`), row by row
         for k in range(n):
-            if diag.s_v[k] == _WIDE:
-                j = 4 * k
-                diag.s_v[k], diag.s_a[k], diag.amp[k], diag.rate[k] = _wide(
-                    code, c[j : j + 4], prev[j : j + 4], lim, dt, out[j : j + 4]
-                )
+            j = 4 * k
+            redo_wide(code, c[j : j + 4], prev[j : j + 4], lim, dt, out[j : j + 4], diag, k)
     return -1, 0
 
 

@@ -9,8 +9,9 @@ validates) and writes into `out` and `out_rate`. The derivation is in the docstr
 Conventions are those of `velscale.scaling._kernels`: reduced 4-vectors, returned
 ``(s_v, s_a, amp, rate)`` with 4-bit masks (bit i of `amp`: |ν_ic| > ν_im, eq. 9; bit i of `rate`:
 axis i did not reach the prescaled command ν*_ic in this sample because a rate, jerk or braking bound
-held it), inputs validated so that dt and every j_im dt, a_im dt are normal floats. Every kernel here
-calls only kernels of this file, so Numba's per-file cache never goes stale across files.
+held it), inputs validated so that dt and every j_im dt, a_im dt are normal floats (the shared interval rule,
+`dt_ok`). The compiled entries here inline that rule from `velscale.scaling._kernel_base`, so their
+on-disk cache follows that file too (`velscale._jit.refresh_stale_cache`, at the end).
 """
 
 from __future__ import annotations
@@ -20,7 +21,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from velscale._jit import njit
+from velscale._jit import njit, refresh_stale_cache
+from velscale.scaling._kernel_base import interval_ok
 
 _kernel = njit(inline="always", error_model="numpy")
 
@@ -163,18 +165,16 @@ STATUS_OK = 0
 STATUS_BAD_DT = 13  # dt not finite and >= TINY, or some a_im dt, j_im dt < TINY
 STATUS_BAD_TIME = 14  # t not finite or not later than t_prev
 
-#: The smallest normal float (dt and every a_im dt, j_im dt must reach it).
-TINY = 2.2250738585072014e-308
-
 
 @_kernel
 def dt_ok(lim, dt):
-    """dt finite, dt and every a_i dt, j_im dt normal floats (`lim`: `JerkKernelLimits`)."""
-    ok = dt >= TINY and dt < np.inf
+    """The shared interval rule `velscale.scaling._kernel_base.interval_ok` on the law's rates: the
+    rate bounds a_i dt (eq. 13) and, this law's addition, the jerk bounds j_im dt (`lim`:
+    `JerkKernelLimits`)."""
+    floor = 1.0
     for i in range(4):
-        ok &= lim.a_max[i] * dt >= TINY
-        ok &= lim.j_max[i] * dt >= TINY
-    return ok
+        floor = min(floor, lim.a_max[i], lim.j_max[i])
+    return interval_ok(floor, dt)
 
 
 @_kernel
@@ -311,3 +311,15 @@ def block_run(law, lim3, state, c, t, hold, out, diag, st, dt):
         if st[k] != STATUS_OK and not hold:
             return k
     return -1
+
+
+# The entries inline `interval_ok` of `_kernel_base`: keep their on-disk cache in step with it.
+refresh_stale_cache(
+    [
+        f
+        for f in tuple(globals().values())
+        if getattr(f, "_cache", None) is not None
+        and getattr(getattr(f, "py_func", None), "__module__", None) == __name__
+    ],
+    ("velscale.scaling._kernel_base", "velscale._jit"),
+)

@@ -1,6 +1,7 @@
 """The record, the validation and the registry entry of the "I-jerk" law (`velscale.scaling.jerk`).
 
-`check_memory` and the interval rule `dt_message` read the law's packed limits (`rows_of`), so they
+`check_memory` and the interval rule `dt_message` / `check_dt` (the shared rule of
+`velscale.scaling._checks` on this law's rates) read the law's packed limits (`rows_of`), so they
 serve a `velscale.scaling.jerk.JerkLimits` and a `velscale.scaling.ScalingLimits` with ``j_max``
 alike. `block` is the law's `LawBlock` for the
 registry: the compiled entries of `velscale.scaling._jerk` that `VelocityScaler(method="I-jerk")`
@@ -9,7 +10,6 @@ calls, and the checks of its limits and memory.
 
 from __future__ import annotations
 
-import math
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -17,23 +17,16 @@ import numpy as np
 from velscale._validate import FloatArray, finite_array
 from velscale.errors import ValidationError
 from velscale.scaling import _jerk as JK
+from velscale.scaling._checks import Rate
+from velscale.scaling._checks import check_dt as shared_check_dt
+from velscale.scaling._checks import dt_message as shared_dt_message
 from velscale.scaling.limits import AXES, RATE_UNITS, VELOCITY_UNITS, ScalingLimits
 
-__all__ = ["JerkStep", "block_limits", "check_memory", "dt_message", "rows_of"]
+__all__ = ["JerkStep", "block_limits", "check_dt", "check_memory", "dt_message", "rows_of"]
 
 #: Relative slack of the check that a given memory is stoppable at the walls (round-off of (J3)).
 WALL_SLACK = JK.WALL_SLACK
 _ULPS = JK._ULPS
-
-
-def _reject_bool(name: str, value: Any, units: tuple[str, ...]) -> None:
-    vals = value if isinstance(value, list | tuple) else [value]
-    for i, v in enumerate(vals):
-        if isinstance(v, bool | np.bool_ | complex | np.complexfloating):
-            where = f"{name}[{i}]" if isinstance(value, list | tuple) else name
-            raise ValidationError(f"{where} = {v!r} must be a real number ({units[i % 4]})")
-    if isinstance(value, np.ndarray) and value.dtype.kind in ("b", "c"):
-        raise ValidationError(f"{name} must be a real array, got dtype {value.dtype} ({units[0]})")
 
 
 class JerkStep(NamedTuple):
@@ -140,42 +133,24 @@ def check_memory(limits: Any, nu: FloatArray, rate: FloatArray, names: tuple[str
         )
 
 
-def _dt_message(label: str, dt: float, limits: Any) -> str | None:
-    if not (math.isfinite(dt) and dt > 0.0):
-        return f"{label} = {dt!r} must be finite and > 0 (s)"
-    if dt < JK.TINY:
-        return f"{label} = {dt!r} must be >= {JK.TINY!r} (s; a normal float)"
-    for name, arr, units in (
-        ("a_max", limits.a_max, VELOCITY_UNITS),
-        ("a_decel", getattr(limits, "a_decel", limits.a_max), VELOCITY_UNITS),
-        ("j_max", limits.j_max, RATE_UNITS),
-    ):
-        for i, v in enumerate(arr.tolist()):
-            if not v * dt >= JK.TINY:
-                return (
-                    f"{label} = {dt!r} s: {name}[{i}]*dt = {v * dt!r} must be >= {JK.TINY!r} "
-                    f"({units[i]}; a normal float)"
-                )
-    return None
+def _jerk_rates(limits: Any) -> tuple[FloatArray, tuple[Rate, ...]]:
+    """The rates of the interval rule for "I-jerk": a_i = min(a_im, a_decel,i), and the jerk bound."""
+    rows = rows_of(limits)
+    return rows[1], (("j_max", rows[2], RATE_UNITS, "the jerk bound of one interval"),)
 
 
-def _check_dt(dt: Any, limits: Any) -> FloatArray:
-    raw = np.asarray(dt)
-    if raw.dtype.kind in ("b", "c"):
-        raise ValidationError(f"dt must be real numbers, got dtype {raw.dtype} (s)")
-    d = np.asarray(raw, dtype=np.float64)
-    flat = d.reshape(-1)
-    for k in range(flat.shape[0]):
-        msg = _dt_message("dt", float(flat[k]), limits)
-        if msg is not None:
-            if d.ndim:
-                idx = tuple(int(i) for i in np.unravel_index(k, d.shape))
-                msg = msg.replace("dt =", f"{_where('dt', idx)} =", 1)
-            raise ValidationError(msg)
-    return d
+def dt_message(label: str, dt: float, limits: Any) -> str | None:
+    """The shared interval rule's message (`velscale.scaling._checks.dt_message`) on the law's
+    rates: a_i dt (eq. 13) and the jerk bound j_im dt; None when `dt` is valid."""
+    a, more = _jerk_rates(limits)
+    return shared_dt_message(label, dt, a, VELOCITY_UNITS, more=more)
 
 
-dt_message = _dt_message
+def check_dt(dt: Any, limits: Any) -> FloatArray:
+    """`dt` (scalar or array, s) as float64 after checking every entry against the law's interval
+    rule (`velscale.scaling._checks.check_dt`)."""
+    a, more = _jerk_rates(limits)
+    return shared_check_dt(dt, a, "dt", VELOCITY_UNITS, more=more)
 
 
 def block_limits(limits: ScalingLimits) -> FloatArray:

@@ -2,8 +2,10 @@
 
 `KernelLimits` is the limits as the kernels read them (`ScalingLimits.kernel`, `ScalingLimits.packed`
 and `unpack_limits` / `registers_packed` from the packed array); the codes of the built-in laws and
-the status codes; the validation folded into every compiled call (`status`, `valid`, `dt_ok`: the
-one interval rule). The contract of a row kernel: `velscale.scaling._kernels`.
+the status codes; the validation folded into every compiled call (`status`, `valid`; `interval_ok`:
+the one interval rule, `dt_ok` on a `KernelLimits`); the one map `REDUCED_INDEX` between ν and the
+reduced ν̄ (`reduce_into`, `expand_into` in compiled code, `velscale.scaling._axes` in Python). The
+contract of a row kernel: `velscale.scaling._kernels`.
 """
 
 from __future__ import annotations
@@ -33,6 +35,28 @@ OK = 0
 # status 1 + i: c[i] not finite; 5 + i: prev[i] not finite; 9 + i: prev[i] outside [-ν_im, ν_im]
 BAD_DT = 13  # dt breaks the rule of `dt_ok`
 BAD_TIME = 14  # t not finite or not later than the previous sample (stateful block only)
+
+
+#: Positions of the reduced axes ν̄ = [u, p, q, r] inside ν = [u, v, w, p, q, r] (paper eq. 6-8: the
+#: vehicle is not commanded in sway v and heave w). The one map: a tuple, so compiled code reads it
+#: as a constant; `velscale.scaling._axes` re-exports it for Python.
+REDUCED_INDEX = (0, 3, 4, 5)
+
+
+@_kernel
+def reduce_into(nu, nubar):
+    """ν̄ = ν[`REDUCED_INDEX`] into nubar[:4] (paper eq. 6-8)."""
+    for k in range(4):
+        nubar[k] = nu[REDUCED_INDEX[k]]
+
+
+@_kernel
+def expand_into(nubar, nu):
+    """ν = [ū, 0, 0, p̄, q̄, r̄] into nu (6,) from ν̄ (paper eq. 8)."""
+    nu[1] = 0.0
+    nu[2] = 0.0
+    for k in range(4):
+        nu[REDUCED_INDEX[k]] = nubar[k]
 
 
 class KernelLimits(NamedTuple):
@@ -94,15 +118,31 @@ def registers_packed(p):
 
 
 @_kernel
-def dt_ok(lim, dt):
-    """The one rule for a sampling interval: dt < inf and dt and every ν̃_i = a_im dt ≥ `TINY`.
+def interval_ok(floor, dt):
+    """The one rule for a sampling interval τ_s = dt (eq. 13): dt < inf, and dt and every product
+    r_i dt of the rates r_i it scales (the ν̃_i = a_im dt of eq. 13; j_im dt for "I-jerk") ≥ `TINY`.
 
-    False for NaN. With it (and limits ≥ TINY) 1/dt and 1/ν̃_i are finite, which the laws rely on.
-    One product decides it: rounding is monotone, so fl(a_im dt) ≥ fl(a_floor dt) for every i, and
-    dt ≥ fl(a_floor dt) as a_floor = min(1, min_i a_im) ≤ 1. `velscale.scaling.limits.dt_message`
-    words the same rule for a message.
+    `floor` = min(1, min_i r_i) (`velscale.scaling._checks.rate_floor`). False for NaN. With it (and
+    rates ≥ TINY) 1/dt and every 1/(r_i dt) are finite, which the laws rely on. One product decides
+    it: rounding is monotone, so fl(r_i dt) ≥ fl(floor dt) for every i, and dt ≥ fl(floor dt) as
+    floor ≤ 1. `velscale.scaling._checks.dt_message` words the part a dt breaks.
     """
-    return (dt < np.inf) & (lim.a_floor * dt >= TINY)
+    return (dt < np.inf) & (floor * dt >= TINY)
+
+
+@_kernel
+def dt_ok(lim, dt):
+    """`interval_ok` on the limits' rates (``lim.a_floor`` = min(1, a_im, a_decel,i, group a_max))."""
+    return interval_ok(lim.a_floor, dt)
+
+
+@njit
+def intervals_ok(floor, dt):
+    """`interval_ok` of every entry of the 1-D array `dt` (a new bool array)."""
+    ok = np.empty(dt.shape[0], dtype=np.bool_)
+    for k in range(dt.shape[0]):
+        ok[k] = interval_ok(floor, dt[k])
+    return ok
 
 
 #: What `valid` and `status` check besides a finite command: `PREV_DT` a finite previous output and

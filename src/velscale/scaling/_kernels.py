@@ -25,9 +25,10 @@ methods I and II takes the flat loop of `velscale.scaling._flat`, which does.
 
 Extreme inputs: the one rare branch. The common path is exact to a few ulp while every ratio
 |ν_ic|/ν_im, |Δ*_i|/ν̃_i stays below 2¹⁰⁰⁰ (an overflowed Δ*_i gives an infinite ratio, so the same test
-catches it). Otherwise the row is marked (s_v = `_WIDE`) and redone by `_wide`, which forms s_v and s_a
-from mantissas and exponents (`math.frexp`) and halves of Δ*, so that neither the ratios (up to
-2²⁰⁴⁶) nor the factors (down to 2⁻²⁰⁴⁶) need to be floats: (9) and (12) hold for any finite input.
+catches it). Otherwise the row is marked (s_v = `_WIDE`) and redone by `_wide` (`apply_law` for a
+row, `redo_wide` for a batch), which forms s_v and s_a from mantissas and exponents (`math.frexp`)
+and halves of Δ*, so that neither the ratios (up to 2²⁰⁴⁶) nor the factors (down to 2⁻²⁰⁴⁶) need to
+be floats: (9) and (12) hold for any finite input.
 
 The kernels live in three modules, re-exported here (this module is what other code imports):
 `_kernel_base` (records, codes, validation), `_paper_laws` (the paper's laws and the rare branch),
@@ -71,12 +72,17 @@ from velscale.scaling._kernel_base import (
     PREV_BOX,
     PREV_DT,
     PREV_NONFINITE,
+    REDUCED_INDEX,
     TINY,
     KernelLimits,
     _first_of_group,
     axis_status,
     decode_status,
     dt_ok,
+    expand_into,
+    interval_ok,
+    intervals_ok,
+    reduce_into,
     registers_packed,
     status,
     unpack_limits,
@@ -94,6 +100,7 @@ from velscale.scaling._paper_laws import (
     method_one_row,
     method_two_row,
     no_scaling,
+    redo_wide,
     sample_constants,
     saturation,
 )
@@ -166,6 +173,7 @@ __all__ = [
     "PREV_BOX",
     "PREV_DT",
     "PREV_NONFINITE",
+    "REDUCED_INDEX",
     "TINY",
     "_BISECT",
     "_DOUBLE",
@@ -197,12 +205,17 @@ __all__ = [
     "axis_status",
     "decode_status",
     "dt_ok",
+    "expand_into",
+    "interval_ok",
+    "intervals_ok",
     "method_one",
     "method_one_row",
     "method_two",
     "method_two_row",
     "no_scaling",
     "rate_interval",
+    "redo_wide",
+    "reduce_into",
     "registers_packed",
     "sample_constants",
     "saturation",

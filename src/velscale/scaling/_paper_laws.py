@@ -264,5 +264,15 @@ def _wide(code, c, prev, lim, dt, out):
     return s_v, max(s_a, _SMALLEST), amp, rate
 
 
+@_kernel
+def redo_wide(code, c, prev, lim, dt, out, diag, k):
+    """Row k of a batch (rows `c`, `prev`, `out` of it) after the common path: when it was marked for
+    the rare branch (s_v = `_WIDE`), `_wide` redoes it and writes its diagnostics into `diag`. The
+    one second pass of every batch (`velscale.scaling._entries`, `velscale.scaling._flat`); a single
+    row takes the branch in `velscale.scaling._kernels.apply_law`."""
+    if diag.s_v[k] == _WIDE:
+        diag.s_v[k], diag.s_a[k], diag.amp[k], diag.rate[k] = _wide(code, c, prev, lim, dt, out)
+
+
 # `_wide` is cached on disk and inlines constants of `_kernel_base`: keep its cache in step.
 refresh_stale_cache([_wide], ("velscale.scaling._kernel_base", "velscale._jit"))

@@ -94,15 +94,15 @@ from typing import Any
 
 import numpy as np
 
-from velscale._validate import FloatArray, positive_vector
+from velscale._validate import FloatArray
 from velscale.errors import ValidationError
 from velscale.scaling import _jerk as JK
+from velscale.scaling._checks import limit_vector
 from velscale.scaling._jerk_support import (
     JerkStep,
-    _check_dt,
-    _reject_bool,
     _vec4,
     block_limits,
+    check_dt,
     check_memory,
 )
 from velscale.scaling.limits import (
@@ -164,14 +164,7 @@ class JerkLimits:
             ("a_max", a_max, RATE_UNITS),
             ("j_max", j_max, JERK_UNITS),
         ):
-            _reject_bool(name, value, units)
-            arr = positive_vector(name, value, size=4, unit=units)
-            for i, v in enumerate(arr.tolist()):
-                if v < JK.TINY:
-                    raise ValidationError(
-                        f"{name}[{i}] = {v!r} must be >= {JK.TINY!r}, a normal float ({units[i]})"
-                    )
-            rows.append(arr)
+            rows.append(limit_vector(name, value, units))  # finite, >= TINY, real (no bool)
         rows += [-rows[0], np.zeros(4)]  # the symmetric box D_ν, no deadband (`JK.ROWS`)
         lim3 = np.ascontiguousarray(np.stack(rows))
         lim3.setflags(write=False)
@@ -307,7 +300,7 @@ def scale_jerk(
     c = _vec4("nubar_c", nubar_c, "m/s, rad/s")
     p = _vec4("nubar_s_prev", nubar_s_prev, "m/s, rad/s")
     r = _vec4("rate_prev", rate_prev, "m/s^2, rad/s^2")
-    d = _check_dt(dt, lim)
+    d = check_dt(dt, lim)
     try:
         shape = np.broadcast_shapes(c.shape[:-1], p.shape[:-1], r.shape[:-1], d.shape)
     except ValueError as exc:
