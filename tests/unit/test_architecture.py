@@ -69,3 +69,52 @@ def test_one_call_of_the_scaling_kernel_in_the_compiled_cascade() -> None:
     pattern = re.compile(r"METHOD_(CODES|NONE|ONE|TWO|SATURATION)\b")
     tables = [str(p.relative_to(SRC)) for p in every if pattern.search(p.read_text("utf-8"))]
     assert not tables, tables
+
+
+def _names(node: ast.AST) -> set[str]:
+    return {n.id for n in ast.walk(node) if isinstance(n, ast.Name)}
+
+
+def _is_tiny(node: ast.AST) -> bool:
+    return (isinstance(node, ast.Name) and node.id == "TINY") or (
+        isinstance(node, ast.Attribute) and node.attr == "TINY"
+    )
+
+
+def _interval_rule_sites() -> list[str]:
+    """Functions that compare a sampling interval (a name with ``dt`` or ``interval`` in it) with
+    `TINY`: where the interval rule of eq. (13) is stated."""
+    sites = []
+    for path in MODULES:
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for fn in ast.walk(tree):
+            if not isinstance(fn, ast.FunctionDef):
+                continue
+            for node in ast.walk(fn):
+                if isinstance(node, ast.Compare) and any(
+                    map(_is_tiny, [node.left, *node.comparators])
+                ):
+                    if any("dt" in n or "interval" in n for n in _names(node)):
+                        sites.append(f"{path.relative_to(SRC).as_posix()}:{fn.name}")
+                        break
+    return sorted(set(sites))
+
+
+def test_one_sampling_interval_rule() -> None:
+    # the compiled predicate (which decides) and the message builder (which words the part broken)
+    assert _interval_rule_sites() == [
+        "scaling/_checks.py:dt_message",
+        "scaling/_kernel_base.py:interval_ok",
+    ]
+
+
+def test_one_reduced_index_map() -> None:
+    """The positions (0, 3, 4, 5) of [u, p, q, r] in ν are written once, as `REDUCED_INDEX`."""
+    sites = []
+    for path in MODULES:
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Tuple | ast.List) and [
+                getattr(e, "value", None) for e in node.elts
+            ] == [0, 3, 4, 5]:
+                sites.append(path.relative_to(SRC).as_posix())
+    assert sites == ["scaling/_kernel_base.py"]

@@ -434,7 +434,7 @@ def cascade_step(t, eta_m, ref, c):
 def cascade_step_inline(t, eta_m, ref, c):
     """`cascade_step`, inlined into its compiled caller (the loops of `velscale.sim._loop` and
     `velscale.sim._batch`): the same operations, without a call that passes the whole
-    `CascadeState` per sample (≈7 % of the controller's time, `benchmarks/profile_simulation.py`)."""
+    `CascadeState` per sample (its cost: `benchmarks/profile_simulation.py`)."""
     o = c.out
     a_m = attitude(eta_m)  # sines and cosines of the measured attitude, for every block
     dt = observe(t, eta_m, a_m, c)

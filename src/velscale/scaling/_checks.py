@@ -130,25 +130,25 @@ def dt_message(
     more : sequence of (name, values, units, what), optional
         Further rates of the law (`Rate`), named `name` in the message.
     """
-    d = float(dt)
-    if interval_ok(rate_floor(a_max, *(r[1] for r in more)), d):
+    dt = float(dt)
+    if interval_ok(rate_floor(a_max, *(r[1] for r in more)), dt):
         return None
-    if not (math.isfinite(d) and d > 0.0):
-        return f"{label} = {d!r} must be finite and > 0 (s)"
-    if not d >= TINY:
-        return f"{label} = {d!r} must be >= {TINY!r} (s; a normal float)"
+    if not (math.isfinite(dt) and dt > 0.0):
+        return f"{label} = {dt!r} must be finite and > 0 (s)"
+    if not dt >= TINY:
+        return f"{label} = {dt!r} must be >= {TINY!r} (s; a normal float)"
     rates: tuple[Rate, ...] = (
         ("a_max", a_max, units or VELOCITY_UNITS, "the rate bound of eq. 13"),
         *more,
     )
     for name, values, unit, what in rates:
         for i, a in enumerate(values.tolist()):
-            if not a * d >= TINY:
+            if not a * dt >= TINY:
                 return (
-                    f"{label} = {d!r} s: {name}[{i}]*dt = {a * d!r} must be >= {TINY!r} "
+                    f"{label} = {dt!r} s: {name}[{i}]*dt = {a * dt!r} must be >= {TINY!r} "
                     f"({unit[i] or 'unnamed unit'}; a normal float, {what})"
                 )
-    return f"{label} = {d!r} is not a valid interval (s)"  # unreachable: `interval_ok` is exact
+    return f"{label} = {dt!r} is not a valid interval (s)"  # unreachable: `interval_ok` is exact
 
 
 def dt_error(

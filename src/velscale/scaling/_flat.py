@@ -3,8 +3,8 @@
 `law_batch_flat` is what `velscale.scaling.laws` calls for the common batch (the paper's symmetric
 4-axis box without groups, one dt for every row, C-contiguous rows): the rows (n, 4) come as flat
 (4n,) vectors and the row loop is straight-line code with no exit, which LLVM vectorises across
-rows (the row loop of `_entries.law_batch`, around the row kernels, stays scalar; the figures are in
-benchmarks/README.md, from benchmarks/bench_scaling.py).
+rows (the row loop of `_entries.law_batch`, around the row kernels, stays scalar;
+benchmarks/bench_scaling.py times both).
 
 The loop body is the law's own: `_kernels.method_one_row` (eq. 14-19) or `method_two_row` (eq.
 14-15, 20-22 corrected), the functions the row kernels `_method_one` / `_method_two` call, so every
