@@ -91,12 +91,12 @@ def _interval_rule_sites() -> list[str]:
             if not isinstance(fn, ast.FunctionDef):
                 continue
             for node in ast.walk(fn):
-                if isinstance(node, ast.Compare) and any(
+                compares_tiny = isinstance(node, ast.Compare) and any(
                     map(_is_tiny, [node.left, *node.comparators])
-                ):
-                    if any("dt" in n or "interval" in n for n in _names(node)):
-                        sites.append(f"{path.relative_to(SRC).as_posix()}:{fn.name}")
-                        break
+                )
+                if compares_tiny and any("dt" in n or "interval" in n for n in _names(node)):
+                    sites.append(f"{path.relative_to(SRC).as_posix()}:{fn.name}")
+                    break
     return sorted(set(sites))
 
 
