@@ -27,10 +27,10 @@ from velscale.scaling._kernels import (
     OK,
     KernelLimits,
     _common,
-    _wide,
     apply_law,
     axis_status,
     dt_ok,
+    redo_wide,
     registers_packed,
     status,
     unpack_limits,
@@ -218,12 +218,9 @@ def _batch(code, checks, c, prev, lim, dt, out, diag):
         )
         diag.s_v[k] = s_v
         wide = min(wide, s_v)
-    if wide == _WIDE:
+    if wide == _WIDE:  # the rare branch, row by row (`_kernels.redo_wide`)
         for k in range(c.shape[0]):
-            if diag.s_v[k] == _WIDE:
-                diag.s_v[k], diag.s_a[k], diag.amp[k], diag.rate[k] = _wide(
-                    code, c[k], prev[k], lim, dt[k], out[k]
-                )
+            redo_wide(code, c[k], prev[k], lim, dt[k], out[k], diag, k)
     return -1, 0
 
 
