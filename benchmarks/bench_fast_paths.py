@@ -27,19 +27,19 @@ Run: ``.venv/bin/python benchmarks/bench_fast_paths.py [--quick]``.
 Recorded (2026-12-15, branch ``rules``, 2 shared CPUs at load average 5.8-6.4, 20000 calls per
 contender; medians, µs, fast → without, ratio). Every fast path pays, so all are kept:
 
-====================================================  ================  =====
-call                                                  fast → without    ratio
-====================================================  ================  =====
-``laws.scale_law`` (``scale_method_one``)             1.48 → 7.26       4.9
-``jerk.scale_jerk``                                   1.98 → 45.96      23.2
-``VelocityScaler.step``, I: C step                    0.36 → 0.97       2.7
-``VelocityScaler.step``, I: Numba typed dispatch      0.97 → 1.29       1.3
-``VelocityScaler.step``, I: ``_step_block``           1.29 → 3.10       2.4
-``VelocityScaler.step``, I-jerk: ``_step_block``      1.38 → 3.15       2.3
+======================================================  ==============  =====
+call                                                    fast → without  ratio
+======================================================  ==============  =====
+``laws.scale_law`` (``scale_method_one``)               1.48 → 7.26     4.9
+``jerk.scale_jerk``                                     1.98 → 45.96    23.2
+``VelocityScaler.step``, I: C step                      0.36 → 0.97     2.7
+``VelocityScaler.step``, I: Numba typed dispatch        0.97 → 1.29     1.3
+``VelocityScaler.step``, I: ``_step_block``             1.29 → 3.10     2.4
+``VelocityScaler.step``, I-jerk: ``_step_block``        1.38 → 3.15     2.3
 ``VelocityScaler.step``, named axes: ``_step_general``  1.73 → 4.43     2.6
-``control._common.vec``                               0.57 → 1.80       3.2
-``qp.scale_method_two_qp``                            7.57 → 44.30      5.9
-====================================================  ================  =====
+``control._common.vec``                                 0.57 → 1.80     3.2
+``qp.scale_method_two_qp``                              7.57 → 44.30    5.9
+======================================================  ==============  =====
 """
 
 from __future__ import annotations
