@@ -9,9 +9,10 @@ validates) and writes into `out` and `out_rate`. The derivation is in the docstr
 Conventions are those of `velscale.scaling._kernels`: reduced 4-vectors, returned
 ``(s_v, s_a, amp, rate)`` with 4-bit masks (bit i of `amp`: |ν_ic| > ν_im, eq. 9; bit i of `rate`:
 axis i did not reach the prescaled command ν*_ic in this sample because a rate, jerk or braking bound
-held it), inputs validated so that dt and every j_im dt, a_im dt are normal floats (the shared interval rule,
-`dt_ok`). The compiled entries here inline that rule from `velscale.scaling._kernel_base`, so their
-on-disk cache follows that file too (`velscale._jit.refresh_stale_cache`, at the end).
+held it), inputs validated so that dt and every j_im dt, a_im dt are normal floats (the shared
+interval rule, `dt_ok`). The compiled entries here inline that rule from
+`velscale.scaling._kernel_base`, so their on-disk cache follows that file too
+(`velscale._jit.refresh_stale_cache`, at the end).
 """
 
 from __future__ import annotations
