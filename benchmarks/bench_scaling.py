@@ -74,7 +74,14 @@ def load_other(src: str) -> Any:
         del sys.modules[k]
     sys.path.insert(0, src)
     try:
-        return importlib.import_module("velscale.scaling")
+        other = importlib.import_module("velscale.scaling")
+        # one process holds one module per name: bind the other checkout's C step (its own
+        # `velscale.scaling._cstep`, a separate shared object when built there) while its modules
+        # are the ones imported, else its lazy import would later find this checkout's
+        entries = importlib.import_module("velscale.scaling._entries")
+        if hasattr(entries, "c_step"):
+            entries.c_step()
+        return other
     finally:
         sys.path.remove(src)
         for k in [k for k in sys.modules if k == "velscale" or k.startswith("velscale.")]:
