@@ -5,9 +5,9 @@ the amplitude and rate ratios of ν̄_s, the final errors and the convergence ti
 `run_metrics(scenarios, windows=..., converge_tol=...)` prepares every scenario in Python (the inputs
 of `velscale.sim.simulate.loop_inputs`, a fresh controller `controller_for`, the plant record), then
 runs them all in one compiled call (`run_all`, a loop over a typed list of `BatchRun` records) that
-steps each closed loop exactly as `velscale.sim._loop.run_chunk` does — measurement, `cascade_step`,
-`plant_step_rk4` and the same divergence checks (the tests pin the two loops together) — and
-accumulates the metrics sample by sample instead of writing logs. Nothing of size N is written; a task of ≈100 runs is one call.
+steps each closed loop with the sample of `velscale.sim._loop.run_chunk` — the same inlined
+`control_sample` (measurement, `cascade_step`) and `plant_sample` (`plant_step_rk4`, the divergence
+checks) — and accumulates the metrics sample by sample instead of writing logs. Nothing of size N is written; a task of ≈100 runs is one call.
 
 The metrics equal those computed from `simulate()`'s logs (`velscale.sweep.run` documents them) to
 rounding (the sums run in another order; ``tests/unit/test_sim_batch.py`` pins them to 1e-9):
@@ -39,11 +39,8 @@ from numba.typed import List
 from numpy.typing import NDArray
 
 from velscale._jit import njit, refresh_stale_cache
-from velscale.control._kernels import cascade_step_inline
-from velscale.control._records import Reference
 from velscale.sim import _loop
 from velscale.sim.scenario import Scenario
-from velscale.vehicle._kernels import plant_step_rk4
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -125,10 +122,10 @@ def _interp(x: float, a: float, b: float, fa: float, fb: float) -> float:
 def run_one(run: BatchRun) -> None:
     """Run one `BatchRun` to its end (or its divergence) and write its `RunMetrics`.
 
-    Per sample k (spec §3), as in `velscale.sim._loop.run_chunk`: η_m = η_k + noise_k and
-    `cascade_step`; then the integrands of eq. 29-31 at t_k — ‖e_p‖, ‖e_o‖ (tangent and aim), ‖τ‖² —
-    added over the interval [t_k−1, t_k] ∩ [T1, T2] of each window by the trapezoid rule, the peak and
-    ratio maxima; then the plant step over [t_k, t_k+1) and the divergence checks.
+    Per sample k (spec §3), as in `velscale.sim._loop.run_chunk`: `control_sample` (η_m = η_k +
+    noise_k, `cascade_step`); then the integrands of eq. 29-31 at t_k — ‖e_p‖, ‖e_o‖ (tangent and
+    aim), ‖τ‖² — added over the interval [t_k−1, t_k] ∩ [T1, T2] of each window by the trapezoid rule,
+    the peak and ratio maxima; then `plant_sample` (the plant step over [t_k, t_k+1), the checks).
     """
     inp = run.inputs
     t = inp.t
@@ -156,14 +153,8 @@ def run_one(run: BatchRun) -> None:
     n_rated = 0
     last_above = -1
     status = _loop.OK
-    nu, eta_m = run.state.nu, run.state.eta_m
     for k in range(n):
-        # the sample of `velscale.sim._loop.run_chunk`: measure, then the cascade (spec §3 steps 1-5, 7)
-        for i in range(6):
-            eta_m[i] = eta[i] + inp.noise[k, i]
-        r = cascade_step_inline(
-            t[k], eta_m, Reference(inp.p_d[k], inp.dp_d[k], inp.ddp_d[k]), run.ctrl
-        )
+        r = _loop.control_sample(k, inp, run.state, run.ctrl)  # spec §3 steps 1-5, 7
         # e = η_d − η (eq. 28), angle differences wrapped (spec §7)
         ex = inp.p_d[k, 0] - eta[0]
         ey = inp.p_d[k, 1] - eta[1]
@@ -209,18 +200,9 @@ def run_one(run: BatchRun) -> None:
             f_prev[q] = f[q]
         for i in range(4):
             nbs_prev[i] = out.nubar_s[i]
-        if k + 1 < n:  # the plant step and divergence checks of `run_chunk` (spec §3 step 6)
-            plant_step_rk4(eta, nu, out.tau, inp.tau_dist[k], t[k + 1] - t[k], inp.n_sub, run.plant)
-            bad = not (abs(eta[4]) < inp.theta_guard)
-            for i in range(6):
-                if not (math.isfinite(eta[i]) and math.isfinite(nu[i])):
-                    bad = True
-            for i in range(6):
-                if not math.isfinite(out.tau[i]):
-                    bad = True
-            if bad:
-                status = k + 1
-                break
+        status = _loop.plant_sample(k, inp, run.plant, run.state, out.tau)  # step 6, the checks
+        if status != _loop.OK:
+            break
     m.status[0] = status
     m.tau_peak[0] = tau_peak
     m.amp_ratio[0] = amp if n_active > 0 else math.nan
@@ -304,19 +286,35 @@ def prepare(sc: Scenario, windows: Sequence[Sequence[float]], converge_tol: floa
     def nan(size: int) -> FloatArray:
         return np.full(size, np.nan)
 
-    metrics = RunMetrics(
-        nan(nw), nan(nw), nan(nw), nan(nw), nan(1), nan(1), nan(1), nan(1), nan(1), nan(1),
-        np.full(1, _loop.OK, dtype=np.int64),
-    )  # fmt: skip
     lim = sc.limits
-    settings = MetricSettings(
-        w, float(sc.t_start), bool(sc.bumpless), np.array(lim.nu_max, dtype=np.float64),
-        np.array(lim.a_max, dtype=np.float64), float(converge_tol),
-    )  # fmt: skip
     return BatchRun(
-        inputs, np.ascontiguousarray(eta_d[:, 3:]), sc.vehicle.kernel_record(), state,
-        controller.kernel_record(), settings, metrics,
-    )  # fmt: skip
+        inputs=inputs,
+        eta_od=np.ascontiguousarray(eta_d[:, 3:]),
+        plant=sc.vehicle.kernel_record(),
+        state=state,
+        ctrl=controller.kernel_record(),
+        settings=MetricSettings(
+            windows=w,
+            t_start=float(sc.t_start),
+            bumpless=bool(sc.bumpless),
+            nu_max=np.array(lim.nu_max, dtype=np.float64),
+            a_max=np.array(lim.a_max, dtype=np.float64),
+            converge_tol=float(converge_tol),
+        ),
+        metrics=RunMetrics(
+            J_p=nan(nw),
+            J_o=nan(nw),
+            J_o_aim=nan(nw),
+            J_tau=nan(nw),
+            tau_peak=nan(1),
+            amp_ratio=nan(1),
+            rate_ratio=nan(1),
+            e_p_final=nan(1),
+            e_o_final=nan(1),
+            t_converge=nan(1),
+            status=np.full(1, _loop.OK, dtype=np.int64),
+        ),
+    )
 
 
 def input_bytes(run: BatchRun) -> int:
@@ -387,14 +385,17 @@ def run_metrics(runs: Sequence[tuple[Scenario, BatchRun]]) -> list[RunOutcome]:
         k = int(r.metrics.status[0])
         t = r.inputs.t
         if k == _loop.OK:
-            outcomes.append(
-                RunOutcome(status="ok", t_diverged=math.nan, message="", metrics=r.metrics,
-                           n_samples=int(t.size))
-            )  # fmt: skip
+            outcome = RunOutcome(
+                status="ok", t_diverged=math.nan, message="", metrics=r.metrics, n_samples=t.size
+            )
         else:
-            outcomes.append(
-                RunOutcome(status="diverged", t_diverged=float(t[k]),
-                           message=divergence_message(sc, t, r.state, k), metrics=r.metrics,
-                           n_samples=k)
-            )  # fmt: skip
+            message = divergence_message(sc, t, r.state, k)
+            outcome = RunOutcome(
+                status="diverged",
+                t_diverged=float(t[k]),
+                message=message,
+                metrics=r.metrics,
+                n_samples=k,
+            )
+        outcomes.append(outcome)
     return outcomes

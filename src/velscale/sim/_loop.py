@@ -6,6 +6,11 @@ preallocated `Logs`, so a run allocates nothing per step. It can be run in chunk
 the caller may report progress between them; the controller and plant state live in the records passed
 in and carry over. `run_chunk` is a function of records only, so a batch driver can call it for many
 scenarios from one compiled loop.
+
+The sample itself is written once, in two inlined pieces that both loops call — `control_sample`
+(measure, then the cascade) and `plant_sample` (the plant step and the divergence checks) — with what
+each loop does with the sample in between: `run_chunk` logs it, `velscale.sim._batch.run_one`
+accumulates its metrics.
 """
 
 from __future__ import annotations
@@ -65,14 +70,54 @@ class Logs(NamedTuple):
     rate_mask: IntArray
 
 
+@njit(inline="always")
+def control_sample(k, inp, state, ctrl):
+    """Sample k of spec §3 up to the plant: η_m = η_k + noise_k (step 1), then `cascade_step` (steps
+    2-5, 7: observe, VFO, scale, ADR) on the `CascadeState` `ctrl`; returns its `CascadeSample`.
+
+    Inlined (``inline="always"``) into both loops that step the closed loop: `run_chunk`, which logs
+    the sample, and `velscale.sim._batch.run_one`, which reduces it to metrics. The measured
+    configuration is left in ``state.eta_m``, the controller's outputs in ``ctrl.out``.
+    """
+    eta, eta_m = state.eta, state.eta_m
+    for i in range(6):
+        eta_m[i] = eta[i] + inp.noise[k, i]
+    ref = Reference(inp.p_d[k], inp.dp_d[k], inp.ddp_d[k])
+    return cascade_step_inline(inp.t[k], eta_m, ref, ctrl)
+
+
+@njit(inline="always")
+def plant_sample(k, inp, plant, state, tau):
+    """Step 6 of spec §3 after sample k: the plant over [t_k, t_k+1) with τ_k = `tau` held, then the checks.
+
+    Advances ``state.eta``, ``state.nu`` by `plant_step_rk4` (`inp.n_sub` substeps) and returns `OK`,
+    or k + 1 when the new state is non-finite, has |θ| ≥ ``inp.theta_guard`` (paper Remark 1) or τ_k
+    is non-finite. The last sample (k = N − 1) has no step after it: `OK`. Inlined into `run_chunk`
+    and `velscale.sim._batch.run_one`, as `control_sample` is.
+    """
+    t = inp.t
+    if k + 1 >= t.shape[0]:
+        return OK
+    eta, nu = state.eta, state.nu
+    plant_step_rk4(eta, nu, tau, inp.tau_dist[k], t[k + 1] - t[k], inp.n_sub, plant)
+    bad = not (abs(eta[4]) < inp.theta_guard)
+    for i in range(6):
+        if not (math.isfinite(eta[i]) and math.isfinite(nu[i])):
+            bad = True
+    for i in range(6):
+        if not math.isfinite(tau[i]):
+            bad = True
+    return k + 1 if bad else OK
+
+
 @njit
 def run_chunk(k0, k1, inp, plant, state, ctrl, logs):
     """Run samples k0 … k1−1 of the cascade of spec §3 and log them; returns `OK` or a failure index.
 
-    Per sample k: η_m = η_k + noise_k (spec §3 step 1); `cascade_step` (observe, VFO, scale, ADR;
-    spec §3 steps 2-5, 7) on the `CascadeState` `ctrl`; log; then the plant (`PlantModel` `plant`) is
-    advanced over [t_k, t_{k+1}) by RK4 with τ_k held (step 6). `inp` is a `LoopInputs`, `state` a
-    `PlantState`, `logs` the `Logs`.
+    Per sample k: `control_sample` (η_m = η_k + noise_k, then `cascade_step` on the `CascadeState`
+    `ctrl`; spec §3 steps 1-5, 7); log; then `plant_sample` (the plant `PlantModel` `plant` advanced
+    over [t_k, t_{k+1}) by RK4 with τ_k held, step 6, and the divergence checks). `inp` is a
+    `LoopInputs`, `state` a `PlantState`, `logs` the `Logs`.
 
     Returns
     -------
@@ -80,14 +125,10 @@ def run_chunk(k0, k1, inp, plant, state, ctrl, logs):
         `OK` (−1) if all samples ran; otherwise k ≥ 1, the first sample whose state (after the plant
         step from k−1) is non-finite or has |θ| ≥ ``inp.theta_guard``. Samples 0 … k−1 are logged.
     """
-    t = inp.t
-    n = t.shape[0]
     eta, nu, eta_m = state.eta, state.nu, state.eta_m
     out = ctrl.out
     for k in range(k0, k1):
-        for i in range(6):
-            eta_m[i] = eta[i] + inp.noise[k, i]
-        r = cascade_step_inline(t[k], eta_m, Reference(inp.p_d[k], inp.dp_d[k], inp.ddp_d[k]), ctrl)
+        r = control_sample(k, inp, state, ctrl)
         for i in range(6):
             logs.eta[k, i] = eta[i]
             logs.nu[k, i] = nu[i]
@@ -101,17 +142,9 @@ def run_chunk(k0, k1, inp, plant, state, ctrl, logs):
         logs.s_a[k] = r.s_a
         logs.amp_mask[k] = r.amp_mask
         logs.rate_mask[k] = r.rate_mask
-        if k + 1 < n:
-            plant_step_rk4(eta, nu, out.tau, inp.tau_dist[k], t[k + 1] - t[k], inp.n_sub, plant)
-            bad = not (abs(eta[4]) < inp.theta_guard)
-            for i in range(6):
-                if not (math.isfinite(eta[i]) and math.isfinite(nu[i])):
-                    bad = True
-            for i in range(6):
-                if not math.isfinite(out.tau[i]):
-                    bad = True
-            if bad:
-                return k + 1
+        status = plant_sample(k, inp, plant, state, out.tau)
+        if status != OK:
+            return status
     return OK
 
 
