@@ -67,10 +67,8 @@ class Attitude(NamedTuple):
 @njit(inline="always")
 def attitude(eta):
     """The `Attitude` (sin, cos of φ, θ, ψ) of the configuration `eta` (6,)."""
-    return Attitude(
-        math.sin(eta[3]), math.cos(eta[3]), math.sin(eta[4]), math.cos(eta[4]),
-        math.sin(eta[5]), math.cos(eta[5]),
-    )  # fmt: skip
+    f, t, p = eta[3], eta[4], eta[5]  # φ, θ, ψ
+    return Attitude(math.sin(f), math.cos(f), math.sin(t), math.cos(t), math.sin(p), math.cos(p))
 
 
 @njit
@@ -79,17 +77,13 @@ def rotation_matrix(phi, theta, psi):
     sf, cf = math.sin(phi), math.cos(phi)
     st, ct = math.sin(theta), math.cos(theta)
     sp, cp = math.sin(psi), math.cos(psi)
-    R = np.empty((3, 3))
-    R[0, 0] = cp * ct
-    R[0, 1] = cp * sf * st - cf * sp
-    R[0, 2] = cp * cf * st + sf * sp
-    R[1, 0] = sp * ct
-    R[1, 1] = sp * sf * st + cf * cp
-    R[1, 2] = sp * cf * st - sf * cp
-    R[2, 0] = -st
-    R[2, 1] = sf * ct
-    R[2, 2] = cf * ct
-    return R
+    return np.array(
+        (
+            (cp * ct, cp * sf * st - cf * sp, cp * cf * st + sf * sp),
+            (sp * ct, sp * sf * st + cf * cp, sp * cf * st - sf * cp),
+            (-st, sf * ct, cf * ct),
+        )
+    )
 
 
 @njit
@@ -97,17 +91,7 @@ def euler_rate_matrix(phi, theta):
     """T(φ, θ) (paper eq. 4): maps [p, q, r] to [φ̇, θ̇, ψ̇]; a new (3, 3) array (singular at cθ = 0)."""
     sf, cf = math.sin(phi), math.cos(phi)
     st, ct = math.sin(theta), math.cos(theta)
-    T = np.empty((3, 3))
-    T[0, 0] = 1.0
-    T[0, 1] = sf * st / ct
-    T[0, 2] = cf * st / ct
-    T[1, 0] = 0.0
-    T[1, 1] = cf
-    T[1, 2] = -sf
-    T[2, 0] = 0.0
-    T[2, 1] = sf / ct
-    T[2, 2] = cf / ct
-    return T
+    return np.array(((1.0, sf * st / ct, cf * st / ct), (0.0, cf, -sf), (0.0, sf / ct, cf / ct)))
 
 
 @njit
@@ -115,17 +99,7 @@ def euler_rate_matrix_inv(phi, theta):
     """T⁻¹(φ, θ) = [[1, 0, −sθ], [0, cφ, sφcθ], [0, −sφ, cφcθ]] (spec §1); a new (3, 3) array."""
     sf, cf = math.sin(phi), math.cos(phi)
     st, ct = math.sin(theta), math.cos(theta)
-    Ti = np.empty((3, 3))
-    Ti[0, 0] = 1.0
-    Ti[0, 1] = 0.0
-    Ti[0, 2] = -st
-    Ti[1, 0] = 0.0
-    Ti[1, 1] = cf
-    Ti[1, 2] = sf * ct
-    Ti[2, 0] = 0.0
-    Ti[2, 1] = -sf
-    Ti[2, 2] = cf * ct
-    return Ti
+    return np.array(((1.0, 0.0, -st), (0.0, cf, sf * ct), (0.0, -sf, cf * ct)))
 
 
 @njit(inline="always")
@@ -301,6 +275,19 @@ def is_diagonal(*matrices: NDArray[np.float64]) -> bool:
 
 
 @njit(inline="always")
+def _diagonal_times(A, x):
+    """A x of a diagonal (6, 6) `A` and a 6-tuple `x` as `matrix_product` sums it: 0.0 + A_ii x_i."""
+    return (
+        0.0 + A[0, 0] * x[0],
+        0.0 + A[1, 1] * x[1],
+        0.0 + A[2, 2] * x[2],
+        0.0 + A[3, 3] * x[3],
+        0.0 + A[4, 4] * x[4],
+        0.0 + A[5, 5] * x[5],
+    )
+
+
+@njit(inline="always")
 def rhs_diagonal(e, n, tau, tau_dist, plant):
     """`plant_rhs` (eq. 2 and 5, spec §2) for diagonal M, M⁻¹, S_act: (η̇, ν̇) as two 6-tuples.
 
@@ -317,13 +304,7 @@ def rhs_diagonal(e, n, tau, tau_dist, plant):
     sf, cf, st, ct, sp, cp = att.sf, att.cf, att.st, att.ct, att.sp, att.cp
     de0, de1, de2 = rotate_body_to_global3(sf, cf, st, ct, sp, cp, u, v, w)  # J(η)ν (eq. 2)
     de3, de4, de5 = body_rates_to_euler(sf, cf, st, ct, p, q, r)
-    # a = M ν (diagonal)
-    a1x = 0.0 + M[0, 0] * u
-    a1y = 0.0 + M[1, 1] * v
-    a1z = 0.0 + M[2, 2] * w
-    a2x = 0.0 + M[3, 3] * p
-    a2y = 0.0 + M[4, 4] * q
-    a2z = 0.0 + M[5, 5] * r
+    a1x, a1y, a1z, a2x, a2y, a2z = _diagonal_times(M, n)  # a = M ν
     # −C(ν)ν = [a₁×ν₂, a₁×ν₁ + a₂×ν₂]
     f0 = a1y * r - a1z * q
     f1 = a1z * p - a1x * r
@@ -345,38 +326,27 @@ def rhs_diagonal(e, n, tau, tau_dist, plant):
     f2 += wb * ct * cf
     f3 -= plant.BG * plant.B_f * ct * sf
     f4 -= plant.BG * plant.B_f * st
-    dn = (
-        0.0 + M_inv[0, 0] * f0, 0.0 + M_inv[1, 1] * f1, 0.0 + M_inv[2, 2] * f2,
-        0.0 + M_inv[3, 3] * f3, 0.0 + M_inv[4, 4] * f4, 0.0 + M_inv[5, 5] * f5,
-    )  # fmt: skip
+    dn = _diagonal_times(M_inv, (f0, f1, f2, f3, f4, f5))  # ν̇ = M⁻¹ f
     return (de0, de1, de2, de3, de4, de5), dn
 
 
 @njit(inline="always")
 def _axpy(x, a, y):
-    """x + a·y of 6-tuples (the stage states of RK4)."""
+    """x + a·y of 6-tuples (the stage states of RK4 and their weighted sums)."""
     return (
-        x[0] + a * y[0], x[1] + a * y[1], x[2] + a * y[2],
-        x[3] + a * y[3], x[4] + a * y[4], x[5] + a * y[5],
-    )  # fmt: skip
+        x[0] + a * y[0],
+        x[1] + a * y[1],
+        x[2] + a * y[2],
+        x[3] + a * y[3],
+        x[4] + a * y[4],
+        x[5] + a * y[5],
+    )
 
 
 @njit(inline="always")
-def _add_twice(acc, y):
-    """acc + 2·y of 6-tuples (the RK4 weights of stages 2 and 3)."""
-    return (
-        acc[0] + 2.0 * y[0], acc[1] + 2.0 * y[1], acc[2] + 2.0 * y[2],
-        acc[3] + 2.0 * y[3], acc[4] + 2.0 * y[4], acc[5] + 2.0 * y[5],
-    )  # fmt: skip
-
-
-@njit(inline="always")
-def _rk4_end(x, h6, acc, y):
-    """x + h/6·(acc + y) of 6-tuples (the RK4 update)."""
-    return (
-        x[0] + h6 * (acc[0] + y[0]), x[1] + h6 * (acc[1] + y[1]), x[2] + h6 * (acc[2] + y[2]),
-        x[3] + h6 * (acc[3] + y[3]), x[4] + h6 * (acc[4] + y[4]), x[5] + h6 * (acc[5] + y[5]),
-    )  # fmt: skip
+def _add(x, y):
+    """x + y of 6-tuples."""
+    return (x[0] + y[0], x[1] + y[1], x[2] + y[2], x[3] + y[3], x[4] + y[4], x[5] + y[5])
 
 
 @njit(inline="always")
@@ -399,12 +369,12 @@ def rk4_diagonal(eta, nu, tau, tau_dist, dt, n_sub, plant):
         de, dn = rhs_diagonal(e, n, tau, tau_dist, plant)  # stage 1
         acc_e, acc_n = de, dn
         de, dn = rhs_diagonal(_axpy(e, hh, de), _axpy(n, hh, dn), tau, tau_dist, plant)  # 2
-        acc_e, acc_n = _add_twice(acc_e, de), _add_twice(acc_n, dn)
+        acc_e, acc_n = _axpy(acc_e, 2.0, de), _axpy(acc_n, 2.0, dn)
         de, dn = rhs_diagonal(_axpy(e, hh, de), _axpy(n, hh, dn), tau, tau_dist, plant)  # 3
-        acc_e, acc_n = _add_twice(acc_e, de), _add_twice(acc_n, dn)
+        acc_e, acc_n = _axpy(acc_e, 2.0, de), _axpy(acc_n, 2.0, dn)
         de, dn = rhs_diagonal(_axpy(e, h, de), _axpy(n, h, dn), tau, tau_dist, plant)  # 4
-        e = _rk4_end(e, h6, acc_e, de)
-        n = _rk4_end(n, h6, acc_n, dn)
+        e = _axpy(e, h6, _add(acc_e, de))  # x + h/6·(acc + y)
+        n = _axpy(n, h6, _add(acc_n, dn))
     for i in range(6):
         if not (math.isfinite(e[i]) and math.isfinite(n[i])):
             return False
