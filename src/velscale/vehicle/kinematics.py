@@ -107,26 +107,23 @@ def euler_rate_matrix(phi: float, theta: float) -> FloatArray:
 
 
 def euler_rate_matrix_inv(phi: float, theta: float) -> FloatArray:
-    """Inverse T⁻¹(φ, θ) = [[1, 0, −sθ], [0, cφ, sφcθ], [0, −sφ, cφcθ]] (spec §1).
+    """Inverse T⁻¹(φ, θ) = [[1, 0, −sθ], [0, cφ, sφcθ], [0, −sφ, cφcθ]] (spec §1), shape (3, 3).
 
-    Parameters
-    ----------
-    phi, theta : float
-        Roll and pitch, rad; |θ| < `THETA_GUARD`.
-
-    Returns
-    -------
-    numpy.ndarray, shape (3, 3)
-
-    Raises
-    ------
-    SingularityError
-        When |θ| ≥ `THETA_GUARD`.
+    Parameters and errors as in `euler_rate_matrix`: T⁻¹ itself is regular at θ = ±π/2, but an angle
+    outside the domain of eq. 1 is refused the same way (module notes).
     """
     f = finite_scalar("phi", phi, unit="rad")
     t = finite_scalar("theta", theta, unit="rad")
     _check_theta(t)
     return np.asarray(_k.euler_rate_matrix_inv(f, t))
+
+
+def _block_diagonal(upper: FloatArray, lower: FloatArray) -> FloatArray:
+    """blkdiag(upper, lower) of two (3, 3) blocks, a new (6, 6) array."""
+    out = np.zeros((6, 6))
+    out[:3, :3] = upper
+    out[3:, 3:] = lower
+    return out
 
 
 def jacobian(eta: Any) -> FloatArray:
@@ -149,36 +146,18 @@ def jacobian(eta: Any) -> FloatArray:
         When `eta` is not a finite 6-vector.
     """
     e = _eta(eta)
-    J = np.zeros((6, 6))
-    J[:3, :3] = _k.rotation_matrix(e[3], e[4], e[5])
-    J[3:, 3:] = _k.euler_rate_matrix(e[3], e[4])
-    return J
+    return _block_diagonal(_k.rotation_matrix(e[3], e[4], e[5]), _k.euler_rate_matrix(e[3], e[4]))
 
 
 def jacobian_inv(eta: Any) -> FloatArray:
-    """J⁻¹(η) = blkdiag(Rᵀ, T⁻¹) (spec §1), so that ν = J⁻¹(η) η̇.
+    """J⁻¹(η) = blkdiag(Rᵀ, T⁻¹) (spec §1), so that ν = J⁻¹(η) η̇; shape (6, 6).
 
-    Parameters
-    ----------
-    eta : array_like, shape (6,)
-        Configuration [x, y, z, φ, θ, ψ], m and rad.
-
-    Returns
-    -------
-    numpy.ndarray, shape (6, 6)
-
-    Raises
-    ------
-    SingularityError
-        When |θ| ≥ `THETA_GUARD` (paper Remark 1).
-    ValidationError
-        When `eta` is not a finite 6-vector.
+    Parameters and errors as in `jacobian`: J⁻¹ itself is regular at θ = ±π/2, but a configuration
+    outside the domain of eq. 1 is refused the same way (module notes).
     """
     e = _eta(eta)
-    Ji = np.zeros((6, 6))
-    Ji[:3, :3] = _k.rotation_matrix(e[3], e[4], e[5]).T
-    Ji[3:, 3:] = _k.euler_rate_matrix_inv(e[3], e[4])
-    return Ji
+    R = _k.rotation_matrix(e[3], e[4], e[5])
+    return _block_diagonal(R.T, _k.euler_rate_matrix_inv(e[3], e[4]))
 
 
 def body_axis(theta: float, psi: float) -> FloatArray:
