@@ -16,9 +16,10 @@ loaded result is evaluated at.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 
@@ -29,6 +30,8 @@ from velscale.sim.trajectories import FloatArray, Trajectory, register_trajector
 __all__ = ["SampledTrajectory", "TableTrajectory", "WaypointsTrajectory", "read_waypoints_csv"]
 
 _BC = ("clamped", "natural", "not-a-knot")
+
+T = TypeVar("T")
 
 
 def _times(name: str, t: Any) -> FloatArray:
@@ -52,9 +55,38 @@ def _points(name: str, p: Any, n: int, unit: str) -> FloatArray:
     return readonly(arr)
 
 
-def _hold(t: FloatArray, t0: float, t1: float) -> tuple[FloatArray, Any]:
-    """(t clipped to [t0, t1], mask of the times outside)."""
-    return np.clip(t, t0, t1), np.asarray((t < t0) | (t > t1))
+Samples = tuple[FloatArray, FloatArray, FloatArray]
+
+
+def _held(t: FloatArray, ts: FloatArray, at: Callable[[FloatArray], Samples]) -> Samples:
+    """(p, ṗ, p̈) = `at`(t clipped to [ts[0], ts[-1]]): outside the samples the reference holds its
+    end point, ṗ = p̈ = 0 there."""
+    outside = np.asarray((t < ts[0]) | (t > ts[-1]))
+    p, dp, ddp = at(np.clip(t, float(ts[0]), float(ts[-1])))
+    dp[outside] = 0.0
+    ddp[outside] = 0.0
+    return p, dp, ddp
+
+
+def _fields(traj: Trajectory, arrays: tuple[str, ...], **rest: Any) -> dict[str, Any]:
+    """``{"kind": ..., <each of arrays>: nested lists, **rest}``: a data trajectory as JSON."""
+    return {"kind": traj.kind, **{a: getattr(traj, a).tolist() for a in arrays}, **rest}
+
+
+def _of_params(
+    cls: type[T],
+    params: dict[str, Any],
+    required: tuple[str, ...],
+    optional: tuple[str, ...],
+    where: str,
+) -> T:
+    """``cls(**params)`` after checking the keys (`required` present, none but those and `optional`);
+    errors name the key."""
+    _check_keys(params, (*required, *optional), where)
+    for key in required:
+        if key not in params:
+            raise ConfigError(f"{where}.{key} is missing")
+    return _wrap(lambda: cls(**params), where)
 
 
 @register_trajectory
@@ -89,34 +121,21 @@ class WaypointsTrajectory(Trajectory):
 
         object.__setattr__(self, "_spline", CubicSpline(t, self.points, axis=0, bc_type=self.bc))
 
-    def evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        tc, out = _hold(t, float(self.t[0]), float(self.t[-1]))
-        p = self._spline(tc)
-        dp = self._spline(tc, 1)
-        ddp = self._spline(tc, 2)
+    def evaluate(self, t: FloatArray) -> Samples:
+        spline = self._spline
+        p, dp, ddp = _held(t, self.t, lambda tc: (spline(tc), spline(tc, 1), spline(tc, 2)))
         p[t < self.t[0]] = self.points[0]
         p[t > self.t[-1]] = self.points[-1]
-        dp[out] = 0.0
-        ddp[out] = 0.0
         return p, dp, ddp
 
     def to_dict(self) -> dict[str, Any]:
         """``{"kind": "waypoints", "t": [...], "points": [[x, y, z], ...], "bc": ...}``."""
-        return {
-            "kind": self.kind,
-            "t": self.t.tolist(),
-            "points": self.points.tolist(),
-            "bc": self.bc,
-        }
+        return _fields(self, ("t", "points"), bc=self.bc)
 
     @classmethod
     def from_config(cls, params: dict[str, Any], *, where: str) -> WaypointsTrajectory:
         """From TOML/JSON parameters; errors name the key."""
-        _check_keys(params, ("t", "points", "bc"), where)
-        for key in ("t", "points"):
-            if key not in params:
-                raise ConfigError(f"{where}.{key} is missing")
-        return _wrap(lambda: cls(**params), where)
+        return _of_params(cls, params, ("t", "points"), ("bc",), where)
 
 
 @register_trajectory
@@ -246,9 +265,12 @@ class SampledTrajectory(Trajectory):
         ref = traj(t)
         return cls(t=ref.t, p=ref.p, dp=ref.dp, ddp=ref.ddp, source=type(traj).__name__)
 
-    def evaluate(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def evaluate(self, t: FloatArray) -> Samples:
+        return _held(t, self.t, self._at)
+
+    def _at(self, tc: FloatArray) -> Samples:
+        """(p, ṗ, p̈) at times `tc` inside the samples: the stored sample where `tc` is one."""
         ts = self.t
-        tc, out = _hold(t, float(ts[0]), float(ts[-1]))
         idx = np.searchsorted(ts, tc)
         exact = (idx < ts.size) & (ts[np.minimum(idx, ts.size - 1)] == tc)
         p = self._spline(tc)
@@ -256,29 +278,16 @@ class SampledTrajectory(Trajectory):
         ddp = np.stack([np.interp(tc, ts, self.ddp[:, i]) for i in range(3)], axis=1)
         j = idx[exact]
         p[exact], dp[exact], ddp[exact] = self.p[j], self.dp[j], self.ddp[j]
-        dp[out] = 0.0
-        ddp[out] = 0.0
         return p, dp, ddp
 
     def to_dict(self) -> dict[str, Any]:
         """All samples as lists (JSON)."""
-        return {
-            "kind": self.kind,
-            "t": self.t.tolist(),
-            "p": self.p.tolist(),
-            "dp": self.dp.tolist(),
-            "ddp": self.ddp.tolist(),
-            "source": self.source,
-        }
+        return _fields(self, ("t", "p", "dp", "ddp"), source=self.source)
 
     @classmethod
     def from_config(cls, params: dict[str, Any], *, where: str) -> SampledTrajectory:
         """From a saved scenario; errors name the key."""
-        _check_keys(params, ("t", "p", "dp", "ddp", "source"), where)
-        for key in ("t", "p", "dp", "ddp"):
-            if key not in params:
-                raise ConfigError(f"{where}.{key} is missing")
-        return _wrap(lambda: cls(**params), where)
+        return _of_params(cls, params, ("t", "p", "dp", "ddp"), ("source",), where)
 
 
 def _check_keys(params: dict[str, Any], allowed: tuple[str, ...], where: str) -> None:
@@ -287,7 +296,7 @@ def _check_keys(params: dict[str, Any], allowed: tuple[str, ...], where: str) ->
     check_keys(params, allowed, where=where)
 
 
-def _wrap(fn: Any, where: str) -> Any:
+def _wrap(fn: Callable[[], T], where: str) -> T:
     try:
         return fn()
     except ConfigError:
