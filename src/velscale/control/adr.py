@@ -59,28 +59,6 @@ def nominal_matrices(
     return B_hat, B_pinv
 
 
-def _adr_setup(
-    vehicle_nominal: RigidBody,
-    gains: Any,
-    dt: Any,
-    T_start: Any,
-    mass_scale: Any,
-    where: str,
-) -> tuple[ADRGains, float, float, float, FloatArray, FloatArray]:
-    """The constructor checks shared by `ADRController` and `StateFeedbackADR` (spec §6).
-
-    Returns (gains, dt [s], T_start [s], mass_scale, B̂, B̂⁺).
-    """
-    if not isinstance(gains, ADRGains):
-        raise ValidationError(f"gains must be an ADRGains, got {type(gains).__name__}")
-    dt_s = finite_scalar("dt", dt, unit="s", positive=True)
-    t_start = finite_scalar("T_start", T_start, unit="s")
-    scale = finite_scalar("mass_scale", mass_scale, positive=True)
-    check_eso_dt(gains.omega_o, dt_s, where=where)
-    B_hat, B_pinv = nominal_matrices(vehicle_nominal, scale)
-    return gains, dt_s, t_start, scale, B_hat, B_pinv
-
-
 def command6(nu_s: Any) -> FloatArray:
     """ν_s as a 6-vector: a reduced [u, p, q, r] is expanded to [u, 0, 0, p, q, r] (paper eq. 8).
 
@@ -132,7 +110,51 @@ class ADRStep:
     xi: FloatArray
 
 
-class ADRController:
+class _ADRBlock:
+    """What `ADRController` and `StateFeedbackADR` share: the constructor's checks (spec §6), the
+    nominal B̂ = (mass_scale · diag(M))⁻¹ S_act and B̂⁺, the buffers of the applied command ν_s and of
+    τ, the kernels' scratch rows and the time of the last step."""
+
+    __slots__ = (
+        "B_hat",
+        "B_pinv",
+        "T_start",
+        "_nu_s",
+        "_t0",
+        "_t_done",
+        "_tau",
+        "_work",
+        "dt",
+        "gains",
+        "mass_scale",
+    )
+
+    def __init__(
+        self,
+        vehicle_nominal: RigidBody,
+        gains: Any,
+        dt: Any,
+        T_start: Any,
+        mass_scale: Any,
+        work_rows: int,
+    ) -> None:
+        """Check the arguments of the public constructor (errors name the field and unit)."""
+        if not isinstance(gains, ADRGains):
+            raise ValidationError(f"gains must be an ADRGains, got {type(gains).__name__}")
+        self.gains = gains
+        self.dt = finite_scalar("dt", dt, unit="s", positive=True)
+        self.T_start = finite_scalar("T_start", T_start, unit="s")
+        self.mass_scale = finite_scalar("mass_scale", mass_scale, positive=True)
+        check_eso_dt(gains.omega_o, self.dt, where=type(self).__name__)
+        self.B_hat, self.B_pinv = nominal_matrices(vehicle_nominal, self.mass_scale)
+        self._work = np.zeros((work_rows, 6))
+        self._nu_s = np.zeros(6)
+        self._tau = np.zeros(6)
+        self._t0 = 0.0
+        self._t_done = -math.inf
+
+
+class ADRController(_ADRBlock):
     """Output-feedback, error-based ADR controller with its ESO [reconstructed, spec §6].
 
     Parameters
@@ -157,23 +179,7 @@ class ADRController:
     command; `step` calls `estimate` itself when it has not been called at that time.
     """
 
-    __slots__ = (
-        "B_hat",
-        "B_pinv",
-        "T_start",
-        "_law",
-        "_nu_hat",
-        "_nu_s",
-        "_obs",
-        "_t0",
-        "_t_done",
-        "_t_est",
-        "_tau",
-        "_work",
-        "dt",
-        "gains",
-        "mass_scale",
-    )
+    __slots__ = ("_law", "_nu_hat", "_obs", "_t_est")
 
     def __init__(
         self,
@@ -184,9 +190,8 @@ class ADRController:
         T_start: float = 5.0,
         mass_scale: float = 1.0,
     ) -> None:
-        (self.gains, self.dt, self.T_start, self.mass_scale, self.B_hat, self.B_pinv) = _adr_setup(
-            vehicle_nominal, gains, dt, T_start, mass_scale, "ADRController"
-        )
+        # the kernels' scratch: 8 rows, of which 6-7 keep the attitude of the last sample
+        super().__init__(vehicle_nominal, gains, dt, T_start, mass_scale, work_rows=8)
         self._obs = ObserverState(
             float(gains.omega_o),
             self.B_hat,
@@ -198,9 +203,6 @@ class ADRController:
             is_diagonal(self.B_hat),
         )
         self._law = ADRLaw(float(gains.omega_c), self.B_pinv, is_diagonal(self.B_pinv))
-        self._work = np.zeros((8, 6))  # scratch rows of the kernels; 6-7: the kept attitude
-        self._nu_s = np.zeros(6)
-        self._tau = np.zeros(6)
         self._nu_hat = np.zeros(6)
         self.reset(0.0, np.zeros(6))
 
@@ -285,7 +287,7 @@ class ADRController:
         )
 
 
-class StateFeedbackADR:
+class StateFeedbackADR(_ADRBlock):
     """State-feedback error-based ADR [reconstructed, spec §6 end]: e = ν_s − ν, τ = B̂⁺(ω_c e + F̂).
 
     Parameters are those of `ADRController`, except that `T_start` defaults to 0 (active from the
@@ -303,20 +305,7 @@ class StateFeedbackADR:
     ``test_state_feedback_reacts_at_the_first_active_sample``. ADRStep.nu_hat is the measured ν.
     """
 
-    __slots__ = (
-        "B_hat",
-        "B_pinv",
-        "T_start",
-        "_nu_s",
-        "_sf",
-        "_t0",
-        "_t_done",
-        "_tau",
-        "_work",
-        "dt",
-        "gains",
-        "mass_scale",
-    )
+    __slots__ = ("_sf",)
 
     def __init__(
         self,
@@ -327,9 +316,7 @@ class StateFeedbackADR:
         T_start: float = 0.0,
         mass_scale: float = 1.0,
     ) -> None:
-        (self.gains, self.dt, self.T_start, self.mass_scale, self.B_hat, self.B_pinv) = _adr_setup(
-            vehicle_nominal, gains, dt, T_start, mass_scale, "StateFeedbackADR"
-        )
+        super().__init__(vehicle_nominal, gains, dt, T_start, mass_scale, work_rows=2)
         self._sf = SFADRState(
             float(gains.omega_c),
             float(gains.omega_o),
@@ -339,9 +326,6 @@ class StateFeedbackADR:
             np.zeros(1),
             np.zeros(6),
         )
-        self._work = np.zeros((2, 6))
-        self._nu_s = np.zeros(6)
-        self._tau = np.zeros(6)
         self.reset(0.0)
 
     def reset(self, t0: float = 0.0, nu0: Any = None) -> None:
