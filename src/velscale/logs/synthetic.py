@@ -13,13 +13,15 @@
 from __future__ import annotations
 
 import struct
+from collections.abc import Iterable
 from pathlib import Path
+from typing import Any, Protocol
 
 import numpy as np
 
 from velscale.logs._extras import require
 
-__all__ = ["write_dataflash", "write_tlog", "write_ulog"]
+__all__ = ["MAVLinkMessage", "write_dataflash", "write_tlog", "write_ulog"]
 
 _ULOG_TYPES = {
     np.dtype(np.float32): "float",
@@ -72,13 +74,22 @@ def write_ulog(path: str | Path, topics: dict[str, dict[str, np.ndarray]]) -> Pa
     return Path(path)
 
 
-def write_tlog(path: str | Path, messages: list[tuple[float, object]]) -> Path:
+class MAVLinkMessage(Protocol):
+    """What `write_tlog` needs of a message: pymavlink's ``MAVLink_message.pack(mav)`` (its bytes
+    on the wire, framed by the connection `mav`)."""
+
+    def pack(self, mav: Any, force_mavlink1: bool = False) -> bytes:
+        """The message as bytes on the wire, framed by the connection `mav`."""
+        ...
+
+
+def write_tlog(path: str | Path, messages: Iterable[tuple[float, MAVLinkMessage]]) -> Path:
     """Write ``(t [s], pymavlink message)`` pairs as a tlog (MAVLink 2, system 1, component 1)."""
     mavlink = require("pymavlink.dialects.v20.common", "mavlink", "writing a tlog")
     mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
     with open(path, "wb") as fh:
         for t, msg in messages:
-            fh.write(struct.pack(">Q", round(t * 1e6)) + msg.pack(mav))  # type: ignore[attr-defined]
+            fh.write(struct.pack(">Q", round(t * 1e6)) + msg.pack(mav))
     return Path(path)
 
 
