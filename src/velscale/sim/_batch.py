@@ -6,8 +6,9 @@ the amplitude and rate ratios of ν̄_s, the final errors and the convergence ti
 of `velscale.sim.simulate.loop_inputs`, a fresh controller `controller_for`, the plant record), then
 runs them all in one compiled call (`run_all`, a loop over a typed list of `BatchRun` records) that
 steps each closed loop with the sample of `velscale.sim._loop.run_chunk` — the same inlined
-`control_sample` (measurement, `cascade_step`) and `plant_sample` (`plant_step_rk4`, the divergence
-checks) — and accumulates the metrics sample by sample instead of writing logs. Nothing of size N is written; a task of ≈100 runs is one call.
+`control_sample` (measurement, `cascade_step`), `plant_step_rk4` and `diverged` (the divergence
+checks) — and accumulates the metrics sample by sample instead of writing logs. Nothing of size N is
+written; a task of ≈100 runs is one call.
 
 The metrics equal those computed from `simulate()`'s logs (`velscale.sweep.run` documents them) to
 rounding (the sums run in another order; ``tests/unit/test_sim_batch.py`` pins them to 1e-9):
@@ -41,6 +42,7 @@ from numpy.typing import NDArray
 from velscale._jit import njit, refresh_stale_cache
 from velscale.sim import _loop
 from velscale.sim.scenario import Scenario
+from velscale.vehicle._kernels import plant_step_rk4
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -125,12 +127,12 @@ def run_one(run: BatchRun) -> None:
     Per sample k (spec §3), as in `velscale.sim._loop.run_chunk`: `control_sample` (η_m = η_k +
     noise_k, `cascade_step`); then the integrands of eq. 29-31 at t_k — ‖e_p‖, ‖e_o‖ (tangent and
     aim), ‖τ‖² — added over the interval [t_k−1, t_k] ∩ [T1, T2] of each window by the trapezoid rule,
-    the peak and ratio maxima; then `plant_sample` (the plant step over [t_k, t_k+1), the checks).
+    the peak and ratio maxima; then the plant step over [t_k, t_k+1) and `diverged` (the checks).
     """
     inp = run.inputs
     t = inp.t
     n = t.shape[0]
-    eta = run.state.eta
+    eta, nu = run.state.eta, run.state.nu
     out = run.ctrl.out
     st = run.settings
     m = run.metrics
@@ -200,9 +202,11 @@ def run_one(run: BatchRun) -> None:
             f_prev[q] = f[q]
         for i in range(4):
             nbs_prev[i] = out.nubar_s[i]
-        status = _loop.plant_sample(k, inp, run.plant, run.state, out.tau)  # step 6, the checks
-        if status != _loop.OK:
-            break
+        if k + 1 < n:  # spec §3 step 6 and the checks, as in `run_chunk`
+            plant_step_rk4(eta, nu, out.tau, inp.tau_dist[k], t[k + 1] - t[k], inp.n_sub, run.plant)
+            if _loop.diverged(eta, nu, out.tau, inp.theta_guard):
+                status = k + 1
+                break
     m.status[0] = status
     m.tau_peak[0] = tau_peak
     m.amp_ratio[0] = amp if n_active > 0 else math.nan

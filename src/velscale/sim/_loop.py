@@ -7,9 +7,9 @@ the caller may report progress between them; the controller and plant state live
 in and carry over. `run_chunk` is a function of records only, so a batch driver can call it for many
 scenarios from one compiled loop.
 
-The sample itself is written once, in two inlined pieces that both loops call — `control_sample`
-(measure, then the cascade) and `plant_sample` (the plant step and the divergence checks) — with what
-each loop does with the sample in between: `run_chunk` logs it, `velscale.sim._batch.run_one`
+The sample is written once for both loops that step the closed loop: `control_sample` (measure, then
+the cascade) and, after the one-line plant step, `diverged` (the checks), both inlined; between them
+each loop does its own work with the sample: `run_chunk` logs it, `velscale.sim._batch.run_one`
 accumulates its metrics.
 """
 
@@ -77,7 +77,8 @@ def control_sample(k, inp, state, ctrl):
 
     Inlined (``inline="always"``) into both loops that step the closed loop: `run_chunk`, which logs
     the sample, and `velscale.sim._batch.run_one`, which reduces it to metrics. The measured
-    configuration is left in ``state.eta_m``, the controller's outputs in ``ctrl.out``.
+    configuration is left in ``state.eta_m``, the controller's outputs in ``ctrl.out``; the plant
+    step and `diverged` follow in the loop.
     """
     eta, eta_m = state.eta, state.eta_m
     for i in range(6):
@@ -87,27 +88,22 @@ def control_sample(k, inp, state, ctrl):
 
 
 @njit(inline="always")
-def plant_sample(k, inp, plant, state, tau):
-    """Step 6 of spec §3 after sample k: the plant over [t_k, t_k+1) with τ_k = `tau` held, then the checks.
+def diverged(eta, nu, tau, theta_guard):
+    """True when the state after a plant step (spec §3 step 6) ends the run: η or ν non-finite,
+    |θ| ≥ `theta_guard` (rad; paper Remark 1), or the τ that was held over the step non-finite.
 
-    Advances ``state.eta``, ``state.nu`` by `plant_step_rk4` (`inp.n_sub` substeps) and returns `OK`,
-    or k + 1 when the new state is non-finite, has |θ| ≥ ``inp.theta_guard`` (paper Remark 1) or τ_k
-    is non-finite. The last sample (k = N − 1) has no step after it: `OK`. Inlined into `run_chunk`
-    and `velscale.sim._batch.run_one`, as `control_sample` is.
+    Inlined into `run_chunk` and `velscale.sim._batch.run_one`, each of which calls `plant_step_rk4`
+    itself just before: the plant step stays beside the cascade in the loop (moved into an inlined
+    function of the records, the paper run measured ≈7 % slower, `benchmarks/bench_fast_runs.py`).
     """
-    t = inp.t
-    if k + 1 >= t.shape[0]:
-        return OK
-    eta, nu = state.eta, state.nu
-    plant_step_rk4(eta, nu, tau, inp.tau_dist[k], t[k + 1] - t[k], inp.n_sub, plant)
-    bad = not (abs(eta[4]) < inp.theta_guard)
+    bad = not (abs(eta[4]) < theta_guard)
     for i in range(6):
         if not (math.isfinite(eta[i]) and math.isfinite(nu[i])):
             bad = True
     for i in range(6):
         if not math.isfinite(tau[i]):
             bad = True
-    return k + 1 if bad else OK
+    return bad
 
 
 @njit
@@ -115,8 +111,8 @@ def run_chunk(k0, k1, inp, plant, state, ctrl, logs):
     """Run samples k0 … k1−1 of the cascade of spec §3 and log them; returns `OK` or a failure index.
 
     Per sample k: `control_sample` (η_m = η_k + noise_k, then `cascade_step` on the `CascadeState`
-    `ctrl`; spec §3 steps 1-5, 7); log; then `plant_sample` (the plant `PlantModel` `plant` advanced
-    over [t_k, t_{k+1}) by RK4 with τ_k held, step 6, and the divergence checks). `inp` is a
+    `ctrl`; spec §3 steps 1-5, 7); log; then the plant (`PlantModel` `plant`) advanced over
+    [t_k, t_{k+1}) by RK4 with τ_k held (step 6) and the checks of `diverged`. `inp` is a
     `LoopInputs`, `state` a `PlantState`, `logs` the `Logs`.
 
     Returns
@@ -125,6 +121,8 @@ def run_chunk(k0, k1, inp, plant, state, ctrl, logs):
         `OK` (−1) if all samples ran; otherwise k ≥ 1, the first sample whose state (after the plant
         step from k−1) is non-finite or has |θ| ≥ ``inp.theta_guard``. Samples 0 … k−1 are logged.
     """
+    t = inp.t
+    n = t.shape[0]
     eta, nu, eta_m = state.eta, state.nu, state.eta_m
     out = ctrl.out
     for k in range(k0, k1):
@@ -142,9 +140,10 @@ def run_chunk(k0, k1, inp, plant, state, ctrl, logs):
         logs.s_a[k] = r.s_a
         logs.amp_mask[k] = r.amp_mask
         logs.rate_mask[k] = r.rate_mask
-        status = plant_sample(k, inp, plant, state, out.tau)
-        if status != OK:
-            return status
+        if k + 1 < n:  # spec §3 step 6: the plant over [t_k, t_k+1) with τ_k held
+            plant_step_rk4(eta, nu, out.tau, inp.tau_dist[k], t[k + 1] - t[k], inp.n_sub, plant)
+            if diverged(eta, nu, out.tau, inp.theta_guard):
+                return k + 1
     return OK
 
 
