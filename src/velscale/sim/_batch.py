@@ -6,9 +6,9 @@ the amplitude and rate ratios of ν̄_s, the final errors and the convergence ti
 of `velscale.sim.simulate.loop_inputs`, a fresh controller `controller_for`, the plant record), then
 runs them all in one compiled call (`run_all`, a loop over a typed list of `BatchRun` records) that
 steps each closed loop with the sample of `velscale.sim._loop.run_chunk` — the same inlined
-`control_sample` (measurement, `cascade_step`), `plant_step_rk4` and `diverged` (the divergence
-checks) — and accumulates the metrics sample by sample instead of writing logs. Nothing of size N is
-written; a task of ≈100 runs is one call.
+`measure`, `cascade_step`, `plant_step_rk4` and `diverged` (the divergence checks) — and
+accumulates the metrics sample by sample instead of writing logs. Nothing of size N is written; a
+task of ≈100 runs is one call.
 
 The metrics equal those computed from `simulate()`'s logs (`velscale.sweep.run` documents them) to
 rounding (the sums run in another order; ``tests/unit/test_sim_batch.py`` pins them to 1e-9):
@@ -40,6 +40,7 @@ from numba.typed import List
 from numpy.typing import NDArray
 
 from velscale._jit import njit, refresh_stale_cache
+from velscale.control._kernels import cascade_step_inline
 from velscale.sim import _loop
 from velscale.sim.scenario import Scenario
 from velscale.vehicle._kernels import plant_step_rk4
@@ -124,15 +125,15 @@ def _interp(x: float, a: float, b: float, fa: float, fb: float) -> float:
 def run_one(run: BatchRun) -> None:
     """Run one `BatchRun` to its end (or its divergence) and write its `RunMetrics`.
 
-    Per sample k (spec §3), as in `velscale.sim._loop.run_chunk`: `control_sample` (η_m = η_k +
-    noise_k, `cascade_step`); then the integrands of eq. 29-31 at t_k — ‖e_p‖, ‖e_o‖ (tangent and
-    aim), ‖τ‖² — added over the interval [t_k−1, t_k] ∩ [T1, T2] of each window by the trapezoid rule,
-    the peak and ratio maxima; then the plant step over [t_k, t_k+1) and `diverged` (the checks).
+    Per sample k (spec §3), as in `velscale.sim._loop.run_chunk`: `measure` (η_m = η_k + noise_k),
+    `cascade_step`; then the integrands of eq. 29-31 at t_k — ‖e_p‖, ‖e_o‖ (tangent and aim), ‖τ‖²
+    — added over the interval [t_k−1, t_k] ∩ [T1, T2] of each window by the trapezoid rule, the peak
+    and ratio maxima; then the plant step over [t_k, t_k+1) and `diverged` (the checks).
     """
     inp = run.inputs
     t = inp.t
     n = t.shape[0]
-    eta, nu = run.state.eta, run.state.nu
+    eta, nu, eta_m = run.state.eta, run.state.nu, run.state.eta_m
     out = run.ctrl.out
     st = run.settings
     m = run.metrics
@@ -156,7 +157,8 @@ def run_one(run: BatchRun) -> None:
     last_above = -1
     status = _loop.OK
     for k in range(n):
-        r = _loop.control_sample(k, inp, run.state, run.ctrl)  # spec §3 steps 1-5, 7
+        ref = _loop.measure(k, inp, eta, eta_m)  # spec §3 step 1, as in `run_chunk`
+        r = cascade_step_inline(t[k], eta_m, ref, run.ctrl)  # steps 2-5, 7
         # e = η_d − η (eq. 28), angle differences wrapped (spec §7)
         ex = inp.p_d[k, 0] - eta[0]
         ey = inp.p_d[k, 1] - eta[1]

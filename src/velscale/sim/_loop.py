@@ -7,10 +7,10 @@ the caller may report progress between them; the controller and plant state live
 in and carry over. `run_chunk` is a function of records only, so a batch driver can call it for many
 scenarios from one compiled loop.
 
-The sample is written once for both loops that step the closed loop: `control_sample` (measure, then
-the cascade) and, after the one-line plant step, `diverged` (the checks), both inlined; between them
-each loop does its own work with the sample: `run_chunk` logs it, `velscale.sim._batch.run_one`
-accumulates its metrics.
+The sample is written once for both loops that step the closed loop: `measure`, the one-line call of
+`cascade_step_inline`, the one-line plant step and `diverged` (the checks), `measure` and `diverged`
+inlined; between the cascade and the plant each loop does its own work with the sample: `run_chunk`
+logs it, `velscale.sim._batch.run_one` accumulates its metrics.
 """
 
 from __future__ import annotations
@@ -71,20 +71,18 @@ class Logs(NamedTuple):
 
 
 @njit(inline="always")
-def control_sample(k, inp, state, ctrl):
-    """Sample k of spec §3 up to the plant: η_m = η_k + noise_k (step 1), then `cascade_step` (steps
-    2-5, 7: observe, VFO, scale, ADR) on the `CascadeState` `ctrl`; returns its `CascadeSample`.
+def measure(k, inp, eta, eta_m):
+    """η_m = η_k + noise_k into `eta_m` (spec §3 step 1); returns the `Reference` of sample k.
 
-    Inlined (``inline="always"``) into both loops that step the closed loop: `run_chunk`, which logs
-    the sample, and `velscale.sim._batch.run_one`, which reduces it to metrics. The measured
-    configuration is left in ``state.eta_m``, the controller's outputs in ``ctrl.out``; the plant
-    step and `diverged` follow in the loop.
+    Inlined into both loops that step the closed loop — `run_chunk`, which logs the sample, and
+    `velscale.sim._batch.run_one`, which reduces it to metrics — before their `cascade_step_inline`
+    (steps 2-5, 7); the plant step and `diverged` follow. The cascade is called in each loop rather
+    than from an inlined wrapper of this: a second level of inlining around the whole cascade made
+    the cold compile of ``velscale table1`` ≈13 % longer.
     """
-    eta, eta_m = state.eta, state.eta_m
     for i in range(6):
         eta_m[i] = eta[i] + inp.noise[k, i]
-    ref = Reference(inp.p_d[k], inp.dp_d[k], inp.ddp_d[k])
-    return cascade_step_inline(inp.t[k], eta_m, ref, ctrl)
+    return Reference(inp.p_d[k], inp.dp_d[k], inp.ddp_d[k])
 
 
 @njit(inline="always")
@@ -110,8 +108,8 @@ def diverged(eta, nu, tau, theta_guard):
 def run_chunk(k0, k1, inp, plant, state, ctrl, logs):
     """Run samples k0 … k1−1 of the cascade of spec §3 and log them; returns `OK` or a failure index.
 
-    Per sample k: `control_sample` (η_m = η_k + noise_k, then `cascade_step` on the `CascadeState`
-    `ctrl`; spec §3 steps 1-5, 7); log; then the plant (`PlantModel` `plant`) advanced over
+    Per sample k: `measure` (η_m = η_k + noise_k), then `cascade_step` on the `CascadeState` `ctrl`
+    (spec §3 steps 1-5, 7); log; then the plant (`PlantModel` `plant`) advanced over
     [t_k, t_{k+1}) by RK4 with τ_k held (step 6) and the checks of `diverged`. `inp` is a
     `LoopInputs`, `state` a `PlantState`, `logs` the `Logs`.
 
@@ -126,7 +124,8 @@ def run_chunk(k0, k1, inp, plant, state, ctrl, logs):
     eta, nu, eta_m = state.eta, state.nu, state.eta_m
     out = ctrl.out
     for k in range(k0, k1):
-        r = control_sample(k, inp, state, ctrl)
+        ref = measure(k, inp, eta, eta_m)  # spec §3 step 1
+        r = cascade_step_inline(t[k], eta_m, ref, ctrl)  # steps 2-5, 7
         for i in range(6):
             logs.eta[k, i] = eta[i]
             logs.nu[k, i] = nu[i]
