@@ -6,6 +6,11 @@ preallocated `Logs`, so a run allocates nothing per step. It can be run in chunk
 the caller may report progress between them; the controller and plant state live in the records passed
 in and carry over. `run_chunk` is a function of records only, so a batch driver can call it for many
 scenarios from one compiled loop.
+
+The sample is written once for both loops that step the closed loop: `measure`, the one-line call of
+`cascade_step_inline`, the one-line plant step and `diverged` (the checks), `measure` and `diverged`
+inlined; between the cascade and the plant each loop does its own work with the sample: `run_chunk`
+logs it, `velscale.sim._batch.run_one` accumulates its metrics.
 """
 
 from __future__ import annotations
@@ -65,14 +70,48 @@ class Logs(NamedTuple):
     rate_mask: IntArray
 
 
+@njit(inline="always")
+def measure(k, inp, eta, eta_m):
+    """η_m = η_k + noise_k into `eta_m` (spec §3 step 1); returns the `Reference` of sample k.
+
+    Inlined into both loops that step the closed loop — `run_chunk`, which logs the sample, and
+    `velscale.sim._batch.run_one`, which reduces it to metrics — before their `cascade_step_inline`
+    (steps 2-5, 7); the plant step and `diverged` follow. The cascade is called in each loop rather
+    than from an inlined wrapper of this: a second level of inlining around the whole cascade made
+    the cold compile of ``velscale table1`` ≈13 % longer.
+    """
+    for i in range(6):
+        eta_m[i] = eta[i] + inp.noise[k, i]
+    return Reference(inp.p_d[k], inp.dp_d[k], inp.ddp_d[k])
+
+
+@njit(inline="always")
+def diverged(eta, nu, tau, theta_guard):
+    """True when the state after a plant step (spec §3 step 6) ends the run: η or ν non-finite,
+    |θ| ≥ `theta_guard` (rad; paper Remark 1), or the τ that was held over the step non-finite.
+
+    Inlined into `run_chunk` and `velscale.sim._batch.run_one`, each of which calls `plant_step_rk4`
+    itself just before: the plant step stays beside the cascade in the loop (moved into an inlined
+    function of the records, the paper run measured ≈7 % slower, `benchmarks/bench_fast_runs.py`).
+    """
+    bad = not (abs(eta[4]) < theta_guard)
+    for i in range(6):
+        if not (math.isfinite(eta[i]) and math.isfinite(nu[i])):
+            bad = True
+    for i in range(6):
+        if not math.isfinite(tau[i]):
+            bad = True
+    return bad
+
+
 @njit
 def run_chunk(k0, k1, inp, plant, state, ctrl, logs):
     """Run samples k0 … k1−1 of the cascade of spec §3 and log them; returns `OK` or a failure index.
 
-    Per sample k: η_m = η_k + noise_k (spec §3 step 1); `cascade_step` (observe, VFO, scale, ADR;
-    spec §3 steps 2-5, 7) on the `CascadeState` `ctrl`; log; then the plant (`PlantModel` `plant`) is
-    advanced over [t_k, t_{k+1}) by RK4 with τ_k held (step 6). `inp` is a `LoopInputs`, `state` a
-    `PlantState`, `logs` the `Logs`.
+    Per sample k: `measure` (η_m = η_k + noise_k), then `cascade_step` on the `CascadeState` `ctrl`
+    (spec §3 steps 1-5, 7); log; then the plant (`PlantModel` `plant`) advanced over
+    [t_k, t_{k+1}) by RK4 with τ_k held (step 6) and the checks of `diverged`. `inp` is a
+    `LoopInputs`, `state` a `PlantState`, `logs` the `Logs`.
 
     Returns
     -------
@@ -85,9 +124,8 @@ def run_chunk(k0, k1, inp, plant, state, ctrl, logs):
     eta, nu, eta_m = state.eta, state.nu, state.eta_m
     out = ctrl.out
     for k in range(k0, k1):
-        for i in range(6):
-            eta_m[i] = eta[i] + inp.noise[k, i]
-        r = cascade_step_inline(t[k], eta_m, Reference(inp.p_d[k], inp.dp_d[k], inp.ddp_d[k]), ctrl)
+        ref = measure(k, inp, eta, eta_m)  # spec §3 step 1
+        r = cascade_step_inline(t[k], eta_m, ref, ctrl)  # steps 2-5, 7
         for i in range(6):
             logs.eta[k, i] = eta[i]
             logs.nu[k, i] = nu[i]
@@ -101,16 +139,9 @@ def run_chunk(k0, k1, inp, plant, state, ctrl, logs):
         logs.s_a[k] = r.s_a
         logs.amp_mask[k] = r.amp_mask
         logs.rate_mask[k] = r.rate_mask
-        if k + 1 < n:
+        if k + 1 < n:  # spec §3 step 6: the plant over [t_k, t_k+1) with τ_k held
             plant_step_rk4(eta, nu, out.tau, inp.tau_dist[k], t[k + 1] - t[k], inp.n_sub, plant)
-            bad = not (abs(eta[4]) < inp.theta_guard)
-            for i in range(6):
-                if not (math.isfinite(eta[i]) and math.isfinite(nu[i])):
-                    bad = True
-            for i in range(6):
-                if not math.isfinite(out.tau[i]):
-                    bad = True
-            if bad:
+            if diverged(eta, nu, out.tau, inp.theta_guard):
                 return k + 1
     return OK
 
