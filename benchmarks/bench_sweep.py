@@ -5,15 +5,18 @@ Two modes.
 **Ratios** (default). The same spec — paper-length 50-s runs of the §4 study, methods I, II and
 saturation, initial pose, net weight and gains drawn as in ``examples/sweeps/beyond_the_paper.toml`` —
 is run end to end by each contender, every one in a fresh child process (``python -c``, this
-interpreter) into a fresh store, so that each pays its own start-up (importing velscale, starting its
-workers, loading the compiled kernels) exactly as ``velscale sweep`` does:
+interpreter, calling ``velscale sweep SPEC.toml --out STORE --workers N`` / ``--dask-local N``
+through `velscale.cli.main`) into a fresh store, so that each pays its own start-up (importing
+velscale, reading the spec, starting its workers, loading the compiled kernels) exactly as the
+command does:
 
 * ``workers=1`` (in-process), ``workers=2`` (local process pool), ``dask_local=2`` (Dask LocalCluster);
 * in interleaved rounds, the order rotated every round (ABC, BCA, CAB, …), so that a neighbour's load
   on this shared machine falls on every contender alike; the ratios pool / in-process and
   Dask / pool are taken *within* each round and their median (and range) reported;
 * per contender: the child's wall time (process start to exit), the start-up (until the executor is
-  up and warm), runs/s after start-up, the cores it got (the runs' CPU time over the wall time after
+  up and warm) and its CPU time (the whole process tree's, and the parent's alone: unlike the wall
+  time, robust to load), runs/s after start-up, the cores it got (the runs' CPU time over the wall time after
   start-up) and runs per CPU-second (its own overhead, whatever the load);
 * the store size of those paper-length rows, scaled to 10⁴ rows (an extrapolation; say so).
 
@@ -30,7 +33,8 @@ process tree (its own overhead: start-up, pickling, store writes, the scheduler)
 load; their ratio bounds what the wall-clock ratio can reach on free cores.
 
 Targets (issue 10): 10⁴ paper-length runs ≤ 120 s on 2 cores; 2 workers ≥ 1.8× one; Dask ≥ 0.9× the
-pool; store of 10⁴ runs ≤ 10 MB. Timings only; nothing here gates CI.
+pool; store of 10⁴ runs ≤ 10 MB. The lines starting ``- RATIO`` give each executor ratio against its
+target (MET / MISSED as measured here, with the load beside it). Timings only; nothing here gates CI.
 
 Usage::
 
@@ -56,32 +60,48 @@ from _base import HERE, checkout_env, load_average, run_in
 
 STUDY = HERE / "examples" / "sweeps" / "beyond_the_paper.toml"
 
-#: One contender in a child process: argv = spec file, store, executor, n; prints one JSON line.
+#: One contender in a child process: ``velscale sweep SPEC --out STORE --workers N`` (or
+#: ``--dask-local N``) through `velscale.cli.main`, as a user runs it; argv = spec file, store,
+#: executor, n. The start of the progress display marks "ready" (the executor up, nothing run
+#: yet): there the CPU time of the process tree so far is taken (the start-up's CPU, robust to
+#: load). Prints one JSON line.
 CHILD = r"""
 import json, sys, time
 t0 = time.perf_counter()
-from velscale.sweep import Store, parse_spec, run_sweep
-spec_path, store, kind, n = sys.argv[1], sys.argv[2], sys.argv[3], int(sys.argv[4])
-with open(spec_path, encoding="utf-8") as fh:
-    spec = parse_spec(json.load(fh))
-t_import = time.perf_counter() - t0
-ready = []
-def progress(event, k, total):
-    if event == "start":
-        ready.append(time.perf_counter())
-kw = {"workers": n} if kind == "workers" else {"dask_local": n}
-s = run_sweep(spec, store, progress=progress, **kw)
-t_end = time.perf_counter()
-cpu = sum(Store(store).read().column("cpu_s").to_pylist())
 import psutil  # a dependency of distributed
-def tree_cpu(p):  # the process, its reaped children, and (recursively) its live ones
-    t = p.cpu_times()
-    return t.user + t.system + t.children_user + t.children_system
-me = psutil.Process()
-tree = tree_cpu(me) + sum(tree_cpu(c) for c in me.children(recursive=True))
-print(json.dumps({"n": s.n_done, "t_import": t_import, "t_ready": ready[0] - t0,
-                  "t_run": t_end - ready[0], "t_total": t_end - t0, "cpu": cpu, "tree_cpu": tree,
-                  "size": Store(store).size_bytes(), "status": s.status_counts}))
+def tree_cpu():  # the process, its reaped children, and (recursively) its live ones
+    me = psutil.Process()
+    tot = 0.0
+    for p in [me, *me.children(recursive=True)]:
+        try:
+            t = p.cpu_times()
+        except psutil.Error:
+            continue
+        tot += t.user + t.system + t.children_user + t.children_system
+    return tot
+import velscale.sweep.progress as progress
+ready = []
+_init = progress.SweepProgress.__init__
+def init(self, *a, **k):
+    ready.append((time.perf_counter(), tree_cpu(), time.process_time()))
+    _init(self, *a, **k)
+progress.SweepProgress.__init__ = init
+from velscale.cli import main
+spec_path, store, kind, n = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4]
+where = ["--workers", n] if kind == "workers" else ["--dask-local", n]
+code = main(["sweep", spec_path, "--out", store, *where, "--progress", "none"])
+t_end = time.perf_counter()
+tree = tree_cpu()
+from velscale.sweep import Store
+table = Store(store).read()
+cpu = sum(table.column("cpu_s").to_pylist())
+statuses = {}
+for s in table.column("status").to_pylist():
+    statuses[s] = statuses.get(s, 0) + 1
+print(json.dumps({"code": code, "n": table.num_rows, "t_ready": ready[0][0] - t0,
+                  "cpu_ready": ready[0][1], "parent_cpu_ready": ready[0][2],
+                  "t_run": t_end - ready[0][0], "t_total": t_end - t0, "cpu": cpu,
+                  "tree_cpu": tree, "size": Store(store).size_bytes(), "status": statuses}))
 """
 
 CONTENDERS = {
@@ -91,9 +111,20 @@ CONTENDERS = {
 }
 
 
+def _toml_value(v: object) -> str:
+    """`v` as a TOML value (numbers, strings, booleans, lists and inline tables: what a spec holds)."""
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, float) and v != v:
+        raise ValueError("NaN in a bench spec")
+    return json.dumps(v)  # strings, numbers and booleans are written alike in TOML
+
+
 def study_spec(path: Path, n_runs: int, t_end: float, task_size: int) -> Path:
-    """The study's spec with ⌈n_runs / 3⌉ samples, horizon `t_end` and `task_size`, as JSON in
-    `path` (the child parses it with `velscale.sweep.parse_spec`)."""
+    """The study's spec with ⌈n_runs / 3⌉ samples, horizon `t_end` and `task_size`, as TOML in
+    `path` (what ``velscale sweep`` reads)."""
     import tomllib
 
     doc = tomllib.loads(STUDY.read_text(encoding="utf-8"))
@@ -104,7 +135,12 @@ def study_spec(path: Path, n_runs: int, t_end: float, task_size: int) -> Path:
         windows=[[5.0, t_end], [min(30.0, t_end / 2), t_end]],
         scenario={"base": doc["scenario"], "time": {"t_end": t_end}},
     )
-    path.write_text(json.dumps(doc), encoding="utf-8")
+    vary = doc.pop("vary", [])
+    lines = [f"{k} = {_toml_value(v)}" for k, v in doc.items()]
+    for entry in vary:
+        lines += ["", "[[vary]]", *(f"{k} = {_toml_value(v)}" for k, v in entry.items())]
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    tomllib.loads(path.read_text(encoding="utf-8"))  # written right
     return path
 
 
@@ -113,6 +149,8 @@ def child(spec: Path, store: Path, kind: str, n: int) -> dict:
     t0 = time.perf_counter()
     out = run_in(HERE, ["-c", CHILD, str(spec), str(store), kind, str(n)])
     res = json.loads(out.strip().splitlines()[-1])
+    if res["code"] != 0:
+        raise RuntimeError(f"velscale sweep ({kind} {n}) exited with {res['code']}")
     res["wall"] = time.perf_counter() - t0
     return res
 
@@ -137,7 +175,7 @@ def ratios(args: argparse.Namespace) -> int:
     names = [k for k in CONTENDERS if not (k.startswith("Dask") and (args.no_dask or quick))]
     header("ratios" + (", --quick" if quick else ""))
     with tempfile.TemporaryDirectory(prefix="velscale-bench-sweep-") as tmp:
-        spec = study_spec(Path(tmp) / "spec.json", n_runs, t_end, args.task_size)
+        spec = study_spec(Path(tmp) / "spec.toml", n_runs, t_end, args.task_size)
         n_actual = 3 * max(1, -(-n_runs // 3))
         print(
             f"- spec: {n_actual} runs of {t_end:g} s (the study's draws, tau_s = 0.01 s, RK4 x 5), "
@@ -146,7 +184,7 @@ def ratios(args: argparse.Namespace) -> int:
         )
         print()
         # fill the Numba cache once (a first compile must not land on one contender)
-        child(study_spec(Path(tmp) / "warm.json", 3, 6.0, 3), Path(tmp) / "warm", "workers", 1)
+        child(study_spec(Path(tmp) / "warm.toml", 3, 6.0, 3), Path(tmp) / "warm", "workers", 1)
         res: dict[str, list[dict]] = {k: [] for k in names}
         for r in range(rounds):
             order = names[r % len(names) :] + names[: r % len(names)]
@@ -164,14 +202,16 @@ def ratios(args: argparse.Namespace) -> int:
     print()
     med = statistics.median
     print(
-        "| executor | wall s | start-up s | runs/s end to end | runs/s after start-up "
-        "| cores it got | runs per CPU-s (process tree) | runs per CPU-s (the runs) |"
+        "| executor | wall s | start-up s | start-up CPU s (tree / parent) | runs/s end to end "
+        "| runs/s after start-up | cores it got | runs per CPU-s (process tree) "
+        "| runs per CPU-s (the runs) |"
     )
-    print("|---|---:|---:|---:|---:|---:|---:|---:|")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name in names:
         rs = res[name]
         print(
             f"| {name} | {med(x['wall'] for x in rs):.2f} | {med(x['t_ready'] for x in rs):.2f} "
+            f"| {med(x['cpu_ready'] for x in rs):.2f} / {med(x['parent_cpu_ready'] for x in rs):.2f} "
             f"| {med(x['n'] / x['wall'] for x in rs):.1f} "
             f"| {med(x['n'] / x['t_run'] for x in rs):.1f} "
             f"| {med(x['tree_cpu'] / x['wall'] for x in rs):.2f} "
@@ -180,8 +220,9 @@ def ratios(args: argparse.Namespace) -> int:
         )
     print()
     print(
-        '(medians over the rounds; "cores it got": CPU time of the contender\'s whole process '
-        "tree over its wall time)"
+        '(medians over the rounds; "start-up": from the process start until the executor is up '
+        "and warm; its CPU: of the whole process tree (parent, servers, workers) and of the parent "
+        'alone; "cores it got": CPU time of the contender\'s whole process tree over its wall time)'
     )
     print()
 
@@ -192,23 +233,29 @@ def ratios(args: argparse.Namespace) -> int:
         e2e = [y["wall"] / x["wall"] for x, y in pairs]
         run = [y["t_run"] / x["t_run"] for x, y in pairs]
         eff = [(x["n"] / x["tree_cpu"]) / (y["n"] / y["tree_cpu"]) for x, y in pairs]
+        verdict = "MET" if med(e2e) >= target else "MISSED"
         print(
-            f"- {a} / {b}: {med(e2e):.2f} end to end (rounds {min(e2e):.2f}-{max(e2e):.2f}), "
+            f"- RATIO {a} / {b}: {med(e2e):.2f} end to end (target >= {target}: {verdict} "
+            f"here, load {load_average()}); rounds {min(e2e):.2f}-{max(e2e):.2f}; "
             f"{med(run):.2f} after start-up (rounds {min(run):.2f}-{max(run):.2f}); "
-            f"runs per CPU-second {med(eff):.2f} (rounds {min(eff):.2f}-{max(eff):.2f}); "
-            f"target >= {target} (end to end, on a machine with the cores free)"
+            f"runs per CPU-second {med(eff):.2f} (rounds {min(eff):.2f}-{max(eff):.2f})"
         )
 
     ratio_line("process pool (workers=2)", "in-process (workers=1)", 1.8)
     ratio_line("Dask LocalCluster(2)", "process pool (workers=2)", 0.9)
-    pool = res[names[1]] if len(names) > 1 else res[names[0]]
-    size = med(x["size"] for x in pool)
-    n = pool[0]["n"]
+    print(
+        "  (the targets are end to end on a machine with its cores free; under load a session's "
+        "processes share what the scheduler gives the session, so the wall ratios fall towards 1 "
+        "while the CPU figures hold)"
+    )
+    one = res[names[0]]  # in-process: tasks of the spec's task_size (a pool ends in smaller ones)
+    size = med(x["size"] for x in one)
+    n = one[0]["n"]
     print(
         f"- store: {n} rows of {t_end:g}-s runs = {size / 1e6:.3f} MB -> "
-        f"{size * 1e4 / n / 1e6:.2f} MB per 10^4 runs (extrapolated from {n} rows; target <= 10 MB)"
+        f"{size * 1e4 / n / 1e6:.2f} MB per 10^4 runs (extrapolated from the in-process store of "
+        f"{n} rows; --full measures it; target <= 10 MB)"
     )
-    one = res[names[0]]
     print(
         f"- one run in the in-process sweep: {med(x['cpu'] / x['n'] for x in one) * 1e3:.2f} ms "
         "of CPU (cpu_s: preparation and its share of the compiled call)"

@@ -124,6 +124,49 @@ def test_process_pool_gives_the_same_store_as_in_process(tmp_path):
     assert rows_without_wall(a) == rows_without_wall(b)
 
 
+@pytest.mark.parametrize("method", ["fork", "forkserver"])
+def test_pool_start_methods_give_the_rows_of_in_process(tmp_path, method):
+    import multiprocessing
+
+    from velscale.sweep import make_tasks
+    from velscale.sweep.executors import InProcess, ProcessPool
+
+    if method not in multiprocessing.get_all_start_methods():
+        pytest.skip(f"no {method} start method here")
+    spec = load_spec(write_spec(tmp_path / "s.toml"))
+    tasks = make_tasks(spec, spec.runs(), task_size=2, n_workers=2)
+    rows: dict[str, list] = {"in": [], "pool": []}
+    InProcess().run(tasks, lambda res: rows["in"].extend(res["rows"]))
+    pool = ProcessPool(2, start_method=method)
+    try:
+        assert pool.start_method == method
+        pool.run(tasks, lambda res: rows["pool"].extend(res["rows"]))
+    finally:
+        pool.close()
+
+    def plain(rs):
+        out = [{k: v for k, v in r.items() if k not in ("wall_s", "cpu_s")} for r in rs]
+        return json.dumps(sorted(out, key=lambda r: r["run_id"]), sort_keys=True)  # NaN == NaN
+
+    assert len(rows["pool"]) == 12
+    assert plain(rows["pool"]) == plain(rows["in"])
+
+
+def test_fork_is_refused_while_another_python_thread_runs():
+    import threading
+
+    from velscale.sweep.executors import fork_is_safe
+
+    stop = threading.Event()
+    t = threading.Thread(target=stop.wait)
+    t.start()
+    try:
+        assert not fork_is_safe()
+    finally:
+        stop.set()
+        t.join()
+
+
 @pytest.mark.slow
 def test_dask_local_cluster_with_two_workers(tmp_path):
     pytest.importorskip("distributed")

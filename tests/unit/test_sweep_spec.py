@@ -248,3 +248,27 @@ def test_a_missing_extra_names_it(monkeypatch):
     monkeypatch.setitem(sys.modules, "pyarrow", None)  # makes `import pyarrow` fail
     with pytest.raises(MissingExtraError, match=r"pip install 'velscale\[sweep\]'"):
         require("pyarrow")
+
+
+@settings(max_examples=60, deadline=None)
+@given(n_runs=st.integers(1, 40), size=st.integers(1, 12), n_workers=st.integers(1, 4))
+def test_tasks_hold_every_run_once_in_order_with_a_tail_of_small_tasks(n_runs, size, n_workers):
+    from velscale.sweep import make_tasks
+
+    s = spec(vary=[{"path": "eta0[0]", "values": [-10.0 + 0.1 * i for i in range(n_runs)]}])
+    runs = s.runs()
+    tasks = make_tasks(s, runs, task_size=size, n_workers=n_workers)
+    got = [r["run_id"] for t in tasks for r in t["runs"]]
+    assert got == [r.run_id for r in runs]  # every run once, in order
+    sizes = [len(t["runs"]) for t in tasks]
+    assert all(k >= 1 for k in sizes)
+    assert len({t["task_id"] for t in tasks}) == len(tasks)
+    tail = min(n_runs, n_workers * size) if n_workers > 1 else 0
+    head = sizes[: (n_runs - tail + size - 1) // size] if n_runs > tail else []
+    assert sum(head) == n_runs - tail
+    assert all(k == size for k in head[:-1])
+    small = sizes[len(head) :]
+    assert sum(small) == tail
+    assert all(k <= -(-size // 4) for k in small)  # the last tasks: a quarter of the size
+    if n_workers == 1:
+        assert sizes == [min(size, n_runs - i) for i in range(0, n_runs, size)]

@@ -178,6 +178,10 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
     if not args.spec.is_file():
         raise FileNotFoundError(f"spec file {args.spec} not found")
+    if args.dask_local is not None and not args.dry_run:
+        from velscale.sweep.executors import prestart_dask
+
+        prestart_dask()  # the workers' forkserver boots while the spec is read
     spec = load_spec(args.spec, samples=args.samples)
     if args.dry_run:
         runs = spec.runs()

@@ -32,6 +32,7 @@ from velscale.sweep.executors import (
     ProcessPool,
     SchedulerError,
     default_workers,
+    prestart_dask,
 )
 from velscale.sweep.run import run_batch, run_task
 from velscale.sweep.spec import Run, SweepSpec, load_spec, parse_spec
@@ -86,19 +87,29 @@ def make_tasks(
     *,
     task_size: int | None = None,
     keep_traces: float | None = None,
+    n_workers: int = 1,
 ) -> list[dict[str, Any]]:
     """Group `runs` into task payloads of `task_size` runs (default: the spec's).
 
-    A task's id is a hash of its run ids, so a re-grouping on resume never overwrites another task's
-    file.
+    With several workers the last ``n_workers * task_size`` runs go in tasks of a quarter of the
+    size (at least 1 run), handed out last: a worker that finishes early then takes small tasks
+    instead of waiting for the other's last full one, so the sweep's tail is a quarter of a task
+    long instead of up to a whole one. The grouping changes no row (each run is independent of its
+    task-mates); a task's id is a hash of its run ids, so a re-grouping on resume never overwrites
+    another task's file.
     """
     size = spec.task_size if task_size is None else int(task_size)
     if size < 1:
         raise ValidationError(f"task_size = {size!r} must be >= 1")
     windows = [list(w) for w in spec.windows]
+    tail = min(len(runs), max(0, int(n_workers)) * size) if n_workers > 1 else 0
+    small = max(1, -(-size // 4))
+    bounds = list(range(0, len(runs) - tail, size)) + list(
+        range(len(runs) - tail, len(runs), small)
+    )
     tasks = []
-    for i in range(0, len(runs), size):
-        chunk = runs[i : i + size]
+    for i, j in zip(bounds, [*bounds[1:], len(runs)], strict=True):
+        chunk = runs[i:j]
         tasks.append(
             {
                 "task_id": ad.digest([r.run_id for r in chunk]),
@@ -187,12 +198,16 @@ def run_sweep(
         not st.path.is_dir() or any(p.name != MANIFEST for p in st.path.iterdir())
     ):  # the CLI's run manifest (velscale.io.MANIFEST) is not a file of another sweep
         raise StoreMismatchError(f"{st.path} exists and is not an empty folder or a sweep store")
+    if dask_local is not None:
+        prestart_dask()  # the workers' forkserver boots while this process gets ready
     runs = spec.runs()
     if not runs:
         raise ValidationError("the spec makes no runs")
     done = st.done_ids() if st.exists() else set()
     todo = [r for r in runs if r.run_id not in done]
-    tasks = make_tasks(spec, todo, task_size=task_size, keep_traces=keep_traces)
+    size = spec.task_size if task_size is None else int(task_size)
+    if size < 1:
+        raise ValidationError(f"task_size = {size!r} must be >= 1")
 
     # connect (or start workers) before writing anything: an unreachable scheduler leaves no trace
     executor: Any
@@ -202,8 +217,11 @@ def run_sweep(
         executor = DaskExecutor(n_local=dask_local)
     else:
         n = default_workers() if workers is None else workers
-        n = max(1, min(n, len(tasks))) if tasks else 1
+        n = max(1, min(n, -(-len(todo) // size)))
         executor = InProcess() if n == 1 else ProcessPool(n)
+    tasks = make_tasks(
+        spec, todo, task_size=size, keep_traces=keep_traces, n_workers=executor.n_workers
+    )
     counts: dict[str, int] = {}
     n_done = 0
     try:

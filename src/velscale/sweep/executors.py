@@ -7,13 +7,17 @@ soon: the results already finished are handed over, the rest are cancelled and t
 re-raised.
 
 - `InProcess`: one task after the other (``--workers 1``).
-- `ProcessPool`: `concurrent.futures.ProcessPoolExecutor` with the ``forkserver`` start method (no
-  forked copy of a threaded parent); the server preloads velscale and the compiled kernels
-  (`velscale.sweep._preload`), so the workers are forked with them loaded; each worker ignores SIGINT
-  (the parent handles Ctrl-C).
-- `DaskExecutor`: ``LocalCluster(n)`` (processes, one thread each, on 127.0.0.1 only, forked by the
-  same preloaded forkserver where there is one, no worker profiler) or an existing scheduler; every worker runs `warm_up`
-  once. An unreachable scheduler is a `SchedulerError` before anything is written.
+- `ProcessPool`: `concurrent.futures.ProcessPoolExecutor` whose workers start with the compiled
+  kernels loaded: forked from this process once it has loaded them, where that is safe (no other
+  thread running Python code: `fork_is_safe`), else forked by a ``forkserver`` that preloads
+  velscale and the kernels (`velscale.sweep._preload`; no forked copy of a threaded parent). A fork
+  costs milliseconds; the server, a second interpreter importing everything, ≈ 0.7 s of CPU. Each
+  worker ignores SIGINT (the parent handles Ctrl-C).
+- `DaskExecutor`: ``LocalCluster(n)`` (processes, one thread each, on 127.0.0.1 only, no dashboard,
+  forked by a forkserver preloaded with distributed, velscale and the kernels where there is one,
+  started early by `prestart_dask`; fewer periodic callbacks: `_LOCAL_CONFIG`) or an existing
+  scheduler, whose workers run `warm_up` once. An unreachable scheduler is a `SchedulerError` before
+  anything is written.
 """
 
 from __future__ import annotations
@@ -22,13 +26,23 @@ import concurrent.futures as cf
 import multiprocessing
 import os
 import signal
+import sys
+import threading
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
 from velscale.errors import ValidationError, VelscaleError
 from velscale.sweep.run import run_task, warm_up
 
-__all__ = ["DaskExecutor", "InProcess", "ProcessPool", "SchedulerError", "default_workers"]
+__all__ = [
+    "DaskExecutor",
+    "InProcess",
+    "ProcessPool",
+    "SchedulerError",
+    "default_workers",
+    "fork_is_safe",
+    "prestart_dask",
+]
 
 Handler = Callable[[dict[str, Any]], None]
 
@@ -65,30 +79,62 @@ class InProcess:
 
 def _init_worker() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
-    warm_up()
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a forked worker inherits the CLI's handler
+    warm_up()  # a no-op's cost where the kernels came loaded (fork, preloaded forkserver)
 
 
-def _context() -> Any:
-    """The ``forkserver`` context (``spawn`` where there is none), its server preloading the main
-    module and `velscale.sweep._preload`: the server imports velscale and loads the compiled kernels
-    once, and every worker forked from it starts with them (a server already running in this process
-    keeps its own preload; the workers' initializer then loads the kernels itself)."""
-    if "forkserver" not in multiprocessing.get_all_start_methods():
-        return multiprocessing.get_context("spawn")
-    ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload(["__main__", "velscale.sweep._preload"])
+def fork_is_safe() -> bool:
+    """True when this process may ``fork`` its workers: the platform has ``fork`` and no thread
+    but the main one runs Python code (a forked child inherits no lock another thread held). The
+    idle thread pools of native libraries (OpenBLAS under numpy and scipy, jemalloc under pyarrow)
+    are not counted: they handle a fork themselves (``pthread_atfork``). From Python 3.12, where
+    ``os.fork`` warns whenever the process has more than one OS thread, only a single-threaded
+    process qualifies."""
+    if "fork" not in multiprocessing.get_all_start_methods():
+        return False
+    if threading.active_count() != 1:
+        return False
+    if sys.version_info >= (3, 12):
+        try:
+            return len(os.listdir("/proc/self/task")) == 1
+        except OSError:
+            return False
+    return True
+
+
+def _context(method: str | None = None) -> Any:
+    """The start method of the pool's workers: ``fork`` where `fork_is_safe` (the kernels are
+    loaded here first, so every worker starts with them, at the cost of a fork), else
+    ``forkserver`` (``spawn`` where there is none), its server preloading the main module and
+    `velscale.sweep._preload`: the server imports velscale and loads the compiled kernels once, and
+    every worker forked from it starts with them (a server already running in this process keeps
+    its own preload; the workers' initializer then loads the kernels itself). `method` forces one
+    (tests)."""
+    if method is None:
+        method = "fork" if fork_is_safe() else "forkserver"
+    if method == "fork":
+        warm_up()
+        return multiprocessing.get_context("fork")
+    if method == "forkserver" and "forkserver" not in multiprocessing.get_all_start_methods():
+        method = "spawn"
+    ctx = multiprocessing.get_context(method)
+    if method == "forkserver":
+        ctx.set_forkserver_preload(["__main__", "velscale.sweep._preload"])
     return ctx
 
 
 class ProcessPool:
-    """Run tasks in `n_workers` local processes (``forkserver``)."""
+    """Run tasks in `n_workers` local processes (``fork`` where `fork_is_safe`, else
+    ``forkserver``; `start_method` forces one)."""
 
     name = "process-pool"
 
-    def __init__(self, n_workers: int) -> None:
+    def __init__(self, n_workers: int, *, start_method: str | None = None) -> None:
         self.n_workers = int(n_workers)
+        ctx = _context(start_method)
+        self.start_method = ctx.get_start_method()
         self._pool = cf.ProcessPoolExecutor(
-            max_workers=self.n_workers, mp_context=_context(), initializer=_init_worker
+            max_workers=self.n_workers, mp_context=ctx, initializer=_init_worker
         )
         # start every worker now (processes are spawned on demand, one per submission that finds
         # none idle) so that a broken worker start fails here, before anything is written
@@ -135,25 +181,37 @@ class ProcessPool:
 
 
 #: Dask settings of a LocalCluster started here: the workers forked by the forkserver (preloaded
-#: with distributed, velscale and the compiled kernels: `_forkserver_for_dask`), and no statistical
-#: profiler in them (a thread that samples the running task every 10 ms, competing for the GIL).
+#: with distributed, velscale and the compiled kernels: `prestart_dask`); no statistical profiler in
+#: them (a thread that samples the running task every 10 ms, competing for the GIL); and fewer
+#: periodic callbacks in every process of the cluster, which on 2 cores compete with the runs: the
+#: event-loop tick (20 ms, a health check only), the system monitor (0.5 s, dashboard statistics) and
+#: work stealing (tasks are handed out a few per worker at a time here: nothing to steal).
 _LOCAL_CONFIG = {
     "distributed.worker.multiprocessing-method": "forkserver",
     "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.scheduler.work-stealing": False,
 }
 
+#: What the forkserver of a LocalCluster's workers imports before it forks them.
+_DASK_PRELOAD = ["__main__", "distributed", "velscale.sweep._preload"]
 
-def _forkserver_for_dask() -> None:
-    """Let the forkserver that will fork the LocalCluster's workers preload distributed as well as
-    the main module and `velscale.sweep._preload` (distributed's `get_mp_context` sets its own list
-    once per process; this replaces it). A server already running keeps what it preloaded."""
+
+def prestart_dask() -> None:
+    """Start the forkserver that will fork a LocalCluster's workers now, preloading distributed,
+    the main module and `velscale.sweep._preload` (the kernels loaded), so that it boots while this
+    process imports distributed and starts the scheduler instead of after. A server already
+    running keeps what it preloaded; distributed's own preload list (`distributed.utils.
+    get_mp_context`, set once per process) then has no effect. Where there is no forkserver this
+    does nothing."""
     if "forkserver" not in multiprocessing.get_all_start_methods():
         return
-    from distributed.utils import get_mp_context
+    from multiprocessing import forkserver
 
-    ctx = get_mp_context()  # distributed's preload list is set (once) here
-    if ctx.get_start_method() == "forkserver":
-        ctx.set_forkserver_preload(["__main__", "distributed", "velscale.sweep._preload"])
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload(_DASK_PRELOAD)
+    forkserver.ensure_running()
 
 
 class DaskExecutor:
@@ -186,14 +244,14 @@ class DaskExecutor:
         if (n_local is None) == (address is None):
             raise ValueError("give exactly one of n_local and address")
         if n_local is not None:
+            prestart_dask()  # a no-op if run_sweep did it
             with dask.config.set(_LOCAL_CONFIG):  # the workers inherit it
-                _forkserver_for_dask()
                 self._cluster = LocalCluster(
                     n_workers=int(n_local),
                     threads_per_worker=1,
                     processes=True,
                     host="127.0.0.1",
-                    dashboard_address="127.0.0.1:0",
+                    dashboard_address=None,
                     silence_logs=logging.ERROR,
                     preload=["velscale.sweep._preload"],
                 )
@@ -217,7 +275,9 @@ class DaskExecutor:
                 raise SchedulerError(
                     f"the Dask scheduler at {address} has no workers (waited {timeout:g} s)"
                 ) from exc
-        self.client.run(warm_up)
+            self.client.run(warm_up)  # the workers of an existing cluster load the kernels once
+        # (a LocalCluster's workers have: forked from the preloaded server, or `preload` running
+        # velscale.sweep._preload, which loads them, in each spawned one)
         self.n_workers = max(1, len(self.client.scheduler_info().get("workers", {})))
         self.name = f"dask ({getattr(self.client.scheduler, 'address', address or 'local')})"
 
