@@ -23,8 +23,13 @@ command does:
 **Full** (``--full``): the 10⁴-run target measured, not extrapolated: ``velscale sweep
 examples/sweeps/beyond_the_paper.toml --samples 3334`` (10 002 runs of 50 s, metrics only, all CPUs)
 as one process into a fresh store — the wall time, runs/s, the store's size — then the ratios above
-on 1500 runs in 2 rounds (start-up is then a few per cent of each contender's time, as in a real
-study). Run it on an idle machine: ≈ 3-4 min there.
+on 1500 runs in 3 rounds. Run it on an idle machine: ≈ 3-4 min there.
+
+The run count of the ratios: 1500 runs (≈ 20 s of runs in one process) by default. Start-up is a
+fixed cost (≈ 1 s in-process and for the pool, a few tenths more for a LocalCluster, on free
+cores) that the issue's 10⁴-run sweeps spread over ≈ 130 s of runs; on 1500 runs it is ≈ 5 % of
+the in-process time, on the 600 of earlier versions ≈ 10 %, enough to pull a 1.9x pool down to
+≈ 1.75x. Every ratio line names its run count.
 
 On a shared machine the wall-clock ratios measure the neighbours as much as the executors: Linux
 groups the processes of a session for the scheduler (autogroup), so a session's two workers share
@@ -38,7 +43,7 @@ target (MET / MISSED as measured here, with the load beside it). Timings only; n
 
 Usage::
 
-    python benchmarks/bench_sweep.py [--runs N] [--rounds R] [--no-dask]   # ratios (default 600 x 3)
+    python benchmarks/bench_sweep.py [--runs N] [--rounds R] [--no-dask]   # ratios (default 1500 x 3)
     python benchmarks/bench_sweep.py --full                               # the 10^4-run measurement
     python benchmarks/bench_sweep.py --quick                              # CI smoke (< 20 s)
 """
@@ -169,7 +174,7 @@ def header(mode: str) -> None:
 
 def ratios(args: argparse.Namespace) -> int:
     quick = args.quick
-    n_runs = args.runs or (24 if quick else 600)
+    n_runs = args.runs or (24 if quick else 1500)
     rounds = args.rounds or (1 if quick else 3)
     t_end = 6.0 if quick else 50.0
     names = [k for k in CONTENDERS if not (k.startswith("Dask") and (args.no_dask or quick))]
@@ -235,8 +240,8 @@ def ratios(args: argparse.Namespace) -> int:
         eff = [(x["n"] / x["tree_cpu"]) / (y["n"] / y["tree_cpu"]) for x, y in pairs]
         verdict = "MET" if med(e2e) >= target else "MISSED"
         print(
-            f"- RATIO {a} / {b}: {med(e2e):.2f} end to end (target >= {target}: {verdict} "
-            f"here, load {load_average()}); rounds {min(e2e):.2f}-{max(e2e):.2f}; "
+            f"- RATIO {a} / {b}: {med(e2e):.2f} end to end on {pairs[0][0]['n']} runs (target >= "
+            f"{target}: {verdict} here, load {load_average()}); rounds {min(e2e):.2f}-{max(e2e):.2f}; "
             f"{med(run):.2f} after start-up (rounds {min(run):.2f}-{max(run):.2f}); "
             f"runs per CPU-second {med(eff):.2f} (rounds {min(eff):.2f}-{max(eff):.2f})"
         )
@@ -311,7 +316,7 @@ def full(args: argparse.Namespace) -> int:
     print(f"- the runs' CPU time: {cpu:.1f} s ({n / cpu:.1f} runs per CPU-second of the runs)")
     print(f"- store: {size / 1e6:.2f} MB for {n} rows, measured (target <= 10 MB per 10^4 runs)")
     print()
-    args.runs, args.rounds = args.runs or 1500, args.rounds or 2
+    args.runs, args.rounds = args.runs or 1500, args.rounds or 3
     return ratios(args)
 
 
@@ -319,7 +324,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="CI smoke: short horizons, no Dask")
     ap.add_argument("--full", action="store_true", help="the 10^4-run measurement (idle machine)")
-    ap.add_argument("--runs", type=int, default=None, help="runs per contender (default 600)")
+    ap.add_argument("--runs", type=int, default=None, help="runs per contender (default 1500)")
     ap.add_argument("--rounds", type=int, default=None, help="interleaved rounds (default 3)")
     ap.add_argument(
         "--task-size", type=int, default=None, help="runs per task (default 50; --quick: 4)"
