@@ -235,6 +235,26 @@ def test_resume_after_kill_gives_the_rows_of_an_uninterrupted_sweep(tmp_path):
     assert not list(store.rglob(".*"))  # no temporary file left behind
 
 
+def test_kill_9_of_a_pool_sweep_leaves_no_worker_behind(tmp_path):
+    psutil = pytest.importorskip("psutil")
+    spec_path = write_spec(tmp_path / "k.toml", text=KILL_SPEC)
+    cmd = [sys.executable, "-m", "velscale", "sweep", str(spec_path), "--out", str(tmp_path / "st"),
+           "--workers", "2", "--progress", "plain", "--progress-every", "0"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"})  # fmt: skip
+    assert proc.stderr is not None
+    for line in proc.stderr:
+        if line.startswith("sweep: "):  # a task is written: the workers are up
+            break
+    workers = psutil.Process(proc.pid).children(recursive=True)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=60)
+    proc.stderr.close()
+    assert workers
+    _, alive = psutil.wait_procs(workers, timeout=30)
+    assert [p for p in alive if p.status() != psutil.STATUS_ZOMBIE] == []
+
+
 def test_store_of_another_spec_is_refused(tmp_path, capsys):
     a = write_spec(tmp_path / "a.toml")
     b = write_spec(tmp_path / "b.toml", t_end=3.5)

@@ -77,20 +77,43 @@ class InProcess:
         """Nothing to release."""
 
 
-def _init_worker() -> None:
+def _die_with_parent(parent: int | None) -> None:
+    """Linux: have the kernel kill this worker when the process that forked it ends, so that a
+    ``kill -9`` of the sweep leaves no worker behind (blocked forever on its task queue, whose other
+    end it holds itself). `parent`: the sweep's pid where it forked this worker directly (a parent
+    that ended before the request took effect is then noticed too)."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    except (OSError, AttributeError):  # no libc prctl here: the worker may outlive a kill -9
+        return
+    if parent is not None and os.getppid() != parent:
+        os._exit(1)
+
+
+#: prctl option of `_die_with_parent` (linux/prctl.h).
+_PR_SET_PDEATHSIG = 1
+
+
+def _init_worker(parent: int | None = None) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
     signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a forked worker inherits the CLI's handler
+    _die_with_parent(parent)
     warm_up()  # a no-op's cost where the kernels came loaded (fork, preloaded forkserver)
 
 
 def fork_is_safe() -> bool:
-    """True when this process may ``fork`` its workers: the platform has ``fork`` and no thread
-    but the main one runs Python code (a forked child inherits no lock another thread held). The
+    """True when this process may ``fork`` its workers: it runs on Linux and no thread but the
+    main one runs Python code (a forked child inherits no lock another thread held). The
     idle thread pools of native libraries (OpenBLAS under numpy and scipy, jemalloc under pyarrow)
     are not counted: they handle a fork themselves (``pthread_atfork``). From Python 3.12, where
     ``os.fork`` warns whenever the process has more than one OS thread, only a single-threaded
     process qualifies."""
-    if "fork" not in multiprocessing.get_all_start_methods():
+    if not sys.platform.startswith("linux"):  # macOS: system frameworks are not fork-safe
         return False
     if threading.active_count() != 1:
         return False
@@ -133,8 +156,12 @@ class ProcessPool:
         self.n_workers = int(n_workers)
         ctx = _context(start_method)
         self.start_method = ctx.get_start_method()
+        parent = os.getpid() if self.start_method == "fork" else None
         self._pool = cf.ProcessPoolExecutor(
-            max_workers=self.n_workers, mp_context=ctx, initializer=_init_worker
+            max_workers=self.n_workers,
+            mp_context=ctx,
+            initializer=_init_worker,
+            initargs=(parent,),
         )
         # start every worker now (processes are spawned on demand, one per submission that finds
         # none idle) so that a broken worker start fails here, before anything is written
