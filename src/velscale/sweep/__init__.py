@@ -165,7 +165,8 @@ def run_sweep(
     keep_traces : float, optional
         Keep decimated logs every `keep_traces` seconds (one NPZ per task).
     task_size : int, optional
-        Runs per task (default: the spec's).
+        Runs per task (default: the spec's; with several workers the last tasks are smaller, see
+        `make_tasks`).
     progress : callable, optional
         ``progress(event, n, total)``: ``("start", already_done, to_do)`` once, then
         ``("task", runs_in_task, to_do)`` after each task is written.
