@@ -81,8 +81,9 @@ def _die_with_parent(parent: int | None) -> None:
     """Linux: have the kernel kill this worker when the process that forked it ends, so that a
     ``kill -9`` of the sweep leaves no worker behind (blocked forever on its task queue, whose other
     end it holds itself). `parent`: the sweep's pid where it forked this worker directly (a parent
-    that ended before the request took effect is then noticed too)."""
-    if not sys.platform.startswith("linux"):
+    that ended before the request took effect is then noticed too), None for a forkserver's worker,
+    `_NO_WATCH` for one forked by a thread other than the main one."""
+    if parent == _NO_WATCH or not sys.platform.startswith("linux"):
         return
     try:
         import ctypes
@@ -97,6 +98,9 @@ def _die_with_parent(parent: int | None) -> None:
 
 #: prctl option of `_die_with_parent` (linux/prctl.h).
 _PR_SET_PDEATHSIG = 1
+#: `_die_with_parent`'s `parent` when the worker was forked by a thread other than the main one,
+#: which may end before the sweep: no parent-death signal then.
+_NO_WATCH = -1
 
 
 def _init_worker(parent: int | None = None) -> None:
@@ -156,7 +160,13 @@ class ProcessPool:
         self.n_workers = int(n_workers)
         ctx = _context(start_method)
         self.start_method = ctx.get_start_method()
-        parent = os.getpid() if self.start_method == "fork" else None
+        # the kernel's parent-death signal follows the *thread* that forked: watch the sweep's pid
+        # only where its main thread forks (a forkserver's workers watch the server)
+        forked_here = self.start_method == "fork"
+        main = threading.current_thread() is threading.main_thread()
+        parent: int | None = os.getpid() if forked_here else None
+        if forked_here and not main:
+            parent = _NO_WATCH
         self._pool = cf.ProcessPoolExecutor(
             max_workers=self.n_workers,
             mp_context=ctx,
