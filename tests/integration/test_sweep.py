@@ -124,6 +124,49 @@ def test_process_pool_gives_the_same_store_as_in_process(tmp_path):
     assert rows_without_wall(a) == rows_without_wall(b)
 
 
+@pytest.mark.parametrize("method", ["fork", "forkserver"])
+def test_pool_start_methods_give_the_rows_of_in_process(tmp_path, method):
+    import multiprocessing
+
+    from velscale.sweep import make_tasks
+    from velscale.sweep.executors import InProcess, ProcessPool
+
+    if method not in multiprocessing.get_all_start_methods():
+        pytest.skip(f"no {method} start method here")
+    spec = load_spec(write_spec(tmp_path / "s.toml"))
+    tasks = make_tasks(spec, spec.runs(), task_size=2, n_workers=2)
+    rows: dict[str, list] = {"in": [], "pool": []}
+    InProcess().run(tasks, lambda res: rows["in"].extend(res["rows"]))
+    pool = ProcessPool(2, start_method=method)
+    try:
+        assert pool.start_method == method
+        pool.run(tasks, lambda res: rows["pool"].extend(res["rows"]))
+    finally:
+        pool.close()
+
+    def plain(rs):
+        out = [{k: v for k, v in r.items() if k not in ("wall_s", "cpu_s")} for r in rs]
+        return json.dumps(sorted(out, key=lambda r: r["run_id"]), sort_keys=True)  # NaN == NaN
+
+    assert len(rows["pool"]) == 12
+    assert plain(rows["pool"]) == plain(rows["in"])
+
+
+def test_fork_is_refused_while_another_python_thread_runs():
+    import threading
+
+    from velscale.sweep.executors import fork_is_safe
+
+    stop = threading.Event()
+    t = threading.Thread(target=stop.wait)
+    t.start()
+    try:
+        assert not fork_is_safe()
+    finally:
+        stop.set()
+        t.join()
+
+
 @pytest.mark.slow
 def test_dask_local_cluster_with_two_workers(tmp_path):
     pytest.importorskip("distributed")
@@ -190,6 +233,26 @@ def test_resume_after_kill_gives_the_rows_of_an_uninterrupted_sweep(tmp_path):
           "--progress", "none"])  # fmt: skip
     assert rows_without_wall(resumed) == rows_without_wall(Store(tmp_path / "whole").read())
     assert not list(store.rglob(".*"))  # no temporary file left behind
+
+
+def test_kill_9_of_a_pool_sweep_leaves_no_worker_behind(tmp_path):
+    psutil = pytest.importorskip("psutil")
+    spec_path = write_spec(tmp_path / "k.toml", text=KILL_SPEC)
+    cmd = [sys.executable, "-m", "velscale", "sweep", str(spec_path), "--out", str(tmp_path / "st"),
+           "--workers", "2", "--progress", "plain", "--progress-every", "0"]  # fmt: skip
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"})  # fmt: skip
+    assert proc.stderr is not None
+    for line in proc.stderr:
+        if line.startswith("sweep: "):  # a task is written: the workers are up
+            break
+    workers = psutil.Process(proc.pid).children(recursive=True)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=60)
+    proc.stderr.close()
+    assert workers
+    _, alive = psutil.wait_procs(workers, timeout=30)
+    assert [p for p in alive if p.status() != psutil.STATUS_ZOMBIE] == []
 
 
 def test_store_of_another_spec_is_refused(tmp_path, capsys):
