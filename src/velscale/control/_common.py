@@ -43,8 +43,8 @@ ESO_CLOSED_LOOP = 0.9
 def vec(name: str, value: Any, n: int, unit: str) -> FloatArray:
     """A finite float64 vector of shape exactly (n,), contiguous; fast path for the per-step checks.
 
-    (The fast path tests finiteness on a list of floats: for a handful of entries that is about a
-    third of the cost of ``np.isfinite(value).all()``.)
+    (The fast path tests finiteness on a list of floats, cheaper than ``np.isfinite(value).all()``
+    for a handful of entries; measured in `benchmarks/bench_fast_paths.py`.)
     """
     if (
         type(value) is np.ndarray

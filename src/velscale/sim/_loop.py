@@ -92,7 +92,7 @@ def diverged(eta, nu, tau, theta_guard):
 
     Inlined into `run_chunk` and `velscale.sim._batch.run_one`, each of which calls `plant_step_rk4`
     itself just before: the plant step stays beside the cascade in the loop (moved into an inlined
-    function of the records, the paper run measured ≈7 % slower, `benchmarks/bench_fast_runs.py`).
+    function of the records, the paper run was slower in `benchmarks/bench_fast_runs.py`).
     """
     bad = not (abs(eta[4]) < theta_guard)
     for i in range(6):

@@ -16,8 +16,8 @@ These kernels check nothing and never allocate on the hot path: `plant_rhs` and 
 read the vehicle from one `PlantModel` record (`velscale.vehicle.RigidBody.kernel_record`), which also
 carries their scratch array ``work``. The kernels of the RK4 hot path (`plant_rhs`, the kinematics
 parts) are inlined into their compiled callers (``inline="always"``, Numba IR inlining): the same
-operations in the same order, so results are bit for bit those of a call, and a 50-s run's plant
-costs ≈3.5× less (`benchmarks/bench_fast_runs.py`). Called from Python they behave as before.
+operations in the same order, so results are bit for bit those of a call, at a fraction of the
+cost of a call (`benchmarks/bench_fast_runs.py`). Called from Python they behave as before.
 """
 
 from __future__ import annotations
