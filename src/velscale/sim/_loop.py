@@ -78,7 +78,7 @@ def measure(k, inp, eta, eta_m):
     `velscale.sim._batch.run_one`, which reduces it to metrics — before their `cascade_step_inline`
     (steps 2-5, 7); the plant step and `diverged` follow. The cascade is called in each loop rather
     than from an inlined wrapper of this: a second level of inlining around the whole cascade made
-    the cold compile of ``velscale table1`` ≈13 % longer.
+    the cold compile of ``velscale table1`` longer (`benchmarks/bench_fast_runs.py`, its cold run).
     """
     for i in range(6):
         eta_m[i] = eta[i] + inp.noise[k, i]

@@ -81,6 +81,14 @@ class SweepSummary:
         }
 
 
+def _task_size(spec: SweepSpec, task_size: int | None) -> int:
+    """Runs per task: `task_size`, or the spec's when None; a `ValidationError` below 1."""
+    size = spec.task_size if task_size is None else int(task_size)
+    if size < 1:
+        raise ValidationError(f"task_size = {size!r} must be >= 1")
+    return size
+
+
 def make_tasks(
     spec: SweepSpec,
     runs: list[Run],
@@ -98,9 +106,7 @@ def make_tasks(
     task-mates); a task's id is a hash of its run ids, so a re-grouping on resume never overwrites
     another task's file.
     """
-    size = spec.task_size if task_size is None else int(task_size)
-    if size < 1:
-        raise ValidationError(f"task_size = {size!r} must be >= 1")
+    size = _task_size(spec, task_size)
     windows = [list(w) for w in spec.windows]
     tail = min(len(runs), max(0, int(n_workers)) * size) if n_workers > 1 else 0
     small = max(1, -(-size // 4))
@@ -206,9 +212,7 @@ def run_sweep(
         raise ValidationError("the spec makes no runs")
     done = st.done_ids() if st.exists() else set()
     todo = [r for r in runs if r.run_id not in done]
-    size = spec.task_size if task_size is None else int(task_size)
-    if size < 1:
-        raise ValidationError(f"task_size = {size!r} must be >= 1")
+    size = _task_size(spec, task_size)
 
     # connect (or start workers) before writing anything: an unreachable scheduler leaves no trace
     executor: Any

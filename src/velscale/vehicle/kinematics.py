@@ -107,10 +107,24 @@ def euler_rate_matrix(phi: float, theta: float) -> FloatArray:
 
 
 def euler_rate_matrix_inv(phi: float, theta: float) -> FloatArray:
-    """Inverse T⁻¹(φ, θ) = [[1, 0, −sθ], [0, cφ, sφcθ], [0, −sφ, cφcθ]] (spec §1), shape (3, 3).
+    """Inverse T⁻¹(φ, θ) = [[1, 0, −sθ], [0, cφ, sφcθ], [0, −sφ, cφcθ]] (spec §1).
 
-    Parameters and errors as in `euler_rate_matrix`: T⁻¹ itself is regular at θ = ±π/2, but an angle
-    outside the domain of eq. 1 is refused the same way (module notes).
+    T⁻¹ itself is regular at θ = ±π/2, but an angle outside the domain of eq. 1 is refused as in
+    `euler_rate_matrix` (module notes).
+
+    Parameters
+    ----------
+    phi, theta : float
+        Roll and pitch, rad; |θ| < `THETA_GUARD`.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3, 3)
+
+    Raises
+    ------
+    SingularityError
+        When |θ| ≥ `THETA_GUARD`.
     """
     f = finite_scalar("phi", phi, unit="rad")
     t = finite_scalar("theta", theta, unit="rad")
@@ -150,10 +164,26 @@ def jacobian(eta: Any) -> FloatArray:
 
 
 def jacobian_inv(eta: Any) -> FloatArray:
-    """J⁻¹(η) = blkdiag(Rᵀ, T⁻¹) (spec §1), so that ν = J⁻¹(η) η̇; shape (6, 6).
+    """J⁻¹(η) = blkdiag(Rᵀ, T⁻¹) (spec §1), so that ν = J⁻¹(η) η̇.
 
-    Parameters and errors as in `jacobian`: J⁻¹ itself is regular at θ = ±π/2, but a configuration
-    outside the domain of eq. 1 is refused the same way (module notes).
+    J⁻¹ itself is regular at θ = ±π/2, but a configuration outside the domain of eq. 1 is refused as
+    in `jacobian` (module notes).
+
+    Parameters
+    ----------
+    eta : array_like, shape (6,)
+        Configuration [x, y, z, φ, θ, ψ], m and rad.
+
+    Returns
+    -------
+    numpy.ndarray, shape (6, 6)
+
+    Raises
+    ------
+    SingularityError
+        When |θ| ≥ `THETA_GUARD` (paper Remark 1).
+    ValidationError
+        When `eta` is not a finite 6-vector.
     """
     e = _eta(eta)
     R = _k.rotation_matrix(e[3], e[4], e[5])
