@@ -8,7 +8,9 @@ is how coverage and debuggers see them: there is one implementation of each law.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+import contextlib
+import threading
+from collections.abc import Callable, Iterable, Iterator
 from typing import Any, TypeVar, overload
 
 import numba
@@ -105,3 +107,65 @@ def refresh_stale_cache(callers: Iterable[Any], dependencies: Iterable[str]) -> 
         os.makedirs(os.path.dirname(stamp_file), exist_ok=True)
         with open(stamp_file, "w", encoding="ascii") as fh:
             fh.write(stamp + "\n")
+
+
+_LIGHT_LOCK = threading.Lock()
+
+
+@contextlib.contextmanager
+def cached_code_only() -> Iterator[bool]:
+    """While active, compiled functions found in Numba's on-disk cache load without its compiler.
+
+    Numba's ``Cache.load_overload`` refreshes the target context before it reads the cache: it
+    imports and installs every typing and lowering registry of its compiler (``numba.np.arraymath``,
+    ``linalg``, the typed containers, ...), ≈ 0.2 s of CPU in a fresh process
+    (``benchmarks/bench_logs.py``), and a compile needs all of it. Cached machine code needs only
+    Numba's runtime (NRT), which it calls into. So while this is active, a load initialises the
+    NRT and reads the cache; on a miss, or any error, it hands over to Numba's own
+    ``load_overload`` (the refresh, then the load), so a function that is not in the cache still
+    compiles as usual. The machine code and the results are the same either way.
+
+    It relies on two private methods of ``numba.core.caching.Cache`` (``_load_overload`` and
+    ``_guard_against_spurious_io_errors``) and on ``numba.core.runtime.rtsys``; where this Numba
+    has not got them, nothing changes and the value is False. Install and remove it in one thread
+    (the class attribute is shared by all threads); a nested use changes nothing.
+
+    Yields
+    ------
+    bool
+        Whether the light load is active.
+    """
+    from numba.core import caching
+
+    cache = caching.Cache
+    usable = all(
+        hasattr(cache, name)
+        for name in ("load_overload", "_load_overload", "_guard_against_spurious_io_errors")
+    )
+    if not usable or not _LIGHT_LOCK.acquire(blocking=False):
+        yield False
+        return
+    try:
+        from numba.core.runtime import rtsys
+    except ImportError:
+        _LIGHT_LOCK.release()
+        yield False
+        return
+    full = cache.load_overload
+
+    def load_overload(self: Any, sig: Any, target_context: Any) -> Any:
+        data = None
+        try:
+            rtsys.initialize(target_context)
+            with self._guard_against_spurious_io_errors():
+                data = self._load_overload(sig, target_context)
+        except Exception:  # anything unexpected: Numba's own path decides
+            data = None
+        return data if data is not None else full(self, sig, target_context)
+
+    setattr(cache, "load_overload", load_overload)  # noqa: B010 (a method of Numba's class)
+    try:
+        yield True
+    finally:
+        setattr(cache, "load_overload", full)  # noqa: B010
+        _LIGHT_LOCK.release()

@@ -112,29 +112,35 @@ def test_building_the_cli_parser_imports_no_numba_scipy_or_matplotlib() -> None:
     assert out.stdout.strip() == "[]"
 
 
-def test_the_scale_command_imports_neither_scipy_nor_cffi_and_they_import_afterwards(
+def test_the_scale_command_loads_its_kernels_without_numbas_compiler_scipy_or_cffi(
     tmp_path: Path,
 ) -> None:
-    """Numba's code generator imports SciPy (to ask about BLAS) and cffi when it starts; the
-    warm-up of ``velscale scale`` hides both (`_preload.UNUSED_BY_KERNELS`): a fresh process
-    scales a log without loading them, and imports them normally afterwards."""
+    """With the kernels in Numba's cache, a fresh ``velscale scale`` loads them without Numba's
+    compiler registries (`velscale._jit.cached_code_only`: no ``numba.np.arraymath``) and without
+    SciPy or cffi (`_preload.UNUSED_BY_KERNELS`), writes the same bytes as a run in this process
+    (whose Numba loaded everything), and SciPy and cffi import normally afterwards."""
     import subprocess
     import sys
 
+    from velscale.cli import main
+
     log = tmp_path / "log.csv"
     log.write_text("t,u,p,q,r\n0.01,0,0,0,0\n0.02,1,1,1,1\n0.03,2,-2,0,1\n", encoding="utf-8")
+    here, there = tmp_path / "here.csv", tmp_path / "there.csv"
+    argv = ["scale", str(log), "--nu-max", "1", "--a-max", "2", "--group", "u,p:1.2:3"]
+    assert main([*argv, "-o", str(here)]) == 0  # the kernels are in the cache from here on
     code = (
         "import sys; from velscale.cli import main; "
-        f"code = main(['scale', {str(log)!r}, '--nu-max', '1', '--a-max', '2', "
-        f"'-o', {str(tmp_path / 'out.csv')!r}]); "
-        "loaded = sorted({'scipy', 'cffi'} & set(sys.modules)); "
+        f"code = main({[*argv, '-o', str(there)]!r}); "
+        "loaded = sorted({'scipy', 'cffi', 'numba.np.arraymath'} & set(sys.modules)); "
         "import scipy.linalg, cffi; "
-        "print(code, loaded, 'numba.np.arraymath' in sys.modules)"
+        "print(code, loaded)"
     )
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True
     )
-    assert out.stdout.strip().splitlines()[-1] == "0 [] True"
+    assert out.stdout.strip().splitlines()[-1] == "0 []"
+    assert there.read_bytes() == here.read_bytes()
 
 
 @pytest.mark.parametrize("entry", [True, False])
@@ -167,14 +173,16 @@ def test_the_warm_up_at_join_hides_them_too_and_restores_sys_meta_path() -> None
 
     code = (
         "import sys; before = list(sys.meta_path); from velscale.logs import _preload; "
-        "_preload.start('II', 'ulog').join(); "
+        "pre = _preload.start('II', 'ulog'); pre.join(); from numba.core.caching import Cache; "
+        "light = Cache.load_overload.__qualname__; pre.close(); "
         "print(sorted({'scipy', 'cffi'} & set(sys.modules)), sys.meta_path == before, "
-        "'velscale.scaling' in sys.modules)"
+        "'velscale.scaling' in sys.modules, light.startswith('cached_code_only'), "
+        "Cache.load_overload.__qualname__ == 'Cache.load_overload')"
     )
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True
     )
-    assert out.stdout.strip().splitlines()[-1] == "[] True True"
+    assert out.stdout.strip().splitlines()[-1] == "[] True True True True"
 
 
 def test_the_hidden_packages_fail_to_import_only_while_hidden() -> None:
@@ -324,3 +332,67 @@ def test_the_background_warm_up_shortens_the_switch_interval_until_join() -> Non
     assert sys.getswitchinterval() == before
     _preload.Preload("I", background=False).join()
     assert sys.getswitchinterval() == before
+
+
+@pytest.mark.parametrize(
+    ("environ", "modules", "made"),
+    [
+        ({}, {}, True),
+        ({"OPENBLAS_NUM_THREADS": "4"}, {}, False),  # the user's choice stands
+        ({"OMP_NUM_THREADS": "2"}, {}, False),
+        ({}, {"numpy": object()}, False),  # too late: OpenBLAS read its settings at import
+    ],
+)
+def test_the_cli_runs_blas_on_one_thread_unless_told_otherwise(
+    environ: dict[str, str], modules: dict[str, object], made: bool
+) -> None:
+    from velscale.cli import single_thread_blas
+
+    before = dict(environ)
+    assert single_thread_blas(environ, modules) is made
+    assert environ == ({**before, "OPENBLAS_NUM_THREADS": "1"} if made else before)
+
+
+def test_the_console_script_sets_one_blas_thread_before_numpy_and_a_call_with_argv_does_not(
+    tmp_path: Path,
+) -> None:
+    import os
+    import subprocess
+    import sys
+
+    log = tmp_path / "log.csv"
+    log.write_text("t,u,p,q,r\n0.01,0,0,0,0\n0.02,1,1,1,1\n", encoding="utf-8")
+    argv = ["scale", str(log), "--nu-max", "1", "--a-max", "2", "-o", str(tmp_path / "o.csv")]
+    env = {
+        k: v for k, v in os.environ.items() if k not in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")
+    }
+    for call, expected in (("main()", "0 1"), (f"main({argv!r})", "0 None")):
+        code = (
+            f"import os, sys; sys.argv = ['velscale', *{argv!r}]; from velscale.cli import main; "
+            f"code = {call}; print(code, os.environ.get('OPENBLAS_NUM_THREADS'))"
+        )
+        out = subprocess.run(
+            [sys.executable, "-c", code],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            check=True,
+            env=env,
+        )
+        assert out.stdout.strip().splitlines()[-1] == expected
+
+
+@pytest.mark.parametrize("enabled", [True, False])
+def test_the_gc_pause_restores_the_collectors_state(enabled: bool) -> None:
+    import gc
+
+    (gc.enable if enabled else gc.disable)()
+    try:
+        with _preload.gc_paused():
+            assert not gc.isenabled()
+        assert gc.isenabled() is enabled
+        with pytest.raises(ValueError, match="x"), _preload.gc_paused():
+            raise ValueError("x")
+        assert gc.isenabled() is enabled
+    finally:
+        gc.enable()

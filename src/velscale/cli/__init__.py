@@ -236,6 +236,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI and return the exit code (see the module docstring: 0 ok, 1 runtime failure,
     2 bad input or usage, 3 loop overrun, 130/143 interrupted, 141 stdout closed)."""
     with _signals.handled():  # first: an interrupt during the imports below is handled too
+        if argv is None:  # the console script or ``python -m velscale``: a process of its own
+            single_thread_blas(os.environ, sys.modules)
         command_line = ["velscale", *(sys.argv[1:] if argv is None else list(argv))]
         prefix = "velscale"
         journal = _Journal()
@@ -297,6 +299,28 @@ def main(argv: Sequence[str] | None = None) -> int:
         finally:
             if argv is None:  # the console script or ``python -m velscale``: the process ends next
                 _freeze_for_exit()
+
+
+#: Environment variables that set the thread count of numpy's bundled OpenBLAS.
+BLAS_THREADS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")
+
+
+def single_thread_blas(environ: Any, modules: Any) -> bool:
+    """Let numpy's OpenBLAS run on one thread in this process (``OPENBLAS_NUM_THREADS=1``), unless
+    the user set its thread count (`BLAS_THREADS`) or numpy is imported already (too late).
+
+    The CLI's work is compiled kernels and pyarrow, never numpy's BLAS; but at import numpy starts
+    OpenBLAS's worker threads, which poll for work before they sleep: ≈ 0.1 s of CPU on a second
+    core at every start (``python -c "import numpy"``: 0.23 s of user time, 0.14 s with one thread),
+    just when ``velscale scale`` reads its log on one core and loads its kernels on the other
+    (`velscale.logs._preload`, ``benchmarks/bench_logs.py``). Child processes (a sweep's workers)
+    inherit the setting: one BLAS thread per process is also what a process pool wants. Returns
+    whether the setting was made.
+    """
+    if "numpy" in modules or any(name in environ for name in BLAS_THREADS):
+        return False
+    environ["OPENBLAS_NUM_THREADS"] = "1"
+    return True
 
 
 def _freeze_for_exit() -> None:

@@ -288,6 +288,13 @@ def parse_group(text: str) -> dict[str, Any]:
 
 
 def _cmd_scale(args: argparse.Namespace) -> int:
+    from velscale.logs import _preload
+
+    with _preload.gc_paused():  # `velscale.logs._preload.gc_paused`
+        return _scale(args)
+
+
+def _scale(args: argparse.Namespace) -> int:
     from velscale.cli._progress import Progress
     from velscale.logs import _preload
     from velscale.logs.files import detect_format, read_log
@@ -322,129 +329,134 @@ def _cmd_scale(args: argparse.Namespace) -> int:
     if max_gap < 0:
         raise ValidationError(f"--max-gap = {max_gap!r} must be >= 0 (s; 0 = never restart)")
     # the block loads in the background while pyarrow reads a CSV/Parquet log outside the GIL
-    # (`velscale.logs._preload`); the ULog and MAVLink readers are Python loops: no overlap there
-    preload = _preload.start(args.method, fmt)
-    try:
-        stream = read_log(
-            args.input,
-            format=fmt,
-            fields=fields,
-            time_field=args.time_field,
-            topic=args.topic,
-            instance=args.instance,
-            message=args.message,
-            need_time=dt is None,
-        )
-    finally:
-        preload.join()  # never left running (also when the log is refused)
-    from velscale.logs import whatif
-    from velscale.logs.block import load_block_toml, spec_from_options
-    from velscale.logs.output import write_stream
-    from velscale.logs.summary import irregularities_text, scale_summary
-    from velscale.scaling.limits import dt_message
-
-    if args.limits is None:  # a bad method name before the limits are built
-        from velscale.scaling import canonical_method
-
-        canonical_method(args.method or "I")
-    axes = stream.fields
-    if axis_names is not None:
-        if len(axis_names) != len(axes):
-            raise ValidationError(
-                f"--axes = {args.axes!r} has {len(axis_names)} name(s) but the log has "
-                f"{len(axes)} field(s) ({', '.join(axes)})"
+    # (`velscale.logs._preload`; the ULog and MAVLink readers are Python loops: no overlap there),
+    # its kernels from Numba's cache without Numba's compiler until the command ends
+    with _preload.start(args.method, fmt) as preload:
+        try:
+            stream = read_log(
+                args.input,
+                format=fmt,
+                fields=fields,
+                time_field=args.time_field,
+                topic=args.topic,
+                instance=args.instance,
+                message=args.message,
+                need_time=dt is None,
             )
-        axes = axis_names
-    if args.limits is not None:
-        spec = load_block_toml(args.limits, default_axes=axes)
-        if len(spec.axes) != len(axes):
-            raise ValidationError(
-                f"{args.limits}: limits.axes has {len(spec.axes)} names but the log has "
-                f"{len(axes)} fields ({', '.join(axes)})"
-            )
-        if axis_names is not None and spec.axes != axis_names:
-            raise ValidationError(
-                f"{args.limits}: limits.axes = {list(spec.axes)} differ from --axes = "
-                f"{list(axis_names)} (give one of them)"
-            )
-        if args.method is not None:
-            from dataclasses import replace
+        finally:
+            preload.join()  # never left running (also when the log is refused)
+        from velscale.logs import whatif
+        from velscale.logs.block import load_block_toml, spec_from_options
+        from velscale.logs.output import write_stream
+        from velscale.logs.summary import irregularities_text, scale_summary
+        from velscale.scaling.limits import dt_message
 
+        if args.limits is None:  # a bad method name before the limits are built
             from velscale.scaling import canonical_method
 
-            spec = replace(spec, method=canonical_method(args.method))
-    else:
-        nu_opt, a_opt = values.pop("nu_max"), values.pop("a_max")
-        if nu_opt is None or a_opt is None:  # checked above; restated for the type checker
-            raise ValidationError("give --nu-max and --a-max, or --limits FILE.toml")
-        spec = spec_from_options(axes, nu_opt, a_opt, args.method or "I", groups=groups, **values)
-    initial = None
-    if args.initial is not None:
-        initial = np.asarray(_floats("--initial", args.initial, (len(axes),)))
-    if dt is not None:
-        rule = dt_message("--dt", dt, spec.limits.rate_floors)
-        if rule:
-            raise ValidationError(rule)
-    progress = Progress(f"velscale scale {args.input.name}", stream.n)
-    w = whatif.run_whatif(
-        spec,
-        stream.t,
-        stream.command,
-        where=lambda k: f"{stream.path}: {stream.where(k)}",
-        dt=dt,
-        initial=initial,
-        max_gap=max_gap or None,
-        progress=progress.update if progress.enabled else None,
-    )
-    if progress.enabled:
-        progress.update(stream.n)
-    t_out = w.t - dt if dt is not None else w.t
-    if dt is not None and stream.t is not None:
-        t_out = stream.t
-    columns: dict[str, Any] = {"t": t_out}
-    for i, name in enumerate(spec.axes):
-        columns[name] = w.nu_s[:, i]
-    columns.update(s_v=w.s_v, s_a=w.s_a, amp_mask=w.amp_mask, rate_mask=w.rate_mask)
+            canonical_method(args.method or "I")
+        axes = stream.fields
+        if axis_names is not None:
+            if len(axis_names) != len(axes):
+                raise ValidationError(
+                    f"--axes = {args.axes!r} has {len(axis_names)} name(s) but the log has "
+                    f"{len(axes)} field(s) ({', '.join(axes)})"
+                )
+            axes = axis_names
+        if args.limits is not None:
+            spec = load_block_toml(args.limits, default_axes=axes)
+            if len(spec.axes) != len(axes):
+                raise ValidationError(
+                    f"{args.limits}: limits.axes has {len(spec.axes)} names but the log has "
+                    f"{len(axes)} fields ({', '.join(axes)})"
+                )
+            if axis_names is not None and spec.axes != axis_names:
+                raise ValidationError(
+                    f"{args.limits}: limits.axes = {list(spec.axes)} differ from --axes = "
+                    f"{list(axis_names)} (give one of them)"
+                )
+            if args.method is not None:
+                from dataclasses import replace
 
-    def reports() -> tuple[list[Any], list[Any], dict[str, Any]]:
-        axes_rows, group_rows = whatif.axis_report(spec, w), whatif.group_report(spec, w)
-        summary = scale_summary(
-            stream, args.output, spec, w, axes_rows, group_rows, args.max_gap or None
-        )
-        return axes_rows, group_rows, summary
+                from velscale.scaling import canonical_method
 
-    report = _preload.Background(reports)  # the report and its summary, while the output is written
-    try:
-        write_stream(args.output, columns)
-    except BaseException:
-        report.wait()  # the write's error is the one to report
-        raise
-    report_axes, report_groups, summary = report.result()
-    if args.report is not None:
-        from velscale.io import atomic_write_text
-        from velscale.plots.whatif import save_whatif_figure
-
-        args.report.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(args.report / "report.json", json.dumps(summary, indent=2) + "\n")
-        save_whatif_figure(
-            args.report / "report.png",
+                spec = replace(spec, method=canonical_method(args.method))
+        else:
+            nu_opt, a_opt = values.pop("nu_max"), values.pop("a_max")
+            if nu_opt is None or a_opt is None:  # checked above; restated for the type checker
+                raise ValidationError("give --nu-max and --a-max, or --limits FILE.toml")
+            spec = spec_from_options(
+                axes, nu_opt, a_opt, args.method or "I", groups=groups, **values
+            )
+        initial = None
+        if args.initial is not None:
+            initial = np.asarray(_floats("--initial", args.initial, (len(axes),)))
+        if dt is not None:
+            rule = dt_message("--dt", dt, spec.limits.rate_floors)
+            if rule:
+                raise ValidationError(rule)
+        progress = Progress(f"velscale scale {args.input.name}", stream.n)
+        w = whatif.run_whatif(
             spec,
-            w,
-            title=f"{args.input.name}: {stream.source}, method {spec.method}",
+            stream.t,
+            stream.command,
+            where=lambda k: f"{stream.path}: {stream.where(k)}",
+            dt=dt,
+            initial=initial,
+            max_gap=max_gap or None,
+            progress=progress.update if progress.enabled else None,
         )
-    if args.json:
-        print(json.dumps(summary, indent=2))
-    else:
-        print(
-            f"wrote {args.output}: {stream.n} rows, method {spec.method}, amplitude limited in "
-            f"{summary['amplitude_limited_rows']}, rate limited in {summary['rate_limited_rows']}"
-        )
-        print(irregularities_text(summary))
-        print(whatif.summary_table(report_axes))
-        if report_groups:
-            print(whatif.group_table(report_groups))
+        if progress.enabled:
+            progress.update(stream.n)
+        t_out = w.t - dt if dt is not None else w.t
+        if dt is not None and stream.t is not None:
+            t_out = stream.t
+        columns: dict[str, Any] = {"t": t_out}
+        for i, name in enumerate(spec.axes):
+            columns[name] = w.nu_s[:, i]
+        columns.update(s_v=w.s_v, s_a=w.s_a, amp_mask=w.amp_mask, rate_mask=w.rate_mask)
+
+        def reports() -> tuple[list[Any], list[Any], dict[str, Any]]:
+            axes_rows, group_rows = whatif.axis_report(spec, w), whatif.group_report(spec, w)
+            summary = scale_summary(
+                stream, args.output, spec, w, axes_rows, group_rows, args.max_gap or None
+            )
+            return axes_rows, group_rows, summary
+
+        report = _preload.Background(
+            reports
+        )  # the report and its summary, while the output is written
+        try:
+            write_stream(args.output, columns)
+        except BaseException:
+            report.wait()  # the write's error is the one to report
+            raise
+        report_axes, report_groups, summary = report.result()
         if args.report is not None:
-            print(f"wrote {args.report / 'report.json'} and {args.report / 'report.png'}")
+            from velscale.io import atomic_write_text
+            from velscale.plots.whatif import save_whatif_figure
+
+            args.report.mkdir(parents=True, exist_ok=True)
+            atomic_write_text(args.report / "report.json", json.dumps(summary, indent=2) + "\n")
+            save_whatif_figure(
+                args.report / "report.png",
+                spec,
+                w,
+                title=f"{args.input.name}: {stream.source}, method {spec.method}",
+            )
+        if args.json:
+            print(json.dumps(summary, indent=2))
+        else:
+            print(
+                f"wrote {args.output}: {stream.n} rows, method {spec.method}, amplitude limited in "
+                f"{summary['amplitude_limited_rows']}, rate limited in {summary['rate_limited_rows']}"
+            )
+            print(irregularities_text(summary))
+            print(whatif.summary_table(report_axes))
+            if report_groups:
+                print(whatif.group_table(report_groups))
+            if args.report is not None:
+                print(f"wrote {args.report / 'report.json'} and {args.report / 'report.png'}")
     return 0
 
 

@@ -114,22 +114,24 @@ def read_csv(
             raise ValidationError(f"{path}: no '{time_col}' column; add one or give --dt S")
         cols = ([time_col.lower()] if has_t else []) + wanted
         col_names = [n if n else f"_unnamed{j}" for j, n in enumerate(names)]
-        # the data: streamed through pyarrow in blocks into arrays sized from the file (no copy of
-        # the whole file in memory, no concatenation)
+        # the data: parsed by pyarrow in one call into a table of float columns (never the whole
+        # file's text in memory), then copied block by block into arrays sized from the file
         data_start = fh.tell()
         size = path.stat().st_size - data_start
         line_bytes = max(1, len(head)) / max(1, head.count(b"\n"))
         store = _Columns(has_t, len(wanted), int(size / line_bytes * 1.05) + 1024)
         try:
-            # read by pyarrow's own file, not through this Python one: no GIL taken per block for
-            # the I/O (the block loads in a background thread meanwhile, `velscale.logs._preload`)
+            # read by pyarrow's own file, not through this Python one, and the whole table in one
+            # call (`read_all`): the GIL is released from the first byte to the last, while the
+            # block loads in a background thread (`velscale.logs._preload`); a loop over the
+            # batches took the GIL back after each one, and waited for it behind the warm-up
+            # (≈ 0.15 s longer in a fresh process, `benchmarks/bench_logs.py`)
             with pa.OSFile(str(path)) as src:
                 src.seek(data_start)
                 reader = pcsv.open_csv(
                     src,
-                    # one parsing thread: memory stays bounded whatever the machine's load (no
-                    # slower than the threaded reader here); 256 kB blocks: as fast as pyarrow's
-                    # 1 MB default and about 25 MB less memory held by its allocator afterwards
+                    # one parsing thread: the other core is the warm-up's; 256 kB blocks: as
+                    # fast as pyarrow's 1 MB default, and less memory held by its allocator
                     read_options=pcsv.ReadOptions(
                         column_names=col_names, use_threads=False, block_size=_CSV_BLOCK
                     ),
@@ -141,9 +143,11 @@ def read_csv(
                         strings_can_be_null=True,
                     ),
                 )
-                for batch in reader:
-                    store.append([column_numpy(pa, batch.column(j)) for j in range(len(cols))])
+                table = reader.read_all()
                 del reader
+                for batch in table.to_batches():
+                    store.append([column_numpy(pa, batch.column(j)) for j in range(len(cols))])
+                del table
         except (pa.ArrowInvalid, pa.ArrowTypeError):
             fh.seek(0)
             text = fh.read().decode("utf-8-sig", errors="strict")

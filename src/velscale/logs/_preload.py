@@ -2,23 +2,32 @@
 the output's writing.
 
 A fresh ``velscale scale`` process spends a large part of its time importing Numba and loading the
-cached machine code of the block (Numba's first cache load also initialises its code generator). None
-of that depends on the log, and reading a CSV or Parquet file spends most of its time in pyarrow's C++
-code, outside the GIL. So the command calls `start` before it reads the log and `Preload.join` before
-it runs the block: the two overlap. The warm-up runs the block once on one zero sample with unit
-limits (the same compiled entry as the real run: the law is an argument of it) and the report's
-kernels on one row; a failure there is ignored, since the real call reports it with its own message.
+cached machine code of the block. None of that depends on the log, and reading a CSV or Parquet file
+spends most of its time in pyarrow's C++ code, outside the GIL. So the command calls `start` before
+it reads the log and `Preload.join` before it runs the block: the two overlap. The warm-up runs the
+block once on one zero sample with unit limits (the same compiled entry as the real run: the law is
+an argument of it) and the report's kernels on one row; a failure there is ignored, since the real
+call reports it with its own message.
 
-Numba's code generator, when it starts (the first cache load), imports two optional packages when
-they are installed: SciPy (``numba.np.arraymath`` only asks whether ``scipy.linalg.cython_blas``
-exists, to let ``np.correlate``/``np.convolve`` call BLAS; importing ``scipy.linalg`` costs ≈ 0.15 s
-of CPU, a third of the warm-up) and cffi (``numba.core.typing.cffi_utils``, to type cffi functions,
-≈ 0.02 s). No kernel of the block or the report calls either. So while the warm-up starts Numba's
-code generator, these two imports fail (`_Unused`, a finder on ``sys.meta_path``, installed and
-removed in the calling thread); Numba then records for this process that np.correlate/np.convolve
-use their loop and cffi functions cannot be typed (only for functions compiled here later on; the
-cached machine code of the block does not change), and SciPy/cffi import normally afterwards. Where
-Numba's code generator already started in this process, nothing is hidden.
+Three things keep the warm-up short (each measured in ``benchmarks/bench_logs.py``):
+
+- the kernels load from Numba's cache without Numba's compiler (`velscale._jit.cached_code_only`,
+  from the warm-up until `Preload.close`: its typing and lowering registries, ≈ 0.1 s of CPU more
+  than the rest of the warm-up, are never imported; a kernel missing from the cache compiles as
+  usual);
+- two optional packages are not imported while it runs: SciPy, which ``import numba`` imports only to
+  check its version and Numba's compiler only to ask whether ``scipy.linalg.cython_blas`` exists
+  (for ``np.correlate``/``np.convolve``), and cffi, which the compiler's typing imports to type cffi
+  functions. No kernel of the block or the report uses either. A finder on ``sys.meta_path``
+  (`_Unused`, installed and removed in the calling thread) makes those imports fail while the
+  warm-up runs; both import normally afterwards. Where the compiler does run during the warm-up (a
+  kernel not in the cache), Numba records for this process that np.correlate/np.convolve use their
+  loop and cffi functions cannot be typed (for functions compiled here later on; the cached machine
+  code of the block does not change). A package that is loaded already, or whose Numba module
+  (`UNUSED_BY_KERNELS`) is, is not hidden;
+- the CLI runs numpy's BLAS on one thread (`velscale.cli.single_thread_blas`), whose worker thread
+  would otherwise poll a core at numpy's import, and the garbage collector is paused while the
+  command runs (`gc_paused`).
 
 `Background` runs a pure computation (the report's compiled kernels release the GIL) in a thread
 while the main thread writes the output, which keeps the writing, its signals and its guards
@@ -28,17 +37,18 @@ while the main thread writes the output, which keeps the writing, its signals an
 from __future__ import annotations
 
 import contextlib
+import gc
 import importlib.abc
 import sys
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 #: The interpreter's switch interval (s) while the warm-up runs in the background (`Preload`).
 SWITCH_INTERVAL = 0.0005
 
-#: Optional packages Numba's code generator imports when it starts, none of which the block's or
-#: the report's kernels use, each with the Numba module that imports it (module docstring).
+#: Optional packages Numba imports, none of which the block's or the report's kernels use, each with
+#: the Numba module whose import of it matters here (module docstring).
 UNUSED_BY_KERNELS = {"scipy": "numba.np.arraymath", "cffi": "numba.core.typing.cffi_utils"}
 
 
@@ -88,6 +98,7 @@ class Preload:
         self._thread: threading.Thread | None = None
         self._interval: float | None = None
         self._hidden: _Unused | None = None
+        self._light = contextlib.ExitStack()  # `velscale._jit.cached_code_only`, until `close`
         if background:
             # the reader takes the GIL back after each block it parsed; while the warm-up (pure
             # Python imports) holds it, that wait lasts up to the switch interval (5 ms by
@@ -102,6 +113,9 @@ class Preload:
         with contextlib.suppress(Exception):
             import numpy as np
 
+            from velscale._jit import cached_code_only
+
+            self._light.enter_context(cached_code_only())  # left by `close`, in the caller
             from velscale.logs.whatif import warm_report
             from velscale.scaling import ScalingLimits, VelocityScaler, canonical_method
 
@@ -126,6 +140,20 @@ class Preload:
         finally:  # also when interrupted (SIGINT, SIGTERM) while waiting
             self._release()
 
+    def close(self) -> None:
+        """`join`, then end the light cache loads (`velscale._jit.cached_code_only`): kernels
+        that load later (another limits' kernel, e.g. a norm group's) load lightly until then."""
+        try:
+            self.join()
+        finally:
+            self._light.close()
+
+    def __enter__(self) -> Preload:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
     def _release(self) -> None:
         _show(self._hidden)
         self._hidden = None
@@ -139,6 +167,26 @@ def start(method: str | None, fmt: str = "csv") -> Preload:
     format `fmt` is read: in the background for CSV and Parquet (pyarrow reads outside the GIL),
     at `Preload.join` otherwise (a Python-loop reader would only contend with it for the GIL)."""
     return Preload(method, background=fmt in ("csv", "parquet"))
+
+
+@contextlib.contextmanager
+def gc_paused() -> Iterator[None]:
+    """The cyclic garbage collector off while ``velscale scale`` runs, and on again after (if it
+    was on).
+
+    The command creates few cycles (its data are arrays), but the imports of Numba and pyarrow it
+    runs create hundreds of thousands of objects, each batch of which starts a collection that
+    walks all the objects alive, Numba's included: ≈ 0.1 s of CPU in a fresh process
+    (``benchmarks/bench_logs.py``). Reference counting still frees everything that is not in a
+    cycle; the cycles left are collected once the collector is on again.
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 class Background:

@@ -133,7 +133,9 @@ def figure3(
         ]
         for xy, marker, face, edge, text, off in pts:
             ax.plot(*xy, marker=marker, ms=6, mfc=face, mec=edge, mew=1.0, ls="none", zorder=5)
-            ax.annotate(text, xy, xytext=off, textcoords="offset points", fontsize=9, zorder=6)
+            ax.annotate(
+                text, (xy[0], xy[1]), xytext=off, textcoords="offset points", fontsize=9, zorder=6
+            )
 
         ax.text(-m2[0] + 0.03, m2[1] - 0.03, r"$\mathcal{D}_\nu$", va="top", fontsize=11)
         ax.text(
