@@ -13,6 +13,9 @@ $(STAMP): pyproject.toml setup.py src/velscale/scaling/_cstep.c
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[dev,qp]'
+	@# an editable install writes no .pyc (and PYTHONDONTWRITEBYTECODE=1 stops Python writing them):
+	@# compile the package as a regular install does, so that each fresh process need not
+	$(PY) -m compileall -q src/velscale > /dev/null
 	@touch $(STAMP)
 
 ## demo: the paper's Table 1 (three scaling methods), its Fig. 3 and the airship experiment (Fig. 6),

@@ -21,9 +21,15 @@ Each fresh-process comparison ends with a ``TARGET ...: met / NOT met`` line for
 Targets: 10⁶-row CSV end to end ≤ 1.5 s and peak memory ≤ 400 MB (stated for a machine where the
 pyarrow read takes ≈ 0.23 s, i.e. ≤ 6.5× the pyarrow read); the 10-minute ULog ≤ 1 s.
 
-Usage: ``python benchmarks/bench_logs.py [--quick] [--base-src DIR] [--rounds N]`` (``--quick``: CI
-smoke with 10⁵ rows, a 1-minute ULog, one repeat, no fresh processes; ``--rounds``: fresh processes
-per contender, default 5). Timings only; nothing here gates CI.
+Before the fresh processes it writes the .pyc files of both checkouts' modules, as ``pip install``
+does: an editable install under ``PYTHONDONTWRITEBYTECODE=1`` has none, and every fresh process then
+compiles each module it imports (≈ 0.25 s more of a 10⁶-row ``velscale scale`` here);
+``--no-byte-compile`` leaves them as they are.
+
+Usage: ``python benchmarks/bench_logs.py [--quick] [--base-src DIR] [--rounds N]
+[--no-byte-compile]`` (``--quick``: CI smoke with 10⁵ rows, a 1-minute ULog, one repeat, no fresh
+processes; ``--rounds``: fresh processes per contender, default 5). Timings only; nothing here
+gates CI.
 """
 
 from __future__ import annotations
@@ -220,11 +226,31 @@ def _fresh_pair(
         )
 
 
+def _byte_compile(src: Path) -> int:
+    """Write the .pyc files of the velscale package under `src`, as ``pip install`` does for an
+    installed package; returns how many of its modules had none before."""
+    import compileall
+    import importlib.util
+
+    pkg = src / "velscale"
+    missing = sum(
+        not Path(importlib.util.cache_from_source(str(p))).exists() for p in pkg.rglob("*.py")
+    )
+    with contextlib.redirect_stdout(io.StringIO()):
+        compileall.compile_dir(str(pkg), quiet=1)
+    return missing
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="CI smoke: small inputs, one repeat")
     parser.add_argument("--base-src", default=None, help="src folder of a checkout to compare with")
     parser.add_argument("--rounds", type=int, default=5, help="fresh processes per contender")
+    parser.add_argument(
+        "--no-byte-compile",
+        action="store_true",
+        help="leave the .pyc files as they are (default: write them for both checkouts first)",
+    )
     args = parser.parse_args(argv)
     n = 100_000 if args.quick else 1_000_000
     minutes = 1.0 if args.quick else 10.0
@@ -234,6 +260,19 @@ def main(argv: list[str] | None = None) -> int:
         f"{np.__version__}, pyarrow {pa.__version__}, pyulog {pyulog.__version__ if hasattr(pyulog, '__version__') else '?'}, "
         f"{platform.machine()} {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}"
     )
+    if not args.no_byte_compile and not args.quick:
+        # a fresh process of an installed package reads its modules' .pyc files (pip writes them
+        # at install); an editable install under PYTHONDONTWRITEBYTECODE=1 has none, and each
+        # fresh process then compiles every module it imports (≈ 0.25 s more of velscale scale)
+        trees = [
+            Path(velscale.__file__).parent.parent,
+            *([Path(args.base_src)] if args.base_src else []),
+        ]
+        counts = [_byte_compile(t) for t in trees]
+        print(
+            "byte-compiled as an install does: "
+            + ", ".join(f"{t} ({c} modules had none)" for t, c in zip(trees, counts, strict=True))
+        )
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
         csv, out = d / "log.csv", d / "scaled.csv"
