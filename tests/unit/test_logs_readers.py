@@ -54,6 +54,30 @@ def test_csv_size_estimate_too_low_grows_the_buffer(tmp_path: Path) -> None:
     np.testing.assert_array_equal(s.command[-1], [1, 2, 3, 4])
 
 
+@pytest.mark.parametrize("read_all_bytes", [0, 1 << 28])
+def test_csv_read_in_one_call_or_block_by_block_gives_the_same_arrays(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, read_all_bytes: int
+) -> None:
+    """A log up to `_csv.READ_ALL_BYTES` is parsed in one pyarrow call, a larger one streamed: the
+    same values either way (blank lines, missing cells and many blocks included)."""
+    from velscale.logs import _csv
+
+    rng = np.random.default_rng(3)
+    values = rng.normal(size=(30_000, 5))
+    lines = [",".join(repr(float(v)) for v in row) for row in values]
+    lines[7] = lines[7].split(",", 1)[0] + ",,1,NA,2"
+    text = "t,u,p,q,r\n" + "\n".join(lines[:100]) + "\n\n" + "\n".join(lines[100:]) + "\n"
+    path = _write(tmp_path, "a.csv", text)
+    monkeypatch.setattr(_csv, "_CSV_BLOCK", 1 << 16)  # several blocks
+    monkeypatch.setattr(_csv, "READ_ALL_BYTES", read_all_bytes)
+    s = read_log(path)
+    expected = values.copy()
+    expected[7, 1:] = [np.nan, 1.0, np.nan, 2.0]
+    np.testing.assert_array_equal(s.t, expected[:, 0])
+    np.testing.assert_array_equal(s.command, expected[:, 1:])
+    assert s.command.flags.c_contiguous
+
+
 def test_format_by_suffix_or_option(tmp_path: Path) -> None:
     assert files.detect_format(Path("x.ULG")) == "ulog"
     assert files.detect_format(Path("x.bin")) == "dataflash"

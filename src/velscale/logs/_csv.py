@@ -24,6 +24,9 @@ __all__ = ["NULL_VALUES", "column_numpy", "read_csv"]
 
 #: Bytes per block of pyarrow's streaming CSV reader.
 _CSV_BLOCK = 1 << 18
+#: Largest parsed table (bytes of float columns, estimated from the file) read in one call; a
+#: larger log streams block by block, so that its table is never held beside its arrays.
+READ_ALL_BYTES = 1 << 28
 NULL_VALUES = ["", "nan", "NaN", "NAN", "-nan", "-NaN", "NA", "N/A", "null", "NULL"]
 _NULLS = frozenset(NULL_VALUES)
 
@@ -122,10 +125,10 @@ def read_csv(
         store = _Columns(has_t, len(wanted), int(size / line_bytes * 1.05) + 1024)
         try:
             # read by pyarrow's own file, not through this Python one, and the whole table in one
-            # call (`read_all`): the GIL is released from the first byte to the last, while the
-            # block loads in a background thread (`velscale.logs._preload`); a loop over the
-            # batches took the GIL back after each one, and waited for it behind the warm-up
-            # (≈ 0.15 s longer in a fresh process, `benchmarks/bench_logs.py`)
+            # call (`read_all`, up to `READ_ALL_BYTES`): the GIL is released from the first byte to
+            # the last, while the block loads in a background thread (`velscale.logs._preload`); a
+            # loop over the batches took the GIL back after each one, and waited for it behind the
+            # warm-up (≈ 0.15 s longer in a fresh process, `benchmarks/bench_logs.py`)
             with pa.OSFile(str(path)) as src:
                 src.seek(data_start)
                 reader = pcsv.open_csv(
@@ -143,11 +146,13 @@ def read_csv(
                         strings_can_be_null=True,
                     ),
                 )
-                table = reader.read_all()
-                del reader
-                for batch in table.to_batches():
+                if store.capacity * len(cols) * 8 <= READ_ALL_BYTES:
+                    batches = reader.read_all().to_batches()
+                else:  # a large log: its batches one by one (the GIL taken after each)
+                    batches = reader
+                for batch in batches:
                     store.append([column_numpy(pa, batch.column(j)) for j in range(len(cols))])
-                del table
+                del reader, batches
         except (pa.ArrowInvalid, pa.ArrowTypeError):
             fh.seek(0)
             text = fh.read().decode("utf-8-sig", errors="strict")
@@ -170,6 +175,7 @@ class _Columns:
 
     def __init__(self, has_t: bool, k: int, capacity: int):
         capacity = max(capacity, 1)
+        self.capacity = capacity  # rows expected (the arrays grow past it if need be)
         self.t = np.empty(capacity) if has_t else None
         self.cmd = np.empty((capacity, k))
         self.n = 0
