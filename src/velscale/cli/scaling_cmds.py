@@ -288,13 +288,6 @@ def parse_group(text: str) -> dict[str, Any]:
 
 
 def _cmd_scale(args: argparse.Namespace) -> int:
-    from velscale.logs import _preload
-
-    with _preload.gc_paused():  # `velscale.logs._preload.gc_paused`
-        return _scale(args)
-
-
-def _scale(args: argparse.Namespace) -> int:
     from velscale.cli._progress import Progress
     from velscale.logs import _preload
     from velscale.logs.files import detect_format, read_log
@@ -330,8 +323,8 @@ def _scale(args: argparse.Namespace) -> int:
         raise ValidationError(f"--max-gap = {max_gap!r} must be >= 0 (s; 0 = never restart)")
     # the block loads in the background while pyarrow reads a CSV/Parquet log outside the GIL
     # (`velscale.logs._preload`; the ULog and MAVLink readers are Python loops: no overlap there),
-    # its kernels from Numba's cache without Numba's compiler until the command ends
-    with _preload.start(args.method, fmt) as preload:
+    # its kernels from Numba's cache without Numba's compiler until the command ends; no GC pass
+    with _preload.gc_paused(), _preload.start(args.method, fmt) as preload:
         try:
             stream = read_log(
                 args.input,
