@@ -5,9 +5,7 @@ Measures, on this machine, with seeded, pre-generated inputs:
 * a 10⁶-row CSV (t, u, p, q, r; jittery 100 Hz): pyarrow's CSV reader alone (the floor), and
   ``velscale scale`` in-process (``cli.main``, warm: imports and the compiled kernel loaded) — medians
   and the ratio to the pyarrow read; ``velscale scale`` end to end in a fresh process (wall time and
-  the child's own peak RSS, ``VmHWM``, and its CPU time), also with the block loaded the other way
-  (during the read where this machine loads it after, and the other way round,
-  `velscale.logs._preload.overlaps`)
+  the child's own peak RSS, ``VmHWM``, and its CPU time), also with the block loaded after the read
   instead of during it (`velscale.logs._preload`; to judge that overlap); with ``--base-src DIR``
   the same command from another checkout's ``src`` (e.g. ``git worktree add /tmp/base d160499``,
   then ``--base-src /tmp/base/src``) in turn with this one, for the speed-up, and its output
@@ -118,10 +116,9 @@ def _quiet(argv: list[str]) -> None:
 _CHILD = """
 import os, sys
 from velscale.cli import main
-if os.environ.get("BENCH_OTHER"):  # the variant: the block loads during the read if it would load
-    from velscale.logs import _preload  # after it on this machine, and the other way round
-    other = not _preload.overlaps("csv")
-    _preload.start = lambda method, fmt="csv": _preload.Preload(method, background=other)
+if os.environ.get("BENCH_SEQUENTIAL"):  # the variant: the block loads after the read, not during it
+    from velscale.logs import _preload
+    _preload.start = lambda method, fmt="csv": _preload.Preload(method, background=False)
 code = main()  # as the console script: argv from sys.argv (and the GC frozen for the exit)
 peak = 0.0
 try:  # the high-water mark of this process image (after exec), kB
@@ -136,7 +133,7 @@ sys.exit(code)
 
 
 def _fresh(
-    argv: list[str], src: str | None = None, other: bool = False
+    argv: list[str], src: str | None = None, sequential: bool = False
 ) -> tuple[float, float, float]:
     """Wall time, peak RSS (MB) and CPU time (user + system, s) of ``velscale ARGV`` in a fresh
     interpreter (on a loaded machine the CPU time is the steadier figure).
@@ -147,8 +144,8 @@ def _fresh(
     env = dict(os.environ)
     if src is not None:
         env["PYTHONPATH"] = src
-    if other:
-        env["BENCH_OTHER"] = "1"
+    if sequential:
+        env["BENCH_SEQUENTIAL"] = "1"
     before = os.times()
     t0 = time.perf_counter()
     proc = subprocess.run(
@@ -177,29 +174,26 @@ def _fresh_pair(
     target_s: float,
     target_mb: float | None,
     label: str,
-    other: bool = False,
+    sequential: bool = False,
 ) -> None:
     """``velscale ARGV -o OUT`` in fresh processes, `rounds` times, in turn with the base's (A B A B
-    ...; the base's kernel cache loaded once first), and with `other` this checkout with the
-    block loaded the other way (`_CHILD`); prints medians and minima, the peak RSS and
+    ...; the base's kernel cache loaded once first), and with `sequential` this checkout with the
+    block loaded after the read instead of during it; prints medians and minima, the peak RSS and
     the ratios of the medians."""
     if base_src:
         _fresh([*argv, "-o", str(base_out)], base_src)
     a_runs, b_runs, s_runs = [], [], []
-    seq_out = out.with_name("other" + out.suffix)
+    seq_out = out.with_name("sequential" + out.suffix)
     for _ in range(rounds):
         a_runs.append(_fresh([*argv, "-o", str(out)]))
         if base_src:
             b_runs.append(_fresh([*argv, "-o", str(base_out)], base_src))
-        if other:
-            s_runs.append(_fresh([*argv, "-o", str(seq_out)], other=True))
+        if sequential:
+            s_runs.append(_fresh([*argv, "-o", str(seq_out)], sequential=True))
     mem = f", <= {target_mb:g} MB" if target_mb else ""
     rows = [("velscale scale, fresh process", a_runs)]
-    if other:
-        from velscale.logs._preload import overlaps
-
-        way = "after" if overlaps("csv") else "during"
-        rows.append((f"  the same, block loaded {way} the read", s_runs))
+    if sequential:
+        rows.append(("  the same, block loaded after the read", s_runs))
     if base_src:
         rows.append((f"base ({base_src})", b_runs))
     for name, runs in rows:
@@ -306,7 +300,7 @@ def main(argv: list[str] | None = None) -> int:
                 1.5,
                 400.0,
                 f"{n}-row CSV",
-                other=True,
+                sequential=True,
             )
             if args.base_src:
                 same = out.read_bytes() == base.read_bytes()

@@ -91,25 +91,8 @@ def test_preload_for_a_python_reader_runs_at_join_in_the_callers_thread() -> Non
     preload.join()
     preload.join()  # a second join is a no-op
     background = _preload.start("I", "csv")
-    assert (background._thread is not None) is _preload.overlaps("csv")
+    assert background._thread is not None
     background.join()
-
-
-@pytest.mark.parametrize(
-    ("fmt", "cpus", "expected"),
-    [
-        ("csv", 2, False),
-        ("csv", 3, True),
-        ("parquet", 8, True),
-        ("ulog", 8, False),
-        ("tlog", 2, False),
-    ],
-)
-def test_the_warm_up_overlaps_a_pyarrow_read_only_with_a_core_to_spare(
-    fmt: str, cpus: int, expected: bool
-) -> None:
-    assert _preload.overlaps(fmt, cpus) is expected
-    assert _preload.usable_cpus() >= 1
 
 
 def test_building_the_cli_parser_imports_no_numba_scipy_or_matplotlib() -> None:

@@ -321,8 +321,8 @@ def _cmd_scale(args: argparse.Namespace) -> int:
     max_gap = finite_scalar("--max-gap", args.max_gap, unit="s")
     if max_gap < 0:
         raise ValidationError(f"--max-gap = {max_gap!r} must be >= 0 (s; 0 = never restart)")
-    # the block loads in the background while pyarrow reads a CSV/Parquet log outside the GIL,
-    # where a core is to spare (`velscale.logs._preload.overlaps`; else after the read),
+    # the block loads in the background while pyarrow reads a CSV/Parquet log outside the GIL
+    # (`velscale.logs._preload`; the ULog and MAVLink readers are Python loops: no overlap there),
     # its kernels from Numba's cache without Numba's compiler until the command ends; no GC pass
     with _preload.gc_paused(), _preload.start(args.method, fmt) as preload:
         try:

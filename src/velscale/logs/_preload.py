@@ -4,8 +4,7 @@ the output's writing.
 A fresh ``velscale scale`` process spends a large part of its time importing Numba and loading the
 cached machine code of the block. None of that depends on the log, and reading a CSV or Parquet file
 spends most of its time in pyarrow's C++ code, outside the GIL. So the command calls `start` before
-it reads the log and `Preload.join` before it runs the block: the two overlap where a core is to spare
-(`overlaps`; on two vCPUs the warm-up runs at `join`, after the read). The warm-up runs the
+it reads the log and `Preload.join` before it runs the block: the two overlap. The warm-up runs the
 block once on one zero sample with unit limits (the same compiled entry as the real run: the law is
 an argument of it) and the report's kernels on one row; a failure there is ignored, since the real
 call reports it with its own message.
@@ -163,35 +162,11 @@ class Preload:
             self._interval = None
 
 
-#: CPUs this process may use from which the warm-up runs beside the read (`overlaps`).
-OVERLAP_CPUS = 3
-
-
-def usable_cpus() -> int:
-    """The CPUs this process may run on (its affinity where the OS tells it)."""
-    import os
-
-    affinity = getattr(os, "sched_getaffinity", None)
-    return len(affinity(0)) if affinity is not None else os.cpu_count() or 1
-
-
-def overlaps(fmt: str, cpus: int | None = None) -> bool:
-    """Whether the warm-up runs in the background while a log of format `fmt` is read: for CSV and
-    Parquet (pyarrow reads outside the GIL; a Python-loop reader would only contend with it for
-    the GIL) on a machine with at least `OVERLAP_CPUS` CPUs (`usable_cpus`, or `cpus`).
-
-    On two shared vCPUs the overlap did not pay: the 10⁶-row CSV took the same wall time with the
-    warm-up after the read and 0.3-0.4 s less CPU (the two threads slowed each other down;
-    ``benchmarks/bench_logs.py``, three runs), and less CPU is what counts once the machine is
-    loaded. With a core to spare the read (≈ 0.27 s) hides most of the warm-up (≈ 0.3 s).
-    """
-    return fmt in ("csv", "parquet") and (usable_cpus() if cpus is None else cpus) >= OVERLAP_CPUS
-
-
 def start(method: str | None, fmt: str = "csv") -> Preload:
     """Start warming up the block for `method` (a name or alias; default "I") while a log of
-    format `fmt` is read: in the background where `overlaps` says so, else at `Preload.join`."""
-    return Preload(method, background=overlaps(fmt))
+    format `fmt` is read: in the background for CSV and Parquet (pyarrow reads outside the GIL),
+    at `Preload.join` otherwise (a Python-loop reader would only contend with it for the GIL)."""
+    return Preload(method, background=fmt in ("csv", "parquet"))
 
 
 @contextlib.contextmanager
