@@ -310,10 +310,11 @@ def single_thread_blas(environ: Any, modules: Any) -> bool:
     the user set its thread count (`BLAS_THREADS`) or numpy is imported already (too late).
 
     The CLI's work is compiled kernels and pyarrow, never numpy's BLAS; but at import numpy starts
-    OpenBLAS's worker threads, which poll for work before they sleep: ≈ 0.1 s of CPU on a second
-    core at every start (``python -c "import numpy"``: 0.23 s of user time, 0.14 s with one thread),
-    just when ``velscale scale`` reads its log on one core and loads its kernels on the other
-    (`velscale.logs._preload`, ``benchmarks/bench_logs.py``). Child processes (a sweep's workers)
+    OpenBLAS's worker threads, which poll for work before they sleep: CPU on a second core at
+    every start (compare the user time of ``python -c "import numpy"`` with and without
+    ``OPENBLAS_NUM_THREADS=1``), just when ``velscale scale`` reads its log on one core and loads
+    its kernels on the other (`velscale.logs._preload`, ``benchmarks/bench_logs.py``). Child
+    processes (a sweep's workers)
     inherit the setting: one BLAS thread per process is also what a process pool wants. Returns
     whether the setting was made.
     """
@@ -326,6 +327,6 @@ def single_thread_blas(environ: Any, modules: Any) -> bool:
 def _freeze_for_exit() -> None:
     """Move every object into the garbage collector's permanent generation: the interpreter's
     shutdown then does not traverse them (Numba's registries and the loaded kernels are a large
-    object graph: 0.1-0.3 s of a ``velscale scale``, benchmarks/bench_logs.py). Only for a process
+    object graph, whose walk ``benchmarks/bench_logs.py`` saw in a ``velscale scale``). Only for a process
     that ends after `main` (`main` called without `argv`); atexit handlers still run."""
     gc.freeze()

@@ -117,8 +117,8 @@ def read_csv(
             raise ValidationError(f"{path}: no '{time_col}' column; add one or give --dt S")
         cols = ([time_col.lower()] if has_t else []) + wanted
         col_names = [n if n else f"_unnamed{j}" for j, n in enumerate(names)]
-        # the data: parsed by pyarrow in one call into a table of float columns (never the whole
-        # file's text in memory), then copied block by block into arrays sized from the file
+        # the data: parsed by pyarrow into a table of float columns (never the whole file's text
+        # in memory; in one call up to `READ_ALL_BYTES`), copied into arrays sized from the file
         data_start = fh.tell()
         size = path.stat().st_size - data_start
         line_bytes = max(1, len(head)) / max(1, head.count(b"\n"))
@@ -128,7 +128,7 @@ def read_csv(
             # call (`read_all`, up to `READ_ALL_BYTES`): the GIL is released from the first byte to
             # the last, while the block loads in a background thread (`velscale.logs._preload`); a
             # loop over the batches took the GIL back after each one, and waited for it behind the
-            # warm-up (≈ 0.15 s longer in a fresh process, `benchmarks/bench_logs.py`)
+            # warm-up (`benchmarks/bench_logs.py`)
             with pa.OSFile(str(path)) as src:
                 src.seek(data_start)
                 reader = pcsv.open_csv(

@@ -9,12 +9,11 @@ block once on one zero sample with unit limits (the same compiled entry as the r
 an argument of it) and the report's kernels on one row; a failure there is ignored, since the real
 call reports it with its own message.
 
-Three things keep the warm-up short (each measured in ``benchmarks/bench_logs.py``):
+Three things keep the warm-up short (``benchmarks/bench_logs.py`` times the command):
 
 - the kernels load from Numba's cache without Numba's compiler (`velscale._jit.cached_code_only`,
-  from the warm-up until `Preload.close`: its typing and lowering registries, ≈ 0.1 s of CPU more
-  than the rest of the warm-up, are never imported; a kernel missing from the cache compiles as
-  usual);
+  from the warm-up until `Preload.close`: its typing and lowering registries are never imported; a
+  kernel missing from the cache compiles as usual);
 - two optional packages are not imported while it runs: SciPy, which ``import numba`` imports only to
   check its version and Numba's compiler only to ask whether ``scipy.linalg.cython_blas`` exists
   (for ``np.correlate``/``np.convolve``), and cffi, which the compiler's typing imports to type cffi
@@ -176,8 +175,8 @@ def gc_paused() -> Iterator[None]:
 
     The command creates few cycles (its data are arrays), but the imports of Numba and pyarrow it
     runs create hundreds of thousands of objects, each batch of which starts a collection that
-    walks all the objects alive, Numba's included: ≈ 0.1 s of CPU in a fresh process
-    (``benchmarks/bench_logs.py``). Reference counting still frees everything that is not in a
+    walks all the objects alive, Numba's included (``benchmarks/bench_logs.py`` times the
+    command). Reference counting still frees everything that is not in a
     cycle; the cycles left are collected once the collector is on again.
     """
     enabled = gc.isenabled()
