@@ -327,6 +327,6 @@ def single_thread_blas(environ: Any, modules: Any) -> bool:
 def _freeze_for_exit() -> None:
     """Move every object into the garbage collector's permanent generation: the interpreter's
     shutdown then does not traverse them (Numba's registries and the loaded kernels are a large
-    object graph, whose walk ``benchmarks/bench_logs.py`` saw in a ``velscale scale``). Only for a process
-    that ends after `main` (`main` called without `argv`); atexit handlers still run."""
+    object graph, whose walk ``benchmarks/bench_logs.py`` saw in a ``velscale scale``). Only for a
+    process that ends after `main` (`main` called without `argv`); atexit handlers still run."""
     gc.freeze()
