@@ -119,11 +119,11 @@ def cached_code_only() -> Iterator[bool]:
     Numba's ``Cache.load_overload`` refreshes the target context before it reads the cache: it
     imports and installs every typing and lowering registry of its compiler (``numba.np.arraymath``,
     ``linalg``, the typed containers, ...), a large part of a fresh process's start
-    (``benchmarks/bench_logs.py`` times it), and only a compile needs it. Cached machine code
-    needs only Numba's runtime (NRT), which it calls into. So while this is active, a load initialises the
-    NRT and reads the cache; on a miss, or any error, it hands over to Numba's own
-    ``load_overload`` (the refresh, then the load), so a function that is not in the cache still
-    compiles as usual. The machine code and the results are the same either way.
+    (``benchmarks/bench_logs.py`` times it), and only a compile needs it. Cached machine code needs
+    only Numba's runtime (NRT), which it calls into. So while this is active, a load initialises the
+    NRT and reads the cache; on a miss, or any error, it hands over to Numba's own ``load_overload``
+    (the refresh, then the load), so a function that is not in the cache still compiles as usual.
+    The machine code and the results are the same either way.
 
     It relies on two private methods of ``numba.core.caching.Cache`` (``_load_overload`` and
     ``_guard_against_spurious_io_errors``) and on ``numba.core.runtime.rtsys``; where this Numba
