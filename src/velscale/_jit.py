@@ -127,8 +127,10 @@ def cached_code_only() -> Iterator[bool]:
 
     It relies on two private methods of ``numba.core.caching.Cache`` (``_load_overload`` and
     ``_guard_against_spurious_io_errors``) and on ``numba.core.runtime.rtsys``; where this Numba
-    has not got them, nothing changes and the value is False. Install and remove it in one thread
-    (the class attribute is shared by all threads); a nested use changes nothing.
+    has not got them, nothing changes and the value is False. The class attribute it sets is
+    shared by all threads (every load in the process is light while it is active); a nested use,
+    from any thread, changes nothing; it may be left in another thread than the one that entered
+    it (`velscale.logs._preload` enters it in its warm-up thread and leaves it in the caller's).
 
     Yields
     ------
