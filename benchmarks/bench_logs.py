@@ -261,9 +261,7 @@ def main(argv: list[str] | None = None) -> int:
         f"{platform.machine()} {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}"
     )
     if not args.no_byte_compile and not args.quick:
-        # a fresh process of an installed package reads its modules' .pyc files (pip writes them
-        # at install); an editable install under PYTHONDONTWRITEBYTECODE=1 has none, and each
-        # fresh process then compiles every module it imports (≈ 0.25 s more of velscale scale)
+        # as an installed package has them (module docstring)
         trees = [
             Path(velscale.__file__).parent.parent,
             *([Path(args.base_src)] if args.base_src else []),

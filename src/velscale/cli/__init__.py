@@ -314,9 +314,8 @@ def single_thread_blas(environ: Any, modules: Any) -> bool:
     every start (compare the user time of ``python -c "import numpy"`` with and without
     ``OPENBLAS_NUM_THREADS=1``), just when ``velscale scale`` reads its log on one core and loads
     its kernels on the other (`velscale.logs._preload`, ``benchmarks/bench_logs.py``). Child
-    processes (a sweep's workers)
-    inherit the setting: one BLAS thread per process is also what a process pool wants. Returns
-    whether the setting was made.
+    processes (a sweep's workers) inherit the setting: one BLAS thread per process is also what a
+    process pool wants. Returns whether the setting was made.
     """
     if "numpy" in modules or any(name in environ for name in BLAS_THREADS):
         return False

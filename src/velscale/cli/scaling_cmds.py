@@ -416,9 +416,8 @@ def _cmd_scale(args: argparse.Namespace) -> int:
             )
             return axes_rows, group_rows, summary
 
-        report = _preload.Background(
-            reports
-        )  # the report and its summary, while the output is written
+        # the report and its summary, while the output is written
+        report = _preload.Background(reports)
         try:
             write_stream(args.output, columns)
         except BaseException:

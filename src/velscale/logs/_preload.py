@@ -99,9 +99,10 @@ class Preload:
         self._hidden: _Unused | None = None
         self._light = contextlib.ExitStack()  # `velscale._jit.cached_code_only`, until `close`
         if background:
-            # the reader takes the GIL back after each block it parsed; while the warm-up (pure
-            # Python imports) holds it, that wait lasts up to the switch interval (5 ms by
-            # default, 360 times for 10^6 rows): shorter while both run, restored by `join`
+            # a reader that takes the GIL back after each block it parsed (Parquet, a CSV over
+            # `velscale.logs._csv.READ_ALL_BYTES`) waits, while the warm-up (pure Python imports)
+            # holds it, up to the switch interval (5 ms by default) per block: shorter while both
+            # run, restored by `join`
             self._interval = sys.getswitchinterval()
             sys.setswitchinterval(min(self._interval, SWITCH_INTERVAL))
             self._hidden = _hide_unused()  # here, not in the thread: sys.meta_path is shared
@@ -176,8 +177,8 @@ def gc_paused() -> Iterator[None]:
     The command creates few cycles (its data are arrays), but the imports of Numba and pyarrow it
     runs create hundreds of thousands of objects, each batch of which starts a collection that
     walks all the objects alive, Numba's included (``benchmarks/bench_logs.py`` times the
-    command). Reference counting still frees everything that is not in a
-    cycle; the cycles left are collected once the collector is on again.
+    command). Reference counting still frees everything that is not in a cycle; the cycles left
+    are collected once the collector is on again.
     """
     enabled = gc.isenabled()
     gc.disable()
